@@ -1,0 +1,30 @@
+"""scarasim: model, simulate and verify SCARA robots driven by DC servo motors.
+
+>>> import scarasim
+>>> robot = scarasim.load_robot("paper")
+>>> robot.fk([0.0, 0.0, 0.0, 0.0])[:3, 3].tolist()
+[0.4, 0.0, 0.0]
+"""
+
+from __future__ import annotations
+
+from .errors import (InputError, JointLimitError, MissingDataError, RobotFileError,
+                     ScarasimError, SimulationError, SingularityError, UnreachableError)
+from .robot import Robot, load_robot, preset_names, robot_from_dict
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Robot", "load_robot", "preset_names", "robot_from_dict", "simulate", "simulate_batch",
+    "ScarasimError", "RobotFileError", "MissingDataError", "UnreachableError", "JointLimitError",
+    "SingularityError", "InputError", "SimulationError",
+]
+
+
+def __getattr__(name: str):
+    # Heavy modules (scipy) load only when asked for: `scarasim fk` must start fast.
+    if name in ("simulate", "simulate_batch"):
+        from . import simulation as _sim
+
+        return getattr(_sim, name)
+    raise AttributeError(f"module 'scarasim' has no attribute {name!r}")
