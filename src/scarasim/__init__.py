@@ -15,7 +15,7 @@ from .robot import Robot, load_robot, preset_names, robot_from_dict
 __version__ = "0.1.0"
 
 __all__ = [
-    "Robot", "load_robot", "preset_names", "robot_from_dict", "simulate", "simulate_batch",
+    "Robot", "load_robot", "preset_names", "robot_from_dict", "simulate",
     "ScarasimError", "RobotFileError", "MissingDataError", "UnreachableError", "JointLimitError",
     "SingularityError", "InputError", "SimulationError",
 ]
@@ -23,7 +23,7 @@ __all__ = [
 
 def __getattr__(name: str):
     # Heavy modules (scipy) load only when asked for: `scarasim fk` must start fast.
-    if name in ("simulate", "simulate_batch"):
+    if name in ("simulate", "kinematic_run"):
         from . import simulation as _sim
 
         return getattr(_sim, name)

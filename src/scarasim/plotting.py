@@ -52,3 +52,121 @@ def save_workspace_plot(robot, path) -> None:
     fig.tight_layout()
     save_figure(fig, path, dpi=120)
     plt.close(fig)
+
+
+# --------------------------------------------------------------------------- simulation figures
+
+_CL = dict(color="#d62728", lw=1.6, label="closed loop (Simulink model)")
+_KIN = dict(color="k", lw=1.2, ls="--", label="kinematic (solid model)")
+
+
+def plot_joint_angles(closed, kinematic, ax=None):
+    """Input angles theta1, theta2 against time (Figs. 6a/7a/8a), closed loop over kinematic."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4))
+    for j, c in ((1, "#1f77b4"), (2, "#2ca02c")):
+        ax.plot(kinematic.t, kinematic[f"q{j}"], color="k", ls="--", lw=1.2)
+        ax.plot(closed.t, closed[f"q{j}"], color=c, lw=1.6, label=f"theta{j} closed loop")
+    ax.plot([], [], color="k", ls="--", lw=1.2, label="kinematic (reference)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("joint angle [rad]")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_quill(closed, kinematic, ax=None):
+    """Quill stroke d3 against time, in mm (grows downward)."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 2.5))
+    ax.plot(kinematic.t, 1e3 * kinematic["q3"], **_KIN)
+    ax.plot(closed.t, 1e3 * closed["q3"], **{**_CL, "color": "#9467bd"})
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("d3 [mm]")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_tool_path(closed, kinematic, ax=None):
+    """End-effector path Y against X (Figs. 6b/7b/8b), in mm."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5.5, 5.5))
+    ax.plot(1e3 * kinematic["x"], 1e3 * kinematic["y"], **_KIN)
+    ax.plot(1e3 * closed["x"], 1e3 * closed["y"], **_CL)
+    ax.plot(1e3 * kinematic["x"][0], 1e3 * kinematic["y"][0], "o", color="g", label="start")
+    ax.plot(1e3 * kinematic["x"][-1], 1e3 * kinematic["y"][-1], "s", color="b", label="end")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("X [mm]")
+    ax.set_ylabel("Y [mm]")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_xy_time(closed, kinematic, ax=None):
+    """X and Y of the tool against time (Figs. 6c/7c/8c), in mm."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4))
+    for n, c in (("x", "#1f77b4"), ("y", "#ff7f0e")):
+        ax.plot(kinematic.t, 1e3 * kinematic[n], color="k", ls="--", lw=1.2)
+        ax.plot(closed.t, 1e3 * closed[n], color=c, lw=1.6, label=f"{n.upper()} closed loop")
+    ax.plot([], [], color="k", ls="--", lw=1.2, label="kinematic (reference)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("tool position [mm]")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_drives(closed, robot, axes=None):
+    """Motor currents and armature voltages, with the supply limits +-Vs drawn."""
+    if axes is None:
+        _, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    colors = ("#1f77b4", "#2ca02c", "#9467bd")
+    for j in range(3):
+        axes[0].plot(closed.t, closed[f"i{j + 1}"], color=colors[j], lw=1.3, label=f"motor {j + 1}")
+        axes[1].plot(closed.t, closed[f"v{j + 1}"], color=colors[j], lw=1.3, label=f"motor {j + 1}")
+    vs = max(d.Vs for d in robot.drives)
+    for s in (1, -1):
+        axes[1].axhline(s * vs, color="r", ls=":", lw=1.2,
+                        label=f"supply limit +-{vs:g} V" if s == 1 else None)
+    axes[0].set_ylabel("armature current [A]")
+    axes[1].set_ylabel("armature voltage [V]")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=8, ncol=2)
+    return axes
+
+
+def save_case_figures(closed, kinematic, robot, out_dir, title: str) -> list[str]:
+    """Write the paper's figure set for one run into out_dir; returns the file names."""
+    from pathlib import Path
+
+    out_dir = Path(out_dir)
+    written = []
+
+    def save(fig, name):
+        fig.suptitle(title, fontsize=10)
+        fig.tight_layout()
+        save_figure(fig, out_dir / name, dpi=110)
+        plt.close(fig)
+        written.append(name)
+
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), gridspec_kw=dict(height_ratios=[2, 1]),
+                             sharex=True)
+    plot_joint_angles(closed, kinematic, axes[0])
+    axes[0].set_xlabel("")
+    plot_quill(closed, kinematic, axes[1])
+    save(fig, "joint_angles.png")
+    fig, ax = plt.subplots(figsize=(6, 6))
+    plot_tool_path(closed, kinematic, ax)
+    save(fig, "tool_path.png")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plot_xy_time(closed, kinematic, ax)
+    save(fig, "tool_xy_time.png")
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    plot_drives(closed, robot, axes)
+    save(fig, "drives.png")
+    return written

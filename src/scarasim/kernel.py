@@ -1,0 +1,305 @@
+"""The closed loop of Fig. 9 as one right-hand side over flat arrays, and its integrator.
+
+Blocks (MODEL.md "Controller and closed loop"): reference -> PD -> clamp at +-Vs -> DC motor with
+armature inductance -> transmission -> rigid-body dynamics.  They are wired here once, as scalar
+code over flat float64 arrays, so that numba compiles it (and the integrator around it) to
+machine code; with numba missing, or NUMBA_DISABLE_JIT=1, the very same code runs as Python.
+
+State layout ``x`` (9,): ``[q1 q2 q3 | qd1 qd2 qd3 | i1 i2 i3]`` (rad, rad, m | rad/s, rad/s,
+m/s | A).  Parameter layout ``P`` (NP,): see the ``P_*`` offsets; :func:`pack` fills it from a
+Robot.  A reference is the piecewise polynomial of trajectory.py: ``breaks`` (m + 1,) and
+``coefs`` (m, 6, 4); theta4 (column 3) is kinematic and not integrated.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+try:  # numba is a core dependency; the fallback keeps the maths importable without it
+    if os.environ.get("NUMBA_DISABLE_JIT") == "1":
+        raise ImportError
+    import numba
+
+    def _jit(fn):
+        return numba.njit(cache=True, fastmath=False, nogil=True)(fn)
+
+    COMPILED = True
+except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in the tests
+    def _jit(fn):
+        return fn
+
+    COMPILED = False
+
+NX = 9
+# rigid-body block (dynamics.py, with rotor coupling switched in pack())
+P_M11_0, P_M11_C, P_M12_0, P_H, P_M22, P_M13, P_M33, P_G3 = range(8)
+# per driven joint j at P_DRIVE + j * P_STRIDE
+P_DRIVE, P_STRIDE = 8, 10
+D_KETAKT, D_BK2, D_R, D_L, D_KEK, D_VS, D_KP, D_KD, D_FEXT, D_K = range(10)
+NP = P_DRIVE + 3 * P_STRIDE
+
+# status codes of integrate()
+OK, DIVERGED, STEP_TOO_SMALL, TOO_MANY_STEPS = 0, 1, 2, 3
+
+
+def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, external_force=None) -> np.ndarray:
+    """The parameter vector P of a robot (its controller gains unless kp/kd are given).
+
+    ``external_force`` (3,) is a constant generalized force on (theta1, theta2, d3), e.g. the
+    drilling thrust on the quill (N).
+    """
+    robot.require_controller()
+    lk, drv, g = robot.links, robot.drives, robot.geometry
+    m2, r2 = lk.fore_arm.mass, lk.fore_arm.com
+    me = lk.quill.mass + drv[2].stator_mass
+    cpl = 1.0 if rotor_coupling else 0.0
+    Jr = [d.Jr for d in drv]
+    k = [d.k for d in drv]
+    b1 = g.L1 * (m2 * r2 + me * g.L2)  # coefficient of c2 in M12, and h = b1 s2
+    P = np.zeros(NP)
+    P[P_M11_0] = (lk.main_arm.inertia + lk.main_arm.mass * lk.main_arm.com ** 2
+                  + drv[1].stator_mass * g.L1 ** 2 + lk.fore_arm.inertia
+                  + m2 * (g.L1 ** 2 + r2 ** 2) + me * (g.L1 ** 2 + g.L2 ** 2)
+                  + lk.quill.inertia + Jr[0] * k[0] ** 2 + cpl * (Jr[1] + Jr[2]))
+    P[P_M11_C] = 2.0 * b1
+    P[P_M12_0] = (lk.fore_arm.inertia + m2 * r2 ** 2 + me * g.L2 ** 2 + lk.quill.inertia
+                  + cpl * (Jr[1] * k[1] + Jr[2]))
+    P[P_H] = b1
+    P[P_M22] = (lk.fore_arm.inertia + m2 * r2 ** 2 + me * g.L2 ** 2 + lk.quill.inertia
+                + Jr[1] * k[1] ** 2 + cpl * Jr[2])
+    P[P_M13] = cpl * Jr[2] * k[2]
+    P[P_M33] = lk.quill.mass + Jr[2] * k[2] ** 2
+    P[P_G3] = lk.quill.mass * robot.gravity
+    kp = robot.controller.kp if kp is None else kp
+    kd = robot.controller.kd if kd is None else kd
+    f = (0.0, 0.0, 0.0) if external_force is None else external_force
+    for j, d in enumerate(drv):
+        o = P_DRIVE + j * P_STRIDE
+        P[o + D_KETAKT] = d.k * d.efficiency * d.KT
+        P[o + D_BK2] = d.B * d.k ** 2
+        P[o + D_R] = d.R
+        P[o + D_L] = d.L
+        P[o + D_KEK] = d.Ke * d.k
+        P[o + D_VS] = d.Vs
+        P[o + D_KP] = kp[j]
+        P[o + D_KD] = kd[j]
+        P[o + D_FEXT] = f[j]
+        P[o + D_K] = d.k
+    return P
+
+
+@_jit
+def ref_eval(t, breaks, coefs, r, rd):
+    """Reference position r[0:3] and velocity rd[0:3] at time t (hold outside the breaks)."""
+    m = breaks.shape[0] - 1
+    if t <= breaks[0]:
+        k = 0
+        tau = 0.0
+        hold = t < breaks[0]
+    elif t >= breaks[m]:
+        k = m - 1
+        tau = breaks[m] - breaks[k]
+        hold = t > breaks[m]
+    else:
+        lo = 0
+        hi = m
+        while hi - lo > 1:  # bisection: breaks[lo] <= t < breaks[hi]
+            mid = (lo + hi) // 2
+            if breaks[mid] <= t:
+                lo = mid
+            else:
+                hi = mid
+        k = lo
+        tau = t - breaks[k]
+        hold = False
+    for j in range(3):
+        p = 0.0
+        dp = 0.0
+        for n in range(5, -1, -1):
+            p = p * tau + coefs[k, n, j]
+            if n >= 1:
+                dp = dp * tau + n * coefs[k, n, j]
+        r[j] = p
+        rd[j] = 0.0 if hold else dp
+
+
+@_jit
+def voltage(e, ed, P, j):
+    """PD law on the joint error, clamped at the supply voltage (Fig. 9)."""
+    o = P_DRIVE + j * P_STRIDE
+    v = P[o + D_KP] * e + P[o + D_KD] * ed
+    vs = P[o + D_VS]
+    if v > vs:
+        return vs
+    if v < -vs:
+        return -vs
+    return v
+
+
+@_jit
+def rhs(t, x, P, breaks, coefs, dx):
+    """dx/dt of the closed loop at (t, x), written into dx (9,)."""
+    r = np.empty(3)
+    rd = np.empty(3)
+    ref_eval(t, breaks, coefs, r, rd)
+    Q = np.empty(3)
+    for j in range(3):
+        o = P_DRIVE + j * P_STRIDE
+        v = voltage(r[j] - x[j], rd[j] - x[3 + j], P, j)
+        w, i = x[3 + j], x[6 + j]
+        dx[6 + j] = (v - P[o + D_R] * i - P[o + D_KEK] * w) / P[o + D_L]  # motor (45-46)
+        Q[j] = P[o + D_KETAKT] * i - P[o + D_BK2] * w + P[o + D_FEXT]  # transmission (47-51)
+    c2 = math.cos(x[1])
+    h = P[P_H] * math.sin(x[1])
+    w1, w2 = x[3], x[4]
+    # M qdd = Q - bias  (eq. 42-44), M symmetric: solve by its adjugate
+    a = P[P_M11_0] + P[P_M11_C] * c2
+    b = P[P_M12_0] + P[P_H] * c2
+    c = P[P_M13]
+    d = P[P_M22]
+    e = P[P_M13]
+    f = P[P_M33]
+    r0 = Q[0] + 2.0 * h * w1 * w2 + h * w2 * w2
+    r1 = Q[1] - h * w1 * w1
+    r2 = Q[2] + P[P_G3]
+    A00 = d * f - e * e
+    A01 = c * e - b * f
+    A02 = b * e - c * d
+    A11 = a * f - c * c
+    A12 = b * c - a * e
+    A22 = a * d - b * b
+    inv = 1.0 / (a * A00 + b * A01 + c * A02)
+    dx[0] = w1
+    dx[1] = w2
+    dx[2] = x[5]
+    dx[3] = (A00 * r0 + A01 * r1 + A02 * r2) * inv
+    dx[4] = (A01 * r0 + A11 * r1 + A12 * r2) * inv
+    dx[5] = (A02 * r0 + A12 * r1 + A22 * r2) * inv
+
+
+# Dormand-Prince 5(4) tableau, and Shampine's quartic dense output (as in scipy's RK45).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+_A = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0],
+    [1 / 5, 0.0, 0.0, 0.0, 0.0],
+    [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
+    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+])
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
+_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+_P = np.array([
+    [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0.0, 0.0, 0.0, 0.0],
+    [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408,
+     701980252875 / 199316789632],
+    [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
+])
+
+
+@_jit
+def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound):
+    """Integrate the closed loop from t_out[0] with adaptive Dormand-Prince 5(4).
+
+    Returns (Y, status, t_stop, x_stop, n_accepted, n_rejected): Y (len(t_out), 9) holds the
+    state at the output times, from the 4th-order dense output; rows after a failure are NaN.
+    ``atol`` is per state component (9,).  Steps shrink at the saturation corners by the error
+    control; the electrical mode bounds the step where it is fast (explicit stability).
+    """
+    n_out = t_out.shape[0]
+    Y = np.full((n_out, NX), np.nan)
+    K = np.empty((7, NX))
+    x = x0.copy()
+    xn = np.empty(NX)
+    xs = np.empty(NX)
+    t = t_out[0]
+    t_end = t_out[n_out - 1]
+    Y[0, :] = x
+    j_out = 1
+    rhs(t, x, P, breaks, coefs, K[0])
+    h = min(1e-5, h_max)
+    facold = 1e-4
+    n_acc = 0
+    n_rej = 0
+    rejected = False
+    while j_out < n_out:
+        if n_acc + n_rej >= max_steps:
+            return Y, TOO_MANY_STEPS, t, x, n_acc, n_rej
+        if h < 1e-14 * max(1.0, abs(t)):
+            return Y, STEP_TOO_SMALL, t, x, n_acc, n_rej
+        if t + h > t_end:
+            h = t_end - t
+        for s in range(1, 6):
+            for m in range(NX):
+                acc = 0.0
+                for l in range(s):
+                    acc += _A[s, l] * K[l, m]
+                xs[m] = x[m] + h * acc
+            rhs(t + _C[s] * h, xs, P, breaks, coefs, K[s])
+        for m in range(NX):
+            acc = 0.0
+            for l in range(6):
+                acc += _B[l] * K[l, m]
+            xn[m] = x[m] + h * acc
+        rhs(t + h, xn, P, breaks, coefs, K[6])
+        err = 0.0
+        finite = True
+        for m in range(NX):
+            e = 0.0
+            for l in range(7):
+                e += _E[l] * K[l, m]
+            sc = atol[m] + rtol * max(abs(x[m]), abs(xn[m]))
+            err += (h * e / sc) ** 2
+            if not math.isfinite(xn[m]) or abs(xn[m]) > state_bound:
+                finite = False
+        err = math.sqrt(err / NX)
+        if not finite:
+            if h > 1e-10:  # maybe only a too-large step: retry smaller before declaring divergence
+                h *= 0.25
+                n_rej += 1
+                rejected = True
+                continue
+            return Y, DIVERGED, t, x, n_acc, n_rej
+        # step size control with Hairer's stabilized (PI) controller, as in DOPRI5
+        fac11 = err ** 0.17 if err > 0.0 else 0.0
+        if err <= 1.0:
+            fac = fac11 / facold ** 0.04 / 0.9
+            fac = max(0.1, min(5.0, fac))
+            h_new = h / fac if fac > 0.0 else h * 10.0
+            if rejected:
+                h_new = min(h_new, h)
+            facold = max(err, 1e-4)
+            # dense output for the output times inside (t, t + h]
+            while j_out < n_out and t_out[j_out] <= t + h * (1.0 + 1e-13):
+                th = (t_out[j_out] - t) / h
+                for m in range(NX):
+                    acc = 0.0
+                    for l in range(7):
+                        pl = _P[l]
+                        acc += K[l, m] * th * (pl[0] + th * (pl[1] + th * (pl[2] + th * pl[3])))
+                    Y[j_out, m] = x[m] + h * acc
+                j_out += 1
+            t = t + h
+            if j_out < n_out and t_end - t <= 1e-12 * max(1.0, abs(t_end)):
+                for jj in range(j_out, n_out):  # rounding left t a hair short of t_end
+                    for m in range(NX):
+                        Y[jj, m] = xn[m]
+                j_out = n_out
+            for m in range(NX):
+                x[m] = xn[m]
+                K[0, m] = K[6, m]
+            n_acc += 1
+            rejected = False
+            h = min(h_new, h_max)
+        else:
+            h = h / min(5.0, fac11 / 0.9)
+            n_rej += 1
+            rejected = True
+    return Y, OK, t, x, n_acc, n_rej

@@ -1,0 +1,275 @@
+"""Closed-loop simulation (Fig. 9) and the kinematic run, returning frozen Results.
+
+``simulate(robot, reference)`` integrates the loop of kernel.py (PD -> clamp -> motor ->
+transmission -> dynamics) and reads the time series off the dense output;
+``kinematic_run(robot, reference)`` is the paper's solid-model animation: the joints follow the
+reference exactly, and the drives' demand comes from the inverse drive model.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import kernel
+from .errors import InputError, SimulationError
+from .trajectory import Reference
+
+#: Columns of every Result's time series, in this order (timeseries.csv header).
+COLUMNS = (
+    ["t"] + [f"q{j}" for j in range(1, 5)] + [f"qd{j}" for j in range(1, 5)]
+    + [f"q{j}_ref" for j in range(1, 5)] + [f"i{j}" for j in range(1, 4)]
+    + [f"v{j}" for j in range(1, 4)] + [f"tau{j}" for j in range(1, 4)]
+    + ["x", "y", "z", "phi"]
+)
+
+#: Default tolerances of the compiled integrator: chosen so that every paper case, quintic and
+#: step, stays within 1e-7 rad / 1e-9 m of a DOP853 rtol = atol = 1e-12 reference (tests).
+DEFAULT_RTOL = 1e-9
+DEFAULT_ATOL = np.array([1e-10, 1e-10, 1e-12, 1e-8, 1e-8, 1e-10, 1e-7, 1e-7, 1e-7])
+STATE_BOUND = 1e6  # |state| beyond this is divergence (rad, m, rad/s, A: nothing physical)
+
+
+@dataclass(frozen=True)
+class Result:
+    """A simulation's time series and summary.  Read-only.
+
+    ``columns[name]`` is a read-only (N,) array for each name in :data:`COLUMNS`.
+    """
+
+    columns: Mapping[str, np.ndarray]
+    summary: Mapping[str, Any]
+    success: bool = True
+    message: str = ""
+    kind: str = "closed-loop"  # or "kinematic"
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.columns["t"]
+
+    def array(self, names) -> np.ndarray:
+        """Columns stacked as (N, len(names))."""
+        return np.stack([self.columns[n] for n in names], axis=-1)
+
+    def to_csv_text(self) -> str:
+        import io
+
+        buf = io.StringIO()
+        data = self.array(COLUMNS)
+        buf.write(",".join(COLUMNS) + "\n")
+        np.savetxt(buf, data, delimiter=",", fmt="%.12g")
+        return buf.getvalue()
+
+
+def _frozen(cols: dict[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+    for a in cols.values():
+        a.setflags(write=False)
+    return MappingProxyType(cols)
+
+
+def _time_grid(t_end: float, dt_out: float) -> np.ndarray:
+    if not np.isfinite(t_end) or t_end <= 0:
+        raise InputError(f"end time must be a positive number of seconds; got {t_end}")
+    if not np.isfinite(dt_out) or dt_out <= 0:
+        raise InputError(f"output step dt_out must be a positive number of seconds; got {dt_out}")
+    n = int(round(t_end / dt_out))
+    if n < 1 or n > 10_000_000:
+        raise InputError(f"t_end / dt_out = {t_end / dt_out:.3g} output samples; allowed 1 .. 1e7")
+    t = np.linspace(0.0, t_end, n + 1) if abs(n * dt_out - t_end) < 1e-9 * t_end else \
+        np.append(np.arange(0.0, t_end, dt_out), t_end)
+    return t
+
+
+def _tool_columns(robot, q: np.ndarray) -> dict[str, np.ndarray]:
+    from .kinematics import tool_pose
+
+    p = tool_pose(robot, q)
+    return {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2], "phi": p[:, 3]}
+
+
+def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out: float = 1e-3,
+             rotor_coupling: bool = True, external_force=None, kp=None, kd=None,
+             rtol: float = DEFAULT_RTOL, atol=None, max_steps: int = 5_000_000,
+             raise_on_failure: bool = False) -> Result:
+    """Simulate the closed loop of Fig. 9 for a joint reference.
+
+    Parameters
+    ----------
+    robot : Robot with [links], [drives] and [controller]
+    reference : trajectory.Reference (quintic, step, samples, ...)
+    t_end : float, s (default: the reference's t_final)
+    dt_out : float, s, spacing of the output samples (the integrator picks its own steps)
+    rotor_coupling : keep the off-diagonal rotor terms of M (MODEL.md)
+    external_force : (3,) constant generalized force on (theta1, theta2, d3), N m / N
+    kp, kd : (3,) gains overriding the robot file's
+    rtol, atol : integrator tolerances (atol per state, (9,), or a scalar)
+
+    Returns
+    -------
+    Result with the columns of :data:`COLUMNS` and the summary of :func:`summarize`.  A run that
+    diverges returns ``success=False`` with the time and state in ``message`` (or raises
+    SimulationError with ``raise_on_failure=True``).
+    """
+    robot.require_controller()
+    t_end = reference.t_final if t_end is None else float(t_end)
+    t = _time_grid(t_end, dt_out)
+    P = kernel.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd,
+                    external_force=external_force)
+    atol_v = DEFAULT_ATOL if atol is None else np.broadcast_to(np.asarray(atol, float), (9,))
+    x0 = np.zeros(kernel.NX)
+    x0[:3] = reference.q_start[:3]
+    breaks = np.ascontiguousarray(reference.breaks, dtype=float)
+    coefs = np.ascontiguousarray(reference.coefs, dtype=float)
+    start = time.perf_counter()
+    Y, status, t_stop, x_stop, n_acc, n_rej = kernel.integrate(
+        x0, t, P, breaks, coefs, float(rtol), np.ascontiguousarray(atol_v, dtype=float),
+        float(max(t_end / 20.0, 1e-6)), int(max_steps), STATE_BOUND)
+    wall = time.perf_counter() - start
+    success = status == kernel.OK
+    message = "ok"
+    if not success:
+        why = {kernel.DIVERGED: "diverged", kernel.STEP_TOO_SMALL: "step size underflow",
+               kernel.TOO_MANY_STEPS: f"more than {max_steps} steps"}[int(status)]
+        state = ", ".join(f"{v:.6g}" for v in x_stop)
+        message = (f"simulation {why} at t = {t_stop:.6g} s; state [q1 q2 q3 qd1 qd2 qd3 i1 i2 "
+                   f"i3] = [{state}]")
+        if raise_on_failure:
+            raise SimulationError(message)
+        keep = np.all(np.isfinite(Y), axis=1)
+        t, Y = t[keep], Y[keep]
+    cols = _closed_loop_columns(robot, reference, t, Y, P)
+    summary = summarize(robot, reference, cols, P)
+    summary.update(wall_time_s=wall, n_steps=int(n_acc), n_rejected=int(n_rej),
+                   success=success, message=message, rotor_coupling=rotor_coupling,
+                   reference=reference.kind, t_end_s=float(t[-1]))
+    return Result(columns=_frozen(cols), summary=MappingProxyType(_plain(summary)),
+                  success=success, message=message, kind="closed-loop")
+
+
+def _closed_loop_columns(robot, reference, t, Y, P) -> dict[str, np.ndarray]:
+    """Time series from the state samples: voltages and drive forces recomputed exactly as
+    the right-hand side does."""
+    qr, qdr, _ = reference.evaluate(t)
+    cols: dict[str, np.ndarray] = {"t": t.copy()}
+    q = np.column_stack([Y[:, 0], Y[:, 1], Y[:, 2], qr[:, 3]])
+    qd = np.column_stack([Y[:, 3], Y[:, 4], Y[:, 5], qdr[:, 3]])
+    for j in range(4):
+        cols[f"q{j + 1}"] = q[:, j].copy()
+        cols[f"qd{j + 1}"] = qd[:, j].copy()
+        cols[f"q{j + 1}_ref"] = qr[:, j].copy()
+    for j in range(3):
+        o = kernel.P_DRIVE + j * kernel.P_STRIDE
+        vs = P[o + kernel.D_VS]
+        v = P[o + kernel.D_KP] * (qr[:, j] - Y[:, j]) + P[o + kernel.D_KD] * (qdr[:, j] - Y[:, 3 + j])
+        cols[f"i{j + 1}"] = Y[:, 6 + j].copy()
+        cols[f"v{j + 1}"] = np.clip(v, -vs, vs)
+        cols[f"tau{j + 1}"] = (P[o + kernel.D_KETAKT] * Y[:, 6 + j]
+                               - P[o + kernel.D_BK2] * Y[:, 3 + j])
+    cols.update(_tool_columns(robot, q))
+    return cols
+
+
+def _plain(value):
+    """numpy scalars and arrays as plain Python numbers and lists (JSON-ready)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _path_deviation(path_xy: np.ndarray, pts: np.ndarray, chunk: int = 512) -> np.ndarray:
+    """Distance of each point (N, 2) to the polyline path (M, 2), (N,)."""
+    a, b = path_xy[:-1], path_xy[1:]
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    L2 = np.where(L2 > 0, L2, 1.0)
+    out = np.empty(len(pts))
+    for s in range(0, len(pts), chunk):
+        p = pts[s:s + chunk, None, :]
+        u = np.clip(np.einsum("nmj,mj->nm", p - a, ab) / L2, 0.0, 1.0)
+        d = p - (a + u[..., None] * ab)
+        out[s:s + chunk] = np.sqrt(np.min(np.einsum("nmj,nmj->nm", d, d), axis=1))
+    return out
+
+
+def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, Any]:
+    """Summary numbers of a closed-loop run; keys carry their unit."""
+    t = cols["t"]
+    s: dict[str, Any] = {}
+    names = ("theta1", "theta2", "d3")
+    units = ("rad", "rad", "m")
+    for j, (n, u) in enumerate(zip(names, units)):
+        err = cols[f"q{j + 1}_ref"] - cols[f"q{j + 1}"]
+        s[f"final_error_{n}_{u}"] = float(err[-1])
+        s[f"max_tracking_error_{n}_{u}"] = float(np.max(np.abs(err)))
+    qref = np.column_stack([cols[f"q{j}_ref"] for j in range(1, 5)])
+    ref_xy = _tool_columns(robot, qref)
+    xy = np.column_stack([cols["x"], cols["y"]])
+    tool_err = np.hypot(xy[:, 0] - ref_xy["x"], xy[:, 1] - ref_xy["y"])
+    from .kinematics import tool_pose
+
+    path = tool_pose(robot, reference.ideal_path())[:, :2]
+    s["max_path_deviation_mm"] = float(np.max(_path_deviation(path, xy))) * 1e3
+    s["max_tool_error_mm"] = float(np.max(tool_err)) * 1e3
+    s["final_tool_error_mm"] = float(tool_err[-1]) * 1e3
+    s["final_depth_error_mm"] = float(cols["z"][-1] - _tool_columns(robot, qref[-1:])["z"][0]) * 1e3
+    dt = np.diff(t)
+    s["peak_current_a"] = [float(np.max(np.abs(cols[f"i{j}"]))) for j in (1, 2, 3)]
+    s["rms_current_a"] = [float(np.sqrt(np.sum(0.5 * (cols[f"i{j}"][1:] ** 2 + cols[f"i{j}"][:-1] ** 2) * dt)
+                                        / max(t[-1] - t[0], 1e-300))) for j in (1, 2, 3)]
+    s["peak_voltage_v"] = [float(np.max(np.abs(cols[f"v{j}"]))) for j in (1, 2, 3)]
+    sat = []
+    for j in range(3):
+        vs = P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS]
+        on = (np.abs(cols[f"v{j + 1}"]) >= vs * (1 - 1e-12)).astype(float)
+        sat.append(float(np.sum(0.5 * (on[1:] + on[:-1]) * dt)))
+    s["saturated_time_s"] = sat
+    q = np.column_stack([cols[f"q{j}"] for j in range(1, 5)])
+    from .kinematics import within_limits
+
+    s["left_joint_limits"] = bool(not np.all(within_limits(robot, q)))
+    return s
+
+
+def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
+                  dt_out: float = 1e-3) -> Result:
+    """The joints follow the reference exactly (the paper's solid-model animation).
+
+    Currents, voltages and torques are what the drives would need (inverse drive model,
+    unclamped: a voltage above Vs shows the reference is infeasible for the drives).
+    """
+    t_end = reference.t_final if t_end is None else float(t_end)
+    t = _time_grid(t_end, dt_out)
+    q, qd, qdd = reference.evaluate(t)
+    cols: dict[str, np.ndarray] = {"t": t.copy()}
+    for j in range(4):
+        cols[f"q{j + 1}"] = q[:, j].copy()
+        cols[f"qd{j + 1}"] = qd[:, j].copy()
+        cols[f"q{j + 1}_ref"] = q[:, j].copy()
+    if robot.links is not None and robot.drives is not None and len(t) >= 3:
+        from .drives import drive_demand
+
+        dem = drive_demand(robot, t, q, qd, qdd)
+        for j in range(3):
+            cols[f"i{j + 1}"] = dem.current[:, j].copy()
+            cols[f"v{j + 1}"] = dem.voltage[:, j].copy()
+            cols[f"tau{j + 1}"] = dem.tau[:, j].copy()
+    else:
+        for j in range(3):
+            for n in ("i", "v", "tau"):
+                cols[f"{n}{j + 1}"] = np.full(len(t), np.nan)
+    cols.update(_tool_columns(robot, q))
+    return Result(columns=_frozen(cols), summary=MappingProxyType({"reference": reference.kind}),
+                  kind="kinematic")
+
