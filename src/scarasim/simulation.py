@@ -70,6 +70,7 @@ class Result:
 
 
 def _frozen(cols: dict[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+    cols = {name: cols[name] for name in COLUMNS}  # the documented order
     for a in cols.values():
         a.setflags(write=False)
     return MappingProxyType(cols)

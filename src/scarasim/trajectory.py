@@ -191,4 +191,7 @@ def read_csv(robot, path) -> Reference:
     if len(data) < 2:
         raise InputError(f"{path}: needs at least 2 samples; got {len(data)}")
     a = np.array(data)
-    return from_samples(robot, a[:, 0], a[:, 1:])
+    try:
+        return from_samples(robot, a[:, 0], a[:, 1:])
+    except (InputError, JointLimitError) as exc:
+        raise type(exc)(f"{path}: {exc}") from None
