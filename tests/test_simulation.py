@@ -50,10 +50,12 @@ def test_kernel_rhs_equals_the_blocks(robot, coupling):
     for _ in range(200):
         t = rng.uniform(-0.1, 2.6)
         x = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(0, 0.07, 1),
-                            rng.uniform(-5, 5, 3), rng.uniform(-8, 8, 3)])
-        dx = np.empty(9)
+                            rng.uniform(-5, 5, 3), rng.uniform(-8, 8, 3), rng.uniform(-1, 1, 3)])
+        dx = np.empty(kernel.NX)
         kernel.rhs(t, x, P, ref.breaks, ref.coefs, dx)
-        np.testing.assert_allclose(dx, f(t, x), rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(dx[:9], f(t, x[:9]), rtol=1e-12, atol=1e-9)
+        qr, qdr, _ = ref.evaluate(t)
+        np.testing.assert_allclose(dx[9:], qr[:3] - x[:3], rtol=1e-15)  # PD: z integrates e
 
 
 def tight_reference(robot, ref, t_eval, rotor_coupling=True):
@@ -61,11 +63,11 @@ def tight_reference(robot, ref, t_eval, rotor_coupling=True):
     P = kernel.pack(robot, rotor_coupling=rotor_coupling)
 
     def f(t, x):
-        dx = np.empty(9)
+        dx = np.empty(kernel.NX)
         kernel.rhs(t, x, P, ref.breaks, ref.coefs, dx)
         return dx
 
-    x0 = np.zeros(9)
+    x0 = np.zeros(kernel.NX)
     x0[:3] = ref.q_start[:3]
     sol = solve_ivp(f, (t_eval[0], t_eval[-1]), x0, method="DOP853", rtol=1e-12, atol=1e-12,
                     t_eval=t_eval)

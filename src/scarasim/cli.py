@@ -8,6 +8,7 @@ Exit status: 0 on success, 2 on a user error (one line on stderr, no traceback),
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
@@ -326,6 +327,10 @@ def cmd_demo(args) -> int:
 
 # --------------------------------------------------------------------------- parser
 
+#: Feature modules under scarasim/commands/ that add their own subcommands through
+#: ``register(subparsers)``.  They import heavy modules only inside their command functions.
+COMMAND_MODULES: tuple[str, ...] = ()
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="scarasim",
@@ -403,6 +408,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reference modes to run (default: both)")
     p.set_defaults(func=cmd_demo)
 
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"scarasim.commands.{name}").register(sub)
     return parser
 
 

@@ -5,8 +5,9 @@ armature inductance -> transmission -> rigid-body dynamics.  They are wired here
 code over flat float64 arrays, so that numba compiles it (and the integrator around it) to
 machine code; with numba missing, or NUMBA_DISABLE_JIT=1, the very same code runs as Python.
 
-State layout ``x`` (9,): ``[q1 q2 q3 | qd1 qd2 qd3 | i1 i2 i3]`` (rad, rad, m | rad/s, rad/s,
-m/s | A).  Parameter layout ``P`` (NP,): see the ``P_*`` offsets; :func:`pack` fills it from a
+State layout ``x`` (12,): ``[q1 q2 q3 | qd1 qd2 qd3 | i1 i2 i3 | z1 z2 z3]`` (rad, rad, m |
+rad/s, rad/s, m/s | A | rad s, rad s, m s): joints, motor currents, and the integral of the
+joint error that a PID controller uses (with the paper's PD, ki = 0 and z has no effect).  Parameter layout ``P`` (NP,): see the ``P_*`` offsets; :func:`pack` fills it from a
 Robot.  A reference is the piecewise polynomial of trajectory.py: ``breaks`` (m + 1,) and
 ``coefs`` (m, 6, 4); theta4 (column 3) is kinematic and not integrated.
 """
@@ -33,23 +34,31 @@ except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in 
 
     COMPILED = False
 
-NX = 9
+NX = 12
 # rigid-body block (dynamics.py, with rotor coupling switched in pack())
 P_M11_0, P_M11_C, P_M12_0, P_H, P_M22, P_M13, P_M33, P_G3 = range(8)
+# drilling thrust on the quill while d3 > P_SURF: -(P_F0 + P_FC max(d3', 0)) N; P_FFT = 1
+# adds its feed-forward voltage (the "known external force")
+P_SURF, P_F0, P_FC, P_FFT = range(8, 12)
 # per driven joint j at P_DRIVE + j * P_STRIDE
-P_DRIVE, P_STRIDE = 8, 10
-D_KETAKT, D_BK2, D_R, D_L, D_KEK, D_VS, D_KP, D_KD, D_FEXT, D_K = range(10)
+P_DRIVE, P_STRIDE = 12, 16
+(D_KETAKT, D_BK2, D_R, D_L, D_KEK, D_VS, D_KP, D_KD, D_FEXT, D_K, D_KI, D_AW, D_KB, D_VFF,
+ D_RFF, _D_SPARE) = range(16)
 NP = P_DRIVE + 3 * P_STRIDE
+AW_NONE, AW_CLAMPING, AW_BACKCALC = 0.0, 1.0, 2.0
 
 # status codes of integrate()
 OK, DIVERGED, STEP_TOO_SMALL, TOO_MANY_STEPS = 0, 1, 2, 3
 
 
-def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, external_force=None) -> np.ndarray:
-    """The parameter vector P of a robot (its controller gains unless kp/kd are given).
+def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
+         external_force=None, thrust=None, gravity_feedforward=None,
+         force_feedforward=None) -> np.ndarray:
+    """The parameter vector P of a robot (its controller unless overridden here).
 
-    ``external_force`` (3,) is a constant generalized force on (theta1, theta2, d3), e.g. the
-    drilling thrust on the quill (N).
+    ``external_force`` (3,) is a constant generalized force on (theta1, theta2, d3) (N m, N);
+    ``thrust = (d3_surface, F0, C)`` is a drilling thrust -(F0 + C max(d3', 0)) on the quill
+    while d3 > d3_surface.  The feed-forward flags default to the robot file's.
     """
     robot.require_controller()
     lk, drv, g = robot.links, robot.drives, robot.geometry
@@ -73,9 +82,19 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, external_force
     P[P_M13] = cpl * Jr[2] * k[2]
     P[P_M33] = lk.quill.mass + Jr[2] * k[2] ** 2
     P[P_G3] = lk.quill.mass * robot.gravity
-    kp = robot.controller.kp if kp is None else kp
-    kd = robot.controller.kd if kd is None else kd
+    ctl = robot.controller
+    kp = ctl.kp if kp is None else kp
+    kd = ctl.kd if kd is None else kd
+    ki = ctl.ki if ki is None else ki
+    gff = ctl.gravity_feedforward if gravity_feedforward is None else gravity_feedforward
+    fff = ctl.force_feedforward if force_feedforward is None else force_feedforward
     f = (0.0, 0.0, 0.0) if external_force is None else external_force
+    if thrust is not None:
+        P[P_SURF], P[P_F0], P[P_FC] = thrust
+    else:
+        P[P_SURF] = np.inf
+    P[P_FFT] = 1.0 if fff else 0.0
+    aw = {"none": AW_NONE, "clamping": AW_CLAMPING, "back-calculation": AW_BACKCALC}
     for j, d in enumerate(drv):
         o = P_DRIVE + j * P_STRIDE
         P[o + D_KETAKT] = d.k * d.efficiency * d.KT
@@ -88,6 +107,13 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, external_force
         P[o + D_KD] = kd[j]
         P[o + D_FEXT] = f[j]
         P[o + D_K] = d.k
+        P[o + D_KI] = ki[j]
+        P[o + D_AW] = aw[ctl.anti_windup]
+        P[o + D_KB] = ctl.kb[j]
+        # feed-forward: the voltage R i whose current holds gravity and the constant force
+        hold = (P[P_G3] if (gff and j == 2) else 0.0) - (f[j] if fff else 0.0)
+        P[o + D_VFF] = d.R * hold / (d.k * d.efficiency * d.KT)
+        P[o + D_RFF] = d.R / (d.k * d.efficiency * d.KT)  # volts per newton of thrust
     return P
 
 
@@ -127,16 +153,34 @@ def ref_eval(t, breaks, coefs, r, rd):
 
 
 @_jit
-def voltage(e, ed, P, j):
-    """PD law on the joint error, clamped at the supply voltage (Fig. 9)."""
+def thrust_force(x, P):
+    """Drilling thrust on the quill (N, negative: it pushes the tool up), 0 above the plate."""
+    if x[2] <= P[P_SURF]:
+        return 0.0
+    return -(P[P_F0] + P[P_FC] * max(x[5], 0.0))
+
+
+@_jit
+def control(e, ed, z, v_ff, P, j):
+    """PD (or PID) law plus feed-forward, clamped at the supply voltage (Fig. 9).
+
+    Returns (V clamped, dz/dt) with the anti-windup rule applied to the integral."""
     o = P_DRIVE + j * P_STRIDE
-    v = P[o + D_KP] * e + P[o + D_KD] * ed
+    u = P[o + D_KP] * e + P[o + D_KD] * ed + P[o + D_KI] * z + v_ff
     vs = P[o + D_VS]
+    v = u
     if v > vs:
-        return vs
-    if v < -vs:
-        return -vs
-    return v
+        v = vs
+    elif v < -vs:
+        v = -vs
+    dz = e
+    if v != u and P[o + D_KI] > 0.0:
+        if P[o + D_AW] == AW_CLAMPING:
+            if e * u > 0.0:  # integrating would push deeper into saturation
+                dz = 0.0
+        elif P[o + D_AW] == AW_BACKCALC:
+            dz = e + P[o + D_KB] * (v - u) / P[o + D_KI]
+    return v, dz
 
 
 @_jit
@@ -146,12 +190,18 @@ def rhs(t, x, P, breaks, coefs, dx):
     rd = np.empty(3)
     ref_eval(t, breaks, coefs, r, rd)
     Q = np.empty(3)
+    f_thrust = thrust_force(x, P)
     for j in range(3):
         o = P_DRIVE + j * P_STRIDE
-        v = voltage(r[j] - x[j], rd[j] - x[3 + j], P, j)
+        v_ff = P[o + D_VFF]
+        if j == 2 and P[P_FFT] != 0.0:
+            v_ff -= P[o + D_RFF] * f_thrust
+        v, dz = control(r[j] - x[j], rd[j] - x[3 + j], x[9 + j], v_ff, P, j)
         w, i = x[3 + j], x[6 + j]
         dx[6 + j] = (v - P[o + D_R] * i - P[o + D_KEK] * w) / P[o + D_L]  # motor (45-46)
+        dx[9 + j] = dz
         Q[j] = P[o + D_KETAKT] * i - P[o + D_BK2] * w + P[o + D_FEXT]  # transmission (47-51)
+    Q[2] += f_thrust
     c2 = math.cos(x[1])
     h = P[P_H] * math.sin(x[1])
     w1, w2 = x[3], x[4]
@@ -178,6 +228,30 @@ def rhs(t, x, P, breaks, coefs, dx):
     dx[3] = (A00 * r0 + A01 * r1 + A02 * r2) * inv
     dx[4] = (A01 * r0 + A11 * r1 + A12 * r2) * inv
     dx[5] = (A02 * r0 + A12 * r1 + A22 * r2) * inv
+
+
+@_jit
+def outputs(t_out, Y, P, breaks, coefs):
+    """Clamped voltages V (N, 3) and drive forces Q (N, 3, thrust excluded) at the samples,
+    computed exactly as rhs() does."""
+    n = t_out.shape[0]
+    V = np.empty((n, 3))
+    Q = np.empty((n, 3))
+    r = np.empty(3)
+    rd = np.empty(3)
+    for k in range(n):
+        x = Y[k]
+        ref_eval(t_out[k], breaks, coefs, r, rd)
+        f_thrust = thrust_force(x, P)
+        for j in range(3):
+            o = P_DRIVE + j * P_STRIDE
+            v_ff = P[o + D_VFF]
+            if j == 2 and P[P_FFT] != 0.0:
+                v_ff -= P[o + D_RFF] * f_thrust
+            v, _ = control(r[j] - x[j], rd[j] - x[3 + j], x[9 + j], v_ff, P, j)
+            V[k, j] = v
+            Q[k, j] = P[o + D_KETAKT] * x[6 + j] - P[o + D_BK2] * x[3 + j]
+    return V, Q
 
 
 # Dormand-Prince 5(4) tableau, and Shampine's quartic dense output (as in scipy's RK45).
@@ -210,7 +284,7 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
 
     Returns (Y, status, t_stop, x_stop, n_accepted, n_rejected): Y (len(t_out), 9) holds the
     state at the output times, from the 4th-order dense output; rows after a failure are NaN.
-    ``atol`` is per state component (9,).  Steps shrink at the saturation corners by the error
+    ``atol`` is per state component (NX,).  Steps shrink at the saturation corners by the error
     control; the electrical mode bounds the step where it is fast (explicit stability).
     """
     n_out = t_out.shape[0]

@@ -10,7 +10,11 @@ A robot file has these sections (SI units; angles in rad, or in degrees under a 
 ``[drives.1..3]``   motor: Vs, R, L, Ke, KT, Jm, B; transmission: gear_ratio (joints 1, 2) or
                     worm_wheel_diameter (joint 3), efficiency, Jg; stator_mass (drives 2 and 3:
                     the motor body riding on the arm)
-``[controller]``    kp, kd: three gains each (V/rad, V/rad, V/m and V s/rad, V s/rad, V s/m)
+``[controller]``    type "pd" (default) or "pid"; kp, kd, ki: three gains each (V/rad, V/rad, V/m;
+                    V s/rad ...; V/(rad s) ...); anti_windup "clamping" (default),
+                    "back-calculation" (gain kb, 1/s) or "none"; gravity_feedforward and
+                    force_feedforward (true/false: add the voltage that holds gravity / the
+                    known external force, e.g. the drilling thrust)
 ``gravity``         top-level, m/s^2 (default 9.81)
 
 Only ``[geometry]`` and ``[limits]`` are required: such a robot serves kinematics; dynamics asks
@@ -125,12 +129,28 @@ class Drive:
         return self.Jm + self.Jg
 
 
+CONTROLLER_TYPES = ("pd", "pid")
+ANTI_WINDUP = ("clamping", "back-calculation", "none")
+
+
 @dataclass(frozen=True)
 class Controller:
-    """PD gains per driven joint (MODEL.md "Controller and closed loop")."""
+    """Per-joint gains (MODEL.md "Controller and closed loop": the paper's PD is the default).
+
+    PID adds ``ki`` on the integral of the joint error, with anti-windup while the voltage is
+    clamped: "clamping" stops integrating when that would push deeper into saturation,
+    "back-calculation" bleeds the integral by ``kb (V - V_unclamped)``.  The feed-forward
+    flags add the voltage whose current holds gravity (the quill) and the known external force.
+    """
 
     kp: tuple[float, float, float]
     kd: tuple[float, float, float]
+    type: str = "pd"
+    ki: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    anti_windup: str = "clamping"
+    kb: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gravity_feedforward: bool = False
+    force_feedforward: bool = False
 
 
 @dataclass(frozen=True)
@@ -345,10 +365,26 @@ def robot_from_dict(data: Mapping[str, Any], *, source: str = "<dict>",
     controller = None
     if "controller" in data:
         c = v.table(data, "", "controller")
-        v.only_keys(c, "controller", ("kp", "kd"))
+        v.only_keys(c, "controller", ("type", "kp", "kd", "ki", "anti_windup", "kb",
+                                      "gravity_feedforward", "force_feedforward"))
+        ctype = v.choice(c, "controller", "type", CONTROLLER_TYPES, "pd")
+        if ctype == "pid" and "ki" not in c:
+            raise RobotFileError(f"{source}: [controller] type = 'pid' needs ki (three gains, "
+                                 "V/(rad s), V/(rad s), V/(m s))")
+        if ctype == "pd" and "ki" in c:
+            raise RobotFileError(f"{source}: [controller] ki is given but type is 'pd'; "
+                                 "set type = 'pid' or remove ki")
         controller = Controller(
             kp=v.vector3(c, "controller", "kp", minimum=0.0, unit="V/rad, V/rad, V/m"),
             kd=v.vector3(c, "controller", "kd", minimum=0.0, unit="V s/rad, V s/rad, V s/m"),
+            type=ctype,
+            ki=(v.vector3(c, "controller", "ki", minimum=0.0,
+                          unit="V/(rad s), V/(rad s), V/(m s)") if "ki" in c else (0.0,) * 3),
+            anti_windup=v.choice(c, "controller", "anti_windup", ANTI_WINDUP, "clamping"),
+            kb=(v.vector3(c, "controller", "kb", minimum=0.0, unit="1/s")
+                if "kb" in c else (10.0, 10.0, 10.0)),
+            gravity_feedforward=v.boolean(c, "controller", "gravity_feedforward", False),
+            force_feedforward=v.boolean(c, "controller", "force_feedforward", False),
         )
     if controller is not None and (links is None or drives is None):
         raise RobotFileError(f"{source}: [controller] needs [links] and [drives] too")
@@ -439,6 +475,19 @@ class _Validator:
                                  f"in rad (or {key}_deg in degrees)")
         return self.range_(data, "limits", key, unit="rad")
 
+    def choice(self, data: Mapping, section: str, key: str, allowed: tuple[str, ...],
+               default: str) -> str:
+        value = data.get(key, default)
+        if value not in allowed:
+            raise self.fail(section, key, value, f"must be one of {', '.join(allowed)}")
+        return value
+
+    def boolean(self, data: Mapping, section: str, key: str, default: bool) -> bool:
+        value = data.get(key, default)
+        if not isinstance(value, bool):
+            raise self.fail(section, key, value, "must be true or false")
+        return value
+
     def vector3(self, data: Mapping, section: str, key: str, *, minimum: float,
                 unit: str) -> tuple[float, float, float]:
         value = data.get(key, _MISSING)
@@ -500,10 +549,10 @@ def _set_dotted(data: dict, key: str, value: Any, source: str) -> None:
             else:
                 node = node[int(part) - 1]
         elif isinstance(node, dict):
-            if part not in node:
+            if part not in node and not last:
                 raise RobotFileError(f"{source}: key '{key}': no '{part}' here; "
                                      f"have: {', '.join(map(str, node))}")
-            if last:
+            if last:  # a new key is allowed here; validation rejects unknown ones
                 node[part] = value
             else:
                 node = node[part]

@@ -30,7 +30,8 @@ COLUMNS = (
 #: Default tolerances of the compiled integrator: chosen so that every paper case, quintic and
 #: step, stays within 1e-7 rad / 1e-9 m of a DOP853 rtol = atol = 1e-12 reference (tests).
 DEFAULT_RTOL = 1e-9
-DEFAULT_ATOL = np.array([1e-10, 1e-10, 1e-12, 1e-8, 1e-8, 1e-10, 1e-7, 1e-7, 1e-7])
+DEFAULT_ATOL = np.array([1e-10, 1e-10, 1e-12, 1e-8, 1e-8, 1e-10, 1e-7, 1e-7, 1e-7,
+                        1e-9, 1e-9, 1e-11])
 STATE_BOUND = 1e6  # |state| beyond this is divergence (rad, m, rad/s, A: nothing physical)
 
 
@@ -97,7 +98,8 @@ def _tool_columns(robot, q: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out: float = 1e-3,
-             rotor_coupling: bool = True, external_force=None, kp=None, kd=None,
+             rotor_coupling: bool = True, external_force=None, thrust=None, kp=None, kd=None,
+             ki=None, gravity_feedforward=None, force_feedforward=None,
              rtol: float = DEFAULT_RTOL, atol=None, max_steps: int = 5_000_000,
              raise_on_failure: bool = False) -> Result:
     """Simulate the closed loop of Fig. 9 for a joint reference.
@@ -110,8 +112,11 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     dt_out : float, s, spacing of the output samples (the integrator picks its own steps)
     rotor_coupling : keep the off-diagonal rotor terms of M (MODEL.md)
     external_force : (3,) constant generalized force on (theta1, theta2, d3), N m / N
-    kp, kd : (3,) gains overriding the robot file's
-    rtol, atol : integrator tolerances (atol per state, (9,), or a scalar)
+    thrust : (d3_surface, F0, C), drilling thrust -(F0 + C max(d3', 0)) N on the quill while
+        d3 > d3_surface
+    kp, kd, ki : (3,) gains overriding the robot file's
+    gravity_feedforward, force_feedforward : override the robot file's controller flags
+    rtol, atol : integrator tolerances (atol per state, (12,), or a scalar)
 
     Returns
     -------
@@ -122,9 +127,11 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     robot.require_controller()
     t_end = reference.t_final if t_end is None else float(t_end)
     t = _time_grid(t_end, dt_out)
-    P = kernel.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd,
-                    external_force=external_force)
-    atol_v = DEFAULT_ATOL if atol is None else np.broadcast_to(np.asarray(atol, float), (9,))
+    P = kernel.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
+                    external_force=external_force, thrust=thrust,
+                    gravity_feedforward=gravity_feedforward, force_feedforward=force_feedforward)
+    atol_v = (DEFAULT_ATOL if atol is None
+              else np.broadcast_to(np.asarray(atol, float), (kernel.NX,)))
     x0 = np.zeros(kernel.NX)
     x0[:3] = reference.q_start[:3]
     breaks = np.ascontiguousarray(reference.breaks, dtype=float)
@@ -141,7 +148,7 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
                kernel.TOO_MANY_STEPS: f"more than {max_steps} steps"}[int(status)]
         state = ", ".join(f"{v:.6g}" for v in x_stop)
         message = (f"simulation {why} at t = {t_stop:.6g} s; state [q1 q2 q3 qd1 qd2 qd3 i1 i2 "
-                   f"i3] = [{state}]")
+                   f"i3 z1 z2 z3] = [{state}]")
         if raise_on_failure:
             raise SimulationError(message)
         keep = np.all(np.isfinite(Y), axis=1)
@@ -166,14 +173,13 @@ def _closed_loop_columns(robot, reference, t, Y, P) -> dict[str, np.ndarray]:
         cols[f"q{j + 1}"] = q[:, j].copy()
         cols[f"qd{j + 1}"] = qd[:, j].copy()
         cols[f"q{j + 1}_ref"] = qr[:, j].copy()
+    V, Q = kernel.outputs(np.ascontiguousarray(t), np.ascontiguousarray(Y), P,
+                          np.ascontiguousarray(reference.breaks, dtype=float),
+                          np.ascontiguousarray(reference.coefs, dtype=float))
     for j in range(3):
-        o = kernel.P_DRIVE + j * kernel.P_STRIDE
-        vs = P[o + kernel.D_VS]
-        v = P[o + kernel.D_KP] * (qr[:, j] - Y[:, j]) + P[o + kernel.D_KD] * (qdr[:, j] - Y[:, 3 + j])
         cols[f"i{j + 1}"] = Y[:, 6 + j].copy()
-        cols[f"v{j + 1}"] = np.clip(v, -vs, vs)
-        cols[f"tau{j + 1}"] = (P[o + kernel.D_KETAKT] * Y[:, 6 + j]
-                               - P[o + kernel.D_BK2] * Y[:, 3 + j])
+        cols[f"v{j + 1}"] = V[:, j].copy()
+        cols[f"tau{j + 1}"] = Q[:, j].copy()
     cols.update(_tool_columns(robot, q))
     return cols
 
