@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 
-.PHONY: demo test clean
+.PHONY: demo test bench clean chromium
 
 $(VENV)/.base: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,11 +18,24 @@ $(VENV)/.test: $(VENV)/.base
 	$(PIP) install --quiet -e '.[test]'
 	touch $@
 
+$(VENV)/.bench: $(VENV)/.base
+	$(PIP) install --quiet -e '.[bench]'
+	touch $@
+
+# The browser tests drive Debian's Chromium (Playwright's own browser download is not used).
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  echo "installing Debian's chromium for the browser tests"; \
+	  apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; }
+
 demo: $(VENV)/.base
 	$(VENV)/bin/scarasim demo --out out
 
-test: $(VENV)/.test
+test: $(VENV)/.test chromium
 	$(PY) -m pytest -q src tests
+
+bench: $(VENV)/.bench
+	$(PY) benchmarks/run_all.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

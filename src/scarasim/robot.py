@@ -3,7 +3,9 @@
 A robot file has these sections (SI units; angles in rad, or in degrees under a ``_deg`` key):
 
 ``[geometry]``      L1, L2 (arm lengths), d1 (arm plane height), d4 (tool length)
-``[limits]``        theta1, theta2, theta4 as [min, max] (or theta1_deg ...), d3 as [min, max] m
+``[limits]``        theta1, theta2, theta4 as [min, max] (or theta1_deg ...), d3 as [min, max] m;
+                    optional velocity and acceleration: four maxima (rad/s, rad/s, m/s, rad/s
+                    and rad/s^2, rad/s^2, m/s^2, rad/s^2) for trajectory planning
 ``[links.main_arm]`` mass, com (r1, from joint 1), inertia (J1 about its own vertical axis)
 ``[links.fore_arm]`` mass, com (r2, from the elbow), inertia (J2)
 ``[links.quill]``    mass (m3, quill + tool), inertia (J3)
@@ -68,6 +70,8 @@ class JointLimits:
     theta2: tuple[float, float]
     d3: tuple[float, float]
     theta4: tuple[float, float]
+    velocity: tuple[float, float, float, float] | None = None  # max |qd|, SI
+    acceleration: tuple[float, float, float, float] | None = None  # max |qdd|, SI
 
     @property
     def lower(self) -> tuple[float, float, float, float]:
@@ -336,9 +340,14 @@ def robot_from_dict(data: Mapping[str, Any], *, source: str = "<dict>",
         theta2=v.angle_range(lim, "theta2"),
         d3=v.range_(lim, "limits", "d3", unit="m"),
         theta4=v.angle_range(lim, "theta4"),
+        velocity=(v.vector(lim, "limits", "velocity", 4, positive=True,
+                           unit="rad/s, rad/s, m/s, rad/s") if "velocity" in lim else None),
+        acceleration=(v.vector(lim, "limits", "acceleration", 4, positive=True,
+                               unit="rad/s^2, rad/s^2, m/s^2, rad/s^2")
+                      if "acceleration" in lim else None),
     )
     v.only_keys(lim, "limits", ("theta1", "theta1_deg", "theta2", "theta2_deg", "d3",
-                                "theta4", "theta4_deg"))
+                                "theta4", "theta4_deg", "velocity", "acceleration"))
 
     links = None
     if "links" in data:
@@ -488,17 +497,23 @@ class _Validator:
             raise self.fail(section, key, value, "must be true or false")
         return value
 
+    def vector(self, data: Mapping, section: str, key: str, n: int, *, minimum: float = 0.0,
+               positive: bool = False, unit: str) -> tuple[float, ...]:
+        value = data.get(key, _MISSING)
+        ok = (isinstance(value, list) and len(value) == n
+              and all(not isinstance(x, bool) and isinstance(x, (int, float))
+                      and math.isfinite(x) and x >= minimum and (x > 0 or not positive)
+                      for x in value))
+        if not ok:
+            what = "> 0" if positive else f">= {minimum:g}"
+            per = "one per driven joint" if n == 3 else "one per joint"
+            raise self.fail(section, key, value, f"must be {n} numbers {what} ({unit}), {per}")
+        data[key] = [float(x) for x in value]  # type: ignore[index]
+        return tuple(float(x) for x in value)
+
     def vector3(self, data: Mapping, section: str, key: str, *, minimum: float,
                 unit: str) -> tuple[float, float, float]:
-        value = data.get(key, _MISSING)
-        ok = (isinstance(value, list) and len(value) == 3
-              and all(not isinstance(x, bool) and isinstance(x, (int, float))
-                      and math.isfinite(x) and x >= minimum for x in value))
-        if not ok:
-            raise self.fail(section, key, value,
-                            f"must be three numbers >= {minimum:g} ({unit}), one per driven joint")
-        data[key] = [float(x) for x in value]  # type: ignore[index]
-        return tuple(float(x) for x in value)  # type: ignore[return-value]
+        return self.vector(data, section, key, 3, minimum=minimum, unit=unit)  # type: ignore
 
     def drive(self, t: dict, joint: int) -> Drive:
         sec = f"drives.{joint}"

@@ -32,6 +32,7 @@ COLUMNS = (
 DEFAULT_RTOL = 1e-9
 DEFAULT_ATOL = np.array([1e-10, 1e-10, 1e-12, 1e-8, 1e-8, 1e-10, 1e-7, 1e-7, 1e-7,
                         1e-9, 1e-9, 1e-11])
+SETTLE_TOL_MM = 0.1  # settling: the tool stays within this distance of its final position
 STATE_BOUND = 1e6  # |state| beyond this is divergence (rad, m, rad/s, A: nothing physical)
 
 
@@ -210,6 +211,12 @@ def _path_deviation(path_xy: np.ndarray, pts: np.ndarray, chunk: int = 512) -> n
     return out
 
 
+def _settling_time(t: np.ndarray, xy: np.ndarray, tol: float) -> float:
+    """Earliest sample time after which the tool point stays within tol of its final position."""
+    far = np.flatnonzero(np.hypot(*(xy - xy[-1]).T) > tol)
+    return float(t[0]) if far.size == 0 else float(t[min(far[-1] + 1, len(t) - 1)])
+
+
 def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, Any]:
     """Summary numbers of a closed-loop run; keys carry their unit."""
     t = cols["t"]
@@ -242,6 +249,9 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, 
         on = (np.abs(cols[f"v{j + 1}"]) >= vs * (1 - 1e-12)).astype(float)
         sat.append(float(np.sum(0.5 * (on[1:] + on[:-1]) * dt)))
     s["saturated_time_s"] = sat
+    power = sum(cols[f"v{j}"] * cols[f"i{j}"] for j in (1, 2, 3))  # into the armatures, W
+    s["supply_energy_j"] = float(np.sum(0.5 * (power[1:] + power[:-1]) * dt))
+    s["settling_time_s"] = _settling_time(t, xy, SETTLE_TOL_MM * 1e-3)
     q = np.column_stack([cols[f"q{j}"] for j in range(1, 5)])
     from .kinematics import within_limits
 
