@@ -11,6 +11,7 @@ import argparse
 import importlib
 import json
 import math
+import re
 import sys
 
 from .errors import ScarasimError
@@ -22,8 +23,17 @@ class UserError(ScarasimError):
     """A bad command-line argument found after parsing."""
 
 
+# Numbers such as -1e-3, -inf or -.5 are values, not options.
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$",
+                              re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error message (usage is one `--help` away)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str):  # noqa: D401
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
@@ -41,6 +51,12 @@ def _numbers(texts, names) -> list[float]:
             raise UserError(f"{name} = '{text}' is not a finite number")
         out.append(value)
     return out
+
+
+def _four_positionals(p: argparse.ArgumentParser, names, helps) -> None:
+    # four separate positionals: argparse cannot format nargs=4 with a tuple metavar
+    for name, text in zip(names, helps):
+        p.add_argument(name, help=text)
 
 
 def _robot_arg(p: argparse.ArgumentParser) -> None:
@@ -127,7 +143,8 @@ def cmd_fk(args) -> int:
     from .robot import load_robot
 
     robot = load_robot(args.robot)
-    q = _joint_values(_numbers(args.q, ("Q1", "Q2", "Q3", "Q4")), args.deg)
+    q = _joint_values(_numbers([args.Q1, args.Q2, args.Q3, args.Q4],
+                               ("Q1", "Q2", "Q3", "Q4")), args.deg)
     T = robot.fk(q)
     x, y, z = T[0, 3], T[1, 3], T[2, 3]
     phi = q[0] + q[1] + q[3]
@@ -148,7 +165,7 @@ def cmd_ik(args) -> int:
     from .robot import load_robot
 
     robot = load_robot(args.robot)
-    x, y, z, phi = _numbers(args.target, ("X", "Y", "Z", "PHI"))
+    x, y, z, phi = _numbers([args.X, args.Y, args.Z, args.PHI], ("X", "Y", "Z", "PHI"))
     if args.deg:
         phi *= DEG
     sols = robot.ik([x, y, z, phi], elbow=args.elbow)
@@ -352,16 +369,17 @@ def build_parser() -> argparse.ArgumentParser:
     pc.set_defaults(func=cmd_robot_check)
 
     p = sub.add_parser("fk", help="forward kinematics: tool pose for joint values")
-    p.add_argument("q", nargs=4, metavar=("Q1", "Q2", "Q3", "Q4"),
-                   help="theta1 theta2 d3 theta4 (rad, rad, m, rad; degrees with --deg)")
+    _four_positionals(p, ("Q1", "Q2", "Q3", "Q4"),
+                      ("theta1 (rad, or deg with --deg)", "theta2", "d3 (m)", "theta4"))
     _robot_arg(p)
     p.add_argument("--deg", action="store_true", help="angles in degrees (d3 stays in m)")
     p.add_argument("--json", action="store_true", help="print x, y, z, phi and T as JSON")
     p.set_defaults(func=cmd_fk)
 
     p = sub.add_parser("ik", help="inverse kinematics: joint values for a tool pose")
-    p.add_argument("target", nargs=4, metavar=("X", "Y", "Z", "PHI"),
-                   help="tool position in m and tool angle phi (rad; degrees with --deg)")
+    _four_positionals(p, ("X", "Y", "Z", "PHI"),
+                      ("tool x (m)", "tool y (m)", "tool z (m)", "tool angle phi (rad, or deg "
+                       "with --deg)"))
     _robot_arg(p)
     p.add_argument("--elbow", choices=("pos", "neg", "both"), default="both",
                    help="branch by the sign of theta2 (default: both)")

@@ -165,7 +165,8 @@ def _ik_branch(robot, p: np.ndarray, sign: float) -> tuple[np.ndarray, np.ndarra
     a = g.L1 + g.L2 * c2
     t1 = np.arctan2(a * y - g.L2 * s2 * x, a * x + g.L2 * s2 * y)  # (20-22)
     d3 = g.d1 - z - g.d4  # (23)
-    t4 = _wrap_theta4(robot, phi - t1 - t2)  # (25-27)
+    with np.errstate(invalid="ignore"):  # NaN targets in a batch stay NaN, marked unreachable
+        t4 = _wrap_theta4(robot, phi - t1 - t2)  # (25-27)
     q = np.stack([t1, t2, d3, t4], axis=-1)
     reachable &= np.all(np.isfinite(p), axis=-1)
     q[~reachable] = np.nan
@@ -229,6 +230,8 @@ def ik(robot, target, *, elbow: str = "both"):
     """
     p, single = _split_target(target)
     names = _branches(elbow)
+    if single and not np.all(np.isfinite(p)):
+        raise InputError(f"IK target must be finite; got {p.tolist()}")
     results = [_ik_branch(robot, p, 1.0 if b == "pos" else -1.0) for b in names]
     if not single:
         q = np.stack([r[0] for r in results], axis=-2)
@@ -238,8 +241,6 @@ def ik(robot, target, *, elbow: str = "both"):
             q, reach, lim = q[..., 0, :], reach[..., 0], lim[..., 0]
         return IKBatch(q=q, reachable=reach, within_limits=lim)
 
-    if not np.all(np.isfinite(p)):
-        raise InputError(f"IK target must be finite; got {p.tolist()}")
     if not results[0][1]:
         raise UnreachableError(_unreachable_text(robot, p))
     sols = []
@@ -327,6 +328,17 @@ def _check_singular(robot, q: np.ndarray, out: np.ndarray, what: str) -> np.ndar
     return out
 
 
+def _broadcast(*arrays):
+    """Broadcast joint and tool arrays of shape (..., 4) together, or say why not."""
+    if any(a.shape[-1] != 4 for a in arrays):
+        raise InputError("q, qd and the tool rates must all have 4 components (theta1, theta2, "
+                         f"d3, theta4 / x, y, z, phi); got shapes {[a.shape for a in arrays]}")
+    try:
+        return np.broadcast_arrays(*arrays)
+    except ValueError:
+        raise InputError(f"shapes {[a.shape for a in arrays]} do not broadcast together") from None
+
+
 def ik_velocity(robot, q, xd) -> np.ndarray:
     """Joint velocities for a tool velocity (eq. 28-37).
 
@@ -346,9 +358,10 @@ def ik_velocity(robot, q, xd) -> np.ndarray:
     xd = np.asarray(xd, dtype=float)
     if xd.shape[-1:] != (4,):
         raise InputError(f"xd must be (x', y', z', phi') with shape (..., 4); got {xd.shape}")
-    q, xd = np.broadcast_arrays(q[..., :4] if q.shape[-1] == 4 else q, xd)
+    q, xd = _broadcast(q, xd)
     a1, a2 = _planar_solve(robot, q, xd[..., 0], xd[..., 1])
-    out = np.stack([a1, a2, -xd[..., 2], xd[..., 3] - a1 - a2], axis=-1)
+    with np.errstate(invalid="ignore"):  # inf - inf at an exact singularity: marked below
+        out = np.stack([a1, a2, -xd[..., 2], xd[..., 3] - a1 - a2], axis=-1)
     return _check_singular(robot, q, out, "ik_velocity")
 
 
@@ -376,10 +389,11 @@ def ik_acceleration(robot, q, qd, xdd) -> np.ndarray:
     xdd = np.asarray(xdd, dtype=float)
     if xdd.shape[-1:] != (4,):
         raise InputError(f"xdd must be (x'', y'', z'', phi'') with shape (..., 4); got {xdd.shape}")
-    q, qd, xdd = np.broadcast_arrays(q, qd, xdd)
+    q, qd, xdd = _broadcast(q, qd, xdd)
     jd = jacobian_dot_qd(robot, q, qd)
     a1, a2 = _planar_solve(robot, q, xdd[..., 0] - jd[..., 0], xdd[..., 1] - jd[..., 1])
-    out = np.stack([a1, a2, -xdd[..., 2], xdd[..., 3] - a1 - a2], axis=-1)
+    with np.errstate(invalid="ignore"):  # inf - inf at an exact singularity: marked below
+        out = np.stack([a1, a2, -xdd[..., 2], xdd[..., 3] - a1 - a2], axis=-1)
     return _check_singular(robot, q, out, "ik_acceleration")
 
 

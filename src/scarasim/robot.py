@@ -418,8 +418,8 @@ class _Validator:
         for key in table:
             if key not in allowed:
                 where = f"[{section}]" if section else "top level"
-                raise RobotFileError(f"{self.source}: unknown key '{key}' in {where}; "
-                                     f"allowed: {', '.join(allowed)}")
+                raise RobotFileError(f"{self.source}: unknown key '{key}' (= {table[key]!r}) "
+                                     f"in {where}; allowed: {', '.join(allowed)}")
 
     def table(self, data: Mapping, section: str, key: str) -> dict:
         sec = f"{section}.{key}" if section else key
