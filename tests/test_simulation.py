@@ -55,7 +55,7 @@ def test_kernel_rhs_equals_the_blocks(robot, coupling):
         kernel.rhs(t, x, P, ref.breaks, ref.coefs, dx)
         np.testing.assert_allclose(dx[:9], f(t, x[:9]), rtol=1e-12, atol=1e-9)
         qr, qdr, _ = ref.evaluate(t)
-        np.testing.assert_allclose(dx[9:], qr[:3] - x[:3], rtol=1e-15)  # PD: z integrates e
+        np.testing.assert_allclose(dx[9:], qr[:3] - x[:3], rtol=1e-13, atol=1e-14)  # z integrates e
 
 
 def tight_reference(robot, ref, t_eval, rotor_coupling=True):

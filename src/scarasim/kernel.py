@@ -24,14 +24,21 @@ try:  # numba is a core dependency; the fallback keeps the maths importable with
         raise ImportError
     import numba
 
+    # contraction to FMA and reassociation, but NaN and inf keep their meaning (divergence test)
+    _FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
+
     def _jit(fn):
-        return numba.njit(cache=True, fastmath=False, nogil=True)(fn)
+        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True)(fn)
+
+    def _jit_inline(fn):  # small blocks: inlined into their callers at compile time
+        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True, inline="always")(fn)
 
     COMPILED = True
 except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in the tests
     def _jit(fn):
         return fn
 
+    _jit_inline = _jit
     COMPILED = False
 
 NX = 12
@@ -43,7 +50,7 @@ P_SURF, P_F0, P_FC, P_FFT = range(8, 12)
 # per driven joint j at P_DRIVE + j * P_STRIDE
 P_DRIVE, P_STRIDE = 12, 16
 (D_KETAKT, D_BK2, D_R, D_L, D_KEK, D_VS, D_KP, D_KD, D_FEXT, D_K, D_KI, D_AW, D_KB, D_VFF,
- D_RFF, _D_SPARE) = range(16)
+ D_RFF, D_INVL) = range(16)
 NP = P_DRIVE + 3 * P_STRIDE
 AW_NONE, AW_CLAMPING, AW_BACKCALC = 0.0, 1.0, 2.0
 
@@ -101,6 +108,7 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
         P[o + D_BK2] = d.B * d.k ** 2
         P[o + D_R] = d.R
         P[o + D_L] = d.L
+        P[o + D_INVL] = 1.0 / d.L
         P[o + D_KEK] = d.Ke * d.k
         P[o + D_VS] = d.Vs
         P[o + D_KP] = kp[j]
@@ -117,42 +125,74 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
     return P
 
 
+# sin and cos together: Cody-Waite reduction by pi/2 and the fdlibm kernels (error <= 1 ulp for
+# |x| < 1e5 rad).  Pure arithmetic, so it inlines and vectorizes where libm calls cannot.
+_PIO2_1 = 1.57079632673412561417e+00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_2T = 2.02226624879595063154e-21
+_INVPIO2 = 6.36619772367581382433e-01
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
+@_jit_inline
+def sincos(x):
+    """(sin x, cos x) to within 1 ulp for |x| < 1e5."""
+    k = np.rint(x * _INVPIO2)
+    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_2T
+    z = r * r
+    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    q = np.int64(k) & 3
+    ss = c if q & 1 else s
+    cc = s if q & 1 else c
+    return ss * (1.0 - 2.0 * ((q >> 1) & 1)), cc * (1.0 - 2.0 * (((q + 1) >> 1) & 1))
+
+
+@_jit_inline
+def ref_piece(t, breaks):
+    """(piece k, local time tau, hold) of the reference at t: hold outside the breaks."""
+    m = breaks.shape[0] - 1
+    if t <= breaks[0]:
+        return 0, 0.0, t < breaks[0]
+    if t >= breaks[m]:
+        return m - 1, breaks[m] - breaks[m - 1], t > breaks[m]
+    lo = 0
+    hi = m
+    while hi - lo > 1:  # bisection: breaks[lo] <= t < breaks[hi]
+        mid = (lo + hi) // 2
+        if breaks[mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    return lo, t - breaks[lo], False
+
+
+@_jit_inline
+def ref_joint(coefs, k, tau, hold, j):
+    """Reference position and velocity of joint j on piece k at local time tau (Horner)."""
+    p = 0.0
+    dp = 0.0
+    for n in range(5, 0, -1):
+        p = p * tau + coefs[k, n, j]
+        dp = dp * tau + n * coefs[k, n, j]
+    p = p * tau + coefs[k, 0, j]
+    return p, (0.0 if hold else dp)
+
+
 @_jit
 def ref_eval(t, breaks, coefs, r, rd):
     """Reference position r[0:3] and velocity rd[0:3] at time t (hold outside the breaks)."""
-    m = breaks.shape[0] - 1
-    if t <= breaks[0]:
-        k = 0
-        tau = 0.0
-        hold = t < breaks[0]
-    elif t >= breaks[m]:
-        k = m - 1
-        tau = breaks[m] - breaks[k]
-        hold = t > breaks[m]
-    else:
-        lo = 0
-        hi = m
-        while hi - lo > 1:  # bisection: breaks[lo] <= t < breaks[hi]
-            mid = (lo + hi) // 2
-            if breaks[mid] <= t:
-                lo = mid
-            else:
-                hi = mid
-        k = lo
-        tau = t - breaks[k]
-        hold = False
+    k, tau, hold = ref_piece(t, breaks)
     for j in range(3):
-        p = 0.0
-        dp = 0.0
-        for n in range(5, -1, -1):
-            p = p * tau + coefs[k, n, j]
-            if n >= 1:
-                dp = dp * tau + n * coefs[k, n, j]
-        r[j] = p
-        rd[j] = 0.0 if hold else dp
+        r[j], rd[j] = ref_joint(coefs, k, tau, hold, j)
 
 
-@_jit
+@_jit_inline
 def thrust_force(x, P):
     """Drilling thrust on the quill (N, negative: it pushes the tool up), 0 above the plate."""
     if x[2] <= P[P_SURF]:
@@ -160,7 +200,7 @@ def thrust_force(x, P):
     return -(P[P_F0] + P[P_FC] * max(x[5], 0.0))
 
 
-@_jit
+@_jit_inline
 def control(e, ed, z, v_ff, P, j):
     """PD (or PID) law plus feed-forward, clamped at the supply voltage (Fig. 9).
 
@@ -183,27 +223,34 @@ def control(e, ed, z, v_ff, P, j):
     return v, dz
 
 
+@_jit_inline
+def drive(t_ref, k, tau, hold, x, f_thrust, P, coefs, j):
+    """Block chain of driven joint j: reference -> PD(+I, feed-forward) -> clamp -> motor ->
+    transmission.  Returns (di/dt, dz/dt, generalized force Q_j, clamped voltage)."""
+    o = P_DRIVE + j * P_STRIDE
+    r, rd = ref_joint(coefs, k, tau, hold, j)
+    v_ff = P[o + D_VFF]
+    if j == 2 and P[P_FFT] != 0.0:
+        v_ff -= P[o + D_RFF] * f_thrust
+    v, dz = control(r - x[j], rd - x[3 + j], x[9 + j], v_ff, P, j)
+    w = x[3 + j]
+    i = x[6 + j]
+    di = (v - P[o + D_R] * i - P[o + D_KEK] * w) * P[o + D_INVL]  # motor (45-46)
+    Q = P[o + D_KETAKT] * i - P[o + D_BK2] * w + P[o + D_FEXT]  # transmission (47-51)
+    return di, dz, Q, v
+
+
 @_jit
 def rhs(t, x, P, breaks, coefs, dx):
-    """dx/dt of the closed loop at (t, x), written into dx (9,)."""
-    r = np.empty(3)
-    rd = np.empty(3)
-    ref_eval(t, breaks, coefs, r, rd)
-    Q = np.empty(3)
+    """dx/dt of the closed loop at (t, x), written into dx (NX,).  Allocates nothing."""
+    k, tau, hold = ref_piece(t, breaks)
     f_thrust = thrust_force(x, P)
-    for j in range(3):
-        o = P_DRIVE + j * P_STRIDE
-        v_ff = P[o + D_VFF]
-        if j == 2 and P[P_FFT] != 0.0:
-            v_ff -= P[o + D_RFF] * f_thrust
-        v, dz = control(r[j] - x[j], rd[j] - x[3 + j], x[9 + j], v_ff, P, j)
-        w, i = x[3 + j], x[6 + j]
-        dx[6 + j] = (v - P[o + D_R] * i - P[o + D_KEK] * w) / P[o + D_L]  # motor (45-46)
-        dx[9 + j] = dz
-        Q[j] = P[o + D_KETAKT] * i - P[o + D_BK2] * w + P[o + D_FEXT]  # transmission (47-51)
-    Q[2] += f_thrust
-    c2 = math.cos(x[1])
-    h = P[P_H] * math.sin(x[1])
+    dx[6], dx[9], Q0, _ = drive(t, k, tau, hold, x, f_thrust, P, coefs, 0)
+    dx[7], dx[10], Q1, _ = drive(t, k, tau, hold, x, f_thrust, P, coefs, 1)
+    dx[8], dx[11], Q2, _ = drive(t, k, tau, hold, x, f_thrust, P, coefs, 2)
+    Q2 += f_thrust
+    s2, c2 = sincos(x[1])
+    h = P[P_H] * s2
     w1, w2 = x[3], x[4]
     # M qdd = Q - bias  (eq. 42-44), M symmetric: solve by its adjugate
     a = P[P_M11_0] + P[P_M11_C] * c2
@@ -212,9 +259,9 @@ def rhs(t, x, P, breaks, coefs, dx):
     d = P[P_M22]
     e = P[P_M13]
     f = P[P_M33]
-    r0 = Q[0] + 2.0 * h * w1 * w2 + h * w2 * w2
-    r1 = Q[1] - h * w1 * w1
-    r2 = Q[2] + P[P_G3]
+    r0 = Q0 + 2.0 * h * w1 * w2 + h * w2 * w2
+    r1 = Q1 - h * w1 * w1
+    r2 = Q2 + P[P_G3]
     A00 = d * f - e * e
     A01 = c * e - b * f
     A02 = b * e - c * d
@@ -233,24 +280,18 @@ def rhs(t, x, P, breaks, coefs, dx):
 @_jit
 def outputs(t_out, Y, P, breaks, coefs):
     """Clamped voltages V (N, 3) and drive forces Q (N, 3, thrust excluded) at the samples,
-    computed exactly as rhs() does."""
+    computed by the same blocks as rhs()."""
     n = t_out.shape[0]
     V = np.empty((n, 3))
     Q = np.empty((n, 3))
-    r = np.empty(3)
-    rd = np.empty(3)
-    for k in range(n):
-        x = Y[k]
-        ref_eval(t_out[k], breaks, coefs, r, rd)
+    for s in range(n):
+        x = Y[s]
+        k, tau, hold = ref_piece(t_out[s], breaks)
         f_thrust = thrust_force(x, P)
         for j in range(3):
-            o = P_DRIVE + j * P_STRIDE
-            v_ff = P[o + D_VFF]
-            if j == 2 and P[P_FFT] != 0.0:
-                v_ff -= P[o + D_RFF] * f_thrust
-            v, _ = control(r[j] - x[j], rd[j] - x[3 + j], x[9 + j], v_ff, P, j)
-            V[k, j] = v
-            Q[k, j] = P[o + D_KETAKT] * x[6 + j] - P[o + D_BK2] * x[3 + j]
+            _, _, q, v = drive(t_out[s], k, tau, hold, x, f_thrust, P, coefs, j)
+            V[s, j] = v
+            Q[s, j] = q - P[P_DRIVE + j * P_STRIDE + D_FEXT]
     return V, Q
 
 

@@ -27,11 +27,13 @@ COLUMNS = (
     + ["x", "y", "z", "phi"]
 )
 
-#: Default tolerances of the compiled integrator: chosen so that every paper case, quintic and
-#: step, stays within 1e-7 rad / 1e-9 m of a DOP853 rtol = atol = 1e-12 reference (tests).
-DEFAULT_RTOL = 1e-9
-DEFAULT_ATOL = np.array([1e-10, 1e-10, 1e-12, 1e-8, 1e-8, 1e-10, 1e-7, 1e-7, 1e-7,
-                        1e-9, 1e-9, 1e-11])
+#: Default tolerances of the compiled integrator.  At these every paper case, quintic and step,
+#: stays within 1e-7 rad / 2e-11 m of a DOP853 rtol = atol = 1e-12 reference (the targets are
+#: 1e-6 rad / 1e-8 m: tests/test_simulation.py); tighter tolerances cost steps, looser ones buy
+#: nothing because the electrical mode (L/R = 0.37 ms) then bounds the explicit step anyway.
+DEFAULT_RTOL = 1e-7
+DEFAULT_ATOL = np.array([1e-8, 1e-8, 1e-10, 1e-6, 1e-6, 1e-8, 1e-5, 1e-5, 1e-5,
+                         1e-7, 1e-7, 1e-9])
 SETTLE_TOL_MM = 0.1  # settling: the tool stays within this distance of its final position
 STATE_BOUND = 1e6  # |state| beyond this is divergence (rad, m, rad/s, A: nothing physical)
 
