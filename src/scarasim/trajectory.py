@@ -283,8 +283,8 @@ def point_to_point(robot, q_start, q_end, *, profile: str = "trapezoidal",
 
     >>> from scarasim import load_robot
     >>> ref = point_to_point(load_robot("paper"), [0, 1, 0, 0], [1, 1, 0, 0])
-    >>> round(ref.breaks[-1], 6), ref.evaluate(ref.breaks[1])[1].round(6).tolist()
-    (0.483333, [2.9, 0.0, 0.0, 0.0])
+    >>> round(float(ref.breaks[-1]), 6), ref.evaluate(ref.breaks[1])[1].round(6).tolist()
+    (0.483333, [3.0, 0.0, 0.0, 0.0])
     """
     if profile not in PROFILES:
         raise InputError(f"profile must be one of {', '.join(PROFILES)}; got {profile!r}")
@@ -408,7 +408,7 @@ def quintic_hermite_coefficients(p0, v0, a0, p1, v1, a1, h) -> np.ndarray:
     dp = p1 - p0
     c3 = (20.0 * dp - (8.0 * v1 + 12.0 * v0) * h - (3.0 * a0 - a1) * h ** 2) / (2.0 * h ** 3)
     c4 = (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * h + (3.0 * a0 - 2.0 * a1) * h ** 2) / (2.0 * h ** 4)
-    c5 = (12.0 * dp - 6.0 * (v1 + v0) * h - (a1 - a0) * h ** 2) / (2.0 * h ** 5)
+    c5 = (12.0 * dp - 6.0 * (v1 + v0) * h + (a1 - a0) * h ** 2) / (2.0 * h ** 5)
     return np.stack(np.broadcast_arrays(p0, v0, 0.5 * a0, c3, c4, c5))
 
 
