@@ -15,7 +15,7 @@ from .robot import Robot, load_robot, preset_names, robot_from_dict
 __version__ = "0.1.0"
 
 __all__ = [
-    "Robot", "load_robot", "preset_names", "robot_from_dict", "simulate",
+    "Robot", "load_robot", "preset_names", "robot_from_dict", "simulate", "simulate_batch",
     "ScarasimError", "RobotFileError", "MissingDataError", "UnreachableError", "JointLimitError",
     "SingularityError", "InputError", "SimulationError",
 ]
@@ -27,4 +27,8 @@ def __getattr__(name: str):
         from . import simulation as _sim
 
         return getattr(_sim, name)
+    if name == "simulate_batch":
+        from .batch import simulate_batch
+
+        return simulate_batch
     raise AttributeError(f"module 'scarasim' has no attribute {name!r}")

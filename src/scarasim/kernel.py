@@ -15,31 +15,11 @@ Robot.  A reference is the piecewise polynomial of trajectory.py: ``breaks`` (m 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-try:  # numba is a core dependency; the fallback keeps the maths importable without it
-    if os.environ.get("NUMBA_DISABLE_JIT") == "1":
-        raise ImportError
-    import numba
-
-    # contraction to FMA and reassociation, but NaN and inf keep their meaning (divergence test)
-    _FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
-
-    def _jit(fn):
-        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True)(fn)
-
-    def _jit_inline(fn):  # small blocks: inlined into their callers at compile time
-        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True, inline="always")(fn)
-
-    COMPILED = True
-except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in the tests
-    def _jit(fn):
-        return fn
-
-    _jit_inline = _jit
-    COMPILED = False
+from .jit import COMPILED, jit as _jit, jit_inline as _jit_inline  # noqa: F401
+from .jit import jit_parallel as _jit_parallel, prange
 
 NX = 12
 # rigid-body block (dynamics.py, with rotor coupling switched in pack())
@@ -418,3 +398,33 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
             n_rej += 1
             rejected = True
     return Y, OK, t, x, n_acc, n_rej
+
+
+@_jit_parallel
+def integrate_batch(X0, t_out, Ps, breaks, coefs, rtol, atol, h_max, max_steps, state_bound):
+    """integrate() for B variants (rows of X0 (B, NX) and Ps (B, NP)), in parallel.
+
+    Each variant runs the very same scalar code as a single run; returns Y (B, N, NX),
+    status (B,), t_stop (B,), n_accepted (B,), n_rejected (B,), V (B, N, 3), Q (B, N, 3).
+    """
+    nb = X0.shape[0]
+    n = t_out.shape[0]
+    Y = np.empty((nb, n, NX))
+    V = np.empty((nb, n, 3))
+    Q = np.empty((nb, n, 3))
+    status = np.empty(nb, np.int64)
+    t_stop = np.empty(nb)
+    n_acc = np.empty(nb, np.int64)
+    n_rej = np.empty(nb, np.int64)
+    for b in prange(nb):
+        Yb, st, ts, xs, na, nr = integrate(X0[b], t_out, Ps[b], breaks, coefs, rtol, atol,
+                                           h_max, max_steps, state_bound)
+        Vb, Qb = outputs(t_out, Yb, Ps[b], breaks, coefs)
+        Y[b] = Yb
+        V[b] = Vb
+        Q[b] = Qb
+        status[b] = st
+        t_stop[b] = ts
+        n_acc[b] = na
+        n_rej[b] = nr
+    return Y, status, t_stop, n_acc, n_rej, V, Q

@@ -213,50 +213,32 @@ def _path_deviation(path_xy: np.ndarray, pts: np.ndarray, chunk: int = 512) -> n
     return out
 
 
-def _settling_time(t: np.ndarray, xy: np.ndarray, tol: float) -> float:
-    """Earliest sample time after which the tool point stays within tol of its final position."""
-    far = np.flatnonzero(np.hypot(*(xy - xy[-1]).T) > tol)
-    return float(t[0]) if far.size == 0 else float(t[min(far[-1] + 1, len(t) - 1)])
-
-
 def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, Any]:
     """Summary numbers of a closed-loop run; keys carry their unit."""
-    t = cols["t"]
-    s: dict[str, Any] = {}
-    names = ("theta1", "theta2", "d3")
-    units = ("rad", "rad", "m")
-    for j, (n, u) in enumerate(zip(names, units)):
-        err = cols[f"q{j + 1}_ref"] - cols[f"q{j + 1}"]
-        s[f"final_error_{n}_{u}"] = float(err[-1])
-        s[f"max_tracking_error_{n}_{u}"] = float(np.max(np.abs(err)))
-    qref = np.column_stack([cols[f"q{j}_ref"] for j in range(1, 5)])
-    ref_xy = _tool_columns(robot, qref)
-    xy = np.column_stack([cols["x"], cols["y"]])
-    tool_err = np.hypot(xy[:, 0] - ref_xy["x"], xy[:, 1] - ref_xy["y"])
-    from .kinematics import tool_pose
+    from .kinematics import tool_pose, within_limits
+    from .metrics import run_metrics
 
+    t = cols["t"]
+    Y = np.column_stack([cols[n] for n in ("q1", "q2", "q3", "qd1", "qd2", "qd3",
+                                            "i1", "i2", "i3")])[None]
+    qr = np.column_stack([cols[f"q{j}_ref"] for j in range(1, 5)])
+    V = np.column_stack([cols[f"v{j}"] for j in (1, 2, 3)])[None]
+    vs = np.array([[P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]])
+    geom = np.array([[robot.geometry.L1, robot.geometry.L2]])
+    m = run_metrics(t, Y, qr, V, geom, vs, SETTLE_TOL_MM * 1e-3)
+    s: dict[str, Any] = {}
+    for j, (n, u) in enumerate(zip(("theta1", "theta2", "d3"), ("rad", "rad", "m"))):
+        s[f"final_error_{n}_{u}"] = float(m["final_error"][0, j])
+        s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][0, j])
+    xy = np.column_stack([cols["x"], cols["y"]])
     path = tool_pose(robot, reference.ideal_path())[:, :2]
     s["max_path_deviation_mm"] = float(np.max(_path_deviation(path, xy))) * 1e3
-    s["max_tool_error_mm"] = float(np.max(tool_err)) * 1e3
-    s["final_tool_error_mm"] = float(tool_err[-1]) * 1e3
-    s["final_depth_error_mm"] = float(cols["z"][-1] - _tool_columns(robot, qref[-1:])["z"][0]) * 1e3
-    dt = np.diff(t)
-    s["peak_current_a"] = [float(np.max(np.abs(cols[f"i{j}"]))) for j in (1, 2, 3)]
-    s["rms_current_a"] = [float(np.sqrt(np.sum(0.5 * (cols[f"i{j}"][1:] ** 2 + cols[f"i{j}"][:-1] ** 2) * dt)
-                                        / max(t[-1] - t[0], 1e-300))) for j in (1, 2, 3)]
-    s["peak_voltage_v"] = [float(np.max(np.abs(cols[f"v{j}"]))) for j in (1, 2, 3)]
-    sat = []
-    for j in range(3):
-        vs = P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS]
-        on = (np.abs(cols[f"v{j + 1}"]) >= vs * (1 - 1e-12)).astype(float)
-        sat.append(float(np.sum(0.5 * (on[1:] + on[:-1]) * dt)))
-    s["saturated_time_s"] = sat
-    power = sum(cols[f"v{j}"] * cols[f"i{j}"] for j in (1, 2, 3))  # into the armatures, W
-    s["supply_energy_j"] = float(np.sum(0.5 * (power[1:] + power[:-1]) * dt))
-    s["settling_time_s"] = _settling_time(t, xy, SETTLE_TOL_MM * 1e-3)
+    for key in ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s"):
+        s[key] = float(m[key][0])
+    s["final_depth_error_mm"] = float(cols["z"][-1] - tool_pose(robot, qr[-1])[2]) * 1e3
+    for key in ("peak_current_a", "rms_current_a", "peak_voltage_v", "saturated_time_s"):
+        s[key] = [float(x) for x in m[key][0]]
     q = np.column_stack([cols[f"q{j}"] for j in range(1, 5)])
-    from .kinematics import within_limits
-
     s["left_joint_limits"] = bool(not np.all(within_limits(robot, q)))
     return s
 

@@ -1,0 +1,39 @@
+"""Compilation switches shared by the compiled modules (kernel, metrics, fastkin).
+
+numba compiles the decorated functions to machine code, cached on disk (``cache=True``) so a
+second process loads them instead of compiling.  Without numba, or with NUMBA_DISABLE_JIT=1,
+the same functions run as plain Python: slower, same numbers (to rounding).
+"""
+
+from __future__ import annotations
+
+import os
+
+try:
+    if os.environ.get("NUMBA_DISABLE_JIT") == "1":
+        raise ImportError
+    import numba
+
+    # FMA contraction and reassociation; NaN and inf keep their meaning (divergence checks)
+    _FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
+
+    def jit(fn):
+        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True)(fn)
+
+    def jit_inline(fn):
+        """Small blocks, inlined into their callers at compile time."""
+        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True, inline="always")(fn)
+
+    def jit_parallel(fn):
+        """Loops over independent items (``prange``), spread over the cores."""
+        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True, parallel=True)(fn)
+
+    prange = numba.prange
+    COMPILED = True
+except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in the tests
+    def jit(fn):
+        return fn
+
+    jit_inline = jit_parallel = jit
+    prange = range
+    COMPILED = False

@@ -1,0 +1,104 @@
+"""Summary metrics of closed-loop runs, one or a whole batch, in one compiled pass.
+
+Trapezoidal time integrals over the output samples; the tool point from eq. 5.  Used by
+``simulate`` (a batch of one) and ``simulate_batch``, so both report the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .jit import jit_parallel, prange
+
+#: per-motor metrics (B, 3) and per-run metrics (B,), in the order of the kernel's outputs
+PER_MOTOR = ("final_error", "max_tracking_error", "peak_current_a", "rms_current_a",
+             "peak_voltage_v", "saturated_time_s")
+PER_RUN = ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s")
+
+
+@jit_parallel
+def _metrics(t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
+    nb = Y.shape[0]
+    n = t.shape[0]
+    span = max(t[n - 1] - t[0], 1e-300)
+    for b in prange(nb):
+        L1 = geom[b, 0]
+        L2 = geom[b, 1]
+        for j in range(3):
+            mx_e = 0.0
+            pk_i = 0.0
+            pk_v = 0.0
+            i2 = 0.0
+            sat = 0.0
+            prev_i2 = 0.0
+            prev_on = 0.0
+            for k in range(n):
+                e = abs(qr[k, j] - Y[b, k, j])
+                mx_e = max(mx_e, e)
+                i = Y[b, k, 6 + j]
+                pk_i = max(pk_i, abs(i))
+                v = V[b, k, j]
+                pk_v = max(pk_v, abs(v))
+                on = 1.0 if abs(v) >= vs[b, j] * (1.0 - 1e-12) else 0.0
+                if k > 0:
+                    dt = t[k] - t[k - 1]
+                    i2 += 0.5 * (i * i + prev_i2) * dt
+                    sat += 0.5 * (on + prev_on) * dt
+                prev_i2 = i * i
+                prev_on = on
+            per_motor[b, 0, j] = qr[n - 1, j] - Y[b, n - 1, j]
+            per_motor[b, 1, j] = mx_e
+            per_motor[b, 2, j] = pk_i
+            per_motor[b, 3, j] = math.sqrt(i2 / span)
+            per_motor[b, 4, j] = pk_v
+            per_motor[b, 5, j] = sat
+        # tool point (eq. 5) against the reference's, energy into the armatures, settling
+        xf = L1 * math.cos(Y[b, n - 1, 0]) + L2 * math.cos(Y[b, n - 1, 0] + Y[b, n - 1, 1])
+        yf = L1 * math.sin(Y[b, n - 1, 0]) + L2 * math.sin(Y[b, n - 1, 0] + Y[b, n - 1, 1])
+        mx_tool = 0.0
+        tool = 0.0
+        energy = 0.0
+        prev_p = 0.0
+        last_far = -1
+        for k in range(n):
+            a = Y[b, k, 0]
+            c = Y[b, k, 0] + Y[b, k, 1]
+            x = L1 * math.cos(a) + L2 * math.cos(c)
+            y = L1 * math.sin(a) + L2 * math.sin(c)
+            ar = qr[k, 0]
+            cr = qr[k, 0] + qr[k, 1]
+            xr = L1 * math.cos(ar) + L2 * math.cos(cr)
+            yr = L1 * math.sin(ar) + L2 * math.sin(cr)
+            tool = math.hypot(x - xr, y - yr)
+            mx_tool = max(mx_tool, tool)
+            if math.hypot(x - xf, y - yf) > settle_tol:
+                last_far = k
+            p = V[b, k, 0] * Y[b, k, 6] + V[b, k, 1] * Y[b, k, 7] + V[b, k, 2] * Y[b, k, 8]
+            if k > 0:
+                energy += 0.5 * (p + prev_p) * (t[k] - t[k - 1])
+            prev_p = p
+        per_run[b, 0] = mx_tool * 1e3
+        per_run[b, 1] = tool * 1e3
+        per_run[b, 2] = energy
+        per_run[b, 3] = t[min(last_far + 1, n - 1)]
+
+
+def run_metrics(t, Y, qr, V, geom, vs, settle_tol_m) -> dict[str, np.ndarray]:
+    """Metrics of B runs: t (N,), states Y (B, N, >= 9), reference qr (N, >= 3), clamped
+    voltages V (B, N, 3), geometry (B, 2) = (L1, L2), supply voltages vs (B, 3).
+
+    Returns {name: (B, 3)} for :data:`PER_MOTOR` and {name: (B,)} for :data:`PER_RUN`;
+    errors are q_ref - q; settling is the first time after which the tool point stays within
+    ``settle_tol_m`` of its final position.
+    """
+    nb = Y.shape[0]
+    per_motor = np.empty((nb, len(PER_MOTOR), 3))
+    per_run = np.empty((nb, len(PER_RUN)))
+    _metrics(np.ascontiguousarray(t, float), Y, np.ascontiguousarray(qr, float), V,
+             np.ascontiguousarray(geom, float), np.ascontiguousarray(vs, float),
+             float(settle_tol_m), per_motor, per_run)
+    out = {name: per_motor[:, m, :] for m, name in enumerate(PER_MOTOR)}
+    out.update({name: per_run[:, m] for m, name in enumerate(PER_RUN)})
+    return out
