@@ -20,6 +20,14 @@ try:
     def jit(fn):
         return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True)(fn)
 
+    def jit_exact(fn):
+        """IEEE arithmetic as written (no FMA contraction): results match numpy's bit for bit
+        where numpy computes the same expression."""
+        return numba.njit(cache=True, nogil=True)(fn)
+
+    def jit_exact_inline(fn):
+        return numba.njit(cache=True, nogil=True, inline="always")(fn)
+
     def jit_inline(fn):
         """Small blocks, inlined into their callers at compile time."""
         return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True, inline="always")(fn)
@@ -34,6 +42,6 @@ except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in 
     def jit(fn):
         return fn
 
-    jit_inline = jit_parallel = jit
+    jit_inline = jit_parallel = jit_exact = jit_exact_inline = jit
     prange = range
     COMPILED = False

@@ -20,6 +20,7 @@ import numpy as np
 
 from .jit import COMPILED, jit as _jit, jit_inline as _jit_inline  # noqa: F401
 from .jit import jit_parallel as _jit_parallel, prange
+from .fastkin import sincos
 
 NX = 12
 # rigid-body block (dynamics.py, with rotor coupling switched in pack())
@@ -103,34 +104,6 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
         P[o + D_VFF] = d.R * hold / (d.k * d.efficiency * d.KT)
         P[o + D_RFF] = d.R / (d.k * d.efficiency * d.KT)  # volts per newton of thrust
     return P
-
-
-# sin and cos together: Cody-Waite reduction by pi/2 and the fdlibm kernels (error <= 1 ulp for
-# |x| < 1e5 rad).  Pure arithmetic, so it inlines and vectorizes where libm calls cannot.
-_PIO2_1 = 1.57079632673412561417e+00
-_PIO2_2 = 6.07710050630396597660e-11
-_PIO2_2T = 2.02226624879595063154e-21
-_INVPIO2 = 6.36619772367581382433e-01
-_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
-_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
-_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
-_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
-
-
-@_jit_inline
-def sincos(x):
-    """(sin x, cos x) to within 1 ulp for |x| < 1e5."""
-    k = np.rint(x * _INVPIO2)
-    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_2T
-    z = r * r
-    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
-    hz = 0.5 * z
-    w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
-    q = np.int64(k) & 3
-    ss = c if q & 1 else s
-    cc = s if q & 1 else c
-    return ss * (1.0 - 2.0 * ((q >> 1) & 1)), cc * (1.0 - 2.0 * (((q + 1) >> 1) & 1))
 
 
 @_jit_inline

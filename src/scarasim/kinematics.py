@@ -54,6 +54,23 @@ def fk(robot, q) -> np.ndarray:
     q = _as_q(q)
     if q.shape[-1] != 4:
         raise InputError(f"fk needs all four joints (theta1, theta2, d3, theta4); got {q.shape}")
+    if _use_compiled(q):
+        from . import fastkin
+
+        return fastkin.fk(robot, q)
+    return _fk_numpy(robot, q)
+
+
+def _use_compiled(a: np.ndarray) -> bool:
+    """Large batches go to the compiled kernels (fastkin); numba loads only then."""
+    if a.ndim < 2 or a.size // 4 < 2048:
+        return False
+    from .jit import COMPILED
+
+    return COMPILED
+
+
+def _fk_numpy(robot, q: np.ndarray) -> np.ndarray:
     g = robot.geometry
     t1, t2, d3, t4 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     t12 = t1 + t2
@@ -232,15 +249,13 @@ def ik(robot, target, *, elbow: str = "both"):
     names = _branches(elbow)
     if single and not np.all(np.isfinite(p)):
         raise InputError(f"IK target must be finite; got {p.tolist()}")
-    results = [_ik_branch(robot, p, 1.0 if b == "pos" else -1.0) for b in names]
-    if not single:
-        q = np.stack([r[0] for r in results], axis=-2)
-        reach = np.stack([r[1] for r in results], axis=-1)
-        lim = reach & within_limits(robot, np.nan_to_num(q))
-        if len(names) == 1:
-            q, reach, lim = q[..., 0, :], reach[..., 0], lim[..., 0]
-        return IKBatch(q=q, reachable=reach, within_limits=lim)
+    if not single and _use_compiled(p):
+        from . import fastkin
 
+        return fastkin.ik(robot, p, elbow=elbow)
+    if not single:
+        return _ik_batch_numpy(robot, p, elbow)
+    results = [_ik_branch(robot, p, 1.0 if b == "pos" else -1.0) for b in names]
     if not results[0][1]:
         raise UnreachableError(_unreachable_text(robot, p))
     sols = []
@@ -252,6 +267,18 @@ def ik(robot, target, *, elbow: str = "both"):
         raise JointLimitError(f"target {_fmt_target(p)} is reachable but every solution breaks "
                               f"a joint limit: {detail}")
     return sols
+
+
+def _ik_batch_numpy(robot, p: np.ndarray, elbow: str) -> IKBatch:
+    """Batch IK in numpy (small batches; the reference for fastkin.ik)."""
+    names = _branches(elbow)
+    results = [_ik_branch(robot, p, 1.0 if b == "pos" else -1.0) for b in names]
+    q = np.stack([r[0] for r in results], axis=-2)
+    reach = np.stack([r[1] for r in results], axis=-1)
+    lim = reach & within_limits(robot, np.nan_to_num(q))
+    if len(names) == 1:
+        q, reach, lim = q[..., 0, :], reach[..., 0], lim[..., 0]
+    return IKBatch(q=q, reachable=reach, within_limits=lim)
 
 
 def _fmt_target(p) -> str:
