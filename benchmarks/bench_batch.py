@@ -1,0 +1,52 @@
+"""1,000 variants of a paper case (gains, gear ratios, masses) in one simulate_batch call,
+against running them one by one; checks that the two agree."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+import scarasim
+from scarasim import scenarios
+from scarasim.simulation import simulate
+
+
+def main() -> int:
+    robot = scarasim.load_robot("paper")
+    ref = scenarios.paper_reference(robot, "paper-3")
+    rng = np.random.default_rng(0)
+    n = 1000
+    table = {"controller.kp.1": rng.uniform(300, 900, n),
+             "controller.kd.2": rng.uniform(10, 50, n),
+             "drives.1.gear_ratio": rng.uniform(60, 120, n),
+             "drives.2.gear_ratio": rng.uniform(150, 260, n),
+             "links.quill.mass": rng.uniform(0.2, 0.8, n),
+             "links.fore_arm.mass": rng.uniform(0.8, 1.6, n)}
+    scarasim.simulate_batch(robot, ref, {k: v[:2] for k, v in table.items()})  # warm-up
+    best = None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        b = scarasim.simulate_batch(robot, ref, table)
+        wall = time.perf_counter() - t0
+        best = wall if best is None else min(best, wall)
+    sample = range(0, n, 50)
+    t0 = time.perf_counter()
+    worst = 0.0
+    for k in sample:
+        one = simulate(robot.with_values(b.overrides[k]), ref)
+        worst = max(worst, float(np.max(np.abs(one.array(["q1", "q2", "q3", "i1", "i2", "i3"])
+                                               - b.states[k][:, [0, 1, 2, 6, 7, 8]]))))
+    one_by_one = (time.perf_counter() - t0) / len(sample) * n
+    print(f"{n} variants of paper-3: simulate_batch {best:.3f} s (integration "
+          f"{b.integration_time_s:.3f} s), all succeeded: {bool(b.success.all())}")
+    print(f"one by one with simulate(): {one_by_one:.2f} s (extrapolated from {len(sample)}); "
+          f"ratio {one_by_one / best:.1f}x")
+    print(f"largest difference batch vs one-by-one over {len(sample)} variants: {worst:.1e} "
+          "(goal <= 1e-12); target <= 1.5 s for the batch")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
