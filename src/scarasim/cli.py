@@ -346,7 +346,7 @@ def cmd_demo(args) -> int:
 
 #: Feature modules under scarasim/commands/ that add their own subcommands through
 #: ``register(subparsers)``.  They import heavy modules only inside their command functions.
-COMMAND_MODULES: tuple[str, ...] = ("animate", "sweep", "gui", "drill")
+COMMAND_MODULES: tuple[str, ...] = ("animate", "sweep", "gui", "drill", "export", "verify")
 
 
 def build_parser() -> argparse.ArgumentParser:
