@@ -144,7 +144,7 @@ def robot_skeleton(robot, q) -> dict[str, np.ndarray]:
 def frame_times(t_start: float, t_end: float, fps: float) -> np.ndarray:
     """Times of the frames of a real-time animation: t_start, t_start + 1/fps, ... <= t_end.
 
-    >>> frame_times(0.0, 2.5, 10).size, frame_times(0.0, 2.5, 10)[-1]
+    >>> frame_times(0.0, 2.5, 10).size, float(frame_times(0.0, 2.5, 10)[-1])
     (26, 2.5)
     """
     if not (math.isfinite(fps) and fps > 0):

@@ -115,12 +115,14 @@ function buildJointRows() {
 function syncJointInputs() {
   JOINTS.forEach((jt, j) => {
     $(`${jt.key}-slider`).value = toDisplay(j, state.q[j]);
-    $(`${jt.key}-number`).value = fmtJoint(j, state.q[j]);
+    const box = $(`${jt.key}-number`);
+    if (box !== document.activeElement) box.value = fmtJoint(j, state.q[j]); // not while typing
   });
 }
 
 function scheduleFk(delayMs) {
   clearTimeout(state.fkTimer);
+  state.fkSeq++; // an answer still on its way is for an older q: it must not move the slider back
   $("pose-readout").dataset.state = "pending";
   state.fkTimer = setTimeout(() => requestFk(state.q.slice()), delayMs);
 }
@@ -143,8 +145,10 @@ async function requestFk(q) {
   } catch (err) {
     if (seq !== state.fkSeq) return;
     showError("joints-error", err.message);
-    syncJointInputs(); // back to the last configuration the server accepted
-    $("pose-readout").dataset.state = "error";
+    // back to the last configuration the server accepted, which the readout still shows
+    // (a box being typed in keeps the refused value, next to the message)
+    syncJointInputs();
+    $("pose-readout").dataset.state = "ok";
   }
 }
 
@@ -204,6 +208,10 @@ function setupViews() {
   v.quillTop = svgEl("circle", { r: 0.022 * d.reach, class: "quill" }, tg);
   v.axisTop = svgEl("line", { class: "tool-axis" }, tg);
   v.toolTop = svgEl("circle", { id: "top-tool", r: 0.011 * d.reach, class: "tool" }, tg);
+  v.targetTop = svgEl("g", { id: "ik-target", class: "ik-target", visibility: "hidden" }, tg);
+  const c = 0.025 * d.reach;
+  svgEl("line", { x1: -c, x2: c, y1: -c, y2: c }, v.targetTop);
+  svgEl("line", { x1: -c, x2: c, y1: c, y2: -c }, v.targetTop);
 
   // side view: x right, z up
   const sideSvg = $("side-view");
@@ -310,6 +318,8 @@ function renderIk() {
   const ans = state.ikAnswer;
   const msg = $("ik-message"), table = $("ik-solutions");
   if (!ans) return;
+  views.targetTop.setAttribute("transform", `translate(${ans.target[0]} ${ans.target[1]})`);
+  views.targetTop.setAttribute("visibility", "visible");
   if (!ans.reachable) {
     table.hidden = true;
     msg.className = "ik-message unreachable";
