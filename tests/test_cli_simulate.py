@@ -90,8 +90,8 @@ def test_simulate_bad_input_exit_2_before_any_output(tmp_path, args, match):
 def test_drives_command_prints_limits(capsys):
     assert cli.main(["drives", "paper"]) == 0
     out = capsys.readouterr().out
-    # no-load speed at joint 1: 24 * 0.047 / (0.047^2 + 3.5e-6) / 90 = 5.6648 rad/s
-    assert "5.665 rad/s" in out
+    # no-load speed at joint 1: 24 * 0.9 * 0.047 / (0.9 * 0.047^2 + 3.5e-6) / 90 = 5.6638 rad/s
+    assert "5.664 rad/s" in out
     # stall force at joint 2: 220 * 0.9 * 0.047 * 24 / 3.5 = 63.81 N m
     assert "63.81" in out
     # holding current of the quill: -0.4 * 9.81 / (66.667 * 0.047) = -1.252 A

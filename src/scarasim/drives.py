@@ -95,7 +95,8 @@ class DriveLimits:
 def drive_limits(robot) -> list[DriveLimits]:
     """No-load speed and stall force of each drive at its joint.
 
-    No-load: Vs = R i + Ke w and KT i = B w give w = Vs KT / (KT Ke + R B); joint speed w / k.
+    No-load: Vs = R i + Ke w and eta KT i = B w (no force on the joint: Q = 0) give
+    w = Vs eta KT / (eta KT Ke + R B); joint speed w / k.
 
     >>> from scarasim import load_robot
     >>> [round(d.stall_force, 3) for d in drive_limits(load_robot("paper"))]
@@ -104,7 +105,7 @@ def drive_limits(robot) -> list[DriveLimits]:
     robot.require_dynamics()
     out = []
     for j, d in enumerate(robot.drives, 1):
-        w = d.Vs * d.KT / (d.KT * d.Ke + d.R * d.B)
+        w = d.Vs * d.efficiency * d.KT / (d.efficiency * d.KT * d.Ke + d.R * d.B)
         out.append(DriveLimits(
             joint=j, no_load_speed=w / d.k, stall_force=d.k * d.efficiency * d.KT * d.Vs / d.R,
             stall_current=d.Vs / d.R, unit_speed="m/s" if j == 3 else "rad/s",
@@ -165,13 +166,24 @@ def drive_demand(robot, t, q, qd, qdd, *, rotor_coupling: bool = True,
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 3 or not np.all(np.diff(t) > 0):
         raise InputError("t must be a strictly increasing 1-D array of at least 3 samples")
-    q, qd, qdd = (np.asarray(a, dtype=float)[..., :3] for a in (q, qd, qdd))
+    arrays = []
     for name, a in (("q", q), ("qd", qd), ("qdd", qdd)):
-        if a.shape != (t.size, 3):
+        a = np.asarray(a, dtype=float)
+        if a.shape not in ((t.size, 3), (t.size, 4)):
             raise InputError(f"{name} must have shape ({t.size}, 3) or ({t.size}, 4); "
                              f"got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise InputError(f"{name} contains NaN or infinite values")
+        arrays.append(a[:, :3])
+    q, qd, qdd = arrays
+    if external_force is not None:
+        f = np.asarray(external_force, dtype=float)
+        if f.shape not in ((3,), (t.size, 3)):
+            raise InputError(f"external_force must have shape (3,) or ({t.size}, 3); "
+                             f"got {f.shape}")
+        if not np.all(np.isfinite(f)):
+            raise InputError("external_force contains NaN or infinite values")
+        external_force = f
     from .dynamics import inverse_dynamics
 
     tau = inverse_dynamics(robot, q, qd, qdd, rotor_coupling=rotor_coupling)

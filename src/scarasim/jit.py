@@ -14,8 +14,10 @@ try:
         raise ImportError
     import numba
 
-    # FMA contraction and reassociation; NaN and inf keep their meaning (divergence checks)
-    _FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
+    # IEEE arithmetic as written: a function gives the same bits whether it runs alone or
+    # inlined into a batch loop (simulate_batch equals one-by-one runs exactly).  Measured:
+    # FMA contraction and reassociation made the integrator no faster here.
+    _FASTMATH = os.environ.get("SCARASIM_FASTMATH") == "1"  # developer switch for comparisons
 
     def jit(fn):
         return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True)(fn)

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .jit import jit_parallel, prange
+from .jit import jit, jit_inline, jit_parallel, prange
 
 #: per-motor metrics (B, 3) and per-run metrics (B,), in the order of the kernel's outputs
 PER_MOTOR = ("final_error", "max_tracking_error", "peak_current_a", "rms_current_a",
@@ -18,12 +18,11 @@ PER_MOTOR = ("final_error", "max_tracking_error", "peak_current_a", "rms_current
 PER_RUN = ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s")
 
 
-@jit_parallel
-def _metrics(t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
-    nb = Y.shape[0]
+@jit_inline
+def _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
     n = t.shape[0]
     span = max(t[n - 1] - t[0], 1e-300)
-    for b in prange(nb):
+    if True:  # one run: variant b
         L1 = geom[b, 0]
         L2 = geom[b, 1]
         for j in range(3):
@@ -85,6 +84,18 @@ def _metrics(t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
         per_run[b, 3] = t[min(last_far + 1, n - 1)]
 
 
+@jit
+def _metrics_serial(t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
+    for b in range(Y.shape[0]):
+        _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run)
+
+
+@jit_parallel
+def _metrics_parallel(t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
+    for b in prange(Y.shape[0]):
+        _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run)
+
+
 def run_metrics(t, Y, qr, V, geom, vs, settle_tol_m) -> dict[str, np.ndarray]:
     """Metrics of B runs: t (N,), states Y (B, N, >= 9), reference qr (N, >= 3), clamped
     voltages V (B, N, 3), geometry (B, 2) = (L1, L2), supply voltages vs (B, 3).
@@ -96,9 +107,56 @@ def run_metrics(t, Y, qr, V, geom, vs, settle_tol_m) -> dict[str, np.ndarray]:
     nb = Y.shape[0]
     per_motor = np.empty((nb, len(PER_MOTOR), 3))
     per_run = np.empty((nb, len(PER_RUN)))
-    _metrics(np.ascontiguousarray(t, float), Y, np.ascontiguousarray(qr, float), V,
+    kernel = _metrics_parallel if nb > 1 else _metrics_serial  # no thread start for one run
+    kernel(np.ascontiguousarray(t, float), Y, np.ascontiguousarray(qr, float), V,
              np.ascontiguousarray(geom, float), np.ascontiguousarray(vs, float),
              float(settle_tol_m), per_motor, per_run)
     out = {name: per_motor[:, m, :] for m, name in enumerate(PER_MOTOR)}
     out.update({name: per_run[:, m] for m, name in enumerate(PER_RUN)})
+    return out
+
+
+@jit_inline
+def _segment_distance(px, py, path, s):
+    ax = path[s, 0]
+    ay = path[s, 1]
+    dx = path[s + 1, 0] - ax
+    dy = path[s + 1, 1] - ay
+    L2 = dx * dx + dy * dy
+    u = 0.0
+    if L2 > 0.0:
+        u = min(max(((px - ax) * dx + (py - ay) * dy) / L2, 0.0), 1.0)
+    ex = px - (ax + u * dx)
+    ey = py - (ay + u * dy)
+    return math.sqrt(ex * ex + ey * ey)
+
+
+@jit
+def _path_deviation_kernel(path, pts, out):
+    m = path.shape[0] - 1
+    npts = pts.shape[0]
+    for n in range(npts):
+        px = pts[n, 0]
+        py = pts[n, 1]
+        # start from the segment at the same fraction of the run: usually the nearest, so
+        # the bounding-box test below rejects almost every other segment
+        s0 = min(m - 1, (n * m) // max(npts - 1, 1))
+        best = _segment_distance(px, py, path, s0)
+        for s in range(m):
+            ax = path[s, 0]
+            ay = path[s, 1]
+            bx = path[s + 1, 0]
+            by = path[s + 1, 1]
+            if (min(ax, bx) - px > best or px - max(ax, bx) > best
+                    or min(ay, by) - py > best or py - max(ay, by) > best):
+                continue
+            best = min(best, _segment_distance(px, py, path, s))
+        out[n] = best
+
+
+def path_deviation(path_xy, pts) -> np.ndarray:
+    """Distance of each point (N, 2) to the polyline path (M, 2), exactly, (N,)."""
+    out = np.empty(len(pts))
+    _path_deviation_kernel(np.ascontiguousarray(path_xy, float),
+                           np.ascontiguousarray(pts, float), out)
     return out

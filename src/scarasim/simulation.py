@@ -198,25 +198,10 @@ def _plain(value):
     return value
 
 
-def _path_deviation(path_xy: np.ndarray, pts: np.ndarray, chunk: int = 512) -> np.ndarray:
-    """Distance of each point (N, 2) to the polyline path (M, 2), (N,)."""
-    a, b = path_xy[:-1], path_xy[1:]
-    ab = b - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    L2 = np.where(L2 > 0, L2, 1.0)
-    out = np.empty(len(pts))
-    for s in range(0, len(pts), chunk):
-        p = pts[s:s + chunk, None, :]
-        u = np.clip(np.einsum("nmj,mj->nm", p - a, ab) / L2, 0.0, 1.0)
-        d = p - (a + u[..., None] * ab)
-        out[s:s + chunk] = np.sqrt(np.min(np.einsum("nmj,nmj->nm", d, d), axis=1))
-    return out
-
-
 def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, Any]:
     """Summary numbers of a closed-loop run; keys carry their unit."""
     from .kinematics import tool_pose, within_limits
-    from .metrics import run_metrics
+    from .metrics import path_deviation, run_metrics
 
     t = cols["t"]
     Y = np.column_stack([cols[n] for n in ("q1", "q2", "q3", "qd1", "qd2", "qd3",
@@ -232,7 +217,7 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, 
         s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][0, j])
     xy = np.column_stack([cols["x"], cols["y"]])
     path = tool_pose(robot, reference.ideal_path())[:, :2]
-    s["max_path_deviation_mm"] = float(np.max(_path_deviation(path, xy))) * 1e3
+    s["max_path_deviation_mm"] = float(np.max(path_deviation(path, xy))) * 1e3
     for key in ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s"):
         s[key] = float(m[key][0])
     s["final_depth_error_mm"] = float(cols["z"][-1] - tool_pose(robot, qr[-1])[2]) * 1e3
