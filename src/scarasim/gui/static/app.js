@@ -379,11 +379,8 @@ function buildMotionInputs() {
       inp.addEventListener("change", () => { state.motion[which] = readMotion(which); });
       box.appendChild(inp);
     });
-    const u = document.createElement("span");
-    u.className = "unit";
-    u.textContent = state.unit === "deg" ? "deg, deg, mm, deg" : "rad, rad, mm, rad";
-    box.appendChild(u);
   }
+  $("motion-units").textContent = `θ1, θ2 [${state.unit}], d3 [mm], θ4 [${state.unit}]`;
 }
 
 function readMotion(which) {
@@ -609,6 +606,7 @@ async function start() {
     $("scrub").addEventListener("input", () => { pause(); showFrame(Number($("scrub").value)); });
     document.querySelectorAll("input[name=unit]").forEach((r) => r.addEventListener("change", () => setUnit(r.value)));
     await requestFk(state.q.slice());
+    ikFromPose(); // a reachable target to start from
     document.body.dataset.ready = "true";
   } catch (err) {
     showError("error", err.message);
