@@ -33,7 +33,7 @@ class Client:
         self.host, self.port = parts.hostname, parts.port
 
     def request(self, method, path, body=None, headers=None, raw=None):
-        conn = http.client.HTTPConnection(self.host, self.port, timeout=60)
+        conn = http.client.HTTPConnection(self.host, self.port, timeout=180)  # cold numba cache
         hdrs = {"Content-Type": "application/json"} if body is not None or raw is not None else {}
         hdrs.update(headers or {})
         data = raw if raw is not None else (None if body is None else json.dumps(body).encode())
@@ -329,7 +329,7 @@ def test_a_running_simulation_blocks_neither_requests_nor_the_cap(paper, monkeyp
         assert "running already" in _is_error(*c.post("/api/simulate", {"case": "paper-2"}), 429)
         assert worker.is_alive()
         release.set()
-        worker.join(30)
+        worker.join(180)  # the first simulation compiles the kernel (~25 s, cold cache)
         status, a = answers["first"]
         assert status == 200 and a["success"] is True and a["n_samples"] == 251
         monkeypatch.setattr(simulation, "simulate", real)

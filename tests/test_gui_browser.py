@@ -219,7 +219,7 @@ def test_paper3_simulation_plots_and_playback(page, paper):
 
     page.select_option("#sim-case", "paper-3")
     page.click("#sim-run")
-    page.wait_for_selector("#results:not([hidden])", timeout=60000)
+    page.wait_for_selector("#results:not([hidden])", timeout=180_000)  # cold numba cache: ~25 s
     assert "paper-3 (quintic): 1251 samples, ok" in page.text_content("#sim-status")
     for pid in ("plot-joints", "plot-quill", "plot-xy-time", "plot-path", "plot-currents",
                 "plot-voltages"):
