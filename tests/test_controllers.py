@@ -77,13 +77,6 @@ def test_pid_removes_the_steady_depth_error(paper, hold_ref):
     np.testing.assert_allclose(res2["q3"], res["q3"], atol=1e-12)
 
 
-GRAVITY_FF_SIGN = pytest.mark.xfail(
-    strict=True,
-    reason="kernel.pack adds +R m3 g / (k3 eta3 KT3) as gravity feed-forward, but holding the "
-           "quill needs Q3 = -m3 g (drives.quill_holding: i3 < 0): the droop doubles instead of "
-           "vanishing.  Fix: hold = -P[P_G3] for joint 3 (reported to the lead)")
-
-
 def test_pd_gravity_droop_without_feedforward(paper, hold_ref):
     plain = simulate(paper, hold_ref)
     assert plain.summary["final_error_d3_m"] == pytest.approx(_hand_pd_error(paper, 0.0),
@@ -91,7 +84,6 @@ def test_pd_gravity_droop_without_feedforward(paper, hold_ref):
     assert plain.summary["final_error_d3_m"] == pytest.approx(-1.46106e-3, abs=1e-8)
 
 
-@GRAVITY_FF_SIGN
 def test_gravity_feedforward_removes_the_droop_with_pd(paper, hold_ref):
     ff = simulate(paper, hold_ref, gravity_feedforward=True)
     assert abs(ff.summary["final_error_d3_m"]) < 1e-9
@@ -118,7 +110,6 @@ def test_thrust_feedforward_cancels_the_known_thrust_with_pd(paper, hold_ref):
     assert np.abs(pd_no_ff["q3"] - without["q3"]).max() > 10 * gap.max()
 
 
-@GRAVITY_FF_SIGN
 def test_gravity_and_thrust_feedforward_together_leave_no_error(paper, hold_ref):
     res = simulate(paper, hold_ref, thrust=(SURFACE_D3, 10.0, 0.0),
                    gravity_feedforward=True, force_feedforward=True)

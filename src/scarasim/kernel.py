@@ -99,8 +99,9 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
         P[o + D_KI] = ki[j]
         P[o + D_AW] = aw[ctl.anti_windup]
         P[o + D_KB] = ctl.kb[j]
-        # feed-forward: the voltage R i whose current holds gravity and the constant force
-        hold = (P[P_G3] if (gff and j == 2) else 0.0) - (f[j] if fff else 0.0)
+        # feed-forward: the voltage R i whose current holds the load at rest; statics give
+        # Q = bias - f = (0, 0, -m3 g) - f: the quill drive pulls up against gravity
+        hold = -(P[P_G3] if (gff and j == 2) else 0.0) - (f[j] if fff else 0.0)
         P[o + D_VFF] = d.R * hold / (d.k * d.efficiency * d.KT)
         P[o + D_RFF] = d.R / (d.k * d.efficiency * d.KT)  # volts per newton of thrust
     return P
