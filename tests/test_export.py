@@ -331,9 +331,25 @@ def test_mjcf_notes_what_dcmotor_cannot_represent(asym):
     ET.fromstring(text)  # the comment is valid XML
 
 
-def test_tool_mass_stays_negligible():
-    """The tool's mass and inertia, taken from the quill, are what MuJoCo needs and no more."""
-    assert 1e-15 < export.TOOL_INERTIA <= 1e-13 and 1e-15 < export.TOOL_MASS <= 1e-9
+def test_tool_mass_is_what_mujoco_needs_and_negligible():
+    """The tool's mass and inertia (taken from the quill) clear MuJoCo's lower bound on moving
+    bodies, and the tool adds nothing to the driven joints' inertia matrix beyond 1e-12."""
+    mujoco = pytest.importorskip("mujoco")
+    assert export.TOOL_MASS > mujoco.mjMINVAL and export.TOOL_INERTIA > mujoco.mjMINVAL
+    robot = load_robot("paper")
+    model = mujoco.MjModel.from_xml_string(export.mjcf(robot))
+    data = mujoco.MjData(model)
+    data.qpos[:] = [0.3, 1.2, 0.02, 0.0]
+    mujoco.mj_forward(model, data)
+    M = np.zeros((4, 4))
+    try:  # MuJoCo >= 3.3: mj_fullM(m, d, dst); older: mj_fullM(m, dst, qM)
+        mujoco.mj_fullM(model, data, M)
+    except TypeError:
+        mujoco.mj_fullM(model, M, data.qM)
+    np.testing.assert_allclose(M[:3, :3], robot.mass_matrix([0.3, 1.2, 0.02, 0.0],
+                                                            rotor_coupling=False),
+                               rtol=1e-12, atol=1e-15)
+    assert M[3, 3] == pytest.approx(export.TOOL_INERTIA, rel=1e-9)  # theta4: the tool alone
 
 
 # ------------------------------------------------------------------------------ CLI

@@ -57,8 +57,9 @@ TOL_FD = 1e-11
 TOL_DCMOTOR_EQ = 1e-11
 # Passive motion, rad or m over 1 s: MuJoCo RK4 at h = 1e-4 s has a local error ~(h w)^5 with
 # joint rates w of a few rad/s, and the DOP853 reference runs at rtol = 1e-13; measured
-# agreement ~2e-12 and unchanged from h = 1e-3 to 1e-4 (both converged).  A relative error of
-# 1e-6 in any mass or inertia moves this 1 s trajectory by ~1e-6 rad, far above the tolerance.
+# agreement 5e-13 .. 2e-12, unchanged from h = 1e-3 to 1e-4 (both converged).  A relative error
+# of 1e-6 in one body's mass moves this 1 s trajectory by 2e-8 .. 2e-7 (measured): the
+# tolerance sits between the two.
 TOL_PASSIVE = 1e-9
 # Closed loop with the drives in Python: MuJoCo's RK4 integrates the whole loop (joints and
 # currents: the currents are RK4-integrated activations) at h <= te / 1.5 (te = L / R, the fast
@@ -492,9 +493,11 @@ def _closed_loop_rows(models: _Models) -> list[Check]:
         q_mj, _ = _run_mujoco(models, model, ref, h, control)
         diff = float(np.max(np.abs(q_mj - q_ref)))
         sat = max(res.summary["saturated_time_s"])
+        clamp = (f"a voltage at the clamp for {sat:.3g} s" if sat > 0
+                 else "the voltages never reach the clamp")
         rows.append(Check(
             name, engine, diff, tol, "rad, m", _status(diff, tol),
-            f"{mode} reference, {ref.t_final:g} s, voltage at the clamp for up to {sat:.3g} s; "
+            f"{mode} reference, {ref.t_final:g} s, {clamp}; "
             "PD, clamp, motor and transmission (eta included) in a MuJoCo control callback, "
             f"currents integrated with the joints by MuJoCo's RK4 at h = {h:.3g} s; scarasim "
             "simulate(rotor_coupling=False) at rtol 1e-12" + _pd_note(robot)))
