@@ -44,11 +44,11 @@ CONTROLLER_TYPES = ("pd", "pid")
 DEFAULT_PID_KI = (0.0, 0.0, 60000.0)
 #: Integrator tolerances of the cycle simulation.  The thrust switches on where the tool
 #: meets the plate, and a PD quill that cannot yet push through rests on the surface there (a
-#: sliding mode): with simulate's default tolerances (made for 1e-9 m agreement on the paper
-#: cases) that costs millions of steps.  These keep every per-hole error within 1e-6 mm of a
-#: run at the defaults (tests) at a hundredth of the steps.
-CYCLE_RTOL = 1e-8
-CYCLE_ATOL_SCALE = 100.0
+#: sliding mode): at simulate's default atol that costs some 10^5 steps per hole.  Ten times
+#: that atol keeps every per-hole error within 1e-6 mm of a run at rtol 1e-9 (tests) with a
+#: seventh of the steps.
+CYCLE_RTOL = 1e-7
+CYCLE_ATOL_SCALE = 10.0
 
 
 class JobError(InputError):
