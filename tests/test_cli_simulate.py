@@ -101,3 +101,13 @@ def test_drives_command_prints_limits(capsys):
 def test_drives_command_needs_inertial_data():
     p = run("drives", "cobra600")
     assert p.returncode == 2 and "[links]" in p.stderr
+
+
+def test_out_that_is_a_file_is_a_user_error(tmp_path):
+    target = tmp_path / "taken"
+    target.write_text("not a folder")
+    p = run("simulate", "paper-1", "--out", str(target), "--no-figures")
+    assert p.returncode == 2 and "not a folder" in p.stderr and "Traceback" not in p.stderr
+    assert target.read_text() == "not a folder"
+    p = run("demo", "--out", str(target), "--modes", "quintic")
+    assert p.returncode == 2 and "Traceback" not in p.stderr

@@ -265,6 +265,15 @@ def _with_t_final(ref, t_end):
     return replace(ref, t_final=float(t_end))
 
 
+def _check_out_dir(path) -> None:
+    """Fail before any work when the output folder cannot be one."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"--out {path}: exists and is not a folder")
+
+
 def _positive(value, name):
     if not (math.isfinite(value) and value > 0):
         raise UserError(f"{name} must be a positive number of seconds; got {value:g}")
@@ -291,6 +300,7 @@ def cmd_simulate(args) -> int:
     from .robot import load_robot
 
     _positive(args.dt_out, "--dt-out")
+    _check_out_dir(args.out)
     robot = load_robot(args.robot)
     robot.require_controller()
     ref, name = _reference_from_args(args, robot)
@@ -318,6 +328,7 @@ def cmd_demo(args) -> int:
     from .fileio import write_text
     from .robot import load_robot
 
+    _check_out_dir(args.out)
     robot = load_robot(args.robot)
     robot.require_controller()
     out = Path(args.out)
@@ -438,6 +449,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except ScarasimError as exc:
         print(f"scarasim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a folder that is a file, a full disk, no permission ...
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"scarasim {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("scarasim: interrupted", file=sys.stderr)
