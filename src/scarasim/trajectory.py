@@ -360,8 +360,9 @@ def _trapezoid_limited(q0, q1, t_move, v, a) -> Reference:
         speed = 1.0 / (T - t_blend)
         accel = speed / t_blend
     else:
-        ratio_v = np.where(moving, v / np.where(moving, np.abs(d), 1.0), np.inf)
-        ratio_a = np.where(moving, a / np.where(moving, np.abs(d), 1.0), np.inf)
+        with np.errstate(over="ignore"):  # a subnormal displacement: no limit, as for 0
+            ratio_v = np.where(moving, v / np.where(moving, np.abs(d), 1.0), np.inf)
+            ratio_a = np.where(moving, a / np.where(moving, np.abs(d), 1.0), np.inf)
         v_s, a_s = float(np.min(ratio_v)), float(np.min(ratio_a))
         try:
             T, t_blend, speed = _trapezoid_shape(t_move, v_s, a_s)
