@@ -22,11 +22,12 @@ $(VENV)/.bench: $(VENV)/.base
 	$(PIP) install --quiet -e '.[bench]'
 	touch $@
 
-# The browser tests drive Debian's Chromium (Playwright's own browser download is not used).
+# The browser tests drive Debian's Chromium (Playwright's own browser download is not used);
+# the MP4 animation test uses ffmpeg.
 chromium:
-	@command -v chromium >/dev/null 2>&1 || { \
-	  echo "installing Debian's chromium for the browser tests"; \
-	  apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; }
+	@command -v chromium >/dev/null 2>&1 && command -v ffmpeg >/dev/null 2>&1 || { \
+	  echo "installing Debian's chromium and ffmpeg for the browser and animation tests"; \
+	  apt-get update -q >/dev/null && apt-get install -y -q chromium ffmpeg >/dev/null; }
 
 demo: $(VENV)/.base
 	$(VENV)/bin/scarasim demo --out out

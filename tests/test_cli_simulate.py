@@ -111,3 +111,15 @@ def test_out_that_is_a_file_is_a_user_error(tmp_path):
     assert target.read_text() == "not a folder"
     p = run("demo", "--out", str(target), "--modes", "quintic")
     assert p.returncode == 2 and "Traceback" not in p.stderr
+
+
+def test_outputs_follow_the_umask(tmp_path):
+    import os
+    import stat
+
+    out = tmp_path / "perm"
+    assert cli.main(["simulate", "paper-1", "--out", str(out), "--no-figures"]) == 0
+    mask = os.umask(0)
+    os.umask(mask)
+    mode = stat.S_IMODE((out / "summary.json").stat().st_mode)
+    assert mode == 0o666 & ~mask
