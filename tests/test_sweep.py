@@ -513,3 +513,43 @@ def _alive(pid: int) -> bool:
             return fh.read().split(")")[-1].split()[0] != "Z"
     except OSError:
         return False
+
+
+# --------------------------------------------------------------------------- drilling jobs
+
+
+@pytest.mark.skipif(not (Path(__file__).parents[1] / "examples" / "drill_job.toml").is_file(),
+                    reason="no example drilling job")
+def test_drilling_study_applies_a_swept_gain_the_job_also_sets(tmp_path):
+    """The job sets ki.3 = 60000 (PID on the quill); a study sweeping ki.3 must win over it.
+    With ki.3 = 0 the quill holds the dwell against gravity and the 8 N thrust with the PD
+    droop R (m3 g - F0) / (k3 eta KT kp3) = 3.5 * (3.924 - 8) / (66.67 * 0.047 * 3000) m,
+    1.518 mm short: outside the job's 0.1 mm, a failed run that keeps its metrics."""
+    from scarasim import drilling
+
+    job_file = Path(__file__).parents[1] / "examples" / "drill_job.toml"
+    path = write(tmp_path, f"""
+[study]
+metrics = ["max_depth_error_mm", "cycle_time_s", "holes_ok"]
+[scenario]
+kind = "drilling"
+job = "{job_file}"
+[[parameter]]
+key = "controller.ki.3"
+values = [0, 60000]
+""")
+    study = sweep.load_study(path)
+    assert study.robot.controller.type == "pid"  # the job's robot, the job's [controller]
+    sweep.run_study(study, tmp_path / "out", workers=1, progress=False)
+    pd, pid = sweep.read_results(tmp_path / "out")
+    droop_mm = 3.5 * (0.4 * 9.81 - 8.0) / ((2 / 0.030) * 0.047 * 3000.0) * 1e3
+    assert pd["status"] == "failed" and "depth error" in pd["error"]
+    assert pd["max_depth_error_mm"] == pytest.approx(abs(droop_mm), rel=0.03)
+    assert pd["holes_ok"] == 0
+    direct = drilling.simulate_job(drilling.load_job(job_file)).summary
+    assert pid["status"] == "ok"
+    assert pid["max_depth_error_mm"] == direct["max_depth_error_mm"] < 0.1
+    assert pid["cycle_time_s"] == direct["cycle_time_s"]
+    with pytest.raises(StudyError, match="unknown metric 'max_path_deviation_mm'"):
+        sweep.load_study(write(tmp_path, path.read_text().replace(
+            '"holes_ok"', '"max_path_deviation_mm"')))

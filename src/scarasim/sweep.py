@@ -321,16 +321,17 @@ def study_from_dict(data: Mapping[str, Any], *, path: str = "<study>", text: str
     chk.only_keys(st, "[study]", STUDY_KEYS)
     name = chk.string(st, "[study]", "name", Path(path).stem)
     description = chk.string(st, "[study]", "description", "")
-    robot_ref = chk.string(st, "[study]", "robot", "paper")
-    local = base_dir / robot_ref
-    try:
-        robot = load_robot(local if local.is_file() else robot_ref)
-    except ScarasimError as exc:
-        raise chk.fail(f"[study] robot = {robot_ref!r}", str(exc)) from None
-    try:
-        robot.require_controller()
-    except ScarasimError as exc:
-        raise chk.fail(f"[study] robot = {robot_ref!r}", str(exc)) from None
+    scenario, job = _load_scenario(chk, data.get("scenario"), base_dir)
+    if job is not None and "robot" not in st:  # a drilling study varies the job's robot
+        robot, robot_ref = job.robot, f"the job's ({job.robot.name})"
+    else:
+        robot_ref = chk.string(st, "[study]", "robot", "paper")
+        local = base_dir / robot_ref
+        try:
+            robot = load_robot(local if local.is_file() else robot_ref)
+            robot.require_controller()
+        except ScarasimError as exc:
+            raise chk.fail(f"[study] robot = {robot_ref!r}", str(exc)) from None
     method = chk.string(st, "[study]", "method", "grid", METHODS)
     samples = None
     if method == "random":
@@ -338,8 +339,6 @@ def study_from_dict(data: Mapping[str, Any], *, path: str = "<study>", text: str
     elif "samples" in st:
         raise chk.fail("[study] samples", f"only with method = 'random' (method is '{method}')")
     seed = chk.integer(st, "[study]", "seed", 0, minimum=0)
-
-    scenario, job = _load_scenario(chk, data.get("scenario"), base_dir)
     parameters = _load_parameters(chk, data.get("parameter"), robot, method)
     catalog = _metric_catalog(robot, scenario, job)
     metrics = _load_metrics(chk, st.get("metrics", list(DEFAULT_METRICS)), catalog)
@@ -564,10 +563,8 @@ def _metric_catalog(robot, scenario: Scenario, job) -> dict[str, int | None]:
     scalar.  A closed-loop summary comes from a 10 ms probe of the paper robot; a drilling
     summary from one run of the job on the study's robot."""
     if scenario.kind == "drilling":
-        from . import drilling
-
         try:
-            summary = dict(drilling.simulate_job(job, robot=robot).summary)
+            summary = dict(simulate_scenario(robot, scenario, job=job).summary)
         except ScarasimError as exc:
             raise StudyError(f"the drilling job does not run on the base robot, so its "
                              f"metrics cannot be listed: {exc}") from None
@@ -710,38 +707,60 @@ def scenario_reference(robot, scenario: Scenario):
     return trajectory.quintic(robot, ends[0], ends[1], scenario.t_move, t_final=scenario.t_end)
 
 
-def simulate_scenario(robot, scenario: Scenario, *, job=None) -> tuple[Mapping, bool, str]:
-    """Simulate one scenario on one robot: (summary, success, message)."""
+@dataclass(frozen=True)
+class Outcome:
+    """What one scenario run gave: its summary, whether the scenario succeeded (and why not),
+    and whether the simulation itself completed (its metrics mean something)."""
+
+    summary: Mapping[str, Any]
+    success: bool
+    message: str
+    simulated: bool
+
+
+def simulate_scenario(robot, scenario: Scenario, *, job=None) -> Outcome:
+    """Simulate one scenario on one robot.
+
+    A drilling job can fail its tolerances with a complete simulation (``simulated`` True:
+    the metrics say by how much); a diverged closed loop has ``simulated`` False.
+    """
     if scenario.kind == "drilling":
         from . import drilling
 
-        result = drilling.simulate_job(job, robot=robot)
+        # the robot's [controller] goes in again as controller=: simulate_job applies the job's
+        # [controller] keys over robot=, which would undo a swept gain the job also sets
+        result = drilling.simulate_job(job, robot=robot,
+                                       controller=robot.to_dict().get("controller", {}))
         summary = dict(result.summary)
-        success = bool(getattr(result, "success", summary.get("success", True)))
-        message = str(getattr(result, "message", summary.get("message", "")))
-        return summary, success, message
+        inner = getattr(result, "result", None)
+        return Outcome(summary=summary, success=bool(summary.get("success", True)),
+                       message=str(summary.get("message", "")),
+                       simulated=bool(getattr(inner, "success", True)))
     from . import simulation
 
     reference = scenario_reference(robot, scenario)
     result = simulation.simulate(robot, reference, dt_out=scenario.dt_out,
                                  rotor_coupling=scenario.rotor_coupling)
-    return result.summary, result.success, result.message
+    return Outcome(summary=result.summary, success=result.success, message=result.message,
+                   simulated=result.success)
 
 
 def run_one(setup: RunSetup, run: Run) -> dict[str, Any]:
     """Compute one run; never raises for a failing run: the row says ``status`` "failed" and
-    ``error`` why (the robot's validation, IK, a diverged simulation ...), metrics NaN."""
+    ``error`` why (the robot's validation, IK, a diverged simulation, a drilling job out of
+    tolerance ...).  Metrics are NaN unless the simulation completed (a drilling job out of
+    tolerance keeps them: they say by how much)."""
     started = time.time()
     clock = time.perf_counter()
     metrics = dict.fromkeys(setup.metrics, math.nan)
     status, error = "ok", ""
     try:
         robot = setup.robot.with_values(run.as_dict())
-        summary, success, message = simulate_scenario(robot, setup.scenario, job=setup.job)
-        if success:
-            metrics = {m: metric_value(summary, m) for m in setup.metrics}
-        else:
-            status, error = "failed", message or "simulation failed"
+        outcome = simulate_scenario(robot, setup.scenario, job=setup.job)
+        if outcome.simulated:
+            metrics = {m: metric_value(outcome.summary, m) for m in setup.metrics}
+        if not outcome.success:
+            status, error = "failed", outcome.message or "simulation failed"
     except ScarasimError as exc:
         status, error = "failed", f"{type(exc).__name__}: {exc}"
     except Exception as exc:  # noqa: BLE001 - an engine failure must not stop the study
@@ -990,36 +1009,39 @@ def _execute_local(chunks, setup: RunSetup, workers: int,
     return lost
 
 
-def _execute_dask(chunks, setup: RunSetup, address: str,
-                  on_rows: Callable[[list[dict]], None]) -> list[str]:
+def _dask_client(address: str):
+    """A distributed.Client connected to an existing scheduler (one-line error if not)."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise ScarasimError("--dask needs dask.distributed: pip install 'scarasim[sweep]'") \
             from None
     try:
-        client = Client(address, timeout=f"{DASK_CONNECT_TIMEOUT_S}s")
+        return Client(address, timeout=f"{DASK_CONNECT_TIMEOUT_S}s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise ScarasimError(f"cannot reach the Dask scheduler at {address}: "
                             f"{type(exc).__name__}: {exc}") from None
+
+
+def _execute_dask(chunks, setup: RunSetup, client,
+                  on_rows: Callable[[list[dict]], None]) -> list[str]:
+    from distributed import as_completed
+
     lost: list[str] = []
+    shared = client.scatter(setup, broadcast=True)
+    futures = client.map(run_chunk, chunks, setup=shared, pure=False)
+    sizes = {f.key: len(c) for f, c in zip(futures, chunks)}
     try:
-        shared = client.scatter(setup, broadcast=True)
-        futures = client.map(run_chunk, chunks, setup=shared, pure=False)
-        sizes = {f.key: len(c) for f, c in zip(futures, chunks)}
-        try:
-            for fut in as_completed(futures):
-                try:
-                    rows = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a worker-side failure
-                    lost.append(f"{sizes[fut.key]} runs: {type(exc).__name__}: {exc}")
-                    continue
-                on_rows(rows)
-        except BaseException:
-            client.cancel(futures)
-            raise
-    finally:
-        client.close()
+        for fut in as_completed(futures):
+            try:
+                rows = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a worker-side failure
+                lost.append(f"{sizes[fut.key]} runs: {type(exc).__name__}: {exc}")
+                continue
+            on_rows(rows)
+    except BaseException:
+        client.cancel(futures)
+        raise
     return lost
 
 
@@ -1092,14 +1114,28 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
     -------
     SweepOutcome.  A failing run is a row with status "failed"; it never stops the study.
     """
-    from .fileio import write_text
-
     out_dir = Path(out_dir)
     if dask_address is None:
         workers = local_workers() if workers is None else int(workers)
         if workers < 1:
             raise InputError(f"workers must be >= 1; got {workers}")
+    if chunk_size is not None and chunk_size < 1:
+        raise InputError(f"chunk size must be >= 1; got {chunk_size}")
     had = prepare_folder(study, out_dir, resume=resume)
+    # connect before writing anything: a wrong address leaves the folder as it was
+    client = _dask_client(dask_address) if dask_address else None
+    try:
+        return _run_study(study, out_dir, had, client, dask_address, workers, chunk_size,
+                          progress, stream)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, workers,
+               chunk_size, progress, stream) -> SweepOutcome:
+    from .fileio import write_text
+
     schema = results_schema(study.keys, study.metrics)
     store = _ResultStore(out_dir, schema)
     if had:
@@ -1118,9 +1154,9 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
     todo = [r for r in runs if r.run_id not in store.rows]
     reused = len(runs) - len(todo)
     n_workers = 1 if dask_address else workers
-    size = chunk_size or default_chunk_size(len(todo), n_workers if not dask_address else 8)
-    if size < 1:
-        raise InputError(f"chunk size must be >= 1; got {size}")
+    if client is not None:
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    size = chunk_size or default_chunk_size(len(todo), n_workers)
     bar = Progress(len(todo), stream=stream, enabled=progress and bool(todo))
     counts = {"computed": 0, "failed": 0}
 
@@ -1134,8 +1170,8 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
     start = time.monotonic()
     chunks = _chunks(todo, size)
     try:
-        if dask_address:
-            lost = _execute_dask(chunks, study.setup, dask_address, on_rows)
+        if client is not None:
+            lost = _execute_dask(chunks, study.setup, client, on_rows)
             where = f"Dask scheduler {dask_address}"
         else:
             workers = min(workers, max(1, len(chunks)))  # no idle processes to start
