@@ -237,7 +237,11 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
         robot = load_robot(robot_ref)
     except ScarasimError as exc:
         raise JobError(f"{source}: robot = {data.get('robot', 'paper')!r}: {exc}") from None
-    robot.require_dynamics()
+    try:
+        robot.require_dynamics()
+    except ScarasimError as exc:
+        raise JobError(f"{source}: robot = {data.get('robot', 'paper')!r} cannot drill: "
+                       f"{exc}") from None
     elbow = rd.choice(data, "", "elbow", ("pos", "neg"), "pos")
     order = rd.choice(data, "", "order", ORDERS, "given")
     theta4 = rd.number(data, "", "theta4", default=0.0, unit="rad")
