@@ -387,3 +387,19 @@ def test_cli_plan_commands(tmp_path, capsys):
     rc = main(["plan", "joint", "--from", "0", "1", "0", "0", "--to", "1", "1", "0", "0",
                "--robot", "cobra600"])
     assert rc == 2 and "[limits] velocity" in capsys.readouterr().err
+
+
+def test_controller_overrides_switch_type_and_feedforward():
+    job = _job(holes=TWO_HOLES[:1])
+    # PD with the thrust and gravity fed forward: the known thrust model is cancelled exactly
+    res = drilling.simulate_job(job, controller={"type": "pd", "force_feedforward": True,
+                                                 "gravity_feedforward": True})
+    assert res.job.robot.controller.type == "pd" and res.job.robot.controller.ki == (0, 0, 0)
+    assert res.success
+    assert abs(res.holes[0].depth_error_mm) < 1e-6
+    # a job without [controller] drills with the robot's PD; "pid" brings the default ki
+    plain = _job(holes=TWO_HOLES[:1], drop=("controller",))
+    assert plain.robot.controller.type == "pd"
+    pid = drilling.simulate_job(plain, controller="pid")
+    assert pid.job.robot.controller.ki == drilling.DEFAULT_PID_KI
+    assert pid.success

@@ -347,9 +347,12 @@ def _with_controller(robot, overrides: Mapping[str, Any], source: str, *,
     ctl.update(overrides)
     if type_override is not None:
         ctl["type"] = type_override
-        if type_override == "pd":
-            ctl.pop("ki", None)
-        elif "ki" not in ctl or not any(float(k) > 0 for k in ctl["ki"]):
+    # switching the type: a PD drops the robot's ki; a PID without ki gets DEFAULT_PID_KI
+    if ctl.get("type", "pd") == "pd" and "ki" not in overrides:
+        ctl.pop("ki", None)
+    elif ctl.get("type") == "pid" and ("ki" not in ctl or not isinstance(ctl["ki"], list)
+                                       or not any(float(k) > 0 for k in ctl["ki"])):
+        if "ki" not in overrides:
             ctl["ki"] = list(DEFAULT_PID_KI)
     data["controller"] = ctl
     try:
@@ -801,26 +804,18 @@ def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
 
 HOLE_COLUMNS = ("number", "x", "y", "depth", "x_reached", "y_reached", "z_reached",
                 "xy_error_mm", "x_error_mm", "y_error_mm", "depth_error_mm", "time_s",
-                "t_start_s", "t_dwell_end_s", "peak_current_a", "saturated_time_s")
+                "t_start_s", "t_dwell_end_s",
+                "peak_current1_a", "peak_current2_a", "peak_current3_a",
+                "saturated_time1_s", "saturated_time2_s", "saturated_time3_s")
 
 
 def holes_csv_text(result: JobResult) -> str:
-    """One line per hole, in drilling order; currents and saturation per motor."""
-    head = []
-    for c in HOLE_COLUMNS:
-        if c in ("peak_current_a", "saturated_time_s"):
-            head += [f"{c.replace('_a', '').replace('_s', '')}{j}_{'a' if c.endswith('_a') else 's'}"
-                     for j in (1, 2, 3)]
-        else:
-            head.append(c)
-    lines = [",".join(head)]
+    """One line per hole, in drilling order (columns :data:`HOLE_COLUMNS`, SI and mm)."""
+    lines = [",".join(HOLE_COLUMNS)]
     for h in result.holes:
-        row = []
-        for c in HOLE_COLUMNS:
-            v = getattr(h, c)
-            row += [f"{x:.9g}" for x in v] if isinstance(v, tuple) else \
-                [str(v) if isinstance(v, int) else f"{v:.9g}"]
-        lines.append(",".join(row))
+        values = [str(h.number)] + [f"{getattr(h, c):.9g}" for c in HOLE_COLUMNS[1:14]]
+        values += [f"{v:.9g}" for v in (*h.peak_current_a, *h.saturated_time_s)]
+        lines.append(",".join(values))
     return "\n".join(lines) + "\n"
 
 
