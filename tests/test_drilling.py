@@ -403,3 +403,16 @@ def test_controller_overrides_switch_type_and_feedforward():
     pid = drilling.simulate_job(plain, controller="pid")
     assert pid.job.robot.controller.ki == drilling.DEFAULT_PID_KI
     assert pid.success
+
+
+def test_job_pickles_and_summary_is_plain_json(example):
+    import pickle
+
+    job, res = example
+    again = pickle.loads(pickle.dumps(job))  # sweeps send jobs to worker processes
+    assert again == job
+    assert again.controller_overrides == {"type": "pid", "ki": [0.0, 0.0, 60000.0],
+                                          "anti_windup": "clamping"}
+    assert isinstance(res.summary, dict)
+    assert json.loads(json.dumps(res.summary))["cycle_time_s"] == res.summary["cycle_time_s"]
+    assert res.message == "ok"

@@ -21,9 +21,8 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
@@ -98,7 +97,14 @@ class Job:
     tol_depth_mm: float = 0.1
     max_saturation_fraction: float = 0.10
     dt_out: float = 1e-3  # s, output sample spacing
-    controller: Mapping[str, Any] = field(default_factory=dict)  # the job's [controller]
+    #: the job's [controller] keys as (key, value) pairs, lists as tuples: immutable and
+    #: picklable (sweeps send jobs to worker processes)
+    controller: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def controller_overrides(self) -> dict[str, Any]:
+        """The job's [controller] keys as a robot-file table (lists again)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in self.controller}
 
     @property
     def d3_surface(self) -> float:
@@ -107,6 +113,7 @@ class Job:
         return g.d1 - self.surface_z - g.d4
 
     def d3_at(self, z: float) -> float:
+        """Quill stroke that puts the tool point at height z, m."""
         g = self.robot.geometry
         return g.d1 - z - g.d4
 
@@ -329,7 +336,8 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
               rapid_acceleration=rapid_a, settle=settle, thrust_force=f0, thrust_per_feed=c_feed,
               home=home, return_home=return_home, theta4=theta4, tol_xy_mm=tol_xy,
               tol_depth_mm=tol_depth, max_saturation_fraction=sat, dt_out=dt_out,
-              controller=MappingProxyType(dict(ctl)))
+              controller=tuple((k, tuple(v) if isinstance(v, list) else v)
+                               for k, v in ctl.items()))
     check_job(job)
     return job
 
@@ -637,12 +645,17 @@ class JobResult:
     job: Job
     plan: CyclePlan
     holes: tuple[HoleResult, ...]
-    summary: Mapping[str, Any]
+    summary: dict[str, Any]  # plain JSON-ready values (see simulate_job)
     result: Any  # scarasim.simulation.Result
 
     @property
     def success(self) -> bool:
         return bool(self.summary["success"])
+
+    @property
+    def message(self) -> str:
+        """"ok", or the causes of failure joined."""
+        return str(self.summary["message"])
 
 
 def _controller_text(robot) -> str:
@@ -681,7 +694,7 @@ def simulate_job(job: Job, *, robot=None, order: str | None = None, controller=N
     from .simulation import simulate
 
     if robot is not None:
-        job = replace(job, robot=_with_controller(robot, job.controller, job.source))
+        job = replace(job, robot=_with_controller(robot, job.controller_overrides, job.source))
         check_job(job)
     if controller is not None:
         if isinstance(controller, str):
@@ -795,8 +808,7 @@ def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
         "failures": failures,
         "message": "ok" if not failures else "; ".join(failures),
     }
-    return JobResult(job=job, plan=plan, holes=tuple(holes), summary=MappingProxyType(summary),
-                     result=res)
+    return JobResult(job=job, plan=plan, holes=tuple(holes), summary=summary, result=res)
 
 
 # --------------------------------------------------------------------------- outputs
