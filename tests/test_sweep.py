@@ -553,3 +553,31 @@ values = [0, 60000]
     with pytest.raises(StudyError, match="unknown metric 'max_path_deviation_mm'"):
         sweep.load_study(write(tmp_path, path.read_text().replace(
             '"holes_ok"', '"max_path_deviation_mm"')))
+
+
+def test_ctrl_c_saves_what_finished_and_a_busy_folder_is_refused(tmp_path):
+    """SIGINT: exit 130 with the number of saved runs; meanwhile a second study on the same
+    folder is refused (the folder lock)."""
+    text = PAPER_STUDY.replace('name = "small"', 'method = "random"\nsamples = 400').replace(
+        "values = [60, 120]", "range = [30, 200]").replace("values = [300, 1200]",
+                                                           "range = [150, 2400]")
+    path = write(tmp_path, text)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([SCARASIM, "sweep", str(path), "--out", str(out), "--workers", "2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "parts").is_dir() and sweep.read_results(out):
+            break
+        time.sleep(0.005)
+    with pytest.raises(StudyError, match="is in use by another scarasim sweep \\(pid "
+                                         f"{proc.pid} on "):
+        sweep.run_study(sweep.load_study(path), out, workers=1, resume=True, progress=False)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    saved = len(sweep.read_results(out))
+    assert 1 <= saved < 400
+    assert err.rstrip().endswith(f"interrupted; {saved} of 400 runs are saved in {out}; "
+                                 "continue with --resume")
+    assert "Traceback" not in err

@@ -40,6 +40,7 @@ computes only the runs whose id (a hash of the parameter values) is missing.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
@@ -83,6 +84,7 @@ CONSOLIDATE_EVERY_S = 2.0  # how often the part files are folded into results.pa
 RESULTS_FILE = "results.parquet"
 PARTS_DIR = "parts"
 STUDY_RECORD = "study.json"
+LOCK_FILE = ".lock"
 
 
 class StudyError(InputError):
@@ -1113,6 +1115,13 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
     Returns
     -------
     SweepOutcome.  A failing run is a row with status "failed"; it never stops the study.
+
+    Notes
+    -----
+    Local workers are started with multiprocessing's "spawn" (the compiled kernels' OpenMP
+    does not survive a fork), so a script calling this with ``workers > 1`` needs the usual
+    ``if __name__ == "__main__":`` guard.  Runs in flight when the process is killed are lost
+    (at most one chunk per worker) and computed again by ``resume``.
     """
     out_dir = Path(out_dir)
     if dask_address is None:
@@ -1121,15 +1130,46 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
             raise InputError(f"workers must be >= 1; got {workers}")
     if chunk_size is not None and chunk_size < 1:
         raise InputError(f"chunk size must be >= 1; got {chunk_size}")
-    had = prepare_folder(study, out_dir, resume=resume)
-    # connect before writing anything: a wrong address leaves the folder as it was
-    client = _dask_client(dask_address) if dask_address else None
+    with folder_lock(out_dir):
+        had = prepare_folder(study, out_dir, resume=resume)
+        # connect before writing anything: a wrong address leaves the folder as it was
+        client = _dask_client(dask_address) if dask_address else None
+        try:
+            return _run_study(study, out_dir, had, client, dask_address, workers, chunk_size,
+                              progress, stream)
+        finally:
+            if client is not None:
+                client.close()
+
+
+@contextlib.contextmanager
+def folder_lock(out_dir: Path):
+    """Hold an exclusive lock on a study folder (``DIR/.lock``, flock): a second study on the
+    same folder is refused.  The kernel drops the lock when the process ends, however."""
+    out_dir.mkdir(parents=True, exist_ok=True)
     try:
-        return _run_study(study, out_dir, had, client, dask_address, workers, chunk_size,
-                          progress, stream)
-    finally:
-        if client is not None:
-            client.close()
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        yield
+        return
+    with open(out_dir / LOCK_FILE, "a+") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            raise StudyError(f"{out_dir} is in use by another scarasim sweep ({holder}); "
+                             "wait for it to finish, or choose another --out") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {socket.gethostname()}")
+        fh.flush()
+        try:
+            yield
+        finally:
+            fh.seek(0)
+            fh.truncate()
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, workers,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 from ..cli import UserError, _positive, _robot_arg
@@ -128,10 +129,16 @@ def cmd_sweep(args) -> int:
         if len(runs) > 5:
             print(f"  ... {len(runs) - 5} more")
         return 0
-    outcome = sweep.run_study(study, args.out, workers=args.workers, dask_address=args.dask,
-                              resume=args.resume, chunk_size=args.chunk_size,
-                              progress=not args.quiet)
     out = Path(args.out)
+    try:
+        outcome = sweep.run_study(study, out, workers=args.workers, dask_address=args.dask,
+                                  resume=args.resume, chunk_size=args.chunk_size,
+                                  progress=not args.quiet)
+    except KeyboardInterrupt:
+        saved = len(sweep.read_results(out)) if out.is_dir() else 0
+        print(f"\nscarasim sweep: interrupted; {saved} of {len(runs)} runs are saved in {out}; "
+              "continue with --resume", file=sys.stderr)
+        return 130
     print(f"computed {outcome.computed} runs on {outcome.where} in {outcome.seconds:.1f} s"
           + (f"; {outcome.reused} from before" if outcome.reused else ""))
     ok = [r for r in outcome.rows if r["status"] == "ok"]
