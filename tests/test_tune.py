@@ -157,3 +157,29 @@ def test_tune_cli(capsys):
     code = cli.main(["tune", "paper-7", "--params", "controller.kp.1", "--objective",
                      "max_path_deviation_mm"])
     assert code == 2 and "a paper case (paper-1" in capsys.readouterr().err
+
+
+def test_tune_a_study_scenario(tmp_path, capsys):
+    """CASE can be a study file: its robot and scenario (here a motion between two poses)."""
+    study = tmp_path / "motion.toml"
+    study.write_text("""
+[scenario]
+kind = "motion"
+from_pose = [0.30, 0.10, 0.0, 0.0]
+to_pose = [0.10, 0.30, 0.0, 0.0]
+t_move = 1.0
+dt_out = 5e-3
+[[parameter]]
+key = "controller.kp.2"
+values = [1200]
+""")
+    code = cli.main(["tune", str(study), "--params", "controller.kp.2", "--objective",
+                     "max_tracking_error_theta2_rad", "--bounds", "controller.kp.2=300:4800",
+                     "--budget", "10", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["scenario"].startswith("motion between two poses")
+    assert out["objective_best"] < 0.5 * out["objective_before"]
+    assert out["best"]["controller.kp.2"] > 2400.0
+    code = cli.main(["tune", str(study), "--params", "controller.kp.2", "--objective",
+                     "max_tracking_error_theta2_rad", "--robot", "cobra600"])
+    assert code == 2 and "drop --robot" in capsys.readouterr().err

@@ -82,11 +82,12 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of differential evolution")
     _robot_arg(p)
     p.add_argument("--mode", choices=("quintic", "step"), default="quintic",
-                   help="reference of a paper case (default quintic)")
-    p.add_argument("--t-move", type=float, help="quintic duration, s (default 1.5)")
-    p.add_argument("--t-end", type=float, help="simulated time, s (default 2.5)")
+                   help="reference of a paper case (default quintic; a study file has its own)")
+    p.add_argument("--t-move", type=float, help="quintic duration of a paper case, s (default 1.5)")
+    p.add_argument("--t-end", type=float, help="simulated time of a paper case, s (default 2.5)")
     p.add_argument("--dt-out", type=float, default=1e-3,
-                   help="output sample spacing the metric is read off, s (default 1e-3)")
+                   help="output sample spacing the metric is read off, s, of a paper case "
+                   "(default 1e-3)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=cmd_tune)
 
@@ -266,6 +267,9 @@ def cmd_tune(args) -> int:
                                   t_end=t_end, dt_out=args.dt_out)
         name = f"{args.case} ({args.mode})"
     elif args.case.endswith(".toml"):
+        if args.robot != "paper" or args.t_move is not None or args.t_end is not None:
+            raise UserError("with a study file the robot and the scenario are the study's: "
+                            "drop --robot, --t-move and --t-end")
         study = sweep.load_study(args.case)
         robot, scenario, job = study.robot, study.scenario, study.job
         name = f"{study.scenario.describe()} of study {study.name}"
