@@ -12,6 +12,7 @@ import io
 import math
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -215,8 +216,11 @@ def test_failing_runs_are_recorded_and_the_rest_finish(tmp_path, monkeypatch):
 def test_folder_guard_and_resume_in_process(tmp_path):
     path = write(tmp_path, PAPER_STUDY.replace("values = [60, 120]", "values = [60]"))
     out = tmp_path / "out"
-    first = sweep.run_study(sweep.load_study(path), out, workers=1, progress=False)
+    first = sweep.run_study(sweep.load_study(path), out, progress=False)
     assert (first.computed, first.reused) == (2, 0)
+    # by default the first runs are timed in-process: two short runs start no processes
+    assert first.where.startswith("1 local worker (in-process: 2 runs of ")
+    assert {r["worker"] for r in first.rows} == {f"{socket.gethostname()}:{os.getpid()}"}
     with pytest.raises(StudyError, match="already holds a study; pass --resume"):
         sweep.run_study(sweep.load_study(path), out, workers=1, progress=False)
     again = sweep.run_study(sweep.load_study(path), out, workers=1, resume=True, progress=False)

@@ -80,6 +80,8 @@ DEFAULT_METRICS = ("max_path_deviation_mm", "max_tool_error_mm", "peak_current_a
 RUN_COLUMNS = ("run_id", "index", "status", "error", "wall_time_s", "computed_at", "worker")
 MAX_RUNS = 1_000_000
 DASK_CONNECT_TIMEOUT_S = 10.0  # give up on an unreachable scheduler after this long
+WORKER_START_S = 1.5  # a spawned worker's start: imports and the kernels from numba's cache
+AUTO_PROBE_RUNS = 2  # runs timed in-process before deciding how many processes to start
 CONSOLIDATE_EVERY_S = 2.0  # how often the part files are folded into results.parquet
 RESULTS_FILE = "results.parquet"
 PARTS_DIR = "parts"
@@ -971,6 +973,22 @@ def default_chunk_size(n_runs: int, workers: int) -> int:
     return max(1, min(8, math.ceil(n_runs / max(1, 4 * workers))))
 
 
+def auto_workers(n_runs: int, seconds_per_run: float, cores: int) -> int:
+    """Local processes worth starting for ``n_runs`` more runs: 1 (in-process) unless the
+    serial time exceeds twice :data:`WORKER_START_S`; else as many as save time, up to the
+    cores.  With p processes the runs take about WORKER_START_S + n t / p.
+
+    >>> auto_workers(35, 0.017, 2), auto_workers(400, 0.017, 2), auto_workers(30, 0.34, 8)
+    (1, 2, 8)
+    """
+    serial = n_runs * seconds_per_run
+    if serial <= 2.0 * WORKER_START_S or cores <= 1:
+        return 1
+    # p minimizing START + serial / p over 2..cores, and only if it beats the serial run
+    best = min(range(2, cores + 1), key=lambda p: WORKER_START_S * (1 + 0.1 * p) + serial / p)
+    return best if WORKER_START_S * (1 + 0.1 * best) + serial / best < serial else 1
+
+
 def local_workers() -> int:
     """Cores this process may use."""
     try:
@@ -1106,7 +1124,8 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
     ----------
     study : from :func:`load_study`
     out_dir : the study folder (created); it also gets study.json and a copy of the study file
-    workers : local processes (default: every core this process may use; 1 runs in-process)
+    workers : local processes (1 runs in-process; default: the first runs are timed
+        in-process, then :func:`auto_workers` decides, up to every core this process may use)
     dask_address : ``tcp://host:port`` of an existing Dask scheduler instead of local processes
         (its workers must have scarasim installed)
     resume : continue a study folder, computing only the runs it lacks
@@ -1124,8 +1143,8 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
     (at most one chunk per worker) and computed again by ``resume``.
     """
     out_dir = Path(out_dir)
-    if dask_address is None:
-        workers = local_workers() if workers is None else int(workers)
+    if workers is not None:
+        workers = int(workers)
         if workers < 1:
             raise InputError(f"workers must be >= 1; got {workers}")
     if chunk_size is not None and chunk_size < 1:
@@ -1193,9 +1212,10 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
     runs = plan_runs(study)
     todo = [r for r in runs if r.run_id not in store.rows]
     reused = len(runs) - len(todo)
-    n_workers = 1 if dask_address else workers
     if client is not None:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    else:
+        n_workers = local_workers() if workers is None else workers
     size = chunk_size or default_chunk_size(len(todo), n_workers)
     bar = Progress(len(todo), stream=stream, enabled=progress and bool(todo))
     counts = {"computed": 0, "failed": 0}
@@ -1208,15 +1228,26 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
         bar.update(len(rows) - failed, failed)
 
     start = time.monotonic()
-    chunks = _chunks(todo, size)
     try:
         if client is not None:
-            lost = _execute_dask(chunks, study.setup, client, on_rows)
+            lost = _execute_dask(_chunks(todo, size), study.setup, client, on_rows)
             where = f"Dask scheduler {dask_address}"
         else:
-            workers = min(workers, max(1, len(chunks)))  # no idle processes to start
-            lost = _execute_local(chunks, study.setup, workers, on_rows)
-            where = f"{workers} local worker{'s' if workers > 1 else ''}"
+            note = ""
+            if workers is None and n_workers > 1 and todo:
+                # time a few runs here, then start processes only if they pay for themselves
+                head, todo = todo[:AUTO_PROBE_RUNS], todo[AUTO_PROBE_RUNS:]
+                clock = time.perf_counter()
+                on_rows(run_chunk(head, study.setup))
+                per_run = (time.perf_counter() - clock) / len(head)
+                n_workers = auto_workers(len(todo), per_run, n_workers)
+                if n_workers == 1:
+                    note = (f" (in-process: {len(head) + len(todo)} runs of "
+                            f"{per_run * 1e3:.2g} ms do not pay for starting processes)")
+            chunks = _chunks(todo, size)
+            n_workers = min(n_workers, max(1, len(chunks)))  # no idle processes to start
+            lost = _execute_local(chunks, study.setup, n_workers, on_rows)
+            where = f"{n_workers} local worker{'s' if n_workers > 1 else ''}{note}"
     finally:
         store.fold()  # everything received is in results.parquet, also on Ctrl-C
     rows = tuple(sorted(store.rows.values(), key=lambda r: r["index"]))
