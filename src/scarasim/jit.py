@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import os
 
+# Parallel regions (simulate_batch) must not leave OpenMP threads spinning afterwards: on a
+# 2-core machine they would steal the core of the serial code that runs next.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 try:
     if os.environ.get("NUMBA_DISABLE_JIT") == "1":
         raise ImportError

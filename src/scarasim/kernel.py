@@ -232,13 +232,10 @@ def rhs(t, x, P, breaks, coefs, dx):
 
 
 @_jit
-def outputs(t_out, Y, P, breaks, coefs):
+def outputs_into(t_out, Y, P, breaks, coefs, V, Q):
     """Clamped voltages V (N, 3) and drive forces Q (N, 3, thrust excluded) at the samples,
-    computed by the same blocks as rhs()."""
-    n = t_out.shape[0]
-    V = np.empty((n, 3))
-    Q = np.empty((n, 3))
-    for s in range(n):
+    computed by the same blocks as rhs(), written into V and Q."""
+    for s in range(t_out.shape[0]):
         x = Y[s]
         k, tau, hold = ref_piece(t_out[s], breaks)
         f_thrust = thrust_force(x, P)
@@ -246,6 +243,15 @@ def outputs(t_out, Y, P, breaks, coefs):
             _, _, q, v = drive(t_out[s], k, tau, hold, x, f_thrust, P, coefs, j)
             V[s, j] = v
             Q[s, j] = q - P[P_DRIVE + j * P_STRIDE + D_FEXT]
+
+
+@_jit
+def outputs(t_out, Y, P, breaks, coefs):
+    """:func:`outputs_into` with new arrays: (V (N, 3), Q (N, 3))."""
+    n = t_out.shape[0]
+    V = np.empty((n, 3))
+    Q = np.empty((n, 3))
+    outputs_into(t_out, Y, P, breaks, coefs, V, Q)
     return V, Q
 
 
@@ -275,15 +281,25 @@ _P = np.array([
 
 @_jit
 def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound):
+    """:func:`integrate_into` with a new output array; same returns with Y first."""
+    Y = np.empty((t_out.shape[0], NX))
+    status, t, x, n_acc, n_rej = integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max,
+                                                max_steps, state_bound, Y)
+    return Y, status, t, x, n_acc, n_rej
+
+
+@_jit
+def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound, Y):
     """Integrate the closed loop from t_out[0] with adaptive Dormand-Prince 5(4).
 
-    Returns (Y, status, t_stop, x_stop, n_accepted, n_rejected): Y (len(t_out), 9) holds the
-    state at the output times, from the 4th-order dense output; rows after a failure are NaN.
+    Writes the state at the output times into Y (len(t_out), NX), from the 4th-order dense
+    output (rows after a failure are NaN), and returns (status, t_stop, x_stop, n_accepted,
+    n_rejected).
     ``atol`` is per state component (NX,).  Steps shrink at the saturation corners by the error
     control; the electrical mode bounds the step where it is fast (explicit stability).
     """
     n_out = t_out.shape[0]
-    Y = np.full((n_out, NX), np.nan)
+    Y[:, :] = np.nan
     K = np.empty((7, NX))
     x = x0.copy()
     xn = np.empty(NX)
@@ -300,9 +316,9 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
     rejected = False
     while j_out < n_out:
         if n_acc + n_rej >= max_steps:
-            return Y, TOO_MANY_STEPS, t, x, n_acc, n_rej
+            return TOO_MANY_STEPS, t, x, n_acc, n_rej
         if h < 1e-14 * max(1.0, abs(t)):
-            return Y, STEP_TOO_SMALL, t, x, n_acc, n_rej
+            return STEP_TOO_SMALL, t, x, n_acc, n_rej
         if t + h > t_end:
             h = t_end - t
         for s in range(1, 6):
@@ -335,7 +351,7 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
                 n_rej += 1
                 rejected = True
                 continue
-            return Y, DIVERGED, t, x, n_acc, n_rej
+            return DIVERGED, t, x, n_acc, n_rej
         # step size control with Hairer's stabilized (PI) controller, as in DOPRI5
         fac11 = err ** 0.17 if err > 0.0 else 0.0
         if err <= 1.0:
@@ -371,7 +387,7 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
             h = h / min(5.0, fac11 / 0.9)
             n_rej += 1
             rejected = True
-    return Y, OK, t, x, n_acc, n_rej
+    return OK, t, x, n_acc, n_rej
 
 
 @_jit_parallel
@@ -391,12 +407,9 @@ def integrate_batch(X0, t_out, Ps, breaks, coefs, rtol, atol, h_max, max_steps, 
     n_acc = np.empty(nb, np.int64)
     n_rej = np.empty(nb, np.int64)
     for b in prange(nb):
-        Yb, st, ts, xs, na, nr = integrate(X0[b], t_out, Ps[b], breaks, coefs, rtol, atol,
-                                           h_max, max_steps, state_bound)
-        Vb, Qb = outputs(t_out, Yb, Ps[b], breaks, coefs)
-        Y[b] = Yb
-        V[b] = Vb
-        Q[b] = Qb
+        st, ts, xs, na, nr = integrate_into(X0[b], t_out, Ps[b], breaks, coefs, rtol, atol,
+                                            h_max, max_steps, state_bound, Y[b])
+        outputs_into(t_out, Y[b], Ps[b], breaks, coefs, V[b], Q[b])
         status[b] = st
         t_stop[b] = ts
         n_acc[b] = na
