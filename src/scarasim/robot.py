@@ -26,7 +26,6 @@ with the file, the key, the value and what is allowed.
 
 from __future__ import annotations
 
-import copy
 import math
 import sys
 from dataclasses import dataclass, field
@@ -176,7 +175,7 @@ class Robot:
 
     def to_dict(self) -> dict[str, Any]:
         """The validated robot file as a plain nested dict (a copy)."""
-        return copy.deepcopy(dict(self._data))
+        return _copy_plain(self._data)
 
     def with_values(self, values: Mapping[str, float]) -> "Robot":
         """A new robot with some values replaced by dotted key.
@@ -318,7 +317,7 @@ def robot_from_dict(data: Mapping[str, Any], *, source: str = "<dict>",
                     default_name: str = "robot") -> Robot:
     """Validate a robot description (the parsed TOML) and build a :class:`Robot`."""
     v = _Validator(source)
-    data = copy.deepcopy(dict(data))
+    data = _copy_plain(data)
     v.only_keys(data, "", ("name", "description", "gravity", "geometry", "limits", "links",
                            "drives", "controller"))
     name = v.string(data, "", "name", default_name)
@@ -548,6 +547,15 @@ class _Validator:
 
 
 _MISSING = object()
+
+
+def _copy_plain(obj):
+    """Copy of a parsed TOML tree (dicts, lists, scalars): deepcopy without its memo, faster."""
+    if isinstance(obj, Mapping):
+        return {k: _copy_plain(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_copy_plain(v) for v in obj]
+    return obj
 
 
 def _set_dotted(data: dict, key: str, value: Any, source: str) -> None:
