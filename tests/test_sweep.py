@@ -416,6 +416,30 @@ def test_cli_sweep_dry_run_and_plots(tmp_path, capsys):
     assert code == 2 and "not a study folder" in err
 
 
+def test_random_study_plots_as_points(tmp_path, capsys):
+    """Random samples form no grid: the two-parameter figure is a scatter coloured by the
+    metric (a heatmap would have a mostly empty cell per pair of sampled values)."""
+    text = PAPER_STUDY.replace('name = "small"', 'method = "random"\nsamples = 40').replace(
+        "values = [60, 120]", "range = [30, 200]").replace("values = [300, 1200]",
+                                                           "range = [150, 2400]")
+    out = tmp_path / "out"
+    sweep.run_study(sweep.load_study(write(tmp_path, text)), out, workers=1, progress=False)
+    rows = sweep.read_results(out)
+    from matplotlib.collections import PathCollection, QuadMesh
+
+    from scarasim import sweep_plotting
+
+    ax = sweep_plotting.plot_heatmap(rows, "drives.1.gear_ratio", "controller.kp.1",
+                                     "max_path_deviation_mm")
+    assert not any(isinstance(c, QuadMesh) for c in ax.collections)
+    points = [c for c in ax.collections if isinstance(c, PathCollection)]
+    assert len(points) == 1 and len(points[0].get_offsets()) == 40
+    assert np.allclose(points[0].get_array(), [r["max_path_deviation_mm"] for r in rows])
+    code, _, err = cli_run(capsys, "sweep-plot", out, "--metric", "max_path_deviation_mm")
+    assert code == 0, err
+    assert (out / "plots" / "heatmap_max_path_deviation_mm.png").stat().st_size > 10_000
+
+
 def test_progress_line_by_hand():
     stream = io.StringIO()
     bar = sweep.Progress(10, stream=stream)

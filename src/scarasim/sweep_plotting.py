@@ -18,7 +18,7 @@ matplotlib.use("Agg")  # files only; no screen on a server
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
-from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
 
 from .fileio import save_figure  # noqa: E402
 from .sweep import pareto_front  # noqa: E402
@@ -42,8 +42,13 @@ def plot_metric_vs_parameter(rows: Sequence[Mapping], key: str, metric: str,
     groups: dict[tuple, list[Mapping]] = defaultdict(list)
     for r in rows:
         groups[tuple(r[k] for k in others)].append(r)
-    as_lines = len(groups) <= 10
     cmap = plt.get_cmap("viridis")
+    if len(groups) > 10:  # samples, not a grid: points coloured by the next parameter
+        ok = [r for r in rows if _ok(r)]
+        points = ax.scatter([r[key] for r in ok], [r[metric] for r in ok], s=14,
+                            c=[r[others[0]] for r in ok], cmap=cmap, edgecolors="none")
+        ax.figure.colorbar(points, ax=ax).set_label(others[0])
+        groups = {}
     for n, (label_values, members) in enumerate(sorted(groups.items())):
         ok = sorted((r[key], r[metric]) for r in members if _ok(r))
         if not ok:
@@ -51,7 +56,7 @@ def plot_metric_vs_parameter(rows: Sequence[Mapping], key: str, metric: str,
         x, y = np.array(ok).T
         label = ", ".join(f"{k} = {v:g}" for k, v in zip(others, label_values))
         color = cmap(n / max(1, len(groups) - 1)) if len(groups) > 1 else "#1f77b4"
-        ax.plot(x, y, "-o" if as_lines else "o", ms=4, lw=1.4, color=color,
+        ax.plot(x, y, "-o" if len(x) <= 40 else "o", ms=4, lw=1.4, color=color,
                 label=label or None)
     failed = [r[key] for r in rows if not _ok(r)]
     if failed:
@@ -60,6 +65,7 @@ def plot_metric_vs_parameter(rows: Sequence[Mapping], key: str, metric: str,
     xs = sorted({r[key] for r in rows})
     if _log_axis(xs):
         ax.set_xscale("log")
+        ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
         ax.xaxis.set_minor_formatter(NullFormatter())
         if len(xs) <= 12:  # a grid: tick its values
@@ -68,7 +74,7 @@ def plot_metric_vs_parameter(rows: Sequence[Mapping], key: str, metric: str,
     ax.set_ylabel(metric)
     ax.yaxis.get_major_formatter().set_useOffset(False)
     ax.grid(True, lw=0.3, which="both")
-    if others or failed:
+    if (others and groups) or failed:
         ax.legend(fontsize=7, loc="best", ncol=1 if len(groups) <= 6 else 2)
     return ax
 
@@ -98,6 +104,10 @@ def plot_heatmap(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, a
     cells hatched.  With more parameters a cell shows the best over the others."""
     if ax is None:
         _, ax = plt.subplots(figsize=(7.5, 5.5))
+    n_x = len({r[key_x] for r in rows})
+    n_y = len({r[key_y] for r in rows})
+    if n_x * n_y > 4 * len(rows) or max(n_x, n_y) > 60:  # random samples: no grid
+        return plot_scatter(rows, key_x, key_y, metric, ax=ax)
     xs, ys, Z, n_failed, reduced = heatmap_grid(rows, key_x, key_y, metric)
     mesh = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5,
                          np.ma.masked_invalid(Z), cmap="viridis", shading="flat")
@@ -124,6 +134,39 @@ def plot_heatmap(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, a
     ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
     ax.set_xlabel(key_x)
     ax.set_ylabel(key_y)
+    return ax
+
+
+def plot_scatter(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, ax=None):
+    """The runs in the plane of two parameters, coloured by the metric (samples that do not
+    form a grid); the best run ringed in red, failed runs as grey crosses."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 5.5))
+    ok = [r for r in rows if _ok(r) and math.isfinite(r[metric])]
+    x = np.array([r[key_x] for r in ok])
+    y = np.array([r[key_y] for r in ok])
+    z = np.array([r[metric] for r in ok])
+    points = ax.scatter(x, y, c=z, cmap="viridis", s=18, edgecolors="none")
+    ax.figure.colorbar(points, ax=ax).set_label(metric)
+    if ok:
+        k = int(np.argmin(z))
+        ax.plot(x[k], y[k], "o", ms=11, mfc="none", mec="red", mew=2,
+                label=f"best: {metric} = {z[k]:.4g}")
+    failed = [r for r in rows if not _ok(r)]
+    if failed:
+        ax.plot([r[key_x] for r in failed], [r[key_y] for r in failed], "x", color="0.4",
+                ms=6, label=f"failed run ({len(failed)})")
+    for axis, key in ((ax.xaxis, key_x), (ax.yaxis, key_y)):
+        if _log_axis([r[key] for r in rows]):
+            (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
+            axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+            axis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel(key_x)
+    ax.set_ylabel(key_y)
+    ax.grid(True, lw=0.3, which="both")
+    if ok or failed:
+        ax.legend(fontsize=8, loc="upper right")
     return ax
 
 
