@@ -295,6 +295,20 @@ BAD = [
     ("[scenario]\nkind = 'teleport'\n", "kind = 'teleport': must be one of paper, motion"),
     ("[scenario]\nt_end = -1\n", "t_end = -1: must be > 0"),
     ("[scenario]\nspeed = 2\n", "unknown key 'speed' in \\[scenario\\] \\(kind 'paper'\\)"),
+    ("[scenario]\nt_move = 3.0\n", "t_move = 3: longer than t_end = 2.5 s"),
+    ("[scenario]\ndt_out = 3.0\n", "dt_out = 3: must be < t_end = 2.5 s"),
+    ("[scenario]\nkind = 'motion'\nfrom = [0, 1, 0, 0]\n",
+     "give exactly one of to \\(joint values\\) and to_pose"),
+    ("[scenario]\nkind = 'motion'\nfrom = [0, 1, 0, 0]\nfrom_pose = [0.3, 0, 0, 0]\n"
+     "to = [1, 1, 0, 0]\n", "give exactly one of from \\(joint values\\) and from_pose"),
+    ("[scenario]\nkind = 'motion'\nfrom = [0, 1, 0]\nto = [1, 1, 0, 0]\n",
+     "from = \\[0, 1, 0\\]: must be 4 finite numbers \\(theta1, theta2, d3, theta4\\)"),
+    ("[scenario]\nkind = 'motion'\nfrom = [0, 1, 0, 0]\nto = [1, 1, 0, 0]\nelbow = 'up'\n",
+     "elbow = 'up': must be one of pos, neg"),
+    ("[scenario]\nkind = 'motion'\nfrom = [0, 1, 0, 0]\nto = [1, 1, 0, 0]\ncase = 'paper-1'\n",
+     "unknown key 'case' in \\[scenario\\] \\(kind 'motion'\\)"),
+    ("[scenario]\nkind = 'drilling'\n", "\\[scenario\\] job: missing"),
+    ("[scenario]\nkind = 'drilling'\njob = 'nojob.toml'\n", "job = 'nojob.toml': "),
 ]
 
 
@@ -609,3 +623,31 @@ def test_ctrl_c_saves_what_finished_and_a_busy_folder_is_refused(tmp_path):
     assert err.rstrip().endswith(f"interrupted; {saved} of 400 runs are saved in {out}; "
                                  "continue with --resume")
     assert "Traceback" not in err
+
+
+def test_folder_and_plot_error_paths(tmp_path, capsys):
+    path = write(tmp_path, PAPER_STUDY.replace("values = [60, 120]", "values = [60]"))
+    orphan = tmp_path / "orphan"
+    sweep._write_table(orphan / "results.parquet", [], sweep.results_schema(["a"], ["m"]))
+    with pytest.raises(StudyError, match="holds results without study.json"):
+        sweep.run_study(sweep.load_study(path), orphan, workers=1, progress=False)
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "study.json").write_text("{not json")
+    with pytest.raises(StudyError, match="study.json: unreadable"):
+        sweep.run_study(sweep.load_study(path), broken, workers=1, resume=True, progress=False)
+    code, _, err = cli_run(capsys, "sweep", path, "--out", tmp_path / "x", "--chunk-size", "0")
+    assert code == 2 and "--chunk-size must be >= 1" in err
+    out = tmp_path / "out"
+    sweep.run_study(sweep.load_study(path), out, workers=1, progress=False)
+    for args, message in ((("--lines", "--y", "controller.kp.1"), "--lines draws against --x"),
+                          (("--x", "controller.kp.1", "--y", "controller.kp.1"), "both"),
+                          (("--metric", "peak_current_a.1", "--out", tmp_path / "a.jpg"),
+                           "must end in .png")):
+        code, _, err = cli_run(capsys, "sweep-plot", out, *args)
+        assert code == 2 and message in err, err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "study.json").write_text((out / "study.json").read_text())
+    code, _, err = cli_run(capsys, "sweep-plot", empty)
+    assert code == 2 and "no finished runs yet" in err

@@ -183,3 +183,14 @@ values = [1200]
     code = cli.main(["tune", str(study), "--params", "controller.kp.2", "--objective",
                      "max_tracking_error_theta2_rad", "--robot", "cobra600"])
     assert code == 2 and "drop --robot" in capsys.readouterr().err
+
+
+def test_tune_refuses_a_scenario_that_fails_at_the_start(paper):
+    unreachable = Scenario(kind="motion", pose_from=(0.45, 0.0, 0.0, 0.0),
+                           pose_to=(0.2, 0.2, 0.0, 0.0), t_move=1.0, t_end=2.0, dt_out=5e-3)
+    with pytest.raises(tune.ScarasimError, match="nothing to start from: UnreachableError"):
+        tune.tune(paper, unreachable, ["controller.kp.1"], "max_path_deviation_mm")
+    with pytest.raises(InputError, match="method 'simplex': allowed powell"):
+        tune.minimize_bounded(bowl, [0.5, 2.0], [(0, 1), (1, 10)], method="simplex")
+    with pytest.raises(InputError, match="budget must be >= 1"):
+        tune.minimize_bounded(bowl, [0.5, 2.0], [(0, 1), (1, 10)], budget=0)
