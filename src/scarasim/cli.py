@@ -450,6 +450,11 @@ def main(argv: list[str] | None = None) -> int:
     except ScarasimError as exc:
         print(f"scarasim {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `scarasim ... | head`: the reader left; nothing to report
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OSError as exc:  # a folder that is a file, a full disk, no permission ...
         where = f": {exc.filename}" if exc.filename else ""
         print(f"scarasim {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
