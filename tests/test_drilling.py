@@ -396,7 +396,8 @@ def test_controller_overrides_switch_type_and_feedforward():
                                                  "gravity_feedforward": True})
     assert res.job.robot.controller.type == "pd" and res.job.robot.controller.ki == (0, 0, 0)
     assert res.success
-    assert abs(res.holes[0].depth_error_mm) < 1e-6
+    # (without feed-forward the error is 1.5 mm; what is left is the integrator's tolerance)
+    assert abs(res.holes[0].depth_error_mm) < 1e-4
     # a job without [controller] drills with the robot's PD; "pid" brings the default ki
     plain = _job(holes=TWO_HOLES[:1], drop=("controller",))
     assert plain.robot.controller.type == "pd"

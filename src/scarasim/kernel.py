@@ -300,10 +300,18 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
     """
     n_out = t_out.shape[0]
     Y[:, :] = np.nan
-    K = np.empty((7, NX))
+    # without integral action z has no effect: integrate the 9 physical states only
+    nx = NX
+    if P[P_DRIVE + D_KI] == 0.0 and P[P_DRIVE + P_STRIDE + D_KI] == 0.0 \
+            and P[P_DRIVE + 2 * P_STRIDE + D_KI] == 0.0:
+        nx = 9
+    K = np.zeros((7, NX))
+    w = np.empty(7)
     x = x0.copy()
-    xn = np.empty(NX)
-    xs = np.empty(NX)
+    if nx < NX:
+        x[nx:] = 0.0
+    xn = x.copy()
+    xs = x.copy()
     t = t_out[0]
     t_end = t_out[n_out - 1]
     Y[0, :] = x
@@ -322,13 +330,13 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         if t + h > t_end:
             h = t_end - t
         for s in range(1, 6):
-            for m in range(NX):
+            for m in range(nx):
                 acc = 0.0
                 for l in range(s):
                     acc += _A[s, l] * K[l, m]
                 xs[m] = x[m] + h * acc
             rhs(t + _C[s] * h, xs, P, breaks, coefs, K[s])
-        for m in range(NX):
+        for m in range(nx):
             acc = 0.0
             for l in range(6):
                 acc += _B[l] * K[l, m]
@@ -336,7 +344,7 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         rhs(t + h, xn, P, breaks, coefs, K[6])
         err = 0.0
         finite = True
-        for m in range(NX):
+        for m in range(nx):
             e = 0.0
             for l in range(7):
                 e += _E[l] * K[l, m]
@@ -344,7 +352,7 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             err += (h * e / sc) ** 2
             if not math.isfinite(xn[m]) or abs(xn[m]) > state_bound:
                 finite = False
-        err = math.sqrt(err / NX)
+        err = math.sqrt(err / nx)
         if not finite:
             if h > 1e-10:  # maybe only a too-large step: retry smaller before declaring divergence
                 h *= 0.25
@@ -364,11 +372,12 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             # dense output for the output times inside (t, t + h]
             while j_out < n_out and t_out[j_out] <= t + h * (1.0 + 1e-13):
                 th = (t_out[j_out] - t) / h
+                for l in range(7):
+                    w[l] = th * (_P[l, 0] + th * (_P[l, 1] + th * (_P[l, 2] + th * _P[l, 3])))
                 for m in range(NX):
                     acc = 0.0
                     for l in range(7):
-                        pl = _P[l]
-                        acc += K[l, m] * th * (pl[0] + th * (pl[1] + th * (pl[2] + th * pl[3])))
+                        acc += K[l, m] * w[l]
                     Y[j_out, m] = x[m] + h * acc
                 j_out += 1
             t = t + h
@@ -377,7 +386,7 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
                     for m in range(NX):
                         Y[jj, m] = xn[m]
                 j_out = n_out
-            for m in range(NX):
+            for m in range(nx):
                 x[m] = xn[m]
                 K[0, m] = K[6, m]
             n_acc += 1
