@@ -374,17 +374,19 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
                 th = (t_out[j_out] - t) / h
                 for l in range(7):
                     w[l] = th * (_P[l, 0] + th * (_P[l, 1] + th * (_P[l, 2] + th * _P[l, 3])))
-                for m in range(NX):
+                for m in range(nx):
                     acc = 0.0
                     for l in range(7):
                         acc += K[l, m] * w[l]
                     Y[j_out, m] = x[m] + h * acc
+                for m in range(nx, NX):
+                    Y[j_out, m] = 0.0  # z is not integrated without integral action
                 j_out += 1
             t = t + h
             if j_out < n_out and t_end - t <= 1e-12 * max(1.0, abs(t_end)):
                 for jj in range(j_out, n_out):  # rounding left t a hair short of t_end
                     for m in range(NX):
-                        Y[jj, m] = xn[m]
+                        Y[jj, m] = xn[m] if m < nx else 0.0
                 j_out = n_out
             for m in range(nx):
                 x[m] = xn[m]
