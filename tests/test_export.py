@@ -4,6 +4,7 @@ file says (hand arithmetic from the raw file values), with the tool frame of eq.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
@@ -11,80 +12,7 @@ import pytest
 from scarasim import cli, export, load_robot
 from scarasim.errors import InputError, MissingDataError
 
-ASYM_TOML = """
-name = "asym"
-gravity = 9.79
-
-[geometry]
-L1 = 0.31
-L2 = 0.17
-d1 = 0.052
-d4 = 0.021
-
-[limits]
-theta1_deg = [-174.0, 176.0]
-theta2_deg = [-152.0, 151.0]
-d3 = [0.0, 0.09]
-theta4_deg = [-300.0, 310.0]
-velocity = [2.7, 1.9, 0.42, 5.0]
-
-[links.main_arm]
-mass = 2.7
-com = 0.137
-inertia = 0.0193
-
-[links.fore_arm]
-mass = 1.45
-com = 0.061
-inertia = 0.0047
-
-[links.quill]
-mass = 0.53
-inertia = 3.1e-5
-
-[drives.1]
-Vs = 30.0
-R = 2.9
-L = 1.1e-3
-Ke = 0.052
-KT = 0.052
-Jm = 4.1e-6
-B = 2.3e-6
-gear_ratio = 73.0
-efficiency = 0.87
-Jg = 1.9e-6
-stator_mass = 0.8
-
-[drives.2]
-Vs = 24.0
-R = 4.2
-L = 1.6e-3
-Ke = 0.041
-KT = 0.044
-Jm = 2.6e-6
-B = 0.7e-6
-gear_ratio = 157.0
-efficiency = 0.93
-Jg = 0.7e-6
-stator_mass = 0.41
-
-[drives.3]
-Vs = 18.0
-R = 3.1
-L = 0.9e-3
-Ke = 0.038
-KT = 0.038
-Jm = 5.3e-6
-B = 1.6e-6
-worm_wheel_diameter = 0.023
-efficiency = 0.96
-Jg = 0.45e-6
-stator_mass = 0.29
-
-[controller]
-kp = [520.0, 1450.0, 2600.0]
-kd = [12.0, 27.0, 75.0]
-"""
+ASYM_TOML = (Path(__file__).parent / "data" / "asym.toml").read_text()
 
 
 @pytest.fixture(scope="module")
