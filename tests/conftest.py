@@ -3,13 +3,21 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 import scarasim
+
+# CI replays the same examples on every run (a failure there is reproducible); a developer's
+# run explores new ones.  HYPOTHESIS_PROFILE=ci picks the CI behaviour locally.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+settings.register_profile("dev", print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
 
 
 @pytest.fixture(scope="session")
