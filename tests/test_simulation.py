@@ -255,3 +255,36 @@ def test_rotor_coupling_changes_little_but_measurably(robot):
     b = simulate(robot, ref, rotor_coupling=False)
     diff = np.max(np.abs(a["q1"] - b["q1"]))
     assert 1e-9 < diff < 1e-2
+
+
+def test_path_deviation_equals_brute_force():
+    """The grid-accelerated nearest-segment search against every segment, on random curves,
+    point clouds at distances from 1e-6 m to 0.3 m, and a path collapsed to one point."""
+    from scarasim.metrics import path_deviation
+
+    rng = np.random.default_rng(42)
+
+    def brute(path, pts):
+        a, b = path[:-1], path[1:]
+        ab = b - a
+        L2 = np.einsum("ij,ij->i", ab, ab)
+        L2 = np.where(L2 > 0, L2, 1.0)
+        out = []
+        for p in pts:
+            u = np.clip(((p - a) * ab).sum(1) / L2, 0, 1)
+            d = p - (a + u[:, None] * ab)
+            out.append(np.sqrt((d * d).sum(1)).min())
+        return np.array(out)
+
+    for trial in range(25):
+        m, n = int(rng.integers(2, 2500)), int(rng.integers(1, 300))
+        s = np.sort(rng.random(m))
+        path = np.column_stack([np.cos(6 * s) * (0.2 + 0.1 * s), np.sin(4 * s) * 0.3])
+        if trial % 3 == 0:
+            path = path + rng.normal(0, 1e-3, path.shape)
+        if trial % 5 == 0:
+            path[:] = path[0]
+        pts = path[rng.integers(0, m, n)] + rng.normal(0, 10 ** rng.uniform(-6, -0.5), (n, 2))
+        # exact up to the 1e-9 m merge of crowded path points
+        np.testing.assert_allclose(path_deviation(path, pts), brute(path, pts), rtol=0,
+                                   atol=1e-9)

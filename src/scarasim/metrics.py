@@ -133,29 +133,88 @@ def _segment_distance(px, py, path, s):
 
 @jit
 def _path_deviation_kernel(path, pts, out):
+    """Exact nearest-segment distances, with a uniform grid of cells over the segments so that
+    a point looks only at the cells within its current best distance."""
     m = path.shape[0] - 1
     npts = pts.shape[0]
+    xmin = min(path[:, 0].min(), pts[:, 0].min())
+    ymin = min(path[:, 1].min(), pts[:, 1].min())
+    xmax = max(path[:, 0].max(), pts[:, 0].max())
+    ymax = max(path[:, 1].max(), pts[:, 1].max())
+    span = max(xmax - xmin, ymax - ymin, 1e-12)
+    ncell = max(1, min(256, int(math.sqrt(m)) + 1))  # cells per side
+    cell = span / ncell * (1.0 + 1e-9)
+    # segments per cell (CSR): each segment in every cell its bounding box touches
+    count = np.zeros(ncell * ncell + 1, np.int64)
+    for pass_ in range(2):
+        if pass_ == 1:
+            for c in range(ncell * ncell):
+                count[c + 1] += count[c]
+            fill = count[:-1].copy()
+            members = np.empty(count[ncell * ncell], np.int64)
+        for sgm in range(m):
+            i0 = int((min(path[sgm, 0], path[sgm + 1, 0]) - xmin) / cell)
+            i1 = int((max(path[sgm, 0], path[sgm + 1, 0]) - xmin) / cell)
+            j0 = int((min(path[sgm, 1], path[sgm + 1, 1]) - ymin) / cell)
+            j1 = int((max(path[sgm, 1], path[sgm + 1, 1]) - ymin) / cell)
+            for i in range(i0, min(i1, ncell - 1) + 1):
+                for j in range(j0, min(j1, ncell - 1) + 1):
+                    c = i * ncell + j
+                    if pass_ == 0:
+                        count[c + 1] += 1
+                    else:
+                        members[fill[c]] = sgm
+                        fill[c] += 1
+    s_prev = 0
     for n in range(npts):
         px = pts[n, 0]
         py = pts[n, 1]
-        # start from the segment at the same fraction of the run: usually the nearest, so
-        # the bounding-box test below rejects almost every other segment
+        # seed with the previous point's nearest segment (points move continuously) and the
+        # segment at the same fraction of the run: the best of them bounds the cells to visit
         s0 = min(m - 1, (n * m) // max(npts - 1, 1))
         best = _segment_distance(px, py, path, s0)
-        for s in range(m):
-            ax = path[s, 0]
-            ay = path[s, 1]
-            bx = path[s + 1, 0]
-            by = path[s + 1, 1]
-            if (min(ax, bx) - px > best or px - max(ax, bx) > best
-                    or min(ay, by) - py > best or py - max(ay, by) > best):
-                continue
-            best = min(best, _segment_distance(px, py, path, s))
+        d_prev = _segment_distance(px, py, path, s_prev)
+        if d_prev < best:
+            best = d_prev
+            s0 = s_prev
+        i0 = max(0, int((px - best - xmin) / cell))
+        i1 = min(ncell - 1, int((px + best - xmin) / cell))
+        j0 = max(0, int((py - best - ymin) / cell))
+        j1 = min(ncell - 1, int((py + best - ymin) / cell))
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                c = i * ncell + j
+                for k in range(count[c], count[c + 1]):
+                    d = _segment_distance(px, py, path, members[k])
+                    if d < best:
+                        best = d
+                        s0 = members[k]
         out[n] = best
+        s_prev = s0
+
+
+@jit
+def _thin(path, tol):
+    """Mask of the points kept: each at least tol from the last kept point; the last always."""
+    keep = np.zeros(path.shape[0], np.bool_)
+    keep[0] = True
+    last = 0
+    for i in range(1, path.shape[0]):
+        if math.hypot(path[i, 0] - path[last, 0], path[i, 1] - path[last, 1]) >= tol:
+            keep[i] = True
+            last = i
+    keep[path.shape[0] - 1] = True
+    return keep
 
 
 def path_deviation(path_xy, pts) -> np.ndarray:
-    """Distance of each point (N, 2) to the polyline path (M, 2), exactly, (N,)."""
+    """Distance of each point (N, 2) to the polyline path (M, 2), (N,): exact for the path
+    with points closer than 1e-9 m to their predecessor merged, so within 1e-9 m."""
+    path_xy = np.asarray(path_xy, float)
+    # drop path points within 1e-9 m of the last one kept (a quintic's ends crowd its samples);
+    # the polyline moves by less than that
+    keep = _thin(np.ascontiguousarray(path_xy), 1e-9)
+    path_xy = path_xy[keep]
     out = np.empty(len(pts))
     _path_deviation_kernel(np.ascontiguousarray(path_xy, float),
                            np.ascontiguousarray(pts, float), out)
