@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .fastkin import sincos
 from .jit import jit, jit_inline, jit_parallel, prange
 
 #: per-motor metrics (B, 3) and per-run metrics (B,), in the order of the kernel's outputs
@@ -54,22 +55,24 @@ def _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
             per_motor[b, 4, j] = pk_v
             per_motor[b, 5, j] = sat
         # tool point (eq. 5) against the reference's, energy into the armatures, settling
-        xf = L1 * math.cos(Y[b, n - 1, 0]) + L2 * math.cos(Y[b, n - 1, 0] + Y[b, n - 1, 1])
-        yf = L1 * math.sin(Y[b, n - 1, 0]) + L2 * math.sin(Y[b, n - 1, 0] + Y[b, n - 1, 1])
+        s1, c1 = sincos(Y[b, n - 1, 0])
+        s12, c12 = sincos(Y[b, n - 1, 0] + Y[b, n - 1, 1])
+        xf = L1 * c1 + L2 * c12
+        yf = L1 * s1 + L2 * s12
         mx_tool = 0.0
         tool = 0.0
         energy = 0.0
         prev_p = 0.0
         last_far = -1
         for k in range(n):
-            a = Y[b, k, 0]
-            c = Y[b, k, 0] + Y[b, k, 1]
-            x = L1 * math.cos(a) + L2 * math.cos(c)
-            y = L1 * math.sin(a) + L2 * math.sin(c)
-            ar = qr[k, 0]
-            cr = qr[k, 0] + qr[k, 1]
-            xr = L1 * math.cos(ar) + L2 * math.cos(cr)
-            yr = L1 * math.sin(ar) + L2 * math.sin(cr)
+            s1, c1 = sincos(Y[b, k, 0])
+            s12, c12 = sincos(Y[b, k, 0] + Y[b, k, 1])
+            x = L1 * c1 + L2 * c12
+            y = L1 * s1 + L2 * s12
+            s1, c1 = sincos(qr[k, 0])
+            s12, c12 = sincos(qr[k, 0] + qr[k, 1])
+            xr = L1 * c1 + L2 * c12
+            yr = L1 * s1 + L2 * s12
             tool = math.hypot(x - xr, y - yr)
             mx_tool = max(mx_tool, tool)
             if math.hypot(x - xf, y - yf) > settle_tol:

@@ -317,7 +317,7 @@ def robot_from_dict(data: Mapping[str, Any], *, source: str = "<dict>",
                     default_name: str = "robot") -> Robot:
     """Validate a robot description (the parsed TOML) and build a :class:`Robot`."""
     v = _Validator(source)
-    data = _copy_plain(data)
+    data = _copy_plain(dict(data))
     v.only_keys(data, "", ("name", "description", "gravity", "geometry", "limits", "links",
                            "drives", "controller"))
     name = v.string(data, "", "name", default_name)
@@ -551,7 +551,7 @@ _MISSING = object()
 
 def _copy_plain(obj):
     """Copy of a parsed TOML tree (dicts, lists, scalars): deepcopy without its memo, faster."""
-    if isinstance(obj, Mapping):
+    if isinstance(obj, dict):  # plain dict check: typing.Mapping's isinstance is slow
         return {k: _copy_plain(v) for k, v in obj.items()}
     if isinstance(obj, list):
         return [_copy_plain(v) for v in obj]
