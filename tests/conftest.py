@@ -13,6 +13,10 @@ from hypothesis import settings
 
 import scarasim
 
+# tests/ on the path, so test modules can import their helper modules (_lagrange) by name
+# under pytest's importlib import mode
+sys.path.insert(0, str(Path(__file__).parent))
+
 # CI replays the same examples on every run (a failure there is reproducible); a developer's
 # run explores new ones.  HYPOTHESIS_PROFILE=ci picks the CI behaviour locally.
 settings.register_profile("ci", derandomize=True, print_blob=True)

@@ -16,9 +16,6 @@ x: small Ixx, Iyy = Izz; the triangle inequality holds).
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,18 +25,7 @@ from scarasim import load_robot
 TOL = 1e-9
 
 
-def _helper():
-    name = "_scarasim_tests_lagrange"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            name, Path(__file__).with_name("_lagrange.py"))
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
-
-lag = _helper()
+import _lagrange as lag  # noqa: E402  (tests/ is on sys.path: conftest.py)
 
 ROBOTS = ["paper", "asym"]
 

@@ -12,9 +12,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,18 +23,7 @@ from scarasim import dynamics as dyn
 from scarasim import load_robot
 
 
-def _helper():
-    name = "_scarasim_tests_lagrange"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            name, Path(__file__).with_name("_lagrange.py"))
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
-
-lag = _helper()
+import _lagrange as lag  # noqa: E402  (tests/ is on sys.path: conftest.py)
 
 _PAPER = load_robot("paper")
 ROBOTS = {"paper": _PAPER, "asym": _PAPER.with_values(lag.ASYM_VALUES)}

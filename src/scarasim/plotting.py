@@ -60,19 +60,29 @@ _CL = dict(color="#d62728", lw=1.6, label="closed loop (Simulink model)")
 _KIN = dict(color="k", lw=1.2, ls="--", label="kinematic (solid model)")
 
 
+def _finish(ax, xlabel: str, ylabel: str):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def _overlay(ax, closed, kinematic, series, scale: float = 1.0):
+    """Each (column, colour, label) of the closed loop over its kinematic run (dashed)."""
+    for name, color, label in series:
+        ax.plot(kinematic.t, scale * kinematic[name], color="k", ls="--", lw=1.2)
+        ax.plot(closed.t, scale * closed[name], color=color, lw=1.6, label=label)
+    ax.plot([], [], color="k", ls="--", lw=1.2, label="kinematic (reference)")
+
+
 def plot_joint_angles(closed, kinematic, ax=None):
     """Input angles theta1, theta2 against time (Figs. 6a/7a/8a), closed loop over kinematic."""
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
-    for j, c in ((1, "#1f77b4"), (2, "#2ca02c")):
-        ax.plot(kinematic.t, kinematic[f"q{j}"], color="k", ls="--", lw=1.2)
-        ax.plot(closed.t, closed[f"q{j}"], color=c, lw=1.6, label=f"theta{j} closed loop")
-    ax.plot([], [], color="k", ls="--", lw=1.2, label="kinematic (reference)")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("joint angle [rad]")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=8)
-    return ax
+    _overlay(ax, closed, kinematic, [("q1", "#1f77b4", "theta1 closed loop"),
+                                     ("q2", "#2ca02c", "theta2 closed loop")])
+    return _finish(ax, "time [s]", "joint angle [rad]")
 
 
 def plot_quill(closed, kinematic, ax=None):
@@ -81,11 +91,7 @@ def plot_quill(closed, kinematic, ax=None):
         _, ax = plt.subplots(figsize=(7, 2.5))
     ax.plot(kinematic.t, 1e3 * kinematic["q3"], **_KIN)
     ax.plot(closed.t, 1e3 * closed["q3"], **{**_CL, "color": "#9467bd"})
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("d3 [mm]")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=8)
-    return ax
+    return _finish(ax, "time [s]", "d3 [mm]")
 
 
 def plot_tool_path(closed, kinematic, ax=None):
@@ -102,26 +108,16 @@ def plot_tool_path(closed, kinematic, ax=None):
                 transform=ax.transAxes, fontsize=8, va="bottom",
                 bbox=dict(facecolor="white", alpha=0.8, edgecolor="0.8"))
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("X [mm]")
-    ax.set_ylabel("Y [mm]")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=8)
-    return ax
+    return _finish(ax, "X [mm]", "Y [mm]")
 
 
 def plot_xy_time(closed, kinematic, ax=None):
     """X and Y of the tool against time (Figs. 6c/7c/8c), in mm."""
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
-    for n, c in (("x", "#1f77b4"), ("y", "#ff7f0e")):
-        ax.plot(kinematic.t, 1e3 * kinematic[n], color="k", ls="--", lw=1.2)
-        ax.plot(closed.t, 1e3 * closed[n], color=c, lw=1.6, label=f"{n.upper()} closed loop")
-    ax.plot([], [], color="k", ls="--", lw=1.2, label="kinematic (reference)")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("tool position [mm]")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=8)
-    return ax
+    _overlay(ax, closed, kinematic, [("x", "#1f77b4", "X closed loop"),
+                                     ("y", "#ff7f0e", "Y closed loop")], scale=1e3)
+    return _finish(ax, "time [s]", "tool position [mm]")
 
 
 def plot_drives(closed, robot, axes=None):
