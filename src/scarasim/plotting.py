@@ -103,10 +103,8 @@ def plot_tool_path(closed, kinematic, ax=None):
     ax.plot(1e3 * kinematic["x"][0], 1e3 * kinematic["y"][0], "o", color="g", label="start")
     ax.plot(1e3 * kinematic["x"][-1], 1e3 * kinematic["y"][-1], "s", color="b", label="end")
     dev = closed.summary.get("max_path_deviation_mm") if closed.summary else None
-    if dev is not None:
-        ax.text(0.02, 0.02, f"largest distance from the kinematic path: {dev:.3g} mm",
-                transform=ax.transAxes, fontsize=8, va="bottom",
-                bbox=dict(facecolor="white", alpha=0.8, edgecolor="0.8"))
+    if dev is not None:  # in the title: a box inside the axes could hide the path's ends
+        ax.set_title(f"largest distance from the kinematic path: {dev:.3g} mm", fontsize=9)
     ax.set_aspect("equal", adjustable="datalim")
     return _finish(ax, "X [mm]", "Y [mm]")
 
