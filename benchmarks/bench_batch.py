@@ -9,8 +9,8 @@ import time
 import numpy as np
 
 import scarasim
-from scarasim import scenarios
-from scarasim.simulation import simulate
+from scarasim.motion import scenarios
+from scarasim.sim.simulation import simulate
 
 
 def main() -> int:

@@ -22,8 +22,10 @@ import time
 import numpy as np
 
 import scarasim
-from scarasim import drives, dynamics, kernel, scenarios
-from scarasim.simulation import simulate
+from scarasim.model import drives, dynamics
+from scarasim.sim import kernel
+from scarasim.motion import scenarios
+from scarasim.sim.simulation import simulate
 
 TARGET_RAD, TARGET_M = 1e-6, 1e-8
 RTOLS = [10.0 ** -k for k in range(3, 13)]
@@ -128,7 +130,7 @@ def mujoco_peer(robot, ref, t, dt_values=(1e-4, 5e-5, 2e-5)):
     """mj_step with the motor current ODE and the PD clamp stepped in Python (coupling off)."""
     import mujoco
 
-    from scarasim import export
+    from scarasim.engines import export
 
     # armature Jr k^2 and joint damping B k^2 come with the exported model; the drive
     # currents enter as applied joint forces
@@ -201,7 +203,7 @@ def main(argv=None) -> int:
     err = error_of(res.array(["q1", "q2", "q3"]), Yref)
     x0 = np.zeros(kernel.NX)
     x0[:3] = ref.q_start[:3]
-    from scarasim.simulation import DEFAULT_ATOL, DEFAULT_RTOL
+    from scarasim.sim.simulation import DEFAULT_ATOL, DEFAULT_RTOL
 
     P = kernel.pack(robot)
     wall = best_time(lambda: kernel.integrate(x0, t, P, ref.breaks, ref.coefs, DEFAULT_RTOL,

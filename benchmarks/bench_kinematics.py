@@ -18,7 +18,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # one core, as the targets say
 import numpy as np  # noqa: E402
 
 import scarasim  # noqa: E402
-from scarasim import fastkin, kinematics  # noqa: E402
+from scarasim.model import fastkin, kinematics  # noqa: E402
 
 
 def rate(fn, n, repeats=5):
@@ -66,7 +66,7 @@ def rtb_ik_rate(robot, poses, n=300):
 def pinocchio_fk_rate(robot, q, n=20000):
     import pinocchio as pin
 
-    from scarasim import export
+    from scarasim.engines import export
 
     model = pin.buildModelFromXML(export.urdf(robot))
     data = model.createData()

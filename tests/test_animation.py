@@ -11,9 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scarasim import animation, cli, scenarios
-from scarasim.errors import InputError, ScarasimError
-from scarasim.simulation import kinematic_run
+from scarasim.views import animation
+from scarasim import cli
+from scarasim.motion import scenarios
+from scarasim.common.errors import InputError, ScarasimError
+from scarasim.sim.simulation import kinematic_run
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 
@@ -26,15 +28,7 @@ def paper3(paper):
 
 
 def _cli(argv):
-    """The CLI with this feature registered, whether or not cli.COMMAND_MODULES lists it yet."""
-    if "animate" in cli.COMMAND_MODULES:
-        return cli.main(argv)
-    saved = cli.COMMAND_MODULES
-    cli.COMMAND_MODULES = saved + ("animate",)
-    try:
-        return cli.main(argv)
-    finally:
-        cli.COMMAND_MODULES = saved
+    return cli.main(argv)
 
 
 # --------------------------------------------------------------------------- geometry
@@ -158,7 +152,7 @@ def test_3d_view_tool_point_matches_fk(paper, paper3, tmp_path):
 
 def test_quill_travel_shows_in_side_view(paper, tmp_path):
     # a plunge of the quill by 60 mm: the drawn flange and tool follow d3 down
-    from scarasim import trajectory
+    from scarasim.motion import trajectory
 
     ref = trajectory.quintic(paper, [0.3, 1.2, 0.0, 0.0], [0.3, 1.2, 0.06, 0.0], 1.0)
     run = kinematic_run(paper, ref)

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 import scarasim
-from scarasim import kernel, scenarios
-from scarasim.simulation import simulate
+from scarasim.sim import kernel
+from scarasim.motion import scenarios
+from scarasim.sim.simulation import simulate
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +76,10 @@ _PLAIN_SCRIPT = r"""
 import json, sys
 import numpy as np
 import scarasim
-from scarasim import kernel, scenarios, fastkin
-from scarasim.simulation import simulate
+from scarasim.sim import kernel
+from scarasim.motion import scenarios
+from scarasim.model import fastkin
+from scarasim.sim.simulation import simulate
 assert not kernel.COMPILED
 robot = scarasim.load_robot("paper")
 out = {}
@@ -111,7 +114,7 @@ def test_compiled_equals_plain_python(robot):
                        env=env, timeout=600)
     assert p.returncode == 0, p.stderr
     plain = json.loads(p.stdout)
-    from scarasim import fastkin
+    from scarasim.model import fastkin
 
     assert kernel.COMPILED
     # the right-hand side at random states: compiled (FMA, reassociation) vs plain Python
@@ -144,7 +147,7 @@ def test_compiled_equals_plain_python(robot):
 
 @pytest.mark.parametrize("name", ["paper", "cobra600"])
 def test_compiled_kinematics_equal_numpy_on_random_inputs(name):
-    from scarasim import fastkin, kinematics
+    from scarasim.model import fastkin, kinematics
 
     robot = scarasim.load_robot(name)
     rng = np.random.default_rng(11)

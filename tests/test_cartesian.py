@@ -10,8 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from scarasim import cartesian, kinematics
-from scarasim.errors import InputError, MissingDataError
+from scarasim.motion import cartesian
+from scarasim.model import kinematics
+from scarasim.common.errors import InputError, MissingDataError
 
 L1, L2 = 0.25, 0.15
 V = np.array([3.0, 1.5, 0.5, 6.0])
@@ -204,7 +205,7 @@ def test_bad_path_inputs(paper):
 def test_cartesian_reference_drives_the_closed_loop(paper):
     from dataclasses import replace
 
-    from scarasim.simulation import simulate
+    from scarasim.sim.simulation import simulate
 
     devs = []
     for factor in (1.0, 2.0):

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from scarasim import cli
-from scarasim.robot import PRESET_DIR
+from scarasim.model.robot import PRESET_DIR
 
 DEG = math.pi / 180.0
 

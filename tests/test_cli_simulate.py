@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from scarasim import cli
-from scarasim.simulation import COLUMNS
+from scarasim.sim.simulation import COLUMNS
 
 SCARASIM = str(Path(sys.executable).parent / "scarasim")
 

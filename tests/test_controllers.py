@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scarasim import trajectory
-from scarasim.drilling import load_job
-from scarasim.errors import RobotFileError
-from scarasim.robot import robot_from_dict
-from scarasim.simulation import simulate
+from scarasim.motion import trajectory
+from scarasim.jobs.drilling import load_job
+from scarasim.common.errors import RobotFileError
+from scarasim.model.robot import robot_from_dict
+from scarasim.sim.simulation import simulate
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "drill_job.toml"
 HOLD_Q = [0.5, 1.5, 0.04, 0.0]  # quill 40 mm down, 10 mm below a plate at d3 = 30 mm

@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from scarasim import drilling
+from scarasim.jobs import drilling
 from scarasim.cli import main
 
 if sys.version_info >= (3, 11):

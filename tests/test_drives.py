@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import scarasim
-from scarasim import drives, load_robot
+from scarasim.model import drives
+from scarasim import load_robot
 
 K3 = 2 / 0.030  # rad/m, eq. 51
 

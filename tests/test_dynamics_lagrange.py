@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from scarasim import load_robot
-from scarasim import dynamics as dyn
+from scarasim.model import dynamics as dyn
 
 RTOL = 1e-10
 N_STATES = 60

@@ -19,7 +19,7 @@ from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
 import scarasim
-from scarasim import dynamics as dyn
+from scarasim.model import dynamics as dyn
 from scarasim import load_robot
 
 

@@ -9,8 +9,9 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from scarasim import cli, export, load_robot
-from scarasim.errors import InputError, MissingDataError
+from scarasim import cli, load_robot
+from scarasim.engines import export
+from scarasim.common.errors import InputError, MissingDataError
 
 ASYM_TOML = (Path(__file__).parent / "data" / "asym.toml").read_text()
 
@@ -332,7 +333,7 @@ def test_asym_toml_is_the_test_robot():
     """The asymmetric robot of these tests differs from the paper's in every section."""
     import tomllib
 
-    from scarasim.robot import robot_from_dict
+    from scarasim.model.robot import robot_from_dict
 
     asym = robot_from_dict(tomllib.loads(ASYM_TOML))
     paper = load_robot("paper")

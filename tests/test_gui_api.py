@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 import scarasim
-from scarasim import scenarios
-from scarasim.gui import server as gui_server
+from scarasim.motion import scenarios
+from scarasim.views.gui import server as gui_server
 
 SCARASIM = str(Path(sys.executable).parent / "scarasim")
 
@@ -233,7 +233,7 @@ def test_ik_bad_inputs(client, body, text):
 
 
 def test_simulate_paper3_matches_the_library(client, paper):
-    from scarasim.simulation import simulate
+    from scarasim.sim.simulation import simulate
 
     status, a = client.post("/api/simulate", {"case": "paper-3"})
     assert status == 200 and a["success"] is True and a["reference"] == "quintic"
@@ -304,7 +304,7 @@ def test_kinematics_only_robot(cobra):
 def test_a_running_simulation_blocks_neither_requests_nor_the_cap(paper, monkeypatch):
     """With one simulation slot taken by a run held open, fk still answers at once and a
     second simulation is refused with 429; the first then completes normally."""
-    from scarasim import simulation
+    from scarasim.sim import simulation
 
     release, entered = threading.Event(), threading.Event()
     real = simulation.simulate

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scarasim import scenarios
-from scarasim.gui import server as gui_server
+from scarasim.motion import scenarios
+from scarasim.views.gui import server as gui_server
 
 CHROMIUM = "/usr/bin/chromium"
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
@@ -215,7 +215,7 @@ def test_unreachable_target_is_said_plainly(page):
 
 
 def test_paper3_simulation_plots_and_playback(page, paper):
-    from scarasim.simulation import simulate
+    from scarasim.sim.simulation import simulate
 
     page.select_option("#sim-case", "paper-3")
     page.click("#sim-run")

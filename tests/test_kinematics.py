@@ -18,8 +18,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import scarasim
-from scarasim import kinematics
-from scarasim.kinematics import IKBatch, IKSolution
+from scarasim.model import kinematics
+from scarasim.model.kinematics import IKBatch, IKSolution
 
 PRESETS = ("paper", "cobra600")
 ROBOTS = {name: scarasim.load_robot(name) for name in PRESETS}

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 import scarasim
-from scarasim.robot import PRESET_DIR
+from scarasim.model.robot import PRESET_DIR
 
 DEG = math.pi / 180.0
 
@@ -119,7 +119,7 @@ def load_error(path) -> str:
 def test_minimal_kinematic_file_loads(tmp_path):
     robot = scarasim.load_robot(write(tmp_path, KINEMATIC_TOML))
     assert robot.name == "mini"
-    assert robot.geometry == scarasim.robot.Geometry(L1=0.25, L2=0.15, d1=0.0, d4=0.0)
+    assert robot.geometry == scarasim.model.robot.Geometry(L1=0.25, L2=0.15, d1=0.0, d4=0.0)
     assert robot.links is None and robot.drives is None and robot.controller is None
     assert robot.gravity == 9.81  # default
     assert robot.source == str(tmp_path / "robot.toml")

@@ -10,8 +10,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import scarasim
-from scarasim import dynamics, drives, kernel, scenarios, trajectory
-from scarasim.simulation import COLUMNS, kinematic_run, simulate
+from scarasim.model import dynamics, drives
+from scarasim.sim import kernel
+from scarasim.motion import scenarios, trajectory
+from scarasim.sim.simulation import COLUMNS, kinematic_run, simulate
 
 CASES = list(scenarios.PAPER_CASES)
 
@@ -260,7 +262,7 @@ def test_rotor_coupling_changes_little_but_measurably(robot):
 def test_path_deviation_equals_brute_force():
     """The grid-accelerated nearest-segment search against every segment, on random curves,
     point clouds at distances from 1e-6 m to 0.3 m, and a path collapsed to one point."""
-    from scarasim.metrics import path_deviation
+    from scarasim.sim.metrics import path_deviation
 
     rng = np.random.default_rng(42)
 

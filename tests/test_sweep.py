@@ -23,8 +23,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scarasim import cli, load_robot, scenarios, simulation, sweep
-from scarasim.sweep import StudyError
+from scarasim import cli, load_robot
+from scarasim.motion import scenarios
+from scarasim.sim import simulation
+from scarasim.jobs import sweep
+from scarasim.jobs.sweep import StudyError
 
 SCARASIM = str(Path(sys.executable).parent / "scarasim")
 
@@ -390,7 +393,7 @@ def test_cli_sweep_dry_run_and_plots(tmp_path, capsys):
     assert len(ok) == 4 and all(r["drives.1.L"] == 1.3e-3 for r in ok)
 
     # the heatmap's cells are the best ok value over the third parameter; failed ones NaN
-    from scarasim import sweep_plotting
+    from scarasim.views import sweep_plotting
 
     xs, ys, Z, n_failed, reduced = sweep_plotting.heatmap_grid(
         rows, "drives.1.gear_ratio", "controller.kp.1", "peak_current_a.1")
@@ -441,7 +444,7 @@ def test_random_study_plots_as_points(tmp_path, capsys):
     rows = sweep.read_results(out)
     from matplotlib.collections import PathCollection, QuadMesh
 
-    from scarasim import sweep_plotting
+    from scarasim.views import sweep_plotting
 
     ax = sweep_plotting.plot_heatmap(rows, "drives.1.gear_ratio", "controller.kp.1",
                                      "max_path_deviation_mm")
@@ -567,7 +570,7 @@ def test_drilling_study_applies_a_swept_gain_the_job_also_sets(tmp_path):
     With ki.3 = 0 the quill holds the dwell against gravity and the 8 N thrust with the PD
     droop R (m3 g - F0) / (k3 eta KT kp3) = 3.5 * (3.924 - 8) / (66.67 * 0.047 * 3000) m,
     1.518 mm short: outside the job's 0.1 mm, a failed run that keeps its metrics."""
-    from scarasim import drilling
+    from scarasim.jobs import drilling
 
     job_file = Path(__file__).parents[1] / "examples" / "drill_job.toml"
     path = write(tmp_path, f"""

@@ -7,7 +7,8 @@ import math
 
 import pytest
 
-from scarasim import cli, sweep
+from scarasim import cli
+from scarasim.jobs import sweep
 
 distributed = pytest.importorskip("distributed")
 

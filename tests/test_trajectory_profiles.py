@@ -12,8 +12,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from scarasim import trajectory
-from scarasim.errors import InputError, JointLimitError, MissingDataError
+from scarasim.motion import trajectory
+from scarasim.common.errors import InputError, JointLimitError, MissingDataError
 
 V = np.array([3.0, 1.5, 0.5, 6.0])  # the paper preset's [limits] velocity
 A = np.array([20.0, 20.0, 5.0, 50.0])  # and acceleration
@@ -257,7 +257,7 @@ def test_concatenate_and_hold(paper):
 
 
 def test_planned_references_drive_the_closed_loop(paper):
-    from scarasim.simulation import simulate
+    from scarasim.sim.simulation import simulate
 
     ref = trajectory.via_points(paper, VIAS[:3], profile="trapezoidal", t_final=2.0)
     res = simulate(paper, ref)

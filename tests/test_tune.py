@@ -9,9 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from scarasim import cli, load_robot, scenarios, simulation, tune
-from scarasim.errors import InputError
-from scarasim.sweep import Scenario, StudyError
+from scarasim import cli, load_robot
+from scarasim.motion import scenarios
+from scarasim.sim import simulation
+from scarasim.jobs import tune
+from scarasim.common.errors import InputError
+from scarasim.jobs.sweep import Scenario, StudyError
 
 
 def bowl(v):

@@ -13,7 +13,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from scarasim import cli, load_robot, verify
+from scarasim import cli, load_robot
+from scarasim.engines import verify
 
 pytest.importorskip("pinocchio")
 pytest.importorskip("mujoco")

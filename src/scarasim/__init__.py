@@ -8,9 +8,9 @@
 
 from __future__ import annotations
 
-from .errors import (InputError, JointLimitError, MissingDataError, RobotFileError,
+from .common.errors import (InputError, JointLimitError, MissingDataError, RobotFileError,
                      ScarasimError, SimulationError, SingularityError, UnreachableError)
-from .robot import Robot, load_robot, preset_names, robot_from_dict
+from .model.robot import Robot, load_robot, preset_names, robot_from_dict
 
 __version__ = "0.1.0"
 
@@ -24,11 +24,11 @@ __all__ = [
 def __getattr__(name: str):
     # Heavy modules (scipy) load only when asked for: `scarasim fk` must start fast.
     if name in ("simulate", "kinematic_run"):
-        from . import simulation as _sim
+        from .sim import simulation as _sim
 
         return getattr(_sim, name)
     if name == "simulate_batch":
-        from .batch import simulate_batch
+        from .sim.batch import simulate_batch
 
         return simulate_batch
     raise AttributeError(f"module 'scarasim' has no attribute {name!r}")

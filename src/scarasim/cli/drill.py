@@ -1,0 +1,261 @@
+"""`scarasim drill JOB.toml` (the drilling cycle) and `scarasim plan ...` (trajectories).
+
+Heavy modules (numpy, scipy, matplotlib, the kernel) are imported inside the commands.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+from .main import DEG, _numbers, _Parser, _positive, _robot_arg
+
+
+# --------------------------------------------------------------------------- drill
+
+
+def cmd_drill(args) -> int:
+    from ..jobs import drilling
+
+    job = drilling.load_job(args.job)
+    result = drilling.simulate_job(job, order=args.order, controller=args.controller)
+    written = drilling.write_outputs(result, args.out, figures=not args.no_figures)
+    if args.json:
+        print(json.dumps(drilling.result_json(result)))
+    else:
+        _print_table(result)
+        print(f"wrote {args.out}/" + ", ".join(written))
+    return 0 if result.success else 1
+
+
+def _print_table(result) -> None:
+    s = result.summary
+    print(f"job {s['job']} on robot {s['robot']}, controller {s['controller']}, "
+          f"order {'-'.join(map(str, s['order']))}")
+    print(f"{'hole':>4}{'x [mm]':>9}{'y [mm]':>9}{'depth':>7}{'xy err':>11}{'depth err':>11}"
+          f"{'time':>8}{'peak I m1/m2/m3':>20}")
+    print(f"{'':>4}{'':>9}{'':>9}{'[mm]':>7}{'[mm]':>11}{'[mm]':>11}{'[s]':>8}{'[A]':>20}")
+    for h in result.holes:
+        peak = "/".join(f"{v:.2f}" for v in h.peak_current_a)
+        print(f"{h.number:>4}{1e3 * h.x:>9.1f}{1e3 * h.y:>9.1f}{1e3 * h.depth:>7.1f}"
+              f"{h.xy_error_mm:>11.2e}{h.depth_error_mm:>+11.2e}{h.time_s:>8.3f}{peak:>20}")
+    sat = "/".join(f"{100 * v:.1f}" for v in s["saturated_fraction"])
+    peak = "/".join(f"{v:.2f}" for v in s["peak_current_a"])
+    print(f"cycle time {s['cycle_time_s']:.3f} s (rapid moves {s['rapid_time_s']:.3f} s), "
+          f"max x-y error {s['max_position_error_mm']:.3g} mm, max depth error "
+          f"{s['max_depth_error_mm']:.3g} mm, peak currents {peak} A, at supply voltage "
+          f"{sat} % of the cycle, supply energy {s['supply_energy_j']:.3g} J")
+    tol = s["tolerance"]
+    if s["success"]:
+        print(f"targets met: x-y <= {tol['xy_mm']:g} mm, depth <= {tol['depth_mm']:g} mm, "
+              f"supply voltage <= {100 * tol['saturation_fraction']:g} % of the cycle")
+    else:
+        print("targets NOT met: " + "; ".join(s["failures"]))
+
+
+# --------------------------------------------------------------------------- plan
+
+
+def _write_samples(path, reference, dt: float) -> int:
+    import numpy as np
+
+    from ..common.fileio import write_text
+
+    T = float(reference.breaks[-1])
+    n = max(2, int(math.ceil(T / dt)) + 1)
+    t = np.linspace(0.0, T, n)
+    q = reference.evaluate(t)[0]
+    lines = ["t,q1,q2,q3,q4"] + [",".join(f"{v:.12g}" for v in (tk, *qk)) for tk, qk in zip(t, q)]
+    write_text(path, "\n".join(lines) + "\n")
+    return n
+
+
+def _report_plan(args, robot, reference, extra: dict) -> int:
+    from ..motion import trajectory
+
+    vmax, amax = trajectory.peak_rates(reference)
+    info = {"kind": reference.kind, "duration_s": float(reference.breaks[-1]),
+            "q_start": [float(v) for v in reference.q_start],
+            "q_end": [float(v) for v in reference.q_end],
+            "peak_velocity": [float(v) for v in vmax],
+            "peak_acceleration": [float(v) for v in amax], **extra}
+    lim_v, lim_a = robot.limits.velocity, robot.limits.acceleration
+    if lim_v is not None:
+        info["velocity_limit"] = list(lim_v)
+        info["acceleration_limit"] = list(lim_a)
+    if args.out:
+        _positive(args.dt, "--dt")
+        info["samples"] = _write_samples(args.out, reference, args.dt)
+        info["file"] = args.out
+    if args.json:
+        print(json.dumps(info))
+        return 0
+    print(f"{info['kind']} reference: duration {info['duration_s']:.6g} s")
+    for name, key in (("peak |q'|", "peak_velocity"), ("peak |q''|", "peak_acceleration")):
+        lim = info.get("velocity_limit" if key == "peak_velocity" else "acceleration_limit")
+        text = ", ".join(f"{v:.4g}" + (f"/{lim[j]:g}" if lim else "")
+                         for j, v in enumerate(info[key]))
+        print(f"  {name:<11} (theta1, theta2, d3, theta4; SI{', limit after /' if lim else ''}): "
+              f"{text}")
+    for k, v in extra.items():
+        print(f"  {k}: {v}")
+    if args.out:
+        print(f"wrote {args.out} ({info['samples']} samples every {args.dt:g} s; "
+              f"use: scarasim simulate --reference {args.out} --out DIR)")
+    return 0
+
+
+def _q(values, deg: bool, name: str) -> list[float]:
+    q = _numbers(values, (f"{name} Q1", "Q2", "Q3", "Q4"))
+    if deg:
+        q[0] *= DEG
+        q[1] *= DEG
+        q[3] *= DEG
+    return q
+
+
+def cmd_plan_joint(args) -> int:
+    import numpy as np
+
+    from ..motion import trajectory
+    from ..model.robot import load_robot
+
+    robot = load_robot(args.robot)
+    points = [_q(args.from_q, args.deg, "--from")]
+    for via in args.via or []:
+        points.append(_q(via, args.deg, "--via"))
+    points.append(_q(args.to_q, args.deg, "--to"))
+    if args.t_move is not None:
+        _positive(args.t_move, "--t-move")
+    if len(points) == 2:
+        ref = trajectory.point_to_point(robot, points[0], points[1], profile=args.profile,
+                                        t_move=args.t_move)
+    else:
+        durations = None
+        if args.t_move is not None:
+            seg = np.linalg.norm(np.diff(np.array(points), axis=0), axis=1)
+            durations = args.t_move * seg / seg.sum()
+        ref = trajectory.via_points(robot, points, profile=args.profile, durations=durations)
+    return _report_plan(args, robot, ref, {"profile": args.profile, "points": len(points)})
+
+
+def cmd_plan_line(args) -> int:
+    from ..motion import cartesian
+    from ..model.robot import load_robot
+
+    robot = load_robot(args.robot)
+    start = _numbers(args.start, ("--from X", "Y", "Z", "PHI"))
+    end = _numbers(args.end, ("--to X", "Y", "Z", "PHI"))
+    if args.deg:
+        start[3] *= DEG
+        end[3] *= DEG
+    if args.duration is not None:
+        _positive(args.duration, "--duration")
+    plan = cartesian.line(robot, start, end, elbow=args.elbow, scaling=args.scaling,
+                          duration=args.duration)
+    return _report_plan(args, robot, plan.reference, _plan_extra(plan))
+
+
+def cmd_plan_arc(args) -> int:
+    from ..motion import cartesian
+    from ..model.robot import load_robot
+
+    robot = load_robot(args.robot)
+    start = _numbers(args.start, ("--from X", "Y", "Z", "PHI"))
+    center = _numbers(args.center, ("--center CX", "CY"))
+    (sweep,) = _numbers([args.sweep], ("--sweep",))
+    if args.deg:
+        start[3] *= DEG
+        sweep *= DEG
+    if args.duration is not None:
+        _positive(args.duration, "--duration")
+    plan = cartesian.arc(robot, start, center, sweep, elbow=args.elbow, scaling=args.scaling,
+                         duration=args.duration)
+    return _report_plan(args, robot, plan.reference, _plan_extra(plan))
+
+
+def _plan_extra(plan) -> dict:
+    return {"path": plan.path.describe(), "elbow": plan.elbow, "scaling": plan.scaling,
+            "knots": plan.n_knots, "max_deviation_m": plan.max_deviation_m}
+
+
+# --------------------------------------------------------------------------- parsers
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "drill", help="simulate a drilling job: holes, plunge against the thrust, accuracy",
+        description="Plan the drilling cycle of a job file (rapid move at safe height, "
+        "approach, plunge at the feed rate against the thrust, dwell, retract, per hole), "
+        "simulate it in closed loop and measure every hole at the end of its dwell.  Writes "
+        "DIR/holes.csv, DIR/summary.json, DIR/timeseries.csv, DIR/kinematic.csv and figures "
+        "(DIR/plate.png and the closed-loop set).  Exit status 0 when every target is met, "
+        "1 when one is missed (the causes are printed), 2 for a bad job.")
+    p.add_argument("job", metavar="JOB.toml", help="drilling job file (see examples/drill_job.toml)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--order", choices=("given", "shortest"), default=None,
+                   help="hole order: as listed, or nearest neighbour + 2-opt on the rapid-move "
+                        "times (default: the job's 'order', else given)")
+    p.add_argument("--controller", choices=("pd", "pid"), default=None,
+                   help="replace the controller type of the job (pid without ki anywhere uses "
+                        "ki = [0, 0, 60000]; feed-forward flags stay as the job sets them)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--json", action="store_true",
+                   help='print {"holes": [{"x", "y", "xy_error_mm", "depth_error_mm", '
+                        '"time_s", ...}], "cycle_time_s", ...} instead of the table')
+    p.set_defaults(func=cmd_drill)
+
+    p = subparsers.add_parser(
+        "plan", help="plan a trajectory within the joint limits (joint, line, arc)",
+        description="Plan a reference within the robot's [limits] velocity and acceleration "
+        "and print its duration and peak rates; --out writes samples t,q1,q2,q3,q4 for "
+        "`scarasim simulate --reference`.")
+    sub = p.add_subparsers(dest="plan_kind", metavar="KIND", required=True, parser_class=_Parser)
+
+    def common(q, duration_name: str, duration_help: str) -> None:
+        _robot_arg(q)
+        q.add_argument(duration_name, type=float, default=None, metavar="S", help=duration_help)
+        q.add_argument("--deg", action="store_true", help="angles in degrees")
+        q.add_argument("--out", metavar="FILE.csv", help="write the reference samples")
+        q.add_argument("--dt", type=float, default=1e-3, help="sample spacing of --out, s")
+        q.add_argument("--json", action="store_true", help="print the plan as JSON")
+
+    q = sub.add_parser("joint", help="synchronized joint move, optionally through via points",
+                       description="All joints start and finish together; without --t-move "
+                       "the fastest motion within the limits.  With --via the path passes "
+                       "the via points without stopping (quintic: through them; trapezoidal: "
+                       "linear segments with parabolic blends near them).")
+    q.add_argument("--from", dest="from_q", nargs=4, required=True,
+                   metavar=("Q1", "Q2", "Q3", "Q4"), help="start (rad, rad, m, rad)")
+    q.add_argument("--to", dest="to_q", nargs=4, required=True,
+                   metavar=("Q1", "Q2", "Q3", "Q4"), help="end")
+    q.add_argument("--via", nargs=4, action="append", metavar=("Q1", "Q2", "Q3", "Q4"),
+                   help="a via point (repeat for more)")
+    q.add_argument("--profile", choices=("trapezoidal", "quintic"), default="trapezoidal",
+                   help="velocity profile (default trapezoidal)")
+    common(q, "--t-move", "total duration, s (default: the fastest within the limits)")
+    q.set_defaults(func=cmd_plan_joint)
+
+    for kind, func in (("line", cmd_plan_line), ("arc", cmd_plan_arc)):
+        q = sub.add_parser(kind, help=f"tool point along a {'straight line' if kind == 'line' else 'circular arc'}",
+                           description="Cartesian path through IK on one elbow branch, "
+                           "time-scaled within the joint limits; refused before planning, "
+                           "with the first offending point, when it leaves the workspace, "
+                           "crosses a singularity or breaks a joint limit.")
+        q.add_argument("--from", dest="start", nargs=4, required=True,
+                       metavar=("X", "Y", "Z", "PHI"), help="start pose (m, rad)")
+        if kind == "line":
+            q.add_argument("--to", dest="end", nargs=4, required=True,
+                           metavar=("X", "Y", "Z", "PHI"), help="end pose (m, rad)")
+        else:
+            q.add_argument("--center", nargs=2, required=True, metavar=("CX", "CY"),
+                           help="centre of the arc (m)")
+            q.add_argument("--sweep", required=True, metavar="ANGLE",
+                           help="turn about the centre, rad (degrees with --deg); > 0 "
+                                "counter-clockwise from above")
+        q.add_argument("--elbow", choices=("pos", "neg"), default="pos",
+                       help="IK branch by the sign of theta2 (default pos)")
+        q.add_argument("--scaling", choices=("quintic", "trapezoidal"), default="quintic",
+                       help="time scaling along the path (default quintic)")
+        common(q, "--duration", "duration, s (default: the fastest within the limits)")
+        q.set_defaults(func=func)

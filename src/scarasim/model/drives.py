@@ -1,0 +1,213 @@
+"""DC servo motors (eq. 45-48) and transmissions (eq. 49-51) (MODEL.md "Drives").
+
+Parameters of one drive (a :class:`scarasim.model.robot.Drive`):
+
+======  =====================================  =========
+Vs      supply voltage (the clamp of the PD)    V
+R, L    armature resistance, inductance         ohm, H
+Ke, KT  back-EMF and torque constants           V s/rad, N m/A
+Jm, Jg  rotor and gearbox inertia (motor side)  kg m^2
+B       viscous friction at the motor shaft     N m s/rad
+k       motor speed / joint speed: gr, or 2/D    -, rad/m
+eta     transmission efficiency on KT i          -
+======  =====================================  =========
+
+Equations, per driven joint with armature current i::
+
+    L di/dt = V - R i - Ke w          w = k q'   (motor speed relative to its stator)
+    T_em    = KT i                    (47)
+    Q       = k (eta KT i - B k q')   (generalized force on the joint: N m, or N for the quill)
+
+Not modelled: backlash, Coulomb friction, gear compliance, brush drop, current limits in the
+amplifier (only the voltage clamp), temperature.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..common.errors import InputError
+
+# ---------------------------------------------------------------- motor (eq. 45-48)
+
+
+def current_rate(drive, V, i, omega):
+    """di/dt = (V - R i - Ke omega) / L, A/s (eq. 45-46); omega is the motor speed, rad/s."""
+    return (V - drive.R * i - drive.Ke * omega) / drive.L
+
+
+def motor_torque(drive, i):
+    """Electromagnetic torque T = KT i, N m (eq. 47)."""
+    return drive.KT * i
+
+
+def back_emf(drive, omega):
+    """Back-EMF Ke omega, V (eq. 46)."""
+    return drive.Ke * omega
+
+
+# ---------------------------------------------------------------- transmission (eq. 49-51)
+
+
+def motor_speed(drive, qd):
+    """Motor speed relative to its stator, k q', rad/s (eq. 49; eq. 51 for the worm wheel)."""
+    return drive.k * qd
+
+
+def joint_force(drive, i, qd):
+    """Generalized force the drive puts on its joint, k (eta KT i - B k q') (N m or N)."""
+    return drive.k * (drive.efficiency * drive.KT * i - drive.B * drive.k * qd)
+
+
+def reflected_inertia(drive, J_load):
+    """Inertia seen at the motor shaft, Jm + J_load / k^2 (eq. 50), kg m^2."""
+    return drive.Jm + J_load / drive.k ** 2
+
+
+def worm_wheel_motor_speed(D, d3_dot):
+    """Motor speed that moves the quill at d3' through a worm wheel of diameter D: 2 d3' / D
+    (eq. 51), rad/s."""
+    return 2.0 * d3_dot / D
+
+
+def worm_wheel_force(D, torque, efficiency=1.0):
+    """Axial force on the quill from a motor torque through the worm wheel, eta T 2 / D, N."""
+    return efficiency * torque * 2.0 / D
+
+
+# ---------------------------------------------------------------- datasheet numbers
+
+
+@dataclass(frozen=True)
+class DriveLimits:
+    """What a drive can do at its joint, from the robot file (units: rad/s or m/s; N m or N)."""
+
+    joint: int
+    no_load_speed: float  # joint speed at Vs with no load (friction B included)
+    stall_force: float  # generalized force at Vs, standing still (eta KT Vs / R times k)
+    stall_current: float  # Vs / R, A
+    unit_speed: str
+    unit_force: str
+
+
+def drive_limits(robot) -> list[DriveLimits]:
+    """No-load speed and stall force of each drive at its joint.
+
+    No-load: Vs = R i + Ke w and eta KT i = B w (no force on the joint: Q = 0) give
+    w = Vs eta KT / (eta KT Ke + R B); joint speed w / k.
+
+    >>> from scarasim import load_robot
+    >>> [round(d.stall_force, 3) for d in drive_limits(load_robot("paper"))]
+    [26.105, 63.813, 21.486]
+    """
+    robot.require_dynamics()
+    out = []
+    for j, d in enumerate(robot.drives, 1):
+        w = d.Vs * d.efficiency * d.KT / (d.efficiency * d.KT * d.Ke + d.R * d.B)
+        out.append(DriveLimits(
+            joint=j, no_load_speed=w / d.k, stall_force=d.k * d.efficiency * d.KT * d.Vs / d.R,
+            stall_current=d.Vs / d.R, unit_speed="m/s" if j == 3 else "rad/s",
+            unit_force="N" if j == 3 else "N m"))
+    return out
+
+
+def quill_holding(robot) -> tuple[float, float]:
+    """(current A, voltage V) that hold the quill still against gravity.
+
+    Q3 = k3 eta3 KT i3 must balance the gravity term -m3 g of tau3, so
+    i3 = -m3 g / (k3 eta3 KT) (negative: the drive pulls the quill up) and V = R i3.
+
+    >>> from scarasim import load_robot
+    >>> [round(v, 4) for v in quill_holding(load_robot("paper"))]
+    [-1.2523, -4.3832]
+    """
+    robot.require_dynamics()
+    d = robot.drives[2]
+    i = -robot.links.quill.mass * robot.gravity / (d.k * d.efficiency * d.KT)
+    return i, d.R * i
+
+
+# ---------------------------------------------------------------- inverse drive model
+
+
+@dataclass(frozen=True)
+class DriveDemand:
+    """What the drives must deliver along a joint trajectory (arrays of shape (N, 3))."""
+
+    t: np.ndarray  # (N,)
+    tau: np.ndarray  # joint forces, N m / N
+    current: np.ndarray  # armature currents, A
+    motor_speed: np.ndarray  # rad/s, relative to the stator
+    voltage: np.ndarray  # armature voltages, V
+    supply_voltage: np.ndarray  # (3,) Vs per drive
+    exceeds: tuple[tuple[int, float, float], ...]  # (joint 1..3, t_start, t_end) with |V| > Vs
+
+    @property
+    def feasible(self) -> bool:
+        return not self.exceeds
+
+
+def drive_demand(robot, t, q, qd, qdd, *, rotor_coupling: bool = True,
+                 external_force=None) -> DriveDemand:
+    """Inverse drive model: torques, currents, motor speeds and voltages a trajectory needs.
+
+    For each sample, tau = M qdd + bias - f_ext; the current from Q = tau,
+    i = (tau / k + B k q') / (eta KT); V = R i + L di/dt + Ke k q' with di/dt by second-order
+    finite differences in t.  ``exceeds`` lists the intervals where |V| > Vs.
+
+    Parameters
+    ----------
+    t : (N,) strictly increasing, s;  q, qd, qdd : (N, 3) or (N, 4)
+    external_force : (N, 3) or (3,), optional, generalized force applied by the environment
+    """
+    robot.require_dynamics()
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 3 or not np.all(np.diff(t) > 0):
+        raise InputError("t must be a strictly increasing 1-D array of at least 3 samples")
+    arrays = []
+    for name, a in (("q", q), ("qd", qd), ("qdd", qdd)):
+        a = np.asarray(a, dtype=float)
+        if a.shape not in ((t.size, 3), (t.size, 4)):
+            raise InputError(f"{name} must have shape ({t.size}, 3) or ({t.size}, 4); "
+                             f"got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{name} contains NaN or infinite values")
+        arrays.append(a[:, :3])
+    q, qd, qdd = arrays
+    if external_force is not None:
+        f = np.asarray(external_force, dtype=float)
+        if f.shape not in ((3,), (t.size, 3)):
+            raise InputError(f"external_force must have shape (3,) or ({t.size}, 3); "
+                             f"got {f.shape}")
+        if not np.all(np.isfinite(f)):
+            raise InputError("external_force contains NaN or infinite values")
+        external_force = f
+    from .dynamics import inverse_dynamics
+
+    tau = inverse_dynamics(robot, q, qd, qdd, rotor_coupling=rotor_coupling)
+    if external_force is not None:
+        tau = tau - np.broadcast_to(np.asarray(external_force, float), tau.shape)
+    k = np.array([d.k for d in robot.drives])
+    eta = np.array([d.efficiency for d in robot.drives])
+    KT = np.array([d.KT for d in robot.drives])
+    B = np.array([d.B for d in robot.drives])
+    R = np.array([d.R for d in robot.drives])
+    L = np.array([d.L for d in robot.drives])
+    Ke = np.array([d.Ke for d in robot.drives])
+    Vs = np.array([d.Vs for d in robot.drives])
+    current = (tau / k + B * k * qd) / (eta * KT)
+    omega = k * qd
+    di = np.gradient(current, t, axis=0, edge_order=2)
+    V = R * current + L * di + Ke * omega
+    exceeds = []
+    for j in range(3):
+        over = np.abs(V[:, j]) > Vs[j]
+        if not over.any():
+            continue
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], over.astype(int), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):
+            exceeds.append((j + 1, float(t[a]), float(t[b - 1])))
+    return DriveDemand(t=t, tau=tau, current=current, motor_speed=omega, voltage=V,
+                       supply_voltage=Vs, exceeds=tuple(exceeds))

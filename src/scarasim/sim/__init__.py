@@ -1,0 +1,6 @@
+"""The closed loop in time: PD/PID -> voltage clamp -> DC motor -> gears -> rigid body.
+
+The compiled right-hand side and its integrator (``kernel``), ``simulate`` and the kinematic run
+with their ``Result`` (``simulation``), many variants at once (``batch``), the summary metrics
+(``metrics``).  Rule: imports ``common``, ``model`` and ``motion``; never matplotlib.
+"""

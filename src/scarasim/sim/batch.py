@@ -1,0 +1,124 @@
+"""Many variants of one closed-loop run at once: ``simulate_batch``.
+
+The variants differ in robot-file values (gains, gear ratios, masses, ... by dotted key).  Each
+is packed into its own parameter vector and integrated by the same compiled code as
+:func:`scarasim.sim.simulation.simulate`, in parallel over the cores, so a variant's result equals
+its one-by-one run.  The summary metrics are computed for the whole batch at once.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from . import kernel
+from ..common.errors import InputError
+from .simulation import (DEFAULT_ATOL, DEFAULT_RTOL, STATE_BOUND, Result, _closed_loop_columns,
+                         _frozen, _time_grid, summarize)
+from ..motion.trajectory import Reference
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """States and metrics of B variants.  ``metrics[name]`` is (B,) or (B, 3) (per motor)."""
+
+    t: np.ndarray  # (N,)
+    overrides: tuple[Mapping[str, float], ...]  # (B,) the dotted-key values of each variant
+    states: np.ndarray  # (B, N, 12) [q | qd | i | z], read-only
+    voltages: np.ndarray  # (B, N, 3) clamped armature voltages
+    forces: np.ndarray  # (B, N, 3) drive forces on the joints
+    success: np.ndarray  # (B,) bool
+    metrics: Mapping[str, np.ndarray]
+    wall_time_s: float  # packing, integration and metrics
+    integration_time_s: float
+    robots: tuple[Any, ...]
+    reference: Reference
+    rotor_coupling: bool
+
+    def __len__(self) -> int:
+        return len(self.overrides)
+
+    def result(self, b: int) -> Result:
+        """Variant b as a full :class:`Result` (columns and summary, as ``simulate`` gives)."""
+        robot = self.robots[b]
+        P = kernel.pack(robot, rotor_coupling=self.rotor_coupling)
+        cols = _closed_loop_columns(robot, self.reference, self.t, self.states[b], P)
+        summary = summarize(robot, self.reference, cols, P)
+        summary.update(success=bool(self.success[b]), reference=self.reference.kind,
+                       rotor_coupling=self.rotor_coupling, t_end_s=float(self.t[-1]))
+        return Result(columns=_frozen(cols), summary=summary, success=bool(self.success[b]),
+                      message="ok" if self.success[b] else "failed")
+
+
+def _normalize(overrides) -> list[dict[str, float]]:
+    """A list of {dotted key: value} dicts, from a list of dicts or a table {key: values}."""
+    if isinstance(overrides, Mapping):
+        cols = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in overrides.items()}
+        sizes = {len(v) for v in cols.values()}
+        if len(sizes) != 1:
+            raise InputError(f"override columns must have equal lengths; got "
+                             f"{ {k: len(v) for k, v in cols.items()} }")
+        n = sizes.pop()
+        return [{k: float(v[b]) for k, v in cols.items()} for b in range(n)]
+    rows = [dict(o) for o in overrides]
+    if not rows:
+        raise InputError("simulate_batch needs at least one variant")
+    return rows
+
+
+def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str, float]] |
+                   Mapping[str, Sequence[float]], *, t_end: float | None = None,
+                   dt_out: float = 1e-3, rotor_coupling: bool = True, rtol: float = DEFAULT_RTOL,
+                   atol=None, max_steps: int = 5_000_000) -> BatchResult:
+    """Simulate B variants of ``robot`` on one reference, in parallel.
+
+    Parameters
+    ----------
+    overrides : list of {dotted key: value} (one per variant), or a table {dotted key: (B,)}
+        e.g. ``{"controller.kp.1": [500, 600, 700], "drives.1.gear_ratio": [80, 90, 100]}``.
+    Other parameters as :func:`scarasim.sim.simulation.simulate`.
+
+    >>> from scarasim import load_robot
+
+    >>> from scarasim.motion import scenarios
+    >>> robot = load_robot("paper")
+    >>> ref = scenarios.paper_reference(robot, "paper-3")
+    >>> b = simulate_batch(robot, ref, {"controller.kp.1": [400.0, 800.0]})
+    >>> b.metrics["max_tracking_error"].shape, bool(b.success.all())
+    ((2, 3), True)
+    """
+    start = time.perf_counter()
+    rows = _normalize(overrides)
+    robots = tuple(robot.with_values(o) if o else robot for o in rows)
+    for r in robots:
+        r.require_controller()
+    t_end = reference.t_final if t_end is None else float(t_end)
+    t = _time_grid(t_end, dt_out)
+    Ps = np.stack([kernel.pack(r, rotor_coupling=rotor_coupling) for r in robots])
+    X0 = np.zeros((len(rows), kernel.NX))
+    X0[:, :3] = reference.q_start[:3]
+    atol_v = (DEFAULT_ATOL if atol is None
+              else np.broadcast_to(np.asarray(atol, float), (kernel.NX,)))
+    t_int = time.perf_counter()
+    Y, status, _, _, _, V, Q = kernel.integrate_batch(
+        X0, t, Ps, np.ascontiguousarray(reference.breaks, dtype=float),
+        np.ascontiguousarray(reference.coefs, dtype=float), float(rtol),
+        np.ascontiguousarray(atol_v, dtype=float), float(max(t_end / 20.0, 1e-6)),
+        int(max_steps), STATE_BOUND)
+    integration = time.perf_counter() - t_int
+    from .metrics import run_metrics
+    from .simulation import SETTLE_TOL_MM
+
+    qr = reference.evaluate(t)[0]
+    geom = np.array([[r.geometry.L1, r.geometry.L2] for r in robots])
+    vs = np.array([[d.Vs for d in r.drives] for r in robots])
+    metrics = run_metrics(t, Y, qr, V, geom, vs, SETTLE_TOL_MM * 1e-3)
+    for a in (Y, V, Q):
+        a.setflags(write=False)
+    return BatchResult(t=t, overrides=tuple(rows), states=Y, voltages=V, forces=Q,
+                       success=status == kernel.OK, metrics=metrics,
+                       wall_time_s=time.perf_counter() - start, integration_time_s=integration,
+                       robots=robots, reference=reference, rotor_coupling=rotor_coupling)

@@ -1,0 +1,261 @@
+"""Closed-loop simulation (Fig. 9) and the kinematic run, returning frozen Results.
+
+``simulate(robot, reference)`` integrates the loop of kernel.py (PD -> clamp -> motor ->
+transmission -> dynamics) and reads the time series off the dense output;
+``kinematic_run(robot, reference)`` is the paper's solid-model animation: the joints follow the
+reference exactly, and the drives' demand comes from the inverse drive model.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import kernel
+from ..common.errors import InputError, SimulationError
+from ..motion.trajectory import Reference
+
+#: Columns of every Result's time series, in this order (timeseries.csv header).
+COLUMNS = (
+    ["t"] + [f"q{j}" for j in range(1, 5)] + [f"qd{j}" for j in range(1, 5)]
+    + [f"q{j}_ref" for j in range(1, 5)] + [f"i{j}" for j in range(1, 4)]
+    + [f"v{j}" for j in range(1, 4)] + [f"tau{j}" for j in range(1, 4)]
+    + ["x", "y", "z", "phi"]
+)
+
+#: Default tolerances of the compiled integrator.  At these every paper case, quintic and step,
+#: stays within 1e-7 rad / 2e-11 m of a DOP853 rtol = atol = 1e-12 reference (the targets are
+#: 1e-6 rad / 1e-8 m: tests/test_simulation.py); tighter tolerances cost steps, looser ones buy
+#: nothing because the electrical mode (L/R = 0.37 ms) then bounds the explicit step anyway.
+DEFAULT_RTOL = 1e-7
+DEFAULT_ATOL = np.array([1e-8, 1e-8, 1e-10, 1e-6, 1e-6, 1e-8, 1e-5, 1e-5, 1e-5,
+                         1e-7, 1e-7, 1e-9])
+SETTLE_TOL_MM = 0.1  # settling: the tool stays within this distance of its final position
+STATE_BOUND = 1e6  # |state| beyond this is divergence (rad, m, rad/s, A: nothing physical)
+
+
+@dataclass(frozen=True)
+class Result:
+    """A simulation's time series and summary.  Read-only.
+
+    ``columns[name]`` is a read-only (N,) array for each name in :data:`COLUMNS`.
+    """
+
+    columns: Mapping[str, np.ndarray]
+    summary: Mapping[str, Any]
+    success: bool = True
+    message: str = ""
+    kind: str = "closed-loop"  # or "kinematic"
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.columns["t"]
+
+    def array(self, names) -> np.ndarray:
+        """Columns stacked as (N, len(names))."""
+        return np.stack([self.columns[n] for n in names], axis=-1)
+
+    def to_csv_text(self) -> str:
+        import io
+
+        buf = io.StringIO()
+        data = self.array(COLUMNS)
+        buf.write(",".join(COLUMNS) + "\n")
+        np.savetxt(buf, data, delimiter=",", fmt="%.12g")
+        return buf.getvalue()
+
+
+def _frozen(cols: dict[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+    cols = {name: cols[name] for name in COLUMNS}  # the documented order
+    for a in cols.values():
+        a.setflags(write=False)
+    return MappingProxyType(cols)
+
+
+def _time_grid(t_end: float, dt_out: float) -> np.ndarray:
+    if not np.isfinite(t_end) or t_end <= 0:
+        raise InputError(f"end time must be a positive number of seconds; got {t_end}")
+    if not np.isfinite(dt_out) or dt_out <= 0:
+        raise InputError(f"output step dt_out must be a positive number of seconds; got {dt_out}")
+    n = int(round(t_end / dt_out))
+    if n < 1 or n > 10_000_000:
+        raise InputError(f"t_end / dt_out = {t_end / dt_out:.3g} output samples; allowed 1 .. 1e7")
+    t = np.linspace(0.0, t_end, n + 1) if abs(n * dt_out - t_end) < 1e-9 * t_end else \
+        np.append(np.arange(0.0, t_end, dt_out), t_end)
+    return t
+
+
+def _tool_columns(robot, q: np.ndarray) -> dict[str, np.ndarray]:
+    from ..model.kinematics import tool_pose
+
+    p = tool_pose(robot, q)
+    return {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2], "phi": p[:, 3]}
+
+
+def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out: float = 1e-3,
+             rotor_coupling: bool = True, external_force=None, thrust=None, kp=None, kd=None,
+             ki=None, gravity_feedforward=None, force_feedforward=None,
+             rtol: float = DEFAULT_RTOL, atol=None, max_steps: int = 5_000_000,
+             raise_on_failure: bool = False) -> Result:
+    """Simulate the closed loop of Fig. 9 for a joint reference.
+
+    Parameters
+    ----------
+    robot : Robot with [links], [drives] and [controller]
+    reference : trajectory.Reference (quintic, step, samples, ...)
+    t_end : float, s (default: the reference's t_final)
+    dt_out : float, s, spacing of the output samples (the integrator picks its own steps)
+    rotor_coupling : keep the off-diagonal rotor terms of M (MODEL.md)
+    external_force : (3,) constant generalized force on (theta1, theta2, d3), N m / N
+    thrust : (d3_surface, F0, C), drilling thrust -(F0 + C max(d3', 0)) N on the quill while
+        d3 > d3_surface
+    kp, kd, ki : (3,) gains overriding the robot file's
+    gravity_feedforward, force_feedforward : override the robot file's controller flags
+    rtol, atol : integrator tolerances (atol per state, (12,), or a scalar)
+
+    Returns
+    -------
+    Result with the columns of :data:`COLUMNS` and the summary of :func:`summarize`.  A run that
+    diverges returns ``success=False`` with the time and state in ``message`` (or raises
+    SimulationError with ``raise_on_failure=True``).
+    """
+    robot.require_controller()
+    t_end = reference.t_final if t_end is None else float(t_end)
+    t = _time_grid(t_end, dt_out)
+    P = kernel.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
+                    external_force=external_force, thrust=thrust,
+                    gravity_feedforward=gravity_feedforward, force_feedforward=force_feedforward)
+    atol_v = (DEFAULT_ATOL if atol is None
+              else np.broadcast_to(np.asarray(atol, float), (kernel.NX,)))
+    x0 = np.zeros(kernel.NX)
+    x0[:3] = reference.q_start[:3]
+    breaks = np.ascontiguousarray(reference.breaks, dtype=float)
+    coefs = np.ascontiguousarray(reference.coefs, dtype=float)
+    start = time.perf_counter()
+    Y, status, t_stop, x_stop, n_acc, n_rej = kernel.integrate(
+        x0, t, P, breaks, coefs, float(rtol), np.ascontiguousarray(atol_v, dtype=float),
+        float(max(t_end / 20.0, 1e-6)), int(max_steps), STATE_BOUND)
+    wall = time.perf_counter() - start
+    success = status == kernel.OK
+    message = "ok"
+    if not success:
+        why = {kernel.DIVERGED: "diverged", kernel.STEP_TOO_SMALL: "step size underflow",
+               kernel.TOO_MANY_STEPS: f"more than {max_steps} steps"}[int(status)]
+        state = ", ".join(f"{v:.6g}" for v in x_stop)
+        message = (f"simulation {why} at t = {t_stop:.6g} s; state [q1 q2 q3 qd1 qd2 qd3 i1 i2 "
+                   f"i3 z1 z2 z3] = [{state}]")
+        if raise_on_failure:
+            raise SimulationError(message)
+        keep = np.all(np.isfinite(Y), axis=1)
+        t, Y = t[keep], Y[keep]
+    cols = _closed_loop_columns(robot, reference, t, Y, P)
+    summary = summarize(robot, reference, cols, P)
+    summary.update(wall_time_s=wall, n_steps=int(n_acc), n_rejected=int(n_rej),
+                   success=success, message=message, rotor_coupling=rotor_coupling,
+                   reference=reference.kind, t_end_s=float(t[-1]))
+    return Result(columns=_frozen(cols), summary=MappingProxyType(_plain(summary)),
+                  success=success, message=message, kind="closed-loop")
+
+
+def _closed_loop_columns(robot, reference, t, Y, P) -> dict[str, np.ndarray]:
+    """Time series from the state samples: voltages and drive forces recomputed exactly as
+    the right-hand side does."""
+    qr, qdr, _ = reference.evaluate(t)
+    cols: dict[str, np.ndarray] = {"t": t.copy()}
+    q = np.column_stack([Y[:, 0], Y[:, 1], Y[:, 2], qr[:, 3]])
+    qd = np.column_stack([Y[:, 3], Y[:, 4], Y[:, 5], qdr[:, 3]])
+    for j in range(4):
+        cols[f"q{j + 1}"] = q[:, j].copy()
+        cols[f"qd{j + 1}"] = qd[:, j].copy()
+        cols[f"q{j + 1}_ref"] = qr[:, j].copy()
+    V, Q = kernel.outputs(np.ascontiguousarray(t), np.ascontiguousarray(Y), P,
+                          np.ascontiguousarray(reference.breaks, dtype=float),
+                          np.ascontiguousarray(reference.coefs, dtype=float))
+    for j in range(3):
+        cols[f"i{j + 1}"] = Y[:, 6 + j].copy()
+        cols[f"v{j + 1}"] = V[:, j].copy()
+        cols[f"tau{j + 1}"] = Q[:, j].copy()
+    cols.update(_tool_columns(robot, q))
+    return cols
+
+
+def _plain(value):
+    """numpy scalars and arrays as plain Python numbers and lists (JSON-ready)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, Any]:
+    """Summary numbers of a closed-loop run; keys carry their unit."""
+    from ..model.kinematics import tool_pose, within_limits
+    from .metrics import path_deviation, run_metrics
+
+    t = cols["t"]
+    Y = np.column_stack([cols[n] for n in ("q1", "q2", "q3", "qd1", "qd2", "qd3",
+                                            "i1", "i2", "i3")])[None]
+    qr = np.column_stack([cols[f"q{j}_ref"] for j in range(1, 5)])
+    V = np.column_stack([cols[f"v{j}"] for j in (1, 2, 3)])[None]
+    vs = np.array([[P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]])
+    geom = np.array([[robot.geometry.L1, robot.geometry.L2]])
+    m = run_metrics(t, Y, qr, V, geom, vs, SETTLE_TOL_MM * 1e-3)
+    s: dict[str, Any] = {}
+    for j, (n, u) in enumerate(zip(("theta1", "theta2", "d3"), ("rad", "rad", "m"))):
+        s[f"final_error_{n}_{u}"] = float(m["final_error"][0, j])
+        s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][0, j])
+    xy = np.column_stack([cols["x"], cols["y"]])
+    path = tool_pose(robot, reference.ideal_path())[:, :2]
+    s["max_path_deviation_mm"] = float(np.max(path_deviation(path, xy))) * 1e3
+    for key in ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s"):
+        s[key] = float(m[key][0])
+    s["final_depth_error_mm"] = float(cols["z"][-1] - tool_pose(robot, qr[-1])[2]) * 1e3
+    for key in ("peak_current_a", "rms_current_a", "peak_voltage_v", "saturated_time_s"):
+        s[key] = [float(x) for x in m[key][0]]
+    q = np.column_stack([cols[f"q{j}"] for j in range(1, 5)])
+    s["left_joint_limits"] = bool(not np.all(within_limits(robot, q)))
+    return s
+
+
+def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
+                  dt_out: float = 1e-3) -> Result:
+    """The joints follow the reference exactly (the paper's solid-model animation).
+
+    Currents, voltages and torques are what the drives would need (inverse drive model,
+    unclamped: a voltage above Vs shows the reference is infeasible for the drives).
+    """
+    t_end = reference.t_final if t_end is None else float(t_end)
+    t = _time_grid(t_end, dt_out)
+    q, qd, qdd = reference.evaluate(t)
+    cols: dict[str, np.ndarray] = {"t": t.copy()}
+    for j in range(4):
+        cols[f"q{j + 1}"] = q[:, j].copy()
+        cols[f"qd{j + 1}"] = qd[:, j].copy()
+        cols[f"q{j + 1}_ref"] = q[:, j].copy()
+    if robot.links is not None and robot.drives is not None and len(t) >= 3:
+        from ..model.drives import drive_demand
+
+        dem = drive_demand(robot, t, q, qd, qdd)
+        for j in range(3):
+            cols[f"i{j + 1}"] = dem.current[:, j].copy()
+            cols[f"v{j + 1}"] = dem.voltage[:, j].copy()
+            cols[f"tau{j + 1}"] = dem.tau[:, j].copy()
+    else:
+        for j in range(3):
+            for n in ("i", "v", "tau"):
+                cols[f"{n}{j + 1}"] = np.full(len(t), np.nan)
+    cols.update(_tool_columns(robot, q))
+    return Result(columns=_frozen(cols), summary=MappingProxyType({"reference": reference.kind}),
+                  kind="kinematic")
+

@@ -1,0 +1,620 @@
+"""Animations of a run: the robot drawn to scale, frame by frame, into a GIF or an MP4.
+
+``animate(result, robot, "run.gif")`` draws the base, the main arm, the fore arm, the quill and
+the tool from the run's joint columns, traces the tool path, and prints the time and the joint
+values on every frame.  GIF frames go through Pillow; MP4 frames are piped to ``ffmpeg`` where
+it is installed.  A text progress bar goes to stderr while the frames render.
+
+The geometry (:func:`robot_skeleton`) needs no matplotlib and is shared with the browser page's
+API (scarasim.gui), so the animation and the page draw the same points.  matplotlib is imported
+only when a drawing is made.
+
+Drawing choices that the robot file does not fix: the base is drawn as a pedestal from the
+floor (a little below the lowest tool position, or z = 0) up to the arm plane z = d1, with a
+radius of 6 % of the reach L1 + L2; the quill is a rod whose bottom (the flange) sits at
+z = d1 - d3 and whose length is the stroke plus 10 % of L2, so its travel shows in the side and
+3d views; the tool runs from the flange down to the tool point, z = d1 - d3 - d4 (eq. 5).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, TextIO
+
+import numpy as np
+
+from ..common.errors import InputError, ScarasimError
+from ..common.fileio import atomic_path
+
+VIEWS = ("top", "side", "3d", "both")
+
+#: Frame size in pixels (width, height) per view when none is given.
+DEFAULT_SIZES = {"top": (560, 560), "side": (720, 400), "3d": (640, 560), "both": (1000, 500)}
+DEFAULT_FPS = 20.0
+MAX_FRAMES = 5000  # a 250 s run at 20 frames/s; beyond that ask for a lower --fps
+DPI = 100
+
+#: Colour of the tool-point marker, used by nothing else on a frame (tests find its pixels).
+TOOL_COLOR = "#ff00ff"
+_TOOL_LEGEND_COLOR = "#e000e0"
+_ARM_COLORS = ("#1f4e9a", "#2b8a3e")
+_QUILL_COLOR = "#555555"
+_PATH_COLOR = "#d62728"
+_REF_COLOR = "#777777"
+_BASE_COLOR = "#9a9a9a"
+
+
+class FFmpegMissingError(ScarasimError):
+    """MP4 output was asked for and the ffmpeg program is not installed."""
+
+
+FFMPEG_HINT = ("writing MP4 needs the ffmpeg program, which is not installed (not on PATH): "
+               "install it (Debian/Ubuntu: `apt-get install ffmpeg`; Fedora: `dnf install "
+               "ffmpeg`; macOS: `brew install ffmpeg`), or write a GIF instead (--out FILE.gif)")
+
+
+# --------------------------------------------------------------------------- geometry (no matplotlib)
+
+
+@dataclass(frozen=True)
+class DrawingScale:
+    """Sizes of the drawn parts that the robot file does not fix, in m (see module text)."""
+
+    reach: float  # L1 + L2
+    base_radius: float
+    floor_z: float
+    quill_length: float
+
+
+def drawing_scale(robot) -> DrawingScale:
+    """Drawing sizes derived from the robot's geometry and limits.
+
+    >>> from scarasim import load_robot
+    >>> s = drawing_scale(load_robot("paper"))
+    >>> round(s.reach, 3), round(s.base_radius, 3), round(s.floor_z, 3), round(s.quill_length, 3)
+    (0.4, 0.024, -0.095, 0.09)
+    """
+    g, lim = robot.geometry, robot.limits
+    reach = g.L1 + g.L2
+    lowest_tool = g.d1 - lim.d3[1] - g.d4
+    return DrawingScale(reach=reach, base_radius=0.06 * reach,
+                        floor_z=min(0.0, lowest_tool) - 0.05 * reach,
+                        quill_length=(lim.d3[1] - lim.d3[0]) + 0.1 * g.L2)
+
+
+def robot_skeleton(robot, q) -> dict[str, np.ndarray]:
+    """The points a drawing of the robot joins, in the base frame (m).
+
+    Parameters
+    ----------
+    robot : Robot
+    q : array_like, shape (4,) or (N, 4)
+        (theta1, theta2, d3, theta4) in rad, rad, m, rad.
+
+    Returns
+    -------
+    dict of ndarray, each (3,) or (N, 3) unless noted:
+        ``floor`` (base pedestal foot), ``shoulder`` (joint 1, on the arm plane z = d1),
+        ``elbow`` (joint 2), ``wrist`` (fore-arm end, on the quill axis), ``quill_top``,
+        ``flange`` (quill bottom, z = d1 - d3), ``tool`` (the tool point of eq. 5),
+        ``tool_axis`` ((2,) or (N, 2): unit x axis of the tool frame in the x-y plane,
+        (cos phi, sin phi)), and ``phi`` (() or (N,), rad).
+
+    >>> from scarasim import load_robot
+    >>> s = robot_skeleton(load_robot("paper"), [0.0, math.pi / 2, 0.01, 0.0])
+    >>> s["elbow"].round(6).tolist(), s["tool"].round(6).tolist()
+    ([0.25, 0.0, 0.0], [0.25, 0.15, -0.01])
+    """
+    from ..model.kinematics import tool_pose
+
+    q = np.asarray(q, dtype=float)
+    if q.ndim == 0 or q.shape[-1] != 4:
+        raise InputError(f"q must hold four joint values (theta1, theta2, d3, theta4); "
+                         f"got shape {q.shape}")
+    g = robot.geometry
+    scale = drawing_scale(robot)
+    pose = tool_pose(robot, q)  # (..., 4): x, y, z, phi
+    t1, d3 = q[..., 0], q[..., 2]
+    zeros = np.zeros(q.shape[:-1])
+    arm_z = zeros + g.d1
+
+    def point(x, y, z):
+        return np.stack(np.broadcast_arrays(x, y, z), axis=-1).astype(float)
+
+    x, y = pose[..., 0], pose[..., 1]
+    flange_z = g.d1 - d3
+    return {
+        "floor": point(zeros, zeros, zeros + scale.floor_z),
+        "shoulder": point(zeros, zeros, arm_z),
+        "elbow": point(g.L1 * np.cos(t1), g.L1 * np.sin(t1), arm_z),
+        "wrist": point(x, y, arm_z),
+        "quill_top": point(x, y, flange_z + scale.quill_length),
+        "flange": point(x, y, flange_z),
+        "tool": point(x, y, pose[..., 2]),
+        "tool_axis": np.stack([np.cos(pose[..., 3]), np.sin(pose[..., 3])], axis=-1),
+        "phi": pose[..., 3],
+    }
+
+
+def frame_times(t_start: float, t_end: float, fps: float) -> np.ndarray:
+    """Times of the frames of a real-time animation: t_start, t_start + 1/fps, ... <= t_end.
+
+    >>> frame_times(0.0, 2.5, 10).size, float(frame_times(0.0, 2.5, 10)[-1])
+    (26, 2.5)
+    """
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputError(f"frames per second must be a positive number; got {fps}")
+    span = float(t_end) - float(t_start)
+    if not (math.isfinite(span) and span >= 0):
+        raise InputError(f"the run's time span [{t_start}, {t_end}] s is not valid")
+    n = int(math.floor(span * fps + 1e-9)) + 1
+    if n > MAX_FRAMES:
+        raise InputError(f"{n} frames ({span:g} s at {fps:g} frames/s) is more than "
+                         f"{MAX_FRAMES}; lower --fps")
+    return float(t_start) + np.arange(n) / float(fps)
+
+
+def _column(result, name: str):
+    try:
+        return np.asarray(result[name], dtype=float)
+    except (KeyError, IndexError, TypeError):
+        return None
+
+
+def _joint_samples(result, names) -> tuple[np.ndarray, np.ndarray] | None:
+    cols = [_column(result, n) for n in names]
+    if any(c is None for c in cols):
+        return None
+    return _column(result, "t"), np.stack(cols, axis=-1)
+
+
+def _check_view(view: str) -> str:
+    if view not in VIEWS:
+        raise InputError(f"view must be one of {', '.join(VIEWS)}; got {view!r}")
+    return view
+
+
+def _check_size(size) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise InputError(f"frame size must be (width, height) in pixels; got {size!r}") from None
+    if not (64 <= w <= 4096 and 64 <= h <= 4096):
+        raise InputError(f"frame size {w}x{h} px: each side must be within 64 .. 4096 px")
+    # H.264 in yuv420p needs even sides; keep GIF and MP4 frames the same size
+    return w - w % 2, h - h % 2
+
+
+# --------------------------------------------------------------------------- drawing
+
+
+class RobotAnimation:
+    """A figure showing the robot at one frame of a run; ``draw(k)`` moves it to frame k.
+
+    Parameters
+    ----------
+    robot : Robot
+    result : simulation.Result (or a mapping of columns) with ``t`` and ``q1`` .. ``q4``;
+        ``q1_ref`` .. ``q4_ref``, when present, add the reference tool path (dashed).
+    view : "top", "side", "3d" or "both" (top and side)
+    fps : frames per second of real (simulated) time
+    size : (width, height) of a frame in pixels (default :data:`DEFAULT_SIZES`)
+
+    Attributes
+    ----------
+    times : (F,) frame times, s;  q : (F, 4) joint values at the frames (interpolated)
+    axes : dict view name -> matplotlib axes;  artists : dict view name -> dict of artists
+    """
+
+    def __init__(self, robot, result, *, view: str = "both", fps: float = DEFAULT_FPS,
+                 size=None):
+        samples = _joint_samples(result, ("q1", "q2", "q3", "q4"))
+        if samples is None or _column(result, "t") is None:
+            raise InputError("the run has no columns t, q1, q2, q3, q4 to animate")
+        t, q = samples
+        if t.ndim != 1 or t.size < 1 or q.shape != (t.size, 4):
+            raise InputError(f"the run's columns have inconsistent lengths ({t.shape}, {q.shape})")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
+            raise InputError("the run's time series contains NaN or infinite values")
+        if t.size > 1 and not np.all(np.diff(t) > 0):
+            raise InputError("the run's times must increase strictly")
+        self.robot = robot
+        self.view = _check_view(view)
+        self.fps = float(fps)
+        self.size = _check_size(DEFAULT_SIZES[self.view] if size is None else size)
+        self.times = frame_times(t[0], t[-1], self.fps)
+        self.q = np.stack([np.interp(self.times, t, q[:, j]) for j in range(4)], axis=-1)
+        self.frames = robot_skeleton(robot, self.q)
+        # the whole tool path at the run's own samples, traced up to the frame time
+        self._t = t
+        self._path = robot_skeleton(robot, q)["tool"]
+        ref = _joint_samples(result, ("q1_ref", "q2_ref", "q3_ref", "q4_ref"))
+        self._ref_path = None if ref is None else robot_skeleton(robot, ref[1])["tool"]
+        self._build_figure()
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.times.size)
+
+    # -- figure --------------------------------------------------------------------------------
+
+    def _build_figure(self) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        w, h = self.size
+        self.fig = Figure(figsize=(w / DPI, h / DPI), dpi=DPI)
+        FigureCanvasAgg(self.fig)
+        self.axes, self.artists = {}, {}
+        names = ("top", "side") if self.view == "both" else (self.view,)
+        for n, name in enumerate(names):
+            if name == "3d":
+                ax = self.fig.add_subplot(1, len(names), n + 1, projection="3d")
+            else:
+                ax = self.fig.add_subplot(1, len(names), n + 1)
+            self.axes[name] = ax
+            self.artists[name] = getattr(self, f"_setup_{name.replace('3d', 'three_d')}")(ax)
+        text_x = 0.55 if self.view == "both" else 0.01
+        self._text = self.fig.text(text_x, 0.93 if self.view == "both" else 0.99, "", va="top", ha="left", family="monospace",
+                                   fontsize=8.5, zorder=10,
+                                   bbox=dict(boxstyle="round", fc="white", ec="0.7", alpha=0.9))
+        title = f"{self.robot.name}: L1 = {self.robot.geometry.L1:g} m, " \
+                f"L2 = {self.robot.geometry.L2:g} m (to scale)"
+        self.fig.text(0.99, 0.99, title, va="top", ha="right", fontsize=8.5, color="0.3")
+        if self.view == "3d":
+            self.fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.98)
+        else:
+            self.fig.subplots_adjust(left=0.09 if self.view != "both" else 0.06, right=0.98,
+                                     bottom=0.1, top=0.82 if self.view != "top" else 0.86,
+                                     wspace=0.25)
+
+    def _setup_top(self, ax) -> dict:
+        from ..model.kinematics import reachable_xy
+
+        s = drawing_scale(self.robot)
+        lim = 1.08 * s.reach
+        grid = np.linspace(-lim, lim, 241)
+        X, Y = np.meshgrid(grid, grid)
+        ok = reachable_xy(self.robot, X, Y)
+        shade = np.zeros(ok.shape + (4,))
+        shade[ok] = (0.62, 0.79, 0.88, 0.45)
+        ax.imshow(shade, extent=(-lim, lim, -lim, lim), origin="lower", interpolation="nearest",
+                  zorder=0)
+        ax.plot([], [], "s", color=(0.62, 0.79, 0.88), label="reachable")
+        ax.add_patch(_circle(s.base_radius, _BASE_COLOR))
+        a = {}
+        if self._ref_path is not None:
+            a["reference"], = ax.plot(self._ref_path[:, 0], self._ref_path[:, 1], ls="--",
+                                      color=_REF_COLOR, lw=1.0, zorder=2, label="reference path")
+        a["path"], = ax.plot([], [], color=_PATH_COLOR, lw=1.6, zorder=3, label="tool path")
+        a["main_arm"], = ax.plot([], [], "-", color=_ARM_COLORS[0], lw=7, alpha=0.85,
+                                 solid_capstyle="round", zorder=4)
+        a["fore_arm"], = ax.plot([], [], "-", color=_ARM_COLORS[1], lw=5, alpha=0.85,
+                                 solid_capstyle="round", zorder=5)
+        a["joints"], = ax.plot([], [], "o", color="white", mec="k", ms=5, zorder=6)
+        a["quill"], = ax.plot([], [], "o", color=_QUILL_COLOR, ms=9, zorder=6)
+        a["tool_axis"], = ax.plot([], [], "-", color="k", lw=1.5, zorder=7)
+        a["tool"], = ax.plot([], [], "o", color=TOOL_COLOR, mec=TOOL_COLOR, ms=5, zorder=8)
+        # the legend's sample is a near colour, so TOOL_COLOR marks the tool point alone
+        ax.plot([], [], "o", color=_TOOL_LEGEND_COLOR, ms=5, label="tool point")
+        ax.set_aspect("equal")
+        ax.set_xlim(-lim, lim)
+        ax.set_ylim(-lim, lim)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title("top view", fontsize=9)
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
+        return a
+
+    def _side_limits(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        s = drawing_scale(self.robot)
+        g = self.robot.geometry
+        top = g.d1 - self.robot.limits.d3[0] + s.quill_length
+        pad = 0.06 * s.reach
+        return (-1.08 * s.reach, 1.08 * s.reach), (s.floor_z - pad, max(top, g.d1) + pad)
+
+    def _setup_side(self, ax) -> dict:
+        from matplotlib.patches import Rectangle
+
+        s = drawing_scale(self.robot)
+        g = self.robot.geometry
+        (x0, x1), (z0, z1) = self._side_limits()
+        ax.add_patch(Rectangle((-s.base_radius, s.floor_z), 2 * s.base_radius,
+                               g.d1 - s.floor_z, color=_BASE_COLOR, zorder=1))
+        ax.axhline(s.floor_z, color="0.4", lw=1.0)
+        lim = self.robot.limits
+        ax.axhspan(g.d1 - lim.d3[1] - g.d4, g.d1 - lim.d3[0] - g.d4, color=(0.62, 0.79, 0.88),
+                   alpha=0.3, zorder=0, label="tool z range")
+        a = {}
+        a["path"], = ax.plot([], [], color=_PATH_COLOR, lw=1.2, zorder=3)
+        a["main_arm"], = ax.plot([], [], "-", color=_ARM_COLORS[0], lw=7, alpha=0.85,
+                                 solid_capstyle="butt", zorder=4)
+        a["fore_arm"], = ax.plot([], [], "-", color=_ARM_COLORS[1], lw=5, alpha=0.85,
+                                 solid_capstyle="butt", zorder=5)
+        a["quill"], = ax.plot([], [], "-", color=_QUILL_COLOR, lw=4, zorder=6)
+        a["tool_body"], = ax.plot([], [], "-", color="k", lw=2, zorder=7)
+        a["tool"], = ax.plot([], [], "o", color=TOOL_COLOR, mec=TOOL_COLOR, ms=5, zorder=8)
+        ax.set_aspect("equal")
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(z0, z1)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        ax.set_title("side view (looking along +y)", fontsize=9)
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
+        return a
+
+    def _setup_three_d(self, ax) -> dict:
+        s = drawing_scale(self.robot)
+        (x0, x1), (z0, z1) = self._side_limits()
+        f, top = s.floor_z, self.robot.geometry.d1
+        r = s.base_radius
+        for dx, dy in ((-r, -r), (r, -r), (r, r), (-r, r)):
+            ax.plot([dx, dx], [dy, dy], [f, top], color=_BASE_COLOR, lw=1.5)
+        sq = np.array([(-r, -r), (r, -r), (r, r), (-r, r), (-r, -r)])
+        for z in (f, top):
+            ax.plot(sq[:, 0], sq[:, 1], [z] * 5, color=_BASE_COLOR, lw=1.5)
+        a = {}
+        if self._ref_path is not None:
+            a["reference"], = ax.plot(*self._ref_path.T, ls="--", color=_REF_COLOR, lw=1.0)
+        a["path"], = ax.plot([], [], [], color=_PATH_COLOR, lw=1.6)
+        a["main_arm"], = ax.plot([], [], [], "-", color=_ARM_COLORS[0], lw=6)
+        a["fore_arm"], = ax.plot([], [], [], "-", color=_ARM_COLORS[1], lw=4.5)
+        a["quill"], = ax.plot([], [], [], "-", color=_QUILL_COLOR, lw=3.5)
+        a["tool_body"], = ax.plot([], [], [], "-", color="k", lw=2)
+        a["tool"], = ax.plot([], [], [], "o", color=TOOL_COLOR, mec=TOOL_COLOR, ms=5)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(x0, x1)
+        ax.set_zlim(z0, z1)
+        # to scale: equal units on every axis
+        ax.set_box_aspect((x1 - x0, x1 - x0, z1 - z0), zoom=1.1)
+        ax.set_xlabel("x [m]", fontsize=8)
+        ax.set_ylabel("y [m]", fontsize=8)
+        ax.set_zlabel("z [m]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.view_init(elev=28, azim=-60)
+        return a
+
+    # -- frames --------------------------------------------------------------------------------
+
+    def draw(self, k: int) -> None:
+        """Move every artist to frame k (0 <= k < n_frames)."""
+        if not 0 <= k < self.n_frames:
+            raise InputError(f"frame {k} outside 0 .. {self.n_frames - 1}")
+        p = {name: v[k] for name, v in self.frames.items()}
+        upto = int(np.searchsorted(self._t, self.times[k], side="right"))
+        path = np.vstack([self._path[:upto], p["tool"][None]])
+        axis_len = 0.12 * self.robot.geometry.L2
+        for name, a in self.artists.items():
+            sh, el, wr, fl, tp, tl = (p["shoulder"], p["elbow"], p["wrist"], p["flange"],
+                                      p["quill_top"], p["tool"])
+            if name == "top":
+                a["main_arm"].set_data([sh[0], el[0]], [sh[1], el[1]])
+                a["fore_arm"].set_data([el[0], wr[0]], [el[1], wr[1]])
+                a["joints"].set_data([sh[0], el[0]], [sh[1], el[1]])
+                a["quill"].set_data([wr[0]], [wr[1]])
+                end = tl[:2] + axis_len * p["tool_axis"]
+                a["tool_axis"].set_data([tl[0], end[0]], [tl[1], end[1]])
+                a["tool"].set_data([tl[0]], [tl[1]])
+                a["path"].set_data(path[:, 0], path[:, 1])
+            elif name == "side":
+                a["main_arm"].set_data([sh[0], el[0]], [sh[2], el[2]])
+                a["fore_arm"].set_data([el[0], wr[0]], [el[2], wr[2]])
+                a["quill"].set_data([tp[0], fl[0]], [tp[2], fl[2]])
+                a["tool_body"].set_data([fl[0], tl[0]], [fl[2], tl[2]])
+                a["tool"].set_data([tl[0]], [tl[2]])
+                a["path"].set_data(path[:, 0], path[:, 2])
+            else:  # 3d
+                for key, (u, v) in (("main_arm", (sh, el)), ("fore_arm", (el, wr)),
+                                    ("quill", (tp, fl)), ("tool_body", (fl, tl))):
+                    a[key].set_data_3d([u[0], v[0]], [u[1], v[1]], [u[2], v[2]])
+                a["tool"].set_data_3d([tl[0]], [tl[1]], [tl[2]])
+                a["path"].set_data_3d(path[:, 0], path[:, 1], path[:, 2])
+        q = self.q[k]
+        self._text.set_text(
+            f"t = {self.times[k]:6.3f} s\n"
+            f"θ1 = {math.degrees(q[0]):8.2f}°   θ2 = {math.degrees(q[1]):8.2f}°\n"
+            f"d3 = {1e3 * q[2]:8.2f} mm  θ4 = {math.degrees(q[3]):8.2f}°\n"
+            f"x = {1e3 * p['tool'][0]:7.1f}  y = {1e3 * p['tool'][1]:7.1f}  "
+            f"z = {1e3 * p['tool'][2]:6.1f} mm")
+
+    def rgb(self, k: int | None = None) -> np.ndarray:
+        """The rendered frame as (height, width, 3) uint8 (after ``draw(k)`` when k is given)."""
+        if k is not None:
+            self.draw(k)
+        self.fig.canvas.draw()
+        img = np.asarray(self.fig.canvas.buffer_rgba())[..., :3]
+        w, h = self.size
+        if img.shape[:2] != (h, w):  # rounding of figsize * dpi: crop or pad to the exact size
+            out = np.full((h, w, 3), 255, np.uint8)
+            hh, ww = min(h, img.shape[0]), min(w, img.shape[1])
+            out[:hh, :ww] = img[:hh, :ww]
+            img = out
+        return np.array(img, dtype=np.uint8)
+
+    def close(self) -> None:
+        self.fig.clf()
+
+
+def _circle(radius: float, color: str):
+    from matplotlib.patches import Circle
+
+    return Circle((0.0, 0.0), radius, color=color, zorder=1)
+
+
+# --------------------------------------------------------------------------- writing
+
+
+class _Progress:
+    """A one-line text progress bar, redrawn in place."""
+
+    def __init__(self, total: int, stream: TextIO | None, label: str):
+        self.total, self.stream, self.label = total, stream, label
+        self._last = -1
+
+    def update(self, done: int) -> None:
+        if self.stream is None:
+            return
+        if not getattr(self.stream, "isatty", lambda: False)():
+            # a log file or a pipe: one line when starting and one when done, no redraws
+            if done == 0:
+                self.stream.write(f"{self.label}: {self.total} frames ...\n")
+            elif done == self.total:
+                self.stream.write(f"{self.label}: {done}/{self.total} frames done\n")
+            self.stream.flush()
+            return
+        width = 30
+        filled = int(width * done / max(self.total, 1))
+        percent = int(100 * done / max(self.total, 1))
+        if percent == self._last and done != self.total:
+            return
+        self._last = percent
+        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] "
+                          f"{done}/{self.total} frames {percent:3d}%")
+        if done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _format_of(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix == ".gif":
+        return "gif"
+    if suffix == ".mp4":
+        return "mp4"
+    raise InputError(f"{path}: the animation file must end in .gif or .mp4")
+
+
+def ffmpeg_path() -> str:
+    """Path of the ffmpeg program; raises :class:`FFmpegMissingError` with install advice."""
+    exe = shutil.which("ffmpeg")
+    if exe is None:
+        raise FFmpegMissingError(FFMPEG_HINT)
+    return exe
+
+
+def animate(result, robot, out, *, fps: float = DEFAULT_FPS, view: str = "both", size=None,
+            progress: bool | TextIO = True) -> Path:
+    """Write an animation of a run to ``out`` (.gif through Pillow, .mp4 through ffmpeg).
+
+    Parameters
+    ----------
+    result : simulation.Result (closed loop or kinematic) or a mapping of columns with ``t`` and
+        ``q1`` .. ``q4`` (and optionally ``q1_ref`` .. ``q4_ref``)
+    robot : Robot the run belongs to (its geometry sizes the drawing)
+    out : path ending in .gif or .mp4; written atomically
+    fps : frames per second; one frame every 1/fps s of simulated time (real-time playback)
+    view : "top", "side", "3d" or "both"
+    size : (width, height) in pixels (default :data:`DEFAULT_SIZES` for the view)
+    progress : True for a progress bar on stderr, False for none, or a text stream
+
+    Returns
+    -------
+    Path of the written file.  Raises :class:`FFmpegMissingError` for .mp4 without ffmpeg.
+    """
+    out = Path(out)
+    fmt = _format_of(out)
+    exe = ffmpeg_path() if fmt == "mp4" else None  # fail before rendering anything
+    stream = sys.stderr if progress is True else (progress or None)
+    anim = RobotAnimation(robot, result, view=view, fps=fps, size=size)
+    bar = _Progress(anim.n_frames, stream, f"rendering {out.name}")
+    bar.update(0)
+    try:
+        if fmt == "gif":
+            _write_gif(anim, out, bar)
+        else:
+            _write_mp4(anim, out, bar, exe)
+    finally:
+        anim.close()
+    return out
+
+
+def _write_gif(anim: RobotAnimation, out: Path, bar: _Progress) -> None:
+    from PIL import Image
+
+    frames = []
+    for k in range(anim.n_frames):
+        frames.append(Image.fromarray(anim.rgb(k)).quantize(colors=255, method=Image.MEDIANCUT))
+        bar.update(k + 1)
+    duration_ms = 1000.0 / anim.fps
+    with atomic_path(out) as tmp:
+        # optimize=False and disposal=1 keep one full frame per time step (Pillow would
+        # otherwise merge identical frames, and the frame count would not match the time)
+        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:],
+                       duration=duration_ms, loop=0, optimize=False, disposal=1)
+
+
+def _write_mp4(anim: RobotAnimation, out: Path, bar: _Progress, exe: str) -> None:
+    w, h = anim.size
+    with atomic_path(out) as tmp:
+        cmd = [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{w}x{h}", "-r", f"{anim.fps:g}", "-i", "-", "-an", "-c:v", "libx264",
+               "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4", str(tmp)]
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        try:
+            for k in range(anim.n_frames):
+                proc.stdin.write(anim.rgb(k).tobytes())
+                bar.update(k + 1)
+            proc.stdin.close()
+        except BrokenPipeError:
+            pass
+        err = proc.stderr.read().decode(errors="replace").strip()
+        if proc.wait() != 0:
+            raise ScarasimError(f"ffmpeg failed writing {out}: {err.splitlines()[-1] if err else ''}"
+                                f" (exit status {proc.returncode})")
+
+
+# --------------------------------------------------------------------------- run folders
+
+
+def read_run(run_dir) -> tuple[dict[str, np.ndarray], dict]:
+    """The time series and summary of a folder written by ``scarasim simulate --out DIR``.
+
+    Returns
+    -------
+    (columns, summary): columns maps each header name of DIR/timeseries.csv to an (N,) array;
+    summary is DIR/summary.json ({} when absent).
+    """
+    import json
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise InputError(f"{run_dir}: no such folder (give a folder written by "
+                         "`scarasim simulate ... --out DIR`)")
+    csv_path = run_dir / "timeseries.csv"
+    if not csv_path.is_file():
+        raise InputError(f"{run_dir}: no timeseries.csv in it (give a folder written by "
+                         "`scarasim simulate ... --out DIR`)")
+    try:
+        text = csv_path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{csv_path}: cannot read: {exc}") from None
+    lines = text.splitlines()
+    header = [h.strip() for h in lines[0].split(",")] if lines else []
+    missing = [n for n in ("t", "q1", "q2", "q3", "q4") if n not in header]
+    if missing:
+        raise InputError(f"{csv_path}: header lacks the column(s) {', '.join(missing)}")
+    try:
+        data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
+    except ValueError as exc:
+        raise InputError(f"{csv_path}: not a numeric table: {exc}") from None
+    if data.shape[0] < 1 or data.shape[1] != len(header):
+        raise InputError(f"{csv_path}: expected rows of {len(header)} numbers; "
+                         f"got shape {data.shape}")
+    columns = {name: data[:, j].copy() for j, name in enumerate(header)}
+    summary: dict = {}
+    js = run_dir / "summary.json"
+    if js.is_file():
+        try:
+            summary = json.loads(js.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{js}: not valid JSON: {exc}") from None
+        if not isinstance(summary, Mapping):
+            raise InputError(f"{js}: expected a JSON object")
+    return columns, dict(summary)

@@ -1,0 +1,529 @@
+"""The browser tool's server: static files and a small JSON API, standard library only.
+
+Endpoints (JSON in, JSON out; SI units: rad, m, s, A, V):
+
+=========================  ======================================================================
+``GET  /api/robot``         the robot: name, geometry, joint limits, drawing sizes, API limits
+``GET  /api/cases``         the paper's cases (start and end configurations) and reference modes
+``GET  /api/workspace``     radial and vertical reach, and the reachable x-y region as row runs
+                            of a grid (kinematics.reachable_xy, joint limits included)
+``POST /api/fk``            ``{"q": [theta1, theta2, d3, theta4]}`` -> tool pose (x, y, z, phi),
+                            T, and the points that draw the robot (animation.robot_skeleton)
+``POST /api/ik``            ``{"target": [x, y, z, phi]}`` -> both elbow solutions with their
+                            limit check, or ``reachable: false`` and the library's message
+``POST /api/simulate``      ``{"case": "paper-3", "mode": "quintic"|"step", "t_move", "t_end",
+                            "dt_out"}`` or ``{"from": q, "to": q, ...}`` -> time series of the
+                            closed loop (joints, tool, currents, voltages, drawing points),
+                            the ideal path and the summary
+=========================  ======================================================================
+
+Every input is validated (types, ranges, joint limits, ``t_end <= 20 s``, at most 20000 output
+samples, a 64 kB body); a bad request gets a 4xx answer ``{"error": "..."}``.  The server is
+threaded and at most ``max_simulations`` simulations run at once (the compiled kernel releases
+the GIL), so a long simulation does not hold up the other requests; one more gets 429.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import mimetypes
+import sys
+import threading
+import traceback
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from pathlib import Path
+from typing import Any, Callable
+from urllib.parse import urlsplit
+
+import numpy as np
+
+from ...common.errors import ScarasimError
+
+STATIC_DIR = Path(__file__).with_name("static")
+
+#: Caps on what one request may ask for.
+MAX_T_END_S = 20.0
+MAX_SAMPLES = 20_000
+MAX_BODY_BYTES = 64 * 1024
+MAX_SIMULATIONS = 2
+DEFAULT_DT_OUT_S = 2e-3
+WORKSPACE_GRID = 201  # cells per side of the workspace grid
+MAX_COORD_M = 100.0  # |x|, |y|, |z| of an IK target; anything larger is a typo
+MAX_ANGLE_RAD = 1000.0
+
+LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1", "[::1]")
+
+
+class ApiError(Exception):
+    """A request the API refuses: HTTP status and a message for the page."""
+
+    def __init__(self, status: int, message: str):
+        super().__init__(message)
+        self.status = int(status)
+        self.message = message
+
+
+def _bad(message: str) -> ApiError:
+    return ApiError(HTTPStatus.BAD_REQUEST, message)
+
+
+# --------------------------------------------------------------------------- input checks
+
+_MISSING = object()
+
+
+def _only_keys(body: dict, allowed: tuple[str, ...]) -> None:
+    for key in body:
+        if key not in allowed:
+            raise _bad(f"unknown key '{key}'; allowed: {', '.join(allowed)}")
+
+
+def _number(body: dict, key: str, *, default: Any = _MISSING, lo: float | None = None,
+            hi: float | None = None, lo_open: bool = False, unit: str = "") -> float:
+    value = body.get(key, default)
+    u = f" {unit}" if unit else ""
+    if value is _MISSING:
+        raise _bad(f"'{key}' is required (a number{u})")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _bad(f"'{key}' must be a finite number{u}; got {json.dumps(value)}")
+    value = float(value)
+    if lo is not None and (value <= lo if lo_open else value < lo):
+        raise _bad(f"'{key}' = {value:g}{u} must be {'>' if lo_open else '>='} {lo:g}{u}")
+    if hi is not None and value > hi:
+        raise _bad(f"'{key}' = {value:g}{u} must be <= {hi:g}{u}")
+    return value
+
+
+def _vector(body: dict, key: str, names: tuple[str, ...], bounds: tuple[float, ...]) -> list[float]:
+    value = body.get(key, _MISSING)
+    if value is _MISSING:
+        raise _bad(f"'{key}' is required: [{', '.join(names)}]")
+    if not isinstance(value, list) or len(value) != len(names):
+        raise _bad(f"'{key}' must be a list of {len(names)} numbers [{', '.join(names)}]; "
+                   f"got {json.dumps(value)[:80]}")
+    out = []
+    for name, bound, v in zip(names, bounds, value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise _bad(f"'{key}': {name} must be a finite number; got {json.dumps(v)}")
+        if abs(v) > bound:
+            raise _bad(f"'{key}': {name} = {v:g} is out of range (|{name}| <= {bound:g})")
+        out.append(float(v))
+    return out
+
+
+def _choice(body: dict, key: str, allowed: tuple[str, ...], default: str) -> str:
+    value = body.get(key, default)
+    if value not in allowed:
+        raise _bad(f"'{key}' must be one of {', '.join(allowed)}; got {json.dumps(value)}")
+    return value
+
+
+def _finite(obj):
+    """JSON-safe copy: NaN and infinities become null (JSON has no NaN)."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    return obj
+
+
+def _series(values, decimals: int) -> list:
+    a = np.round(np.asarray(values, dtype=float), decimals)
+    return [None if not math.isfinite(v) else v for v in a.tolist()]
+
+
+# --------------------------------------------------------------------------- the API
+
+
+class Api:
+    """The JSON API over one robot.  ``handle(method, path, body)`` -> (status, answer)."""
+
+    JOINTS = ("theta1", "theta2", "d3", "theta4")
+
+    def __init__(self, robot, *, max_simulations: int = MAX_SIMULATIONS):
+        self.robot = robot
+        self._sim_slots = threading.BoundedSemaphore(max_simulations)
+        self.max_simulations = max_simulations
+        self._workspace = None
+        self._lock = threading.Lock()
+        self.routes: dict[tuple[str, str], Callable[[dict], dict]] = {
+            ("GET", "/api/robot"): self.robot_info,
+            ("GET", "/api/cases"): self.cases,
+            ("GET", "/api/workspace"): self.workspace,
+            ("POST", "/api/fk"): self.fk,
+            ("POST", "/api/ik"): self.ik,
+            ("POST", "/api/simulate"): self.simulate,
+        }
+
+    # -- dispatch ------------------------------------------------------------------------------
+
+    def handle(self, method: str, path: str, body: bytes | None = None) -> tuple[int, dict]:
+        """Answer one request.  Never raises: errors become ``{"error": ...}`` with a status."""
+        try:
+            route = self.routes.get((method, path))
+            if route is None:
+                if any(p == path for _, p in self.routes):
+                    allowed = [m for m, p in self.routes if p == path]
+                    raise ApiError(HTTPStatus.METHOD_NOT_ALLOWED,
+                                   f"{method} {path}: use {', '.join(allowed)}")
+                raise ApiError(HTTPStatus.NOT_FOUND, f"no such endpoint: {path}; have "
+                               + ", ".join(sorted({p for _, p in self.routes})))
+            data: dict = {}
+            if method == "POST":
+                data = self._parse(body)
+            return HTTPStatus.OK, _finite(route(data))
+        except ApiError as exc:
+            return exc.status, {"error": exc.message}
+        except ScarasimError as exc:  # the library's own message: limits, unreachable, ...
+            return HTTPStatus.UNPROCESSABLE_ENTITY, {"error": str(exc)}
+        except Exception as exc:  # a bug: say so, keep serving
+            traceback.print_exc(file=sys.stderr)
+            return HTTPStatus.INTERNAL_SERVER_ERROR, {
+                "error": f"internal error ({type(exc).__name__}: {exc}); please report it"}
+
+    @staticmethod
+    def _parse(body: bytes | None) -> dict:
+        if not body:
+            raise _bad("the request body must be a JSON object; got an empty body")
+        if len(body) > MAX_BODY_BYTES:
+            raise ApiError(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
+                           f"request body of {len(body)} bytes; at most {MAX_BODY_BYTES}")
+        try:
+            data = json.loads(body.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise _bad(f"the request body is not valid JSON: {exc}") from None
+        if not isinstance(data, dict):
+            raise _bad(f"the request body must be a JSON object; got {type(data).__name__}")
+        return data
+
+    # -- endpoints -----------------------------------------------------------------------------
+
+    def robot_info(self, _: dict) -> dict:
+        from ..animation import drawing_scale
+        from ...model.kinematics import workspace
+        from ...model.robot import preset_names
+
+        r = self.robot
+        g, lim = r.geometry, r.limits
+        w = workspace(r)
+        s = drawing_scale(r)
+        return {
+            "name": r.name, "description": r.description, "source": r.source,
+            "presets": preset_names(),
+            "geometry": {"L1": g.L1, "L2": g.L2, "d1": g.d1, "d4": g.d4},
+            "limits": {n: list(getattr(lim, n)) for n in self.JOINTS},
+            "workspace": {"r_min": w.r_min, "r_max": w.r_max, "z_min": w.z_min,
+                          "z_max": w.z_max},
+            "drawing": {"reach": s.reach, "base_radius": s.base_radius, "floor_z": s.floor_z,
+                        "quill_length": s.quill_length},
+            "can_simulate": r.controller is not None and r.links is not None
+            and r.drives is not None,
+            "supply_voltage": [d.Vs for d in r.drives] if r.drives else None,
+            "home": self._home(),
+            "api_limits": {"max_t_end_s": MAX_T_END_S, "max_samples": MAX_SAMPLES,
+                           "max_simulations": self.max_simulations,
+                           "default_dt_out_s": DEFAULT_DT_OUT_S},
+        }
+
+    def _home(self) -> list[float]:
+        """A configuration inside every limit to start the page at: mid-range, elbow bent."""
+        lim = self.robot.limits
+        mid = [0.5 * (lo + hi) for lo, hi in (lim.theta1, lim.theta2, lim.d3, lim.theta4)]
+        t2 = min(max(math.pi / 2, lim.theta2[0]), lim.theta2[1])
+        return [mid[0], t2, lim.d3[0], mid[3]]
+
+    def cases(self, _: dict) -> dict:
+        from ...motion import scenarios
+
+        return {"cases": [{"name": c.name, "q_start": list(c.q_start), "q_end": list(c.q_end),
+                           "figure": c.figure} for c in scenarios.PAPER_CASES.values()],
+                "modes": list(scenarios.MODES), "t_move_s": scenarios.T_MOVE,
+                "t_end_s": scenarios.T_END}
+
+    def workspace(self, _: dict) -> dict:
+        with self._lock:
+            if self._workspace is None:
+                self._workspace = self._compute_workspace()
+            return self._workspace
+
+    def _compute_workspace(self) -> dict:
+        from ...model.kinematics import reachable_xy, workspace
+
+        w = workspace(self.robot)
+        n = WORKSPACE_GRID
+        half = 1.05 * w.r_max
+        step = 2 * half / n
+        centres = -half + step * (np.arange(n) + 0.5)
+        X, Y = np.meshgrid(centres, centres)  # row j: y = centres[j]
+        ok = reachable_xy(self.robot, X, Y)
+        runs = []
+        for j in range(n):
+            row = np.concatenate([[False], ok[j], [False]]).astype(np.int8)
+            edges = np.flatnonzero(np.diff(row))
+            runs.extend([j, int(a), int(b)] for a, b in zip(edges[::2], edges[1::2]))
+        return {"r_min": w.r_min, "r_max": w.r_max, "z_min": w.z_min, "z_max": w.z_max,
+                "theta1_range": list(w.theta1_range),
+                "grid": {"x0": -half, "y0": -half, "step": step, "n": n, "runs": runs,
+                         "note": "each run [row, i0, i1] covers the cells i0 <= i < i1 of "
+                                 "row j; cell (j, i) spans x0 + i step .. x0 + (i + 1) step"}}
+
+    def _joints(self, body: dict, key: str) -> np.ndarray:
+        from ...model.kinematics import limit_violations
+
+        q = _vector(body, key, self.JOINTS, (MAX_ANGLE_RAD, MAX_ANGLE_RAD, MAX_COORD_M,
+                                             MAX_ANGLE_RAD))
+        bad = limit_violations(self.robot, np.array(q))
+        if bad:
+            raise ApiError(HTTPStatus.UNPROCESSABLE_ENTITY,
+                           f"'{key}' is outside the joint limits: {'; '.join(bad)}")
+        return np.array(q)
+
+    def _pose(self, q: np.ndarray) -> dict:
+        from ..animation import robot_skeleton
+
+        T = self.robot.fk(q)
+        sk = robot_skeleton(self.robot, q)
+        phi = float(sk["phi"])
+        return {"q": q.tolist(),
+                "pose": {"x": float(T[0, 3]), "y": float(T[1, 3]), "z": float(T[2, 3]),
+                         "phi": phi},
+                "T": T.tolist(),
+                "skeleton": {k: v.tolist() for k, v in sk.items() if k != "phi"}}
+
+    def fk(self, body: dict) -> dict:
+        _only_keys(body, ("q",))
+        q = self._joints(body, "q")
+        return {**self._pose(q), "within_limits": True}
+
+    def ik(self, body: dict) -> dict:
+        from ...model import kinematics
+        from ...common.errors import JointLimitError, UnreachableError
+
+        _only_keys(body, ("target",))
+        target = _vector(body, "target", ("x", "y", "z", "phi"),
+                         (MAX_COORD_M, MAX_COORD_M, MAX_COORD_M, MAX_ANGLE_RAD))
+        message = ""
+        try:
+            sols = [(s.elbow, s.q, s.violations) for s in self.robot.ik(target, elbow="both")]
+        except UnreachableError as exc:
+            return {"target": target, "reachable": False, "solutions": [], "message": str(exc)}
+        except JointLimitError as exc:  # reachable, but no branch within limits: show both
+            message = str(exc)
+            batch = kinematics.ik(self.robot, np.array([target]), elbow="both")
+            sols = [(e, batch.q[0, b], kinematics.limit_violations(self.robot, batch.q[0, b]))
+                    for b, e in enumerate(kinematics.ELBOWS)]
+        out = []
+        for elbow, q, violations in sols:
+            q = np.asarray(q, dtype=float)
+            pose = self.robot.tool_pose(q)
+            out.append({"elbow": elbow, "q": q.tolist(), "within_limits": not violations,
+                        "violations": list(violations),
+                        "pose": {"x": float(pose[0]), "y": float(pose[1]), "z": float(pose[2]),
+                                 "phi": float(pose[3])}})
+        return {"target": target, "reachable": True, "solutions": out, "message": message}
+
+    def simulate(self, body: dict) -> dict:
+        from ...motion import scenarios, trajectory
+
+        _only_keys(body, ("case", "from", "to", "mode", "t_move", "t_end", "dt_out"))
+        self.robot.require_controller()
+        mode = _choice(body, "mode", tuple(scenarios.MODES), "quintic")
+        has_case = "case" in body
+        if has_case == ("from" in body or "to" in body):
+            raise _bad("give either 'case' (" + ", ".join(scenarios.PAPER_CASES)
+                       + ") or both 'from' and 'to' (joint values)")
+        default_end = scenarios.T_END if has_case else None
+        t_move = _number(body, "t_move", default=scenarios.T_MOVE, lo=0.0, lo_open=True,
+                         hi=MAX_T_END_S, unit="s")
+        t_end = _number(body, "t_end", default=default_end if has_case else t_move + 1.0,
+                        lo=0.0, lo_open=True, hi=MAX_T_END_S, unit="s")
+        dt_out = _number(body, "dt_out", default=DEFAULT_DT_OUT_S, lo=0.0, lo_open=True,
+                         hi=t_end, unit="s")
+        n_samples = int(round(t_end / dt_out)) + 1
+        if n_samples > MAX_SAMPLES:
+            raise _bad(f"t_end / dt_out gives {n_samples} samples; at most {MAX_SAMPLES} "
+                       f"(raise dt_out to >= {t_end / (MAX_SAMPLES - 1):.3g} s)")
+        if mode == "quintic" and t_move > t_end:
+            raise _bad(f"'t_move' = {t_move:g} s is longer than 't_end' = {t_end:g} s")
+        if has_case:
+            case = _choice(body, "case", tuple(scenarios.PAPER_CASES), "")
+            ref = scenarios.paper_reference(self.robot, case, mode=mode, t_move=t_move,
+                                            t_end=t_end)
+            title = f"{case} ({mode})"
+        else:
+            if "from" not in body or "to" not in body:
+                raise _bad("a motion needs both 'from' and 'to' (joint values)")
+            q0, q1 = self._joints(body, "from"), self._joints(body, "to")
+            ref = (trajectory.step(self.robot, q0, q1, t_final=t_end) if mode == "step"
+                   else trajectory.quintic(self.robot, q0, q1, t_move, t_final=t_end))
+            title = f"motion ({mode})"
+        if not self._sim_slots.acquire(blocking=False):
+            raise ApiError(HTTPStatus.TOO_MANY_REQUESTS,
+                           f"{self.max_simulations} simulations are running already; "
+                           "try again when one has finished")
+        try:
+            from ...sim.simulation import simulate
+
+            result = simulate(self.robot, ref, t_end=t_end, dt_out=dt_out)
+        finally:
+            self._sim_slots.release()
+        return self._result_json(result, ref, title)
+
+    def _result_json(self, result, ref, title: str) -> dict:
+        from ..animation import robot_skeleton
+
+        q = result.array(["q1", "q2", "q3", "q4"])
+        sk = robot_skeleton(self.robot, q)
+        ideal = self.robot.tool_pose(ref.ideal_path(n=501))
+        cols: dict[str, list] = {"t": _series(result.t, 6)}
+        for j in range(1, 5):
+            d = 7 if j == 3 else 6
+            cols[f"q{j}"] = _series(result[f"q{j}"], d)
+            cols[f"q{j}_ref"] = _series(result[f"q{j}_ref"], d)
+        for j in range(1, 4):
+            cols[f"i{j}"] = _series(result[f"i{j}"], 5)
+            cols[f"v{j}"] = _series(result[f"v{j}"], 4)
+        for n in ("x", "y", "z"):
+            cols[n] = _series(result[n], 7)
+        cols["phi"] = _series(result["phi"], 6)
+        cols["elbow_x"] = _series(sk["elbow"][:, 0], 7)
+        cols["elbow_y"] = _series(sk["elbow"][:, 1], 7)
+        cols["flange_z"] = _series(sk["flange"][:, 2], 7)
+        cols["quill_top_z"] = _series(sk["quill_top"][:, 2], 7)
+        cols["axis_x"] = _series(sk["tool_axis"][:, 0], 5)
+        cols["axis_y"] = _series(sk["tool_axis"][:, 1], 5)
+        return {"title": title, "success": bool(result.success), "message": result.message,
+                "reference": ref.kind, "n_samples": int(result.t.size), "columns": cols,
+                "ideal_path": {"x": _series(ideal[:, 0], 7), "y": _series(ideal[:, 1], 7)},
+                "summary": dict(result.summary),
+                "supply_voltage": [d.Vs for d in self.robot.drives]}
+
+
+# --------------------------------------------------------------------------- HTTP
+
+
+class _Handler(BaseHTTPRequestHandler):
+    server_version = "scarasim-gui/1"
+    api: Api  # set on the subclass made by make_server
+    quiet: bool = True
+    allowed_hosts: tuple[str, ...] | None = None
+
+    def log_message(self, format, *args):  # noqa: A002 - the base class's name
+        if not self.quiet:
+            super().log_message(format, *args)
+
+    def _send(self, status: int, payload: bytes, content_type: str) -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", content_type)
+        self.send_header("Content-Length", str(len(payload)))
+        self.send_header("Cache-Control", "no-store")
+        self.send_header("X-Content-Type-Options", "nosniff")
+        self.end_headers()
+        if self.command != "HEAD":
+            self.wfile.write(payload)
+
+    def _json(self, status: int, answer: dict) -> None:
+        self._send(status, json.dumps(answer, separators=(",", ":")).encode(),
+                   "application/json; charset=utf-8")
+
+    def _host_ok(self) -> bool:
+        """Refuse other Host names when serving loopback (a DNS-rebinding page elsewhere)."""
+        if self.allowed_hosts is None:
+            return True
+        host = (self.headers.get("Host") or "").strip().lower()
+        if host.startswith("["):  # [::1]:port
+            host = host[1:].split("]", 1)[0]
+        else:
+            host = host.rsplit(":", 1)[0]
+        return host in self.allowed_hosts
+
+    def do_GET(self):  # noqa: N802 - http.server's naming
+        if not self._host_ok():
+            return self._json(HTTPStatus.FORBIDDEN, {"error": "unexpected Host header"})
+        path = urlsplit(self.path).path
+        if path.startswith("/api/"):
+            return self._json(*self.api.handle("GET", path))
+        if path in ("/", "/index.html"):
+            return self._static("index.html")
+        if path.startswith("/static/"):
+            return self._static(path[len("/static/"):])
+        if path == "/favicon.ico":
+            return self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
+        self._json(HTTPStatus.NOT_FOUND, {"error": f"no such page: {path}"})
+
+    do_HEAD = do_GET
+
+    def do_POST(self):  # noqa: N802
+        if not self._host_ok():
+            return self._json(HTTPStatus.FORBIDDEN, {"error": "unexpected Host header"})
+        path = urlsplit(self.path).path
+        ctype = (self.headers.get("Content-Type") or "").split(";")[0].strip().lower()
+        try:
+            length = int(self.headers.get("Content-Length") or 0)
+        except ValueError:
+            return self._json(HTTPStatus.BAD_REQUEST, {"error": "bad Content-Length"})
+        if length > MAX_BODY_BYTES:
+            return self._json(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
+                              {"error": f"request body of {length} bytes; at most "
+                                        f"{MAX_BODY_BYTES}"})
+        body = self.rfile.read(length) if length > 0 else b""
+        if path.startswith("/api/") and ctype != "application/json":
+            # a JSON content type makes a cross-site form post impossible without CORS
+            return self._json(HTTPStatus.UNSUPPORTED_MEDIA_TYPE,
+                              {"error": "send the request body as application/json"})
+        self._json(*self.api.handle("POST", path, body))
+
+    def _refuse(self):
+        self._json(HTTPStatus.METHOD_NOT_ALLOWED, {"error": f"{self.command} is not supported"})
+
+    do_PUT = do_DELETE = do_PATCH = _refuse
+
+    def _static(self, name: str) -> None:
+        base = STATIC_DIR.resolve()
+        target = (base / name).resolve()
+        if base not in target.parents or not target.is_file():
+            return self._json(HTTPStatus.NOT_FOUND, {"error": f"no such file: {name}"})
+        ctype = mimetypes.guess_type(target.name)[0] or "application/octet-stream"
+        if ctype.startswith("text/") or ctype in ("application/javascript",
+                                                  "text/javascript"):
+            ctype += "; charset=utf-8"
+        self._send(HTTPStatus.OK, target.read_bytes(), ctype)
+
+
+def make_server(robot, *, host: str = "127.0.0.1", port: int = 0, quiet: bool = True,
+                max_simulations: int = MAX_SIMULATIONS) -> ThreadingHTTPServer:
+    """A threaded HTTP server for the page and the API over ``robot`` (not yet serving).
+
+    ``port=0`` picks a free port; the server's ``url`` attribute gives the address.  Call
+    ``serve_forever()`` (or :func:`serve_in_thread`) and ``shutdown()``; ``server_close()``.
+    """
+    api = Api(robot, max_simulations=max_simulations)
+    loopback = host in LOOPBACK_NAMES
+    handler = type("Handler", (_Handler,), {
+        "api": api, "quiet": quiet,
+        "allowed_hosts": ("127.0.0.1", "localhost", "::1") if loopback else None})
+    server_cls = ThreadingHTTPServer
+    if ":" in host:  # an IPv6 literal
+        import socket
+
+        server_cls = type("ThreadingHTTPServer6", (ThreadingHTTPServer,),
+                          {"address_family": socket.AF_INET6})
+    server = server_cls((host.strip("[]"), port), handler)
+    server.daemon_threads = True
+    server.api = api
+    shown = f"[{host.strip('[]')}]" if ":" in host else host
+    server.url = f"http://{shown}:{server.server_address[1]}/"
+    return server
+
+
+def serve_in_thread(server: ThreadingHTTPServer) -> threading.Thread:
+    """Run ``server.serve_forever`` in a daemon thread (tests, notebooks); returns the thread."""
+    thread = threading.Thread(target=server.serve_forever, name="scarasim-gui", daemon=True)
+    thread.start()
+    return thread
