@@ -25,7 +25,7 @@ def _fps(text: str) -> float:
 
 def cmd_animate(args) -> int:
     from ..views import animation
-    from .main import UserError
+    from ._common import UserError
     from ..common.errors import RobotFileError
     from ..model.robot import load_robot
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .main import UserError, _robot_arg
+from ._common import UserError, _robot_arg
 
 
 def register(subparsers) -> None:

@@ -21,7 +21,7 @@ def cmd_gui(args) -> int:
     import sys
     import webbrowser
 
-    from .main import UserError
+    from ._common import UserError
     from ..views.gui.server import LOOPBACK_NAMES, make_server
     from ..model.robot import load_robot
 

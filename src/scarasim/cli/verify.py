@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 
-from .main import _robot_arg
+from ._common import _robot_arg
 
 
 def register(subparsers) -> None:

@@ -1,0 +1,82 @@
+"""What every command shares: the parser with one-line errors, argument readers, UserError."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from pathlib import Path
+
+from ..common.errors import ScarasimError
+
+DEG = math.pi / 180.0
+
+
+class UserError(ScarasimError):
+    """A bad command-line argument found after parsing."""
+
+
+# Numbers such as -1e-3, -inf or -.5 are values, not options.
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$",
+                              re.IGNORECASE)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error message (usage is one `--help` away)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
+    def error(self, message: str):  # noqa: D401
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _numbers(texts, names) -> list[float]:
+    """Positional numbers, with an error that names the argument."""
+    out = []
+    for text, name in zip(texts, names):
+        try:
+            value = float(text)
+        except ValueError:
+            raise UserError(f"{name} = '{text}' is not a number") from None
+        if not math.isfinite(value):
+            raise UserError(f"{name} = '{text}' is not a finite number")
+        out.append(value)
+    return out
+
+
+def _four_positionals(p: argparse.ArgumentParser, names, helps) -> None:
+    # four separate positionals: argparse cannot format nargs=4 with a tuple metavar
+    for name, text in zip(names, helps):
+        p.add_argument(name, help=text)
+
+
+def _robot_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", default="paper", metavar="NAME|FILE",
+                   help="robot preset name or robot TOML file (default: paper)")
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.10g}"
+
+
+def _joint_values(values, deg: bool) -> list[float]:
+    q = list(values)
+    if deg:
+        q[0] *= DEG
+        q[1] *= DEG
+        q[3] *= DEG
+    return q
+
+
+def _check_out_dir(path) -> None:
+    """Fail before any work when the output folder cannot be one."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"--out {path}: exists and is not a folder")
+
+
+def _positive(value, name):
+    if not (math.isfinite(value) and value > 0):
+        raise UserError(f"{name} must be a positive number of seconds; got {value:g}")

@@ -1,0 +1,51 @@
+"""`scarasim demo`: the main job, the paper's three cases with figures and a summary table."""
+
+from __future__ import annotations
+
+import json
+
+from ._common import _check_out_dir, _robot_arg
+from .simulate import _run_case
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("demo", help="the main job: the paper's three cases into a folder")
+    _robot_arg(p)
+    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    p.add_argument("--modes", nargs="+", choices=("quintic", "step"), default=["quintic", "step"],
+                   help="reference modes to run (default: both)")
+    p.set_defaults(func=cmd_demo)
+
+
+def cmd_demo(args) -> int:
+    """The main job: the paper's three cases, quintic, with figures and a summary table."""
+    from pathlib import Path
+
+    from ..views import report
+    from ..motion import scenarios
+    from ..common.fileio import write_text
+    from ..model.robot import load_robot
+
+    _check_out_dir(args.out)
+    robot = load_robot(args.robot)
+    robot.require_controller()
+    out = Path(args.out)
+    rows, summaries = [], {}
+    for mode in args.modes:
+        for case in scenarios.PAPER_CASES:
+            ref = scenarios.paper_reference(robot, case, mode=mode)
+            name = case if mode == "quintic" else f"{case} step"
+            run_dir = out / (case if mode == "quintic" else f"{case}-step")
+            closed = _run_case(robot, ref, run_dir, f"{robot.name}: {name}", 1e-3)
+            summaries[name] = dict(closed.summary)
+            rows.append(report.table_row(name, closed.summary))
+    table = "\n".join([report.TABLE_HEADER, report.TABLE_UNITS, *rows])
+    note = ("closed loop (Fig. 9: PD -> +-Vs clamp -> DC motor -> transmission -> dynamics) "
+            "against the kinematic run (the joints on the reference).\npath dev = largest "
+            "distance of the closed-loop tool point from the kinematic tool path.")
+    print(table)
+    print(note)
+    write_text(out / "summary.txt", table + "\n" + note + "\n")
+    write_text(out / "summary.json", json.dumps(summaries, indent=2) + "\n")
+    print(f"wrote {out}/summary.txt, {out}/summary.json and one folder per case")
+    return 0

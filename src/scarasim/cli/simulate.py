@@ -1,0 +1,114 @@
+"""`scarasim simulate`: one closed-loop run (a paper case, a motion, or a CSV reference)."""
+
+from __future__ import annotations
+
+import json
+
+from ..common.errors import ScarasimError
+from ._common import (UserError, _check_out_dir, _joint_values, _numbers, _positive,
+                      _robot_arg)
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("simulate", help="closed-loop simulation of a paper case or a motion",
+                       description="Simulate the closed loop of the paper's Fig. 9 and the "
+                       "kinematic run; write DIR/timeseries.csv, DIR/kinematic.csv, "
+                       "DIR/summary.json and figures.")
+    p.add_argument("case", nargs="?", metavar="CASE", help="paper-1, paper-2 or paper-3")
+    p.add_argument("--from", dest="from_q", nargs=4, metavar=("Q1", "Q2", "Q3", "Q4"),
+                   help="start configuration (rad, rad, m, rad; degrees with --deg)")
+    p.add_argument("--to", dest="to_q", nargs=4, metavar=("Q1", "Q2", "Q3", "Q4"),
+                   help="end configuration")
+    p.add_argument("--reference", metavar="FILE.csv",
+                   help="joint samples with header t,q1,q2,q3,q4 (SI), interpolated smoothly")
+    _robot_arg(p)
+    p.add_argument("--mode", choices=("quintic", "step"), default="quintic",
+                   help="quintic over --t-move then hold, or a set-point step (default quintic)")
+    p.add_argument("--t-move", type=float, help="quintic duration, s (default 1.5)")
+    p.add_argument("--t-end", type=float, help="simulated time, s (default 2.5 for a case)")
+    p.add_argument("--dt-out", type=float, default=1e-3, help="output sample spacing, s")
+    p.add_argument("--deg", action="store_true", help="--from/--to angles in degrees")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=cmd_simulate)
+
+
+def _reference_from_args(args, robot):
+    from ..motion import scenarios, trajectory
+
+    picks = sum(x is not None for x in (args.case, args.from_q, args.reference))
+    if picks != 1 or (args.from_q is None) != (args.to_q is None):
+        raise UserError("give exactly one of: a CASE (" + ", ".join(scenarios.PAPER_CASES)
+                        + "), --from Q1 Q2 Q3 Q4 --to Q1 Q2 Q3 Q4, or --reference FILE.csv")
+    if args.case is not None:
+        t_move = scenarios.T_MOVE if args.t_move is None else args.t_move
+        t_end = scenarios.T_END if args.t_end is None else args.t_end
+        _positive(t_move, "--t-move")
+        _positive(t_end, "--t-end")
+        return scenarios.paper_reference(robot, args.case, mode=args.mode, t_move=t_move,
+                                         t_end=t_end), args.case
+    if args.reference is not None:
+        ref = trajectory.read_csv(robot, args.reference)
+        if args.t_end is not None:
+            _positive(args.t_end, "--t-end")
+            ref = _with_t_final(ref, args.t_end)
+        return ref, f"reference {args.reference}"
+    q0 = _joint_values(_numbers(args.from_q, ("--from Q1", "Q2", "Q3", "Q4")), args.deg)
+    q1 = _joint_values(_numbers(args.to_q, ("--to Q1", "Q2", "Q3", "Q4")), args.deg)
+    t_move = 1.5 if args.t_move is None else args.t_move
+    _positive(t_move, "--t-move")
+    t_end = t_move + 1.0 if args.t_end is None else args.t_end
+    _positive(t_end, "--t-end")
+    if args.mode == "step":
+        return trajectory.step(robot, q0, q1, t_final=t_end), "motion"
+    if t_move > t_end:
+        raise UserError(f"--t-move {t_move} s is longer than --t-end {t_end} s")
+    return trajectory.quintic(robot, q0, q1, t_move, t_final=t_end), "motion"
+
+
+def _with_t_final(ref, t_end):
+    from dataclasses import replace
+
+    return replace(ref, t_final=float(t_end))
+
+
+def _run_case(robot, ref, out_dir, title, dt_out, figures=True):
+    from ..views import report
+    from ..sim.simulation import kinematic_run, simulate
+
+    closed = simulate(robot, ref, dt_out=dt_out)
+    kin = kinematic_run(robot, ref, t_end=closed.t[-1], dt_out=dt_out)
+    if out_dir is not None:
+        report.write_run(out_dir, robot, ref, closed, kin, title=title, figures=figures)
+    if not closed.success:
+        raise SimulationFailed(closed.message)
+    return closed
+
+
+class SimulationFailed(ScarasimError):
+    pass
+
+
+def cmd_simulate(args) -> int:
+    from ..model.robot import load_robot
+
+    _positive(args.dt_out, "--dt-out")
+    _check_out_dir(args.out)
+    robot = load_robot(args.robot)
+    robot.require_controller()
+    ref, name = _reference_from_args(args, robot)
+    mode = ref.kind
+    closed = _run_case(robot, ref, args.out, f"{robot.name}: {name} ({mode})", args.dt_out,
+                       figures=not args.no_figures)
+    if args.json:
+        print(json.dumps(dict(closed.summary)))
+    else:
+        from ..views import report
+
+        print(report.TABLE_HEADER)
+        print(report.TABLE_UNITS)
+        print(report.table_row(name, closed.summary))
+        print(f"wrote {args.out}/timeseries.csv, summary.json"
+              + ("" if args.no_figures else ", figures"))
+    return 0

@@ -1,0 +1,222 @@
+"""The robot file: its schema (every key, unit and range) and its validation into parameters.
+
+A robot file has these sections (SI units; angles in rad, or in degrees under a ``_deg`` key):
+
+``[geometry]``      L1, L2 (arm lengths), d1 (arm plane height), d4 (tool length)
+``[limits]``        theta1, theta2, theta4 as [min, max] (or theta1_deg ...), d3 as [min, max] m;
+                    optional velocity and acceleration: four maxima (rad/s, rad/s, m/s, rad/s
+                    and rad/s^2, rad/s^2, m/s^2, rad/s^2) for trajectory planning
+``[links.main_arm]`` mass, com (r1, from joint 1), inertia (J1 about its own vertical axis)
+``[links.fore_arm]`` mass, com (r2, from the elbow), inertia (J2)
+``[links.quill]``    mass (m3, quill + tool), inertia (J3)
+``[drives.1..3]``   motor: Vs, R, L, Ke, KT, Jm, B; transmission: gear_ratio (joints 1, 2) or
+                    worm_wheel_diameter (joint 3), efficiency, Jg; stator_mass (drives 2 and 3:
+                    the motor body riding on the arm)
+``[controller]``    type "pd" (default) or "pid"; kp, kd, ki: three gains each; anti_windup
+                    "clamping" (default), "back-calculation" (gain kb, 1/s) or "none";
+                    gravity_feedforward and force_feedforward (true/false)
+``gravity``         top-level, m/s^2 (default 9.81)
+
+Only ``[geometry]`` and ``[limits]`` are required: such a robot serves kinematics; dynamics asks
+for the missing sections by name.  Every key is checked and the first problem reported with the
+file, the key, the value and what is allowed (:class:`scarasim.common.schema.Reader`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+from ..common.errors import RobotFileError
+from ..common.schema import (Boolean, Number, Range, Reader, String, Table, Vector)
+from .parameters import (ANTI_WINDUP, CONTROLLER_TYPES, Controller, Drive, Geometry,
+                         JointLimits, Link, Links)
+
+DEG = math.pi / 180.0
+DEFAULT_KB = (10.0, 10.0, 10.0)  # back-calculation gain, 1/s, when the file gives none
+
+GEOMETRY = Table({
+    "L1": Number("m", "main arm length, joint 1 to joint 2", positive=True),
+    "L2": Number("m", "fore arm length, joint 2 to the quill axis", positive=True),
+    "d1": Number("m", "height of the arm plane above the base", default=0.0),
+    "d4": Number("m", "tool length below the quill end", default=0.0, minimum=0.0),
+}, "arm lengths and offsets (eq. 5)")
+
+_ANGLE_LIMITS = {}
+for _j in ("theta1", "theta2", "theta4"):
+    _ANGLE_LIMITS[_j] = Range("rad", f"{_j} range (or {_j}_deg)", default=None)
+    _ANGLE_LIMITS[f"{_j}_deg"] = Range("deg", f"{_j} range in degrees", default=None, scale=DEG)
+LIMITS = Table({
+    "theta1": _ANGLE_LIMITS["theta1"], "theta1_deg": _ANGLE_LIMITS["theta1_deg"],
+    "theta2": _ANGLE_LIMITS["theta2"], "theta2_deg": _ANGLE_LIMITS["theta2_deg"],
+    "d3": Range("m", "quill stroke, d3 grows downward"),
+    "theta4": _ANGLE_LIMITS["theta4"], "theta4_deg": _ANGLE_LIMITS["theta4_deg"],
+    "velocity": Vector(4, "rad/s, rad/s, m/s, rad/s", "largest joint speeds, for planning",
+                       default=None, positive=True, per="one per joint"),
+    "acceleration": Vector(4, "rad/s^2, rad/s^2, m/s^2, rad/s^2",
+                           "largest joint accelerations, for planning", default=None,
+                           positive=True, per="one per joint"),
+}, "joint ranges; one of theta_i and theta_i_deg for each angle")
+
+
+def _arm(doc: str, com: bool = True) -> Table:
+    fields = {"mass": Number("kg", "mass", positive=True)}
+    if com:
+        fields["com"] = Number("m", "centre of mass from the link's joint", minimum=0.0)
+    fields["inertia"] = Number("kg m^2", "inertia about its own vertical axis", minimum=0.0)
+    return Table(fields, doc)
+
+
+LINKS = Table({
+    "main_arm": _arm("link 1, turned by theta1"),
+    "fore_arm": _arm("link 2, turned by theta2"),
+    "quill": _arm("the quill with the tool (sits on the fore-arm end)", com=False),
+}, "inertial data of the bodies", required=False)
+
+_MOTOR_UNITS = dict(Vs="V", R="ohm", L="H", Ke="V s/rad", KT="N m/A", Jm="kg m^2",
+                    B="N m s/rad")
+_MOTOR_DOCS = dict(Vs="supply voltage", R="armature resistance", L="armature inductance",
+                   Ke="back-EMF constant", KT="torque constant", Jm="rotor inertia",
+                   B="viscous friction at the motor shaft")
+DRIVE = Table({
+    **{k: Number(u, _MOTOR_DOCS[k], positive=k != "B", minimum=0.0)
+       for k, u in _MOTOR_UNITS.items()},
+    "gear_ratio": Number("", "motor turns per joint turn (joints 1, 2)", default=None,
+                         positive=True),
+    "worm_wheel_diameter": Number("m", "worm wheel diameter (the quill, joint 3)",
+                                  default=None, positive=True),
+    "efficiency": Number("", "transmission efficiency on the motor torque", positive=True,
+                         maximum=1.0),
+    "Jg": Number("kg m^2", "gearbox inertia at the motor side", default=0.0, minimum=0.0),
+    "stator_mass": Number("kg", "motor body riding on the arm (drives 2, 3)", default=0.0,
+                          minimum=0.0),
+}, "DC motor and transmission")
+DRIVES = Table({str(j): DRIVE for j in (1, 2, 3)}, "drives of joints 1, 2 and 3 (the quill)",
+               required=False)
+
+CONTROLLER = Table({
+    "type": String("pd (the paper's) or pid", default="pd", choices=CONTROLLER_TYPES),
+    "kp": Vector(3, "V/rad, V/rad, V/m", "proportional gains", minimum=0.0,
+                 per="one per driven joint"),
+    "kd": Vector(3, "V s/rad, V s/rad, V s/m", "derivative gains", minimum=0.0,
+                 per="one per driven joint"),
+    "ki": Vector(3, "V/(rad s), V/(rad s), V/(m s)", "integral gains (type pid)",
+                 default=None, minimum=0.0, per="one per driven joint"),
+    "anti_windup": String("integrator handling while the voltage is clamped",
+                          default="clamping", choices=ANTI_WINDUP),
+    "kb": Vector(3, "1/s", "back-calculation gains", default=DEFAULT_KB, minimum=0.0,
+                 per="one per driven joint"),
+    "gravity_feedforward": Boolean("add the voltage that holds gravity", default=False),
+    "force_feedforward": Boolean("add the voltage that holds the known external force",
+                                 default=False),
+}, "joint controller of the closed loop", required=False)
+
+ROBOT_FILE = Table({
+    "name": String("robot name (default: the file name)", default=None),
+    "description": String("one line about the robot", default=""),
+    "gravity": Number("m/s^2", "gravitational acceleration", default=9.81, minimum=0.0),
+    "geometry": GEOMETRY,
+    "limits": LIMITS,
+    "links": LINKS,
+    "drives": DRIVES,
+    "controller": CONTROLLER,
+}, "a SCARA robot for scarasim")
+
+
+def parse_robot(data: dict, source: str, default_name: str) -> dict[str, Any]:
+    """Validate a parsed robot file in place (numbers normalized to float); return the
+    keyword arguments of :class:`scarasim.model.robot.Robot`."""
+    rd = Reader(source, RobotFileError, unknown_top="top level")
+    top = rd.read(data, "", ROBOT_FILE)
+    name = default_name if top["name"] is None else top["name"]
+
+    geo = _section(rd, data, "", "geometry", GEOMETRY)
+    geometry = Geometry(**geo)
+
+    lim_data = rd.table(data, "", "limits")
+    lim = _section(rd, data, "", "limits", LIMITS)
+    limits = JointLimits(
+        theta1=_angle_range(rd, lim_data, lim, "theta1"),
+        theta2=_angle_range(rd, lim_data, lim, "theta2"),
+        d3=lim["d3"], theta4=_angle_range(rd, lim_data, lim, "theta4"),
+        velocity=lim["velocity"], acceleration=lim["acceleration"])
+
+    links = None
+    if "links" in data:
+        lk = rd.table(data, "", "links")
+        rd.only_keys(lk, "[links]", tuple(LINKS.fields))
+        parts = {part: _section(rd, lk, "[links]", part, spec)
+                 for part, spec in LINKS.fields.items()}
+        links = Links(**{part: Link(v["mass"], v.get("com", 0.0), v["inertia"])
+                         for part, v in parts.items()})
+
+    drives = None
+    if "drives" in data:
+        dr = rd.table(data, "", "drives")
+        rd.only_keys(dr, "[drives]", tuple(DRIVES.fields))
+        drives = tuple(_drive(rd, dr, j) for j in (1, 2, 3))
+
+    controller = None
+    if "controller" in data:
+        controller = _controller(rd, data)
+    if controller is not None and (links is None or drives is None):
+        raise rd.problem("", "[controller] needs [links] and [drives] too")
+    return dict(name=name, description=top["description"], geometry=geometry, limits=limits,
+                links=links, drives=drives, controller=controller, gravity=top["gravity"])
+
+
+def _section(rd: Reader, data: Mapping, where: str, key: str, spec: Table) -> dict[str, Any]:
+    table = rd.table(data, where, key, required=spec.required)
+    inner = f"[{where[1:-1]}.{key}]" if where else f"[{key}]"
+    values = rd.read(table, inner, spec)
+    # store normalized values (numbers with their defaults, given vectors) so that
+    # Robot.to_dict() round-trips as floats and with_values can address defaulted keys
+    for k, f in spec.fields.items():
+        if isinstance(f, Number) and values[k] is not None:
+            table[k] = values[k]
+        elif isinstance(f, Vector) and k in table:
+            table[k] = list(values[k])
+    return values
+
+
+def _angle_range(rd: Reader, raw: Mapping, values: Mapping, key: str) -> tuple[float, float]:
+    has_rad, has_deg = key in raw, f"{key}_deg" in raw
+    if has_rad and has_deg:
+        raise rd.problem("", f"[limits] gives both {key} and {key}_deg; give one")
+    if not (has_rad or has_deg):
+        raise rd.missing("[limits]", key, f"required: [min, max] in rad (or {key}_deg in "
+                                          "degrees)")
+    return values[f"{key}_deg"] if has_deg else values[key]
+
+
+def _drive(rd: Reader, drives: Mapping, joint: int) -> Drive:
+    sec = f"[drives.{joint}]"
+    v = _section(rd, drives, "[drives]", str(joint), DRIVE)
+    has_gr, has_d = v["gear_ratio"] is not None, v["worm_wheel_diameter"] is not None
+    if has_gr == has_d:
+        raise rd.problem("", f"{sec} needs exactly one of gear_ratio (rotary joints) and "
+                             "worm_wheel_diameter (m, the quill)")
+    if joint == 3 and has_gr:
+        raise rd.problem("", f"{sec} gear_ratio: the quill (d3) is driven through a worm "
+                             "wheel; give worm_wheel_diameter in m")
+    if joint != 3 and has_d:
+        raise rd.problem("", f"{sec} worm_wheel_diameter: joint {joint} is rotary; give "
+                             "gear_ratio")
+    return Drive(**v)
+
+
+def _controller(rd: Reader, data: Mapping) -> Controller:
+    c = rd.table(data, "", "controller")
+    rd.only_keys(c, "[controller]", tuple(CONTROLLER.fields))
+    ctype = rd.value(c, "[controller]", "type", CONTROLLER.fields["type"])
+    if ctype == "pid" and "ki" not in c:
+        raise rd.problem("", "[controller] type = 'pid' needs ki (three gains, V/(rad s), "
+                             "V/(rad s), V/(m s))")
+    if ctype == "pd" and "ki" in c:
+        raise rd.problem("", "[controller] ki is given but type is 'pd'; set type = 'pid' or "
+                             "remove ki")
+    v = _section(rd, data, "", "controller", CONTROLLER)
+    return Controller(kp=v["kp"], kd=v["kd"], type=v["type"], ki=v["ki"] or (0.0,) * 3,
+                      anti_windup=v["anti_windup"], kb=v["kb"],
+                      gravity_feedforward=v["gravity_feedforward"],
+                      force_feedforward=v["force_feedforward"])
