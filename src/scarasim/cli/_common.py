@@ -80,3 +80,17 @@ def _check_out_dir(path) -> None:
 def _positive(value, name):
     if not (math.isfinite(value) and value > 0):
         raise UserError(f"{name} must be a positive number of seconds; got {value:g}")
+
+
+def _emit(text: str, out: str | None, what: str) -> None:
+    """Print ``text``, or write it atomically to ``out`` and say so."""
+    if out is None:
+        print(text, end="")
+        return
+    from ..common.fileio import write_text
+
+    try:
+        write_text(out, text)
+    except OSError as exc:
+        raise UserError(f"cannot write {out}: {exc.strerror or exc}") from None
+    print(f"wrote {out} ({what})")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import UserError, _robot_arg
+from ._common import UserError, _emit, _robot_arg
 
 
 def register(subparsers) -> None:
@@ -24,7 +24,6 @@ def register(subparsers) -> None:
 
 def cmd_export(args) -> int:
     from ..engines import export
-    from ..common.fileio import write_text
     from ..model.robot import load_robot
 
     robot = load_robot(args.robot)
@@ -35,12 +34,5 @@ def cmd_export(args) -> int:
         text = export.urdf(robot)
     else:
         text = export.mjcf(robot, actuators=args.actuators or "dcmotor")
-    if args.out is None:
-        print(text, end="")
-        return 0
-    try:
-        write_text(args.out, text)
-    except OSError as exc:
-        raise UserError(f"cannot write {args.out}: {exc.strerror or exc}") from None
-    print(f"wrote {args.out} ({args.format.upper()}, robot '{robot.name}')")
+    _emit(text, args.out, f"{args.format.upper()}, robot '{robot.name}'")
     return 0

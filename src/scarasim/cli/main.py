@@ -17,8 +17,9 @@ from ._common import DEG, UserError, _numbers, _Parser, _positive, _robot_arg  #
 #: The command modules of this folder, in the order of ``scarasim --help``.  Each defines
 #: ``register(subparsers)``, which adds its parser(s) with ``set_defaults(func=...)``; a command
 #: function takes the parsed args and returns the exit status.
-COMMAND_MODULES: tuple[str, ...] = ("robot", "fk", "ik", "workspace", "drives", "simulate", "demo",
-                                    "animate", "sweep", "gui", "drill", "export", "verify")
+COMMAND_MODULES: tuple[str, ...] = (
+    "robot", "fk", "ik", "workspace", "drives", "simulate", "demo",
+    "animate", "sweep", "gui", "drill", "export", "verify", "schema")
 
 
 def build_parser() -> argparse.ArgumentParser:

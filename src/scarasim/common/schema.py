@@ -194,16 +194,21 @@ class Table:
     fields: Mapping[str, Any]
     doc: str = ""
     required: bool = True
+    exactly_one: tuple[tuple[str, ...], ...] = ()  # key groups of which one must be given
 
     @property
     def default(self):
         return REQUIRED if self.required else {}
 
     def json(self) -> dict:
-        return {"type": "object", "properties": {k: json_schema(f, root=False)
-                                                 for k, f in self.fields.items()},
-                "required": [k for k, f in self.fields.items() if f.default is REQUIRED],
-                "additionalProperties": False}
+        out = {"type": "object", "properties": {k: json_schema(f, root=False)
+                                                for k, f in self.fields.items()},
+               "required": [k for k, f in self.fields.items() if f.default is REQUIRED],
+               "additionalProperties": False}
+        if self.exactly_one:
+            out["allOf"] = [{"oneOf": [{"required": [k]} for k in group]}
+                            for group in self.exactly_one]
+        return out
 
 
 @dataclass(frozen=True)

@@ -56,7 +56,8 @@ LIMITS = Table({
     "acceleration": Vector(4, "rad/s^2, rad/s^2, m/s^2, rad/s^2",
                            "largest joint accelerations, for planning", default=None,
                            positive=True, per="one per joint"),
-}, "joint ranges; one of theta_i and theta_i_deg for each angle")
+}, "joint ranges; one of theta_i and theta_i_deg for each angle",
+    exactly_one=(("theta1", "theta1_deg"), ("theta2", "theta2_deg"), ("theta4", "theta4_deg")))
 
 
 def _arm(doc: str, com: bool = True) -> Table:
@@ -90,7 +91,7 @@ DRIVE = Table({
     "Jg": Number("kg m^2", "gearbox inertia at the motor side", default=0.0, minimum=0.0),
     "stator_mass": Number("kg", "motor body riding on the arm (drives 2, 3)", default=0.0,
                           minimum=0.0),
-}, "DC motor and transmission")
+}, "DC motor and transmission", exactly_one=(("gear_ratio", "worm_wheel_diameter"),))
 DRIVES = Table({str(j): DRIVE for j in (1, 2, 3)}, "drives of joints 1, 2 and 3 (the quill)",
                required=False)
 
