@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._common import _robot_arg
+
 DEFAULT_PORT = 8765
 
 
@@ -56,8 +58,7 @@ def register(subparsers) -> None:
         "paper's cases or of a motion between two poses, with plots and playback.  Every "
         "number comes from the library through the server's JSON API; the page needs no "
         "internet.")
-    p.add_argument("--robot", default="paper", metavar="NAME|FILE",
-                   help="robot preset name or robot TOML file (default: paper)")
+    _robot_arg(p)
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=_port, default=DEFAULT_PORT,

@@ -17,10 +17,17 @@ the loaders, which raise through :meth:`Reader.fail` so that their messages look
 from __future__ import annotations
 
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 from .errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
 
 REQUIRED: Any = type("Required", (), {"__repr__": lambda self: "REQUIRED"})()
 _MISSING = object()
@@ -242,6 +249,21 @@ class AnyOf:
 
 
 # --------------------------------------------------------------------------- reading
+
+
+def read_toml(path: str | os.PathLike, error: type = InputError, *,
+              no_such_file: str | None = None) -> dict:
+    """The parsed TOML file; every failure one ``error``: no such file (``no_such_file``, or
+    the OS's words), not valid TOML (with the parser's line and column), cannot read."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise error(no_such_file or f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read: {exc.strerror}") from None
 
 
 @dataclass

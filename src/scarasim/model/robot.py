@@ -7,20 +7,15 @@ sections, keys and checks are in :mod:`scarasim.model.robot_file`.  The :class:`
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 from ..common.errors import MissingDataError, RobotFileError
+from ..common.schema import read_toml
 from .parameters import (ANTI_WINDUP, CONTROLLER_TYPES, Controller, Drive,  # noqa: F401
                          Geometry, JointLimits, Link, Links)
 from .robot_file import parse_robot
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
 
 PRESET_DIR = Path(__file__).with_name("presets")
 JOINT_NAMES = ("theta1", "theta2", "d3", "theta4")
@@ -178,13 +173,7 @@ def load_robot(name_or_path: str | Path) -> Robot:
     elif not path.is_file():
         hint = "" if text.endswith(".toml") else f", nor a preset ({', '.join(preset_names())})"
         raise RobotFileError(f"robot '{text}': no such file{hint}")
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotFileError(f"{path}: not valid TOML: {exc}") from None
-    except OSError as exc:
-        raise RobotFileError(f"{path}: cannot read: {exc.strerror}") from None
+    data = read_toml(path, RobotFileError)
     return robot_from_dict(data, source=str(path), default_name=path.stem)
 
 
