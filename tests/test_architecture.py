@@ -74,7 +74,8 @@ def _layer(module: str) -> str | None:
 
 
 def test_every_module_is_in_a_layer():
-    outside = [m for m in _graph() if m != "scarasim" and _layer(m) is None]
+    outside = [m for m in _graph()
+               if m not in ("scarasim", "scarasim.__main__") and _layer(m) is None]
     assert outside == [], f"modules outside the layer folders: {outside}"
 
 
