@@ -27,7 +27,7 @@ from scarasim import cli, load_robot
 from scarasim.motion import scenarios
 from scarasim.sim import simulation
 from scarasim.jobs import sweep
-from scarasim.jobs.sweep import StudyError
+from scarasim.jobs.sweep import StudyError, store
 
 SCARASIM = str(Path(sys.executable).parent / "scarasim")
 
@@ -246,8 +246,8 @@ def test_read_results_merges_parts_once(tmp_path):
         return {"run_id": f"id{i}", "index": i, "a": float(i), "m": 10.0 * i, "status": "ok",
                 "error": "", "wall_time_s": 0.1, "computed_at": 1.0, "worker": "w:1"}
 
-    sweep._write_table(tmp_path / "results.parquet", [row(0), row(1)], schema)
-    sweep._write_table(tmp_path / "parts" / "part-x-00001.parquet", [row(2), row(1)], schema)
+    store._write_table(tmp_path / "results.parquet", [row(0), row(1)], schema)
+    store._write_table(tmp_path / "parts" / "part-x-00001.parquet", [row(2), row(1)], schema)
     (tmp_path / "parts" / ".part-x-00002.parquet.tmp").write_bytes(b"half a file")
     rows = sweep.read_results(tmp_path)
     assert [r["run_id"] for r in rows] == ["id0", "id1", "id2"]
@@ -631,7 +631,7 @@ def test_ctrl_c_saves_what_finished_and_a_busy_folder_is_refused(tmp_path):
 def test_folder_and_plot_error_paths(tmp_path, capsys):
     path = write(tmp_path, PAPER_STUDY.replace("values = [60, 120]", "values = [60]"))
     orphan = tmp_path / "orphan"
-    sweep._write_table(orphan / "results.parquet", [], sweep.results_schema(["a"], ["m"]))
+    store._write_table(orphan / "results.parquet", [], sweep.results_schema(["a"], ["m"]))
     with pytest.raises(StudyError, match="holds results without study.json"):
         sweep.run_study(sweep.load_study(path), orphan, workers=1, progress=False)
     broken = tmp_path / "broken"

@@ -9,6 +9,7 @@ import pytest
 
 from scarasim import cli
 from scarasim.jobs import sweep
+from scarasim.jobs.sweep import execute
 
 distributed = pytest.importorskip("distributed")
 
@@ -80,7 +81,7 @@ def test_dask_gives_the_local_table(tmp_path, cluster, capsys):
 
 
 def test_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(sweep, "DASK_CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(execute, "DASK_CONNECT_TIMEOUT_S", 1.0)
     path = tmp_path / "study.toml"
     path.write_text(STUDY)
     code = cli.main(["sweep", str(path), "--out", str(tmp_path / "o"), "--dask",

@@ -17,8 +17,8 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..common.errors import InputError, ScarasimError
-from .sweep import (Run, RunSetup, Scenario, check_robot_key, expand_metric, run_id, run_one,
-                    _metric_catalog)
+from .sweep import Run, RunSetup, Scenario, check_robot_key, expand_metric, run_id, run_one
+from .sweep.study import _metric_catalog
 
 METHODS = ("powell", "nelder-mead", "l-bfgs-b", "de")
 FAILED_SCORE = 1e12  # a failed run's objective: worse than any real one, finite for scipy

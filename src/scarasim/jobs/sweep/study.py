@@ -1,0 +1,473 @@
+"""The study file: reading it and checking every value before anything runs.
+
+A study file (TOML) names the robot, the scenario, the parameters to vary and the metrics to
+collect::
+
+    [study]
+    name = "gear_vs_gain"
+    robot = "paper"                  # preset name or robot file (relative to the study file)
+    method = "grid"                  # grid: every combination; list: row i of every
+                                     # parameter; random: uniform samples (seeded)
+    metrics = ["max_path_deviation_mm", "peak_current_a.1", "supply_energy_j"]
+
+    [scenario]
+    kind = "paper"                   # paper | motion | drilling
+    case = "paper-3"
+
+    [[parameter]]
+    key = "drives.1.gear_ratio"      # any numeric robot-file value by its dotted key
+    values = [45, 90, 180]
+
+    [[parameter]]
+    key = "controller.kp.1"          # lists are indexed from 1, as joints are
+    range = [150, 2400]
+    num = 5
+    scale = "log"
+
+:func:`load_study` validates all of it before any run (unknown keys, empty ranges, non-numeric
+values, keys the robot does not have, unknown metrics), naming the file, the key, the value and
+what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from ...common.errors import InputError, ScarasimError
+from .plan import Parameter, Study, planned_count
+from .run import Scenario, simulate_scenario
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10 only
+    import tomli as tomllib
+
+METHODS = ("grid", "list", "random")
+SCALES = ("linear", "log")
+SCENARIO_KINDS = ("paper", "motion", "drilling")
+STUDY_TABLES = ("study", "scenario", "parameter")
+STUDY_KEYS = ("name", "description", "robot", "method", "samples", "seed", "metrics")
+PARAMETER_KEYS = ("key", "values", "range", "num", "scale")
+_COMMON_SCENARIO_KEYS = ("kind", "mode", "t_move", "t_end", "dt_out", "rotor_coupling")
+SCENARIO_KEYS = {
+    "paper": _COMMON_SCENARIO_KEYS + ("case",),
+    "motion": _COMMON_SCENARIO_KEYS + ("from", "to", "from_pose", "to_pose", "elbow", "deg"),
+    "drilling": ("kind", "job"),
+}
+#: Collected when a study names no metrics (list metrics expand to one column per motor).
+DEFAULT_METRICS = ("max_path_deviation_mm", "max_tool_error_mm", "peak_current_a",
+                   "supply_energy_j", "settling_time_s")
+#: Columns every results table has besides the parameters and the metrics.
+RUN_COLUMNS = ("run_id", "index", "status", "error", "wall_time_s", "computed_at", "worker")
+MAX_RUNS = 1_000_000
+
+
+class StudyError(InputError):
+    """A study file is malformed, or a study folder does not match the study."""
+
+
+# --------------------------------------------------------------------------- loading
+
+
+class _StudyChecker:
+    """Checks values of a parsed study file; every message names file, key, value, allowed."""
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def fail(self, where: str, message: str) -> StudyError:
+        return StudyError(f"{self.path}: {where}: {message}")
+
+    def only_keys(self, table: Mapping, where: str, allowed: Sequence[str]) -> None:
+        for key in table:
+            if key not in allowed:
+                raise StudyError(f"{self.path}: unknown key '{key}' in {where}; "
+                                 f"allowed: {', '.join(allowed)}")
+
+    def number(self, table: Mapping, where: str, key: str, default=None, *,
+               positive: bool = False) -> float:
+        value = table.get(key, default)
+        if value is None:
+            raise self.fail(f"{where} {key}", "missing: a number is required")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            raise self.fail(f"{where} {key} = {value!r}", "must be a finite number")
+        if positive and not value > 0:
+            raise self.fail(f"{where} {key} = {value!r}", "must be > 0")
+        return float(value)
+
+    def integer(self, table: Mapping, where: str, key: str, default=None, *,
+                minimum: int = 0) -> int:
+        value = table.get(key, default)
+        if value is None:
+            raise self.fail(f"{where} {key}", f"missing: an integer >= {minimum} is required")
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.fail(f"{where} {key} = {value!r}", f"must be an integer >= {minimum}")
+        return value
+
+    def string(self, table: Mapping, where: str, key: str, default: str,
+               choices: Sequence[str] | None = None) -> str:
+        value = table.get(key, default)
+        if not isinstance(value, str) or (choices is not None and value not in choices):
+            allowed = f"one of {', '.join(choices)}" if choices else "a string"
+            raise self.fail(f"{where} {key} = {value!r}", f"must be {allowed}")
+        return value
+
+    def boolean(self, table: Mapping, where: str, key: str, default: bool) -> bool:
+        value = table.get(key, default)
+        if not isinstance(value, bool):
+            raise self.fail(f"{where} {key} = {value!r}", "must be true or false")
+        return value
+
+    def vector(self, table: Mapping, where: str, key: str, n: int, what: str):
+        value = table.get(key)
+        if value is None:
+            return None
+        if (not isinstance(value, list) or len(value) != n
+                or any(isinstance(x, bool) or not isinstance(x, (int, float))
+                       or not math.isfinite(x) for x in value)):
+            raise self.fail(f"{where} {key} = {value!r}", f"must be {n} finite numbers ({what})")
+        return tuple(float(x) for x in value)
+
+
+def load_study(path: str | os.PathLike) -> Study:
+    """Read and validate a study file; raises :class:`StudyError` (a ScarasimError) naming the
+    file, the key, the value and what is allowed.  Nothing is simulated except a tiny probe of
+    the paper robot that lists the summary's metrics."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise StudyError(f"{path}: cannot read the study file: "
+                         f"{getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"{path}: not valid TOML: {exc}") from None
+    return study_from_dict(data, path=str(path), text=text)
+
+
+def study_from_dict(data: Mapping[str, Any], *, path: str = "<study>", text: str = "") -> Study:
+    """Validate a parsed study (see :func:`load_study`)."""
+    from ...model.robot import load_robot
+
+    chk = _StudyChecker(path)
+    base_dir = Path(path).parent if path != "<study>" else Path(".")
+    chk.only_keys(data, "the study file (top level)", STUDY_TABLES)
+    if not isinstance(data.get("study", {}), dict):
+        raise chk.fail("[study]", "must be a table")
+    st = data.get("study", {})
+    chk.only_keys(st, "[study]", STUDY_KEYS)
+    name = chk.string(st, "[study]", "name", Path(path).stem)
+    description = chk.string(st, "[study]", "description", "")
+    scenario, job = _load_scenario(chk, data.get("scenario"), base_dir)
+    if job is not None and "robot" not in st:  # a drilling study varies the job's robot
+        robot, robot_ref = job.robot, f"the job's ({job.robot.name})"
+    else:
+        robot_ref = chk.string(st, "[study]", "robot", "paper")
+        local = base_dir / robot_ref
+        try:
+            robot = load_robot(local if local.is_file() else robot_ref)
+            robot.require_controller()
+        except ScarasimError as exc:
+            raise chk.fail(f"[study] robot = {robot_ref!r}", str(exc)) from None
+    method = chk.string(st, "[study]", "method", "grid", METHODS)
+    samples = None
+    if method == "random":
+        samples = chk.integer(st, "[study]", "samples", minimum=1)
+    elif "samples" in st:
+        raise chk.fail("[study] samples", f"only with method = 'random' (method is '{method}')")
+    seed = chk.integer(st, "[study]", "seed", 0, minimum=0)
+    parameters = _load_parameters(chk, data.get("parameter"), robot, method)
+    catalog = _metric_catalog(robot, scenario, job)
+    metrics = _load_metrics(chk, st.get("metrics", list(DEFAULT_METRICS)), catalog)
+    study = Study(path=path, name=name, description=description, robot=robot,
+                  robot_ref=robot_ref, scenario=scenario, parameters=parameters, metrics=metrics,
+                  method=method, samples=samples, seed=seed, text=text, job=job)
+    n = planned_count(study)
+    if n > MAX_RUNS:
+        raise chk.fail("[[parameter]]", f"the plan has {n} runs; at most {MAX_RUNS} allowed")
+    return study
+
+
+def _load_scenario(chk: _StudyChecker, sc, base_dir: Path) -> tuple[Scenario, Any]:
+    from ...motion import scenarios
+
+    if sc is None:
+        raise chk.fail("[scenario]", "missing: give kind = 'paper' (with case), 'motion' "
+                       "or 'drilling'")
+    if not isinstance(sc, dict):
+        raise chk.fail("[scenario]", "must be a table")
+    kind = chk.string(sc, "[scenario]", "kind", "paper", SCENARIO_KINDS)
+    chk.only_keys(sc, f"[scenario] (kind '{kind}')", SCENARIO_KEYS[kind])
+    if kind == "drilling":
+        job_ref = chk.string(sc, "[scenario]", "job", "")
+        if not job_ref:
+            raise chk.fail("[scenario] job", "missing: the drilling job file")
+        try:
+            from .. import drilling
+        except ImportError:
+            raise chk.fail("[scenario] kind = 'drilling'", "this scarasim has no drilling "
+                           "module (scarasim.drilling)") from None
+        job_path = base_dir / job_ref if (base_dir / job_ref).is_file() else Path(job_ref)
+        try:
+            job = drilling.load_job(job_path)
+        except ScarasimError as exc:
+            raise chk.fail(f"[scenario] job = {job_ref!r}", str(exc)) from None
+        return Scenario(kind="drilling", job_path=str(job_path)), job
+
+    where = "[scenario]"
+    mode = chk.string(sc, where, "mode", "quintic", scenarios.MODES)
+    rotor_coupling = chk.boolean(sc, where, "rotor_coupling", True)
+    dt_out = chk.number(sc, where, "dt_out", 1e-3, positive=True)
+    if kind == "paper":
+        case = chk.string(sc, where, "case", "paper-3", tuple(scenarios.PAPER_CASES))
+        t_move = chk.number(sc, where, "t_move", scenarios.T_MOVE, positive=True)
+        t_end = chk.number(sc, where, "t_end", scenarios.T_END, positive=True)
+        if mode == "quintic" and t_move > t_end:
+            raise chk.fail(f"{where} t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
+        if dt_out >= t_end:
+            raise chk.fail(f"{where} dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
+        return Scenario(kind="paper", case=case, mode=mode, t_move=t_move, t_end=t_end,
+                        dt_out=dt_out, rotor_coupling=rotor_coupling), None
+
+    deg = chk.boolean(sc, where, "deg", False)
+    q_from = chk.vector(sc, where, "from", 4, "theta1, theta2, d3, theta4")
+    q_to = chk.vector(sc, where, "to", 4, "theta1, theta2, d3, theta4")
+    p_from = chk.vector(sc, where, "from_pose", 4, "x, y, z, phi")
+    p_to = chk.vector(sc, where, "to_pose", 4, "x, y, z, phi")
+    for a, b in (("from", "from_pose"), ("to", "to_pose")):
+        if (sc.get(a) is None) == (sc.get(b) is None):
+            raise chk.fail(where, f"give exactly one of {a} (joint values) and {b} "
+                           "(x, y, z, phi of the tool)")
+    if deg:
+        rad = math.pi / 180.0
+        q_from = q_from and (q_from[0] * rad, q_from[1] * rad, q_from[2], q_from[3] * rad)
+        q_to = q_to and (q_to[0] * rad, q_to[1] * rad, q_to[2], q_to[3] * rad)
+        p_from = p_from and (*p_from[:3], p_from[3] * rad)
+        p_to = p_to and (*p_to[:3], p_to[3] * rad)
+    elbow = chk.string(sc, where, "elbow", "pos", ("pos", "neg"))
+    t_move = chk.number(sc, where, "t_move", 1.5, positive=True)
+    t_end = chk.number(sc, where, "t_end", t_move + 1.0, positive=True)
+    if mode == "quintic" and t_move > t_end:
+        raise chk.fail(f"{where} t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
+    if dt_out >= t_end:
+        raise chk.fail(f"{where} dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
+    return Scenario(kind="motion", mode=mode, t_move=t_move, t_end=t_end, dt_out=dt_out,
+                    rotor_coupling=rotor_coupling, q_from=q_from, q_to=q_to, pose_from=p_from,
+                    pose_to=p_to, elbow=elbow), None
+
+
+def _load_parameters(chk: _StudyChecker, raw, robot, method: str) -> tuple[Parameter, ...]:
+    if raw is None:
+        raise chk.fail("[[parameter]]", "missing: add at least one [[parameter]] table with "
+                       "key and values (or range)")
+    if isinstance(raw, dict):
+        raw = [raw]
+    if not isinstance(raw, list) or not raw:
+        raise chk.fail("[[parameter]]", "must be one or more [[parameter]] tables")
+    params: list[Parameter] = []
+    for n, table in enumerate(raw, start=1):
+        if not isinstance(table, dict):
+            raise chk.fail(f"[[parameter]] {n}", "must be a table")
+        where = f"[[parameter]] {n}"
+        chk.only_keys(table, where, PARAMETER_KEYS)
+        key = table.get("key")
+        if not isinstance(key, str) or not key:
+            raise chk.fail(f"{where} key", f"missing or not a string ({key!r}): a dotted "
+                           "robot-file key such as drives.1.gear_ratio or controller.kp.1")
+        where = f"[[parameter]] {n} (key '{key}')"
+        if key in RUN_COLUMNS or any(p.key == key for p in params):
+            raise chk.fail(where, "the key is given twice" if key not in RUN_COLUMNS
+                           else f"'{key}' is a reserved column name")
+        current = check_robot_key(robot, key, where=f"{chk.path}: {where}")
+        params.append(_load_parameter(chk, table, key, where, method, current))
+    if method == "list":
+        lengths = {p.key: len(p.values) for p in params}
+        if len(set(lengths.values())) > 1:
+            shown = ", ".join(f"{k}: {v}" for k, v in lengths.items())
+            raise chk.fail("[[parameter]]", f"method 'list' needs the same number of values "
+                           f"for every parameter; got {shown}")
+    return tuple(params)
+
+
+def _load_parameter(chk: _StudyChecker, table: Mapping, key: str, where: str, method: str,
+                    current: float) -> Parameter:
+    has_values, has_range = "values" in table, "range" in table
+    if has_values == has_range:
+        need = "range = [low, high]" if method == "random" else \
+            "values = [...] or range = [low, high] with num"
+        raise chk.fail(where, f"give exactly one of values and range ({need})")
+    scale = chk.string(table, where, "scale", "linear", SCALES)
+    if has_values:
+        if method == "random":
+            raise chk.fail(f"{where} values", "method 'random' samples a range: give "
+                           "range = [low, high] instead")
+        if "num" in table or "scale" in table:
+            raise chk.fail(where, "num and scale go with range, not with values")
+        values = table["values"]
+        if not isinstance(values, list) or not values:
+            raise chk.fail(f"{where} values = {values!r}", "must be a non-empty list of numbers")
+        out = []
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise chk.fail(f"{where} values: {v!r}", "not a finite number; every value "
+                               f"must be a number (the robot's is {current:g})")
+            out.append(float(v))
+        dup = sorted({v for v in out if out.count(v) > 1})
+        if dup and method == "grid":
+            raise chk.fail(f"{where} values", f"{', '.join(f'{v:g}' for v in dup)} given "
+                           "more than once")
+        return Parameter(key=key, values=tuple(out))
+    rng = table["range"]
+    if (not isinstance(rng, list) or len(rng) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                   or not math.isfinite(v) for v in rng)):
+        raise chk.fail(f"{where} range = {rng!r}", "must be [low, high], two finite numbers")
+    low, high = float(rng[0]), float(rng[1])
+    if not low < high:
+        raise chk.fail(f"{where} range = {rng!r}", "empty range: low must be < high")
+    if scale == "log" and low <= 0:
+        raise chk.fail(f"{where} range = {rng!r}", "scale 'log' needs low > 0")
+    if method == "random":
+        if "num" in table:
+            raise chk.fail(f"{where} num", "method 'random' draws [study] samples values; "
+                           "num goes with method 'grid'")
+        return Parameter(key=key, low=low, high=high, scale=scale)
+    if method == "list":
+        raise chk.fail(f"{where} range", "method 'list' takes values = [...] (one per run)")
+    num = chk.integer(table, where, "num", minimum=2)
+    return Parameter(key=key, values=_spaced(low, high, num, scale), low=low, high=high,
+                     num=num, scale=scale)
+
+
+def _spaced(low: float, high: float, num: int, scale: str) -> tuple[float, ...]:
+    """num values from low to high, linear or geometric, rounded to 12 significant digits (so
+    that 1000 is 1000 and not 999.9999999999998: the values name the runs)."""
+    import numpy as np
+
+    raw = np.geomspace(low, high, num) if scale == "log" else np.linspace(low, high, num)
+    return tuple(float(f"{v:.12g}") for v in raw)
+
+
+def check_robot_key(robot, key: str, *, where: str = "") -> float:
+    """The robot's current value at a dotted key; StudyError if the key does not name a
+    numeric robot-file value (the message lists what is there).
+
+    >>> from scarasim import load_robot
+    >>> check_robot_key(load_robot("paper"), "drives.1.gear_ratio")
+    90.0
+    """
+    from ...common.errors import RobotFileError
+
+    prefix = f"{where}: " if where else ""
+    node: Any = robot.to_dict()
+    walked: list[str] = []
+    for part in key.split("."):
+        here = ".".join(walked) or "the robot file"
+        if isinstance(node, dict):
+            if part not in node:
+                have = [k for k in node if k not in ("name", "description")]
+                raise StudyError(f"{prefix}robot '{robot.name}' has no key '{key}': no "
+                                 f"'{part}' in {here}; have: {', '.join(map(str, have))}")
+            node = node[part]
+        elif isinstance(node, list):
+            if not part.isdigit() or not 1 <= int(part) <= len(node):
+                raise StudyError(f"{prefix}key '{key}': '{part}' must be an index "
+                                 f"1..{len(node)} into {here}")
+            node = node[int(part) - 1]
+        else:
+            raise StudyError(f"{prefix}key '{key}': {here} is a single value; nothing below it")
+        walked.append(part)
+    if isinstance(node, list):
+        raise StudyError(f"{prefix}key '{key}' holds a list of {len(node)} values; address one "
+                         f"as {key}.1 .. {key}.{len(node)}")
+    if isinstance(node, dict):
+        raise StudyError(f"{prefix}key '{key}' is a section; have: {', '.join(node)}")
+    if isinstance(node, bool) or not isinstance(node, (int, float)):
+        raise StudyError(f"{prefix}key '{key}' = {node!r} is not a number; only numeric "
+                         "robot-file values can be varied")
+    try:  # the key must survive the robot's own validation
+        robot.with_values({key: node})
+    except RobotFileError as exc:
+        raise StudyError(f"{prefix}key '{key}': {exc}") from None
+    return float(node)
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def _metric_catalog(robot, scenario: Scenario, job) -> dict[str, int | None]:
+    """Numeric summary keys of the scenario's simulate: name -> list length, or None for a
+    scalar.  A closed-loop summary comes from a 10 ms probe of the paper robot; a drilling
+    summary from one run of the job on the study's robot."""
+    if scenario.kind == "drilling":
+        try:
+            summary = dict(simulate_scenario(robot, scenario, job=job).summary)
+        except ScarasimError as exc:
+            raise StudyError(f"the drilling job does not run on the base robot, so its "
+                             f"metrics cannot be listed: {exc}") from None
+    else:
+        summary = _probe_summary()
+    catalog: dict[str, int | None] = {}
+    for name, value in summary.items():
+        if isinstance(value, (int, float)):  # bool included: 0/1
+            catalog[name] = None
+        elif (isinstance(value, (list, tuple)) and value
+              and all(isinstance(v, (int, float)) for v in value)):
+            catalog[name] = len(value)
+    return catalog
+
+
+_PROBE: dict[str, Any] = {}
+
+
+def _probe_summary() -> dict[str, Any]:
+    if "summary" not in _PROBE:  # a cache of a constant (the summary's keys), not state
+        from ...motion import scenarios
+        from ...sim import simulation
+        from ...model.robot import load_robot
+
+        paper = load_robot("paper")
+        ref = scenarios.paper_reference(paper, "paper-1", t_move=0.005, t_end=0.01)
+        _PROBE["summary"] = dict(simulation.simulate(paper, ref, dt_out=1e-3).summary)
+    return _PROBE["summary"]
+
+
+def _allowed_metrics(catalog: Mapping[str, int | None]) -> str:
+    return ", ".join(name if n is None else f"{name}[.1..{n}]" for name, n in catalog.items())
+
+
+def _load_metrics(chk: _StudyChecker, raw, catalog) -> tuple[str, ...]:
+    if not isinstance(raw, list) or not raw or not all(isinstance(m, str) for m in raw):
+        raise chk.fail(f"[study] metrics = {raw!r}", "must be a non-empty list of names; "
+                       f"allowed: {_allowed_metrics(catalog)}")
+    out: list[str] = []
+    for name in raw:
+        for m in expand_metric(name, catalog, where=f"{chk.path}: [study] metrics"):
+            if m not in out:
+                out.append(m)
+    return tuple(out)
+
+
+def expand_metric(name: str, catalog: Mapping[str, int | None], *, where: str = "") -> list[str]:
+    """A metric name as result columns: a scalar as is, a list metric as ``name.1`` ..
+    ``name.n`` (or the one element named); StudyError for a name the summary lacks."""
+    prefix = f"{where}: " if where else ""
+    if name in catalog:
+        n = catalog[name]
+        return [name] if n is None else [f"{name}.{i}" for i in range(1, n + 1)]
+    base, _, index = name.rpartition(".")
+    if base in catalog and catalog[base] is not None:
+        n = catalog[base]
+        if index.isdigit() and 1 <= int(index) <= n:
+            return [name]
+        raise StudyError(f"{prefix}metric '{name}': '{base}' has {n} entries (one per motor); "
+                         f"address them as {base}.1 .. {base}.{n}")
+    raise StudyError(f"{prefix}unknown metric '{name}'; allowed: {_allowed_metrics(catalog)}")
+
+
