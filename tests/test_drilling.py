@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from scarasim.jobs import drilling
 from scarasim.cli import main
+from scarasim.views import drill_report
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -313,7 +314,7 @@ def test_shortest_order_on_random_cost_matrices():
 
 def test_outputs_are_written_and_agree(example, tmp_path):
     job, res = example
-    written = drilling.write_outputs(res, tmp_path / "run")
+    written = drill_report.write_outputs(res, tmp_path / "run")
     out = tmp_path / "run"
     for name in ("holes.csv", "summary.json", "timeseries.csv", "kinematic.csv", "plate.png",
                  "drives.png"):

@@ -16,10 +16,11 @@ from .main import DEG, _numbers, _Parser, _positive, _robot_arg
 
 def cmd_drill(args) -> int:
     from ..jobs import drilling
+    from ..views import drill_report
 
     job = drilling.load_job(args.job)
     result = drilling.simulate_job(job, order=args.order, controller=args.controller)
-    written = drilling.write_outputs(result, args.out, figures=not args.no_figures)
+    written = drill_report.write_outputs(result, args.out, figures=not args.no_figures)
     if args.json:
         print(json.dumps(drilling.result_json(result)))
     else:

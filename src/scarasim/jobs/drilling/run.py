@@ -1,0 +1,249 @@
+"""The drilling cycle simulated: one closed-loop run of the whole cycle with the thrust as an
+external force on d3 (``simulate(..., thrust=(d3_surface, F0, C))``), every hole measured at
+the end of its dwell against the job's tolerances.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from .job_file import Job, JobError, _with_controller, check_job
+from .plan import CyclePlan, plan_cycle
+
+CONTROLLER_TYPES = ("pd", "pid")
+#: Integrator tolerances of the cycle simulation.  The thrust switches on where the tool
+#: meets the plate, and a PD quill that cannot yet push through rests on the surface there (a
+#: sliding mode): at simulate's default atol that costs some 10^5 steps per hole.  Ten times
+#: that atol keeps every per-hole error within 1e-6 mm of a run at rtol 1e-9 (tests) with a
+#: seventh of the steps.
+CYCLE_RTOL = 1e-7
+CYCLE_ATOL_SCALE = 10.0
+
+
+@dataclass(frozen=True)
+class HoleResult:
+    """Accuracy and effort of one hole (errors at the end of the dwell)."""
+
+    number: int
+    x: float
+    y: float
+    depth: float
+    x_reached: float
+    y_reached: float
+    z_reached: float
+    xy_error_mm: float  # distance of the tool point from the hole centre
+    x_error_mm: float
+    y_error_mm: float
+    depth_error_mm: float  # z reached - z wanted: > 0 the hole is too shallow
+    time_s: float  # from the start of the rapid move to it to the end of the retract
+    t_start_s: float
+    t_dwell_end_s: float
+    peak_current_a: tuple[float, float, float]
+    saturated_time_s: tuple[float, float, float]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """A simulated drilling cycle: per-hole records, summary, and the closed-loop Result."""
+
+    job: Job
+    plan: CyclePlan
+    holes: tuple[HoleResult, ...]
+    summary: dict[str, Any]  # plain JSON-ready values (see simulate_job)
+    result: Any  # scarasim.sim.simulation.Result
+
+    @property
+    def success(self) -> bool:
+        return bool(self.summary["success"])
+
+    @property
+    def message(self) -> str:
+        """"ok", or the causes of failure joined."""
+        return str(self.summary["message"])
+
+
+def _controller_text(robot) -> str:
+    c = robot.controller
+    parts = [c.type.upper()]
+    if c.type == "pid":
+        parts.append(f"ki = {list(c.ki)}, anti-windup {c.anti_windup}")
+    if c.gravity_feedforward:
+        parts.append("gravity feed-forward")
+    if c.force_feedforward:
+        parts.append("thrust feed-forward")
+    return ", ".join(parts)
+
+
+def simulate_job(job: Job, *, robot=None, order: str | None = None, controller=None,
+                 rtol: float = CYCLE_RTOL, atol_scale: float = CYCLE_ATOL_SCALE) -> JobResult:
+    """Plan and simulate the whole cycle in closed loop; measure every hole.
+
+    Parameters
+    ----------
+    job : Job from :func:`scarasim.jobs.drilling.job_file.load_job`
+    robot : Robot, optional, instead of the job file's robot (e.g. a variant in a sweep); the
+        job's [controller] keys are applied on top of it, as they are on the job's own robot
+        (so a key the job sets, such as ki, is the job's: change it with ``controller=``)
+    order : "given" or "shortest" (default: the job's)
+    controller : "pd" or "pid", or a mapping of [controller] keys, replacing the robot's
+        (``"pid"`` without ki anywhere uses :data:`scarasim.jobs.drilling.job_file.DEFAULT_PID_KI`)
+    rtol, atol_scale : integrator tolerances: rtol, and the factor on simulate's default atol
+
+    Returns
+    -------
+    JobResult; ``summary["success"]`` is False, with the causes in ``summary["failures"]``,
+    when a hole misses its tolerance, a drive sits at its supply voltage for more than the
+    allowed fraction of the cycle, or the simulation fails.
+    """
+    from ...sim.simulation import simulate
+
+    if robot is not None:
+        job = replace(job, robot=_with_controller(robot, job.controller_overrides, job.source))
+        check_job(job)
+    if controller is not None:
+        if isinstance(controller, str):
+            if controller not in CONTROLLER_TYPES:
+                raise JobError(f"controller must be one of {', '.join(CONTROLLER_TYPES)}; "
+                               f"got {controller!r}")
+            new = _with_controller(job.robot, {}, job.source, type_override=controller)
+        else:
+            new = _with_controller(job.robot, dict(controller), job.source)
+        job = replace(job, robot=new)
+    plan = plan_cycle(job, order=order)
+    ref = plan.reference
+    from ...sim.simulation import DEFAULT_ATOL
+
+    res = simulate(job.robot, ref, dt_out=job.dt_out,
+                   thrust=(job.d3_surface, job.thrust_force, job.thrust_per_feed),
+                   rtol=rtol, atol=DEFAULT_ATOL * atol_scale)
+    return _measure(job, plan, res)
+
+
+def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
+    robot = job.robot
+    t = res.t
+    dt = np.diff(t)
+    vs = np.array([d.Vs for d in robot.drives])
+    sat_on = np.stack([np.abs(res[f"v{j}"]) >= vs[j - 1] * (1 - 1e-12) for j in (1, 2, 3)],
+                      axis=1).astype(float)
+    holes = []
+    failures = []
+    for hp in plan.holes:
+        h = hp.hole
+        k = int(np.clip(np.searchsorted(t, hp.t_dwell_end - 0.5 * job.dt_out), 0, len(t) - 1))
+        if t[-1] < hp.t_dwell_end - job.dt_out:  # the run stopped early
+            break
+        x, y, z = float(res["x"][k]), float(res["y"][k]), float(res["z"][k])
+        z_want = job.surface_z - h.depth
+        win = (t >= hp.t_start - 1e-12) & (t <= hp.t_end + 1e-12)
+        wi = np.flatnonzero(win)
+        peak = tuple(float(np.max(np.abs(res[f"i{j}"][win]))) for j in (1, 2, 3))
+        if wi.size > 1:
+            seg = sat_on[wi[0]:wi[-1] + 1]
+            sat = tuple(float(np.sum(0.5 * (seg[1:, j] + seg[:-1, j]) * dt[wi[0]:wi[-1]]))
+                        for j in range(3))
+        else:
+            sat = (0.0, 0.0, 0.0)
+        rec = HoleResult(number=h.number, x=h.x, y=h.y, depth=h.depth, x_reached=x,
+                         y_reached=y, z_reached=z,
+                         xy_error_mm=float(math.hypot(x - h.x, y - h.y) * 1e3),
+                         x_error_mm=(x - h.x) * 1e3, y_error_mm=(y - h.y) * 1e3,
+                         depth_error_mm=(z - z_want) * 1e3, time_s=hp.t_end - hp.t_start,
+                         t_start_s=hp.t_start, t_dwell_end_s=hp.t_dwell_end,
+                         peak_current_a=peak, saturated_time_s=sat)
+        holes.append(rec)
+        if rec.xy_error_mm > job.tol_xy_mm:
+            failures.append(f"hole {h.number}: x-y error {rec.xy_error_mm:.4g} mm > "
+                            f"{job.tol_xy_mm:g} mm")
+        if abs(rec.depth_error_mm) > job.tol_depth_mm:
+            why = "too shallow: the quill stops short against the thrust" \
+                if rec.depth_error_mm > 0 else "too deep"
+            failures.append(f"hole {h.number}: depth error {rec.depth_error_mm:+.4g} mm beyond "
+                            f"+-{job.tol_depth_mm:g} mm ({why})")
+    cycle = float(plan.reference.breaks[-1])
+    s = res.summary
+    sat_total = [float(v) for v in s["saturated_time_s"]]
+    frac = [v / cycle for v in sat_total]
+    for j, f in enumerate(frac, start=1):
+        if f > job.max_saturation_fraction:
+            failures.append(f"motor {j} at its supply voltage for {100 * f:.1f} % of the cycle "
+                            f"(allowed {100 * job.max_saturation_fraction:g} %)")
+    d = robot.drives[2]
+    pd_droop = (d.R * (job.thrust_force - robot.links.quill.mass * robot.gravity)
+                / (d.k * d.efficiency * d.KT) / robot.controller.kp[2])
+    ctl = robot.controller
+    if any("too shallow" in f for f in failures) and ctl.type == "pd" \
+            and not ctl.force_feedforward:
+        failures.append(f"a PD quill settles {pd_droop * 1e3:.4g} mm short under the "
+                        f"{job.thrust_force:g} N thrust (R3 (F0 - m3 g) / (k3 eta3 KT3 Kp3)): "
+                        "use type = 'pid' or force_feedforward in the job's [controller]")
+    if not res.success:
+        failures.insert(0, f"simulation failed: {res.message}")
+    if len(holes) < len(plan.holes) and res.success:  # pragma: no cover - a guard
+        failures.append("the simulation ended before every hole was drilled")
+    xy_err = [h.xy_error_mm for h in holes]
+    dep_err = [abs(h.depth_error_mm) for h in holes]
+    ok_holes = sum(1 for h in holes if h.xy_error_mm <= job.tol_xy_mm
+                   and abs(h.depth_error_mm) <= job.tol_depth_mm)
+    summary = {
+        "job": job.name,
+        "robot": robot.name,
+        "controller": _controller_text(robot),
+        "order": list(plan.order),
+        "n_holes": len(plan.holes),
+        "holes_ok": ok_holes,
+        "cycle_time_s": cycle,
+        "rapid_time_s": plan.rapid_time_s,
+        "route_length_mm": plan.route_length_mm,
+        "max_position_error_mm": float(max(xy_err)) if xy_err else float("nan"),
+        "max_depth_error_mm": float(max(dep_err)) if dep_err else float("nan"),
+        "peak_current_a": [float(v) for v in s["peak_current_a"]],
+        "peak_voltage_v": [float(v) for v in s["peak_voltage_v"]],
+        "saturated_time_s": sat_total,
+        "saturated_fraction": frac,
+        "supply_energy_j": float(s["supply_energy_j"]),
+        "max_tracking_error_d3_mm": float(s["max_tracking_error_d3_m"]) * 1e3,
+        "pd_steady_depth_error_mm": pd_droop * 1e3,
+        "thrust_n": [job.thrust_force, job.thrust_per_feed],
+        "tolerance": {"xy_mm": job.tol_xy_mm, "depth_mm": job.tol_depth_mm,
+                      "saturation_fraction": job.max_saturation_fraction},
+        "wall_time_s": float(s["wall_time_s"]),
+        "success": not failures,
+        "failures": failures,
+        "message": "ok" if not failures else "; ".join(failures),
+    }
+    return JobResult(job=job, plan=plan, holes=tuple(holes), summary=summary, result=res)
+
+
+# --------------------------------------------------------------------------- outputs
+
+
+HOLE_COLUMNS = ("number", "x", "y", "depth", "x_reached", "y_reached", "z_reached",
+                "xy_error_mm", "x_error_mm", "y_error_mm", "depth_error_mm", "time_s",
+                "t_start_s", "t_dwell_end_s",
+                "peak_current1_a", "peak_current2_a", "peak_current3_a",
+                "saturated_time1_s", "saturated_time2_s", "saturated_time3_s")
+
+
+def holes_csv_text(result: JobResult) -> str:
+    """One line per hole, in drilling order (columns :data:`HOLE_COLUMNS`, SI and mm)."""
+    lines = [",".join(HOLE_COLUMNS)]
+    for h in result.holes:
+        values = [str(h.number)] + [f"{getattr(h, c):.9g}" for c in HOLE_COLUMNS[1:14]]
+        values += [f"{v:.9g}" for v in (*h.peak_current_a, *h.saturated_time_s)]
+        lines.append(",".join(values))
+    return "\n".join(lines) + "\n"
+
+
+def result_json(result: JobResult) -> dict[str, Any]:
+    """Summary and per-hole records as plain JSON-ready values (the CLI's --json)."""
+    out = {"holes": [h.as_dict() for h in result.holes]}
+    out.update(dict(result.summary))
+    return out
