@@ -358,7 +358,7 @@ def cmd_demo(args) -> int:
 
 #: Feature modules under scarasim/commands/ that add their own subcommands through
 #: ``register(subparsers)``.  They import heavy modules only inside their command functions.
-COMMAND_MODULES: tuple[str, ...] = ("animate", "sweep", "gui", "drill", "export", "verify")
+COMMAND_MODULES: tuple[str, ...] = ("animate", "sweep", "sweep_plot", "tune", "gui", "drill", "plan", "export", "verify")
 
 
 def build_parser() -> argparse.ArgumentParser:
