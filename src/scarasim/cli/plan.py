@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 
-from .main import DEG, _numbers, _Parser, _positive, _robot_arg
+from .main import DEG, _joint_values, _numbers, _Parser, _positive, _robot_arg
 
 
 def _write_samples(path, reference, dt: float) -> int:
@@ -61,12 +61,7 @@ def _report_plan(args, robot, reference, extra: dict) -> int:
 
 
 def _q(values, deg: bool, name: str) -> list[float]:
-    q = _numbers(values, (f"{name} Q1", "Q2", "Q3", "Q4"))
-    if deg:
-        q[0] *= DEG
-        q[1] *= DEG
-        q[3] *= DEG
-    return q
+    return _joint_values(_numbers(values, (f"{name} Q1", "Q2", "Q3", "Q4")), deg)
 
 
 def cmd_plan_joint(args) -> int:
@@ -134,6 +129,15 @@ def _plan_extra(plan) -> dict:
             "knots": plan.n_knots, "max_deviation_m": plan.max_deviation_m}
 
 
+_JOINTS = ("Q1", "Q2", "Q3", "Q4")
+_POSE = ("X", "Y", "Z", "PHI")
+
+
+def _four(parser, flag: str, dest: str, names, help: str, **kwargs) -> None:
+    """An option taking four values (a configuration or a pose)."""
+    parser.add_argument(flag, dest=dest, nargs=4, metavar=names, help=help, **kwargs)
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "plan", help="plan a trajectory within the joint limits (joint, line, arc)",
@@ -155,12 +159,9 @@ def register(subparsers) -> None:
                        "the fastest motion within the limits.  With --via the path passes "
                        "the via points without stopping (quintic: through them; trapezoidal: "
                        "linear segments with parabolic blends near them).")
-    q.add_argument("--from", dest="from_q", nargs=4, required=True,
-                   metavar=("Q1", "Q2", "Q3", "Q4"), help="start (rad, rad, m, rad)")
-    q.add_argument("--to", dest="to_q", nargs=4, required=True,
-                   metavar=("Q1", "Q2", "Q3", "Q4"), help="end")
-    q.add_argument("--via", nargs=4, action="append", metavar=("Q1", "Q2", "Q3", "Q4"),
-                   help="a via point (repeat for more)")
+    _four(q, "--from", "from_q", _JOINTS, "start (rad, rad, m, rad)", required=True)
+    _four(q, "--to", "to_q", _JOINTS, "end", required=True)
+    _four(q, "--via", "via", _JOINTS, "a via point (repeat for more)", action="append")
     q.add_argument("--profile", choices=("trapezoidal", "quintic"), default="trapezoidal",
                    help="velocity profile (default trapezoidal)")
     common(q, "--t-move", "total duration, s (default: the fastest within the limits)")
@@ -172,11 +173,9 @@ def register(subparsers) -> None:
                            "time-scaled within the joint limits; refused before planning, "
                            "with the first offending point, when it leaves the workspace, "
                            "crosses a singularity or breaks a joint limit.")
-        q.add_argument("--from", dest="start", nargs=4, required=True,
-                       metavar=("X", "Y", "Z", "PHI"), help="start pose (m, rad)")
+        _four(q, "--from", "start", _POSE, "start pose (m, rad)", required=True)
         if kind == "line":
-            q.add_argument("--to", dest="end", nargs=4, required=True,
-                           metavar=("X", "Y", "Z", "PHI"), help="end pose (m, rad)")
+            _four(q, "--to", "end", _POSE, "end pose (m, rad)", required=True)
         else:
             q.add_argument("--center", nargs=2, required=True, metavar=("CX", "CY"),
                            help="centre of the arc (m)")
