@@ -12,14 +12,15 @@ import importlib
 import sys
 
 from ..common.errors import ScarasimError
-from ._common import DEG, UserError, _numbers, _Parser, _positive, _robot_arg  # noqa: F401
+from ._common import _Parser
 
 #: The command modules of this folder, in the order of ``scarasim --help``.  Each defines
 #: ``register(subparsers)``, which adds its parser(s) with ``set_defaults(func=...)``; a command
 #: function takes the parsed args and returns the exit status.
 COMMAND_MODULES: tuple[str, ...] = (
     "robot", "fk", "ik", "workspace", "drives", "simulate", "demo",
-    "animate", "sweep", "gui", "drill", "export", "verify", "schema")
+    "animate", "sweep", "sweep_plot", "tune", "gui", "drill", "plan", "export", "verify",
+    "schema")
 
 
 def build_parser() -> argparse.ArgumentParser:
