@@ -105,6 +105,41 @@ def test_bad_robot_files_fail_the_schema(case):
     assert list(_validator("robot").iter_errors(data)), "the schema accepted a bad file"
 
 
+EXAMPLES = {"job": sorted(ROOT.glob("examples/*job*.toml")),
+            "study": sorted(ROOT.glob("examples/study*.toml"))}
+
+
+@pytest.mark.parametrize("kind, path", [(k, p) for k, ps in EXAMPLES.items() for p in ps],
+                         ids=lambda x: getattr(x, "name", x))
+def test_example_files_pass_the_schema(kind, path):
+    with open(path, "rb") as fh:
+        assert list(_validator(kind).iter_errors(tomllib.load(fh))) == []
+
+
+@pytest.mark.parametrize("kind, section, key, value", [
+    ("job", "drilling", "feed", -0.01), ("job", "drilling", "speed", 1.0),
+    ("job", "plate", "safe_z", "high"), ("job", None, "order", "fastest"),
+    ("job", "rapid", "velocity", [1.0, 2.0]), ("job", "controller", "kp", [1.0]),
+    ("job", None, "holes", []),
+    ("study", "study", "method", "sobol"), ("study", "study", "nmae", "x"),
+    ("study", "scenario", "t_end", -1), ("study", "scenario", "kind", "teleport"),
+    ("study", "study", "seed", 1.5),
+])
+def test_bad_job_and_study_values_fail_the_schema_and_the_loader(kind, section, key, value):
+    from scarasim.jobs import drilling, sweep
+
+    path = EXAMPLES[kind][0]
+    with open(path, "rb") as fh:
+        data = tomllib.load(fh)
+    (data[section] if section else data)[key] = value
+    assert list(_validator(kind).iter_errors(data)), "the schema accepted a bad file"
+    load = (lambda: drilling.job_from_dict(data, source=str(path), base_dir=path.parent)) \
+        if kind == "job" else (lambda: sweep.study_from_dict(data, path=str(path)))
+    with pytest.raises(InputError) as err:
+        load()
+    assert key in str(err.value) and "\n" not in str(err.value)
+
+
 def test_schema_carries_units_defaults_and_rules():
     s = schema_of("robot")
     drive = s["properties"]["drives"]["properties"]["2"]
@@ -125,6 +160,14 @@ def test_json_schema_of_a_small_tree():
 
 
 # --------------------------------------------------------------------------- the command
+
+
+def test_job_schema_nests_the_robot_controller_keys():
+    ctl = schema_of("job")["properties"]["controller"]
+    assert set(ctl["properties"]) == set(schema_of("robot")["properties"]["controller"]
+                                         ["properties"])
+    assert ctl["required"] == []
+    assert schema_of("job")["properties"]["holes"]["items"]["required"] == ["x", "y", "depth"]
 
 
 def test_cli_schema_stdout_and_file(tmp_path, capsys):

@@ -290,7 +290,7 @@ BAD = [
      "'peak_current_a' has 3 entries .* peak_current_a.1 .. peak_current_a.3"),
     ("[study]\nmetrics = ['message']\n", "unknown metric 'message'"),
     ("[study]\nmethod = 'sobol'\n", "method = 'sobol': must be one of grid, list, random"),
-    ("[study]\nmethod = 'random'\n", "samples: missing"),
+    ("[study]\nmethod = 'random'\n", "samples missing: required: an integer >= 1"),
     ("[study]\nmethod = 'list'\n", "method 'list' takes values"),
     ("[study]\nrobot = 'nosuch.toml'\n", "robot = 'nosuch.toml': robot 'nosuch.toml': no such file"),
     ("[study]\nrobot = 'cobra600'\n", "no inertial data for dynamics"),

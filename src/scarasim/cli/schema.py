@@ -10,6 +10,8 @@ from ._common import _emit
 #: file kind -> (module, name of its field tree, title)
 SCHEMAS = {
     "robot": ("scarasim.model.robot_file", "ROBOT_FILE", "scarasim robot file"),
+    "job": ("scarasim.jobs.drilling.job_file", "JOB_FILE", "scarasim drilling job file"),
+    "study": ("scarasim.jobs.sweep.study", "STUDY_FILE", "scarasim study file"),
 }
 
 

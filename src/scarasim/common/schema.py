@@ -195,6 +195,27 @@ class Range:
 
 
 @dataclass(frozen=True)
+class List:
+    """A non-empty list of strings or of finite numbers (``item``: "string" or "number")."""
+
+    item: str
+    doc: str = ""
+    default: Any = REQUIRED
+
+    def check(self, rd: "Reader", where: str, key: str, value) -> list:
+        ok_item = _finite_number if self.item == "number" else (lambda x: isinstance(x, str))
+        if not (isinstance(value, list) and value and all(map(ok_item, value))):
+            raise rd.fail(where, key, value, "must be " + self.needs())
+        return list(value)
+
+    def needs(self) -> str:
+        return f"a non-empty list of {self.item}s"
+
+    def json(self) -> dict:
+        return {"type": "array", "items": {"type": self.item}, "minItems": 1}
+
+
+@dataclass(frozen=True)
 class Table:
     """A TOML table with these keys (in this order); no other key is allowed."""
 

@@ -13,8 +13,7 @@ the quill stroke d3 in [d3_min, d3_max] reaches z in [d1 - d4 - d3_max, d1 - d4 
 from __future__ import annotations
 
 import math
-import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -22,11 +21,9 @@ import numpy as np
 
 from ...motion import trajectory
 from ...common.errors import InputError, JointLimitError, ScarasimError, UnreachableError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from ...common.schema import (REQUIRED, Boolean, Number, Reader, String, Table, TableList, Vector,
+                              read_toml)
+from ...model.robot_file import CONTROLLER
 
 ORDERS = ("given", "shortest")
 #: Integral gains used by ``controller="pid"`` when neither the job nor the robot gives ki:
@@ -100,85 +97,80 @@ class Job:
         return g.d1 - z - g.d4
 
 
-_TOP_KEYS = ("name", "robot", "elbow", "order", "home", "return_home", "theta4", "plate",
-             "drilling", "rapid", "thrust", "controller", "tolerance", "output", "holes")
+def _optional(table: Table, doc: str) -> Table:
+    """``table`` with every key optional (the job's [controller] overrides the robot's)."""
+    return Table({k: replace(f, default=None) if f.default is REQUIRED else f
+                  for k, f in table.fields.items()}, doc, required=False)
 
 
-class _Reader:
-    """Reads and checks job-file values; every message names the file, key, value, allowed."""
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, value: Any, allowed: str) -> JobError:
-        shown = "missing" if value is _MISSING else f"= {value!r}"
-        return JobError(f"{self.source}: {key} {shown}: {allowed}")
-
-    def only(self, table: Mapping, where: str, allowed) -> None:
-        for key in table:
-            if key not in allowed:
-                raise JobError(f"{self.source}: unknown key '{key}' in {where}; allowed: "
-                               f"{', '.join(allowed)}")
-
-    def table(self, data: Mapping, key: str, required: bool = True) -> dict:
-        if key not in data:
-            if required:
-                raise JobError(f"{self.source}: section [{key}] missing")
-            return {}
-        value = data[key]
-        if not isinstance(value, dict):
-            raise self.fail(f"[{key}]", value, "must be a table")
-        return value
-
-    def number(self, data: Mapping, where: str, key: str, *, default: Any = None,
-               positive: bool = False, minimum: float | None = None,
-               maximum: float | None = None, unit: str = "") -> float:
-        name = f"{where} {key}" if where else key
-        value = data.get(key, _MISSING if default is None else default)
-        u = f" {unit}" if unit else ""
-        if value is _MISSING:
-            raise self.fail(name, value, f"required: a number{u}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value):
-            raise self.fail(name, value, f"must be a finite number{u}")
-        value = float(value)
-        if positive and not value > 0:
-            raise self.fail(name, value, f"must be > 0{u}")
-        if minimum is not None and value < minimum:
-            raise self.fail(name, value, f"must be >= {minimum:g}{u}")
-        if maximum is not None and value > maximum:
-            raise self.fail(name, value, f"must be <= {maximum:g}{u}")
-        return value
-
-    def choice(self, data: Mapping, where: str, key: str, allowed, default: str) -> str:
-        value = data.get(key, default)
-        if value not in allowed:
-            name = f"{where} {key}" if where else key
-            raise self.fail(name, value, f"must be one of {', '.join(allowed)}")
-        return value
-
-    def boolean(self, data: Mapping, where: str, key: str, default: bool) -> bool:
-        value = data.get(key, default)
-        if not isinstance(value, bool):
-            raise self.fail(f"{where} {key}" if where else key, value, "must be true or false")
-        return value
-
-    def vector(self, data: Mapping, where: str, key: str, n: int, *, positive: bool,
-               unit: str) -> tuple[float, ...] | None:
-        if key not in data:
-            return None
-        value = data[key]
-        ok = (isinstance(value, list) and len(value) == n
-              and all(not isinstance(x, bool) and isinstance(x, (int, float))
-                      and math.isfinite(x) and (x > 0 or not positive) for x in value))
-        if not ok:
-            name = f"{where} {key}" if where else key
-            raise self.fail(name, value, f"must be {n} finite numbers"
-                                         f"{' > 0' if positive else ''} ({unit})")
-        return tuple(float(x) for x in value)
-
-
-_MISSING = object()
+PLATE = Table({
+    "surface_z": Number("m", "tool-point z of the plate top"),
+    "safe_z": Number("m", "tool-point z of the rapid moves, above surface_z"),
+    "approach": Number("m", "height above the surface where the plunge starts", default=0.002,
+                       minimum=0.0),
+}, "the plate, as tool-point heights (z = d1 - d3 - d4)")
+DRILLING = Table({
+    "feed": Number("m/s", "plunge speed", positive=True),
+    "dwell": Number("s", "time at the bottom of each hole", default=0.2, minimum=0.0),
+    "retract_speed": Number("m/s", "retract speed (default: the rapid limit of d3)",
+                            default=None, positive=True),
+}, "the plunge")
+RAPID = Table({
+    "profile": String("profile of the moves between holes", default="trapezoidal",
+                      choices=trajectory.PROFILES),
+    "velocity": Vector(4, "rad/s, rad/s, m/s, rad/s",
+                       "joint speed limits (default: the robot file's)", default=None,
+                       positive=True),
+    "acceleration": Vector(4, "rad/s^2, rad/s^2, m/s^2, rad/s^2",
+                           "joint acceleration limits (default: the robot file's)",
+                           default=None, positive=True),
+    "velocity_scale": Number("", "fraction of the speed limits used", default=1.0,
+                             positive=True, maximum=1.0),
+    "acceleration_scale": Number("", "fraction of the acceleration limits used", default=1.0,
+                                 positive=True, maximum=1.0),
+    "settle": Number("s", "wait at safe height after each rapid move", default=0.0,
+                     minimum=0.0),
+}, "the rapid moves between holes", required=False)
+THRUST = Table({
+    "force": Number("N", "constant part F0 of the thrust on the quill", default=0.0,
+                    minimum=0.0),
+    "per_feed": Number("N s/m", "part C proportional to the plunge speed", default=0.0,
+                       minimum=0.0),
+}, "the drill's thrust while below the surface: -(F0 + C d3')", required=False)
+TOLERANCE = Table({
+    "xy_mm": Number("mm", "largest x-y error of a hole", default=0.05, positive=True),
+    "depth_mm": Number("mm", "largest depth error of a hole", default=0.1, positive=True),
+    "saturation_fraction": Number("", "largest fraction of the cycle at the supply voltage",
+                                  default=0.10, minimum=0.0, maximum=1.0),
+}, "what the job must reach", required=False)
+OUTPUT = Table({
+    "dt": Number("s", "output sample spacing", default=1e-3, positive=True, maximum=0.1),
+}, "output of the run", required=False)
+HOLE = Table({
+    "x": Number("m", "hole centre x"),
+    "y": Number("m", "hole centre y"),
+    "depth": Number("m", "depth below the plate surface", positive=True),
+}, "one hole")
+JOB_FILE = Table({
+    "name": String("job name (default: the file name)", default=None),
+    "robot": String("robot preset or robot file, relative to the job file", default="paper"),
+    "elbow": String("elbow branch of every hole", default="pos", choices=("pos", "neg")),
+    "order": String("hole order: as listed, or shortest (nearest neighbour + 2-opt)",
+                    default="given", choices=ORDERS),
+    "home": Vector(2, "x, y in m", "where the cycle starts (default: above the first hole)",
+                   default=None),
+    "return_home": Boolean("end the cycle back at home", default=False),
+    "theta4": Number("rad", "tool angle joint, held", default=0.0),
+    "plate": PLATE,
+    "drilling": DRILLING,
+    "rapid": RAPID,
+    "thrust": THRUST,
+    "controller": _optional(CONTROLLER, "robot-file [controller] keys that replace the "
+                                        "robot's for this job"),
+    "tolerance": TOLERANCE,
+    "output": OUTPUT,
+    "holes": TableList(HOLE, "the holes, drilled in this order unless order = shortest"),
+}, "a scarasim drilling job")
 
 
 def load_job(path) -> Job:
@@ -191,15 +183,7 @@ def load_job(path) -> Job:
     drive can push at the feed rate.  All of it before anything is simulated.
     """
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise JobError(f"job file '{path}': no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise JobError(f"{path}: not valid TOML: {exc}") from None
-    except OSError as exc:
-        raise JobError(f"{path}: cannot read: {exc.strerror}") from None
+    data = read_toml(path, JobError, no_such_file=f"job file '{path}': no such file")
     return job_from_dict(data, source=str(path), base_dir=path.parent)
 
 
@@ -208,15 +192,13 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
     """Validate a parsed job description (see :func:`load_job`)."""
     from ...model.robot import load_robot, preset_names
 
-    rd = _Reader(source)
-    rd.only(data, "the top level", _TOP_KEYS)
-    name = data.get("name", Path(source).stem)
-    if not isinstance(name, str):
-        raise rd.fail("name", name, "must be a string")
+    rd = Reader(source, JobError)
+    rd.only_keys(data, "", tuple(JOB_FILE.fields))
     robot_ref = data.get("robot", "paper")
     if not isinstance(robot_ref, str):
-        raise rd.fail("robot", robot_ref, f"must be a preset name ({', '.join(preset_names())}) "
-                                          "or a robot TOML file")
+        raise rd.fail("", "robot", robot_ref, f"must be a preset name "
+                      f"({', '.join(preset_names())}) or a robot TOML file")
+    top = rd.read(data, "", JOB_FILE)
     if robot_ref not in preset_names() and base_dir is not None \
             and not Path(robot_ref).is_absolute():
         candidate = base_dir / robot_ref
@@ -231,45 +213,18 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
     except ScarasimError as exc:
         raise JobError(f"{source}: robot = {data.get('robot', 'paper')!r} cannot drill: "
                        f"{exc}") from None
-    elbow = rd.choice(data, "", "elbow", ("pos", "neg"), "pos")
-    order = rd.choice(data, "", "order", ORDERS, "given")
-    theta4 = rd.number(data, "", "theta4", default=0.0, unit="rad")
-    return_home = rd.boolean(data, "", "return_home", False)
-    home = None
-    if "home" in data:
-        home = rd.vector(data, "", "home", 2, positive=False, unit="x, y in m")
 
-    plate = rd.table(data, "plate")
-    rd.only(plate, "[plate]", ("surface_z", "safe_z", "approach"))
-    surface_z = rd.number(plate, "[plate]", "surface_z", unit="m (tool-point z of the plate top)")
-    safe_z = rd.number(plate, "[plate]", "safe_z", unit="m (tool-point z of the rapid moves)")
+    plate = rd.read(rd.table(data, "", "plate"), "[plate]", PLATE)
+    surface_z, safe_z, approach = plate["surface_z"], plate["safe_z"], plate["approach"]
     if not safe_z > surface_z:
-        raise rd.fail("[plate] safe_z", safe_z, f"must be above the plate surface "
-                                                f"surface_z = {surface_z:g} m")
-    approach = rd.number(plate, "[plate]", "approach", default=0.002, minimum=0.0, unit="m")
+        raise rd.fail("[plate]", "safe_z", safe_z, f"must be above the plate surface "
+                                                   f"surface_z = {surface_z:g} m")
     if approach > safe_z - surface_z:
-        raise rd.fail("[plate] approach", approach, f"must be <= safe_z - surface_z = "
-                                                    f"{safe_z - surface_z:g} m")
-
-    dr = rd.table(data, "drilling")
-    rd.only(dr, "[drilling]", ("feed", "dwell", "retract_speed"))
-    feed = rd.number(dr, "[drilling]", "feed", positive=True, unit="m/s (plunge speed)")
-    dwell = rd.number(dr, "[drilling]", "dwell", default=0.2, minimum=0.0, unit="s")
-    retract = (rd.number(dr, "[drilling]", "retract_speed", positive=True, unit="m/s")
-               if "retract_speed" in dr else None)
-
-    rp = rd.table(data, "rapid", required=False)
-    rd.only(rp, "[rapid]", ("profile", "velocity", "acceleration", "velocity_scale",
-                            "acceleration_scale", "settle"))
-    profile = rd.choice(rp, "[rapid]", "profile", trajectory.PROFILES, "trapezoidal")
-    v_abs = rd.vector(rp, "[rapid]", "velocity", 4, positive=True,
-                      unit="rad/s, rad/s, m/s, rad/s")
-    a_abs = rd.vector(rp, "[rapid]", "acceleration", 4, positive=True,
-                      unit="rad/s^2, rad/s^2, m/s^2, rad/s^2")
-    v_scale = rd.number(rp, "[rapid]", "velocity_scale", default=1.0, positive=True, maximum=1.0)
-    a_scale = rd.number(rp, "[rapid]", "acceleration_scale", default=1.0, positive=True,
-                        maximum=1.0)
-    settle = rd.number(rp, "[rapid]", "settle", default=0.0, minimum=0.0, unit="s")
+        raise rd.fail("[plate]", "approach", approach, f"must be <= safe_z - surface_z = "
+                                                       f"{safe_z - surface_z:g} m")
+    dr = rd.read(rd.table(data, "", "drilling"), "[drilling]", DRILLING)
+    rp = rd.read(rd.table(data, "", "rapid", required=False), "[rapid]", RAPID)
+    v_abs, a_abs = rp["velocity"], rp["acceleration"]
     if v_abs is None or a_abs is None:
         try:
             v_rob, a_rob = trajectory.rate_limits(robot)
@@ -278,50 +233,43 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
                 from None
         v_abs = tuple(v_rob) if v_abs is None else v_abs
         a_abs = tuple(a_rob) if a_abs is None else a_abs
-    rapid_v = tuple(float(x) * v_scale for x in v_abs)
-    rapid_a = tuple(float(x) * a_scale for x in a_abs)
-
-    th = rd.table(data, "thrust", required=False)
-    rd.only(th, "[thrust]", ("force", "per_feed"))
-    f0 = rd.number(th, "[thrust]", "force", default=0.0, minimum=0.0, unit="N")
-    c_feed = rd.number(th, "[thrust]", "per_feed", default=0.0, minimum=0.0, unit="N s/m")
-
-    ctl = rd.table(data, "controller", required=False)
+    th = rd.read(rd.table(data, "", "thrust", required=False), "[thrust]", THRUST)
+    ctl = rd.table(data, "", "controller", required=False)
     robot = _with_controller(robot, ctl, source)
+    tol = rd.read(rd.table(data, "", "tolerance", required=False), "[tolerance]", TOLERANCE)
+    out = rd.read(rd.table(data, "", "output", required=False), "[output]", OUTPUT)
 
-    tol = rd.table(data, "tolerance", required=False)
-    rd.only(tol, "[tolerance]", ("xy_mm", "depth_mm", "saturation_fraction"))
-    tol_xy = rd.number(tol, "[tolerance]", "xy_mm", default=0.05, positive=True, unit="mm")
-    tol_depth = rd.number(tol, "[tolerance]", "depth_mm", default=0.1, positive=True, unit="mm")
-    sat = rd.number(tol, "[tolerance]", "saturation_fraction", default=0.10, minimum=0.0,
-                    maximum=1.0)
-    out = rd.table(data, "output", required=False)
-    rd.only(out, "[output]", ("dt",))
-    dt_out = rd.number(out, "[output]", "dt", default=1e-3, positive=True, maximum=0.1, unit="s")
-
-    raw_holes = data.get("holes", _MISSING)
-    if not isinstance(raw_holes, list) or not raw_holes:
-        raise rd.fail("[[holes]]", raw_holes, "at least one hole: [[holes]] tables with x, y "
-                                               "(m) and depth (m)")
-    holes = []
-    for n, h in enumerate(raw_holes, start=1):
-        where = f"hole {n}"
-        if not isinstance(h, dict):
-            raise rd.fail(where, h, "must be a table with x, y, depth")
-        rd.only(h, f"[[holes]] {where}", ("x", "y", "depth"))
-        holes.append(Hole(number=n, x=rd.number(h, where, "x", unit="m"),
-                          y=rd.number(h, where, "y", unit="m"),
-                          depth=rd.number(h, where, "depth", positive=True, unit="m")))
-    job = Job(name=name, source=source, robot=robot, holes=tuple(holes), elbow=elbow,
-              order=order, surface_z=surface_z, safe_z=safe_z, approach=approach, feed=feed,
-              dwell=dwell, retract_speed=retract, rapid_profile=profile, rapid_velocity=rapid_v,
-              rapid_acceleration=rapid_a, settle=settle, thrust_force=f0, thrust_per_feed=c_feed,
-              home=home, return_home=return_home, theta4=theta4, tol_xy_mm=tol_xy,
-              tol_depth_mm=tol_depth, max_saturation_fraction=sat, dt_out=dt_out,
+    job = Job(name=Path(source).stem if top["name"] is None else top["name"], source=source,
+              robot=robot, holes=_holes(rd, data), elbow=top["elbow"], order=top["order"],
+              surface_z=surface_z, safe_z=safe_z, approach=approach, feed=dr["feed"],
+              dwell=dr["dwell"], retract_speed=dr["retract_speed"],
+              rapid_profile=rp["profile"],
+              rapid_velocity=tuple(float(x) * rp["velocity_scale"] for x in v_abs),
+              rapid_acceleration=tuple(float(x) * rp["acceleration_scale"] for x in a_abs),
+              settle=rp["settle"], thrust_force=th["force"], thrust_per_feed=th["per_feed"],
+              home=top["home"], return_home=top["return_home"], theta4=top["theta4"],
+              tol_xy_mm=tol["xy_mm"], tol_depth_mm=tol["depth_mm"],
+              max_saturation_fraction=tol["saturation_fraction"], dt_out=out["dt"],
               controller=tuple((k, tuple(v) if isinstance(v, list) else v)
                                for k, v in ctl.items()))
     check_job(job)
     return job
+
+
+def _holes(rd: Reader, data: Mapping) -> tuple[Hole, ...]:
+    raw = data.get("holes")
+    if not isinstance(raw, list) or not raw:
+        allowed = "at least one hole: [[holes]] tables with x, y (m) and depth (m)"
+        raise rd.missing("[[holes]]", "", allowed) if raw is None else \
+            rd.fail("[[holes]]", "", raw, allowed)
+    holes = []
+    for n, h in enumerate(raw, start=1):
+        where = f"hole {n}"
+        if not isinstance(h, dict):
+            raise rd.fail(where, "", h, "must be a table with x, y, depth")
+        rd.only_keys(h, f"[[holes]] {where}", tuple(HOLE.fields))
+        holes.append(Hole(number=n, **rd.read(h, where, HOLE)))
+    return tuple(holes)
 
 
 def _with_controller(robot, overrides: Mapping[str, Any], source: str, *,

@@ -35,9 +35,12 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 from ...common.errors import InputError, ScarasimError
+from ...common.schema import (_MISSING, REQUIRED, Boolean, Integer, List, Number, Range, Reader,
+                              String, Table, TableList, Vector)
+from ...motion import scenarios
 from .plan import Parameter, Study, planned_count
 from .run import Scenario, simulate_scenario
 
@@ -49,9 +52,57 @@ else:  # pragma: no cover - Python 3.10 only
 METHODS = ("grid", "list", "random")
 SCALES = ("linear", "log")
 SCENARIO_KINDS = ("paper", "motion", "drilling")
-STUDY_TABLES = ("study", "scenario", "parameter")
-STUDY_KEYS = ("name", "description", "robot", "method", "samples", "seed", "metrics")
-PARAMETER_KEYS = ("key", "values", "range", "num", "scale")
+
+STUDY = Table({
+    "name": String("study name (default: the file name)", default=None),
+    "description": String("what the study asks", default=""),
+    "robot": String("robot preset or robot file, relative to the study file (default: paper, "
+                    "or the drilling job's robot)", default="paper"),
+    "method": String("grid: every combination; list: row i of every parameter; random: "
+                     "uniform samples", default="grid", choices=METHODS),
+    "samples": Integer("number of random samples (method random)", default=None, minimum=1),
+    "seed": Integer("seed of the random samples", default=0, minimum=0),
+    "metrics": List("string", "summary keys to collect (list keys by entry: peak_current_a.1)",
+                    default=None),
+}, "the study: robot, method, metrics", required=False)
+_JOINTS, _POSE = "theta1, theta2, d3, theta4", "x, y, z, phi"
+SCENARIO = Table({
+    "kind": String("paper: a paper case; motion: between two configurations or tool poses; "
+                   "drilling: a drilling job", default="paper", choices=SCENARIO_KINDS),
+    "case": String("the paper case (kind paper)", default="paper-3",
+                   choices=tuple(scenarios.PAPER_CASES)),
+    "mode": String("quintic over t_move then hold, or a set-point step", default="quintic",
+                   choices=scenarios.MODES),
+    "t_move": Number("s", "quintic duration (default 1.5)", default=None, positive=True),
+    "t_end": Number("s", "simulated time (default 2.5 for a case, t_move + 1 for a motion)",
+                    default=None, positive=True),
+    "dt_out": Number("s", "output sample spacing", default=1e-3, positive=True),
+    "rotor_coupling": Boolean("the rotors' coupling terms in M(q)", default=True),
+    "from": Vector(4, _JOINTS, "start configuration (kind motion)", default=None),
+    "to": Vector(4, _JOINTS, "end configuration (kind motion)", default=None),
+    "from_pose": Vector(4, _POSE, "start tool pose, instead of from", default=None),
+    "to_pose": Vector(4, _POSE, "end tool pose, instead of to", default=None),
+    "elbow": String("IK branch of the poses", default="pos", choices=("pos", "neg")),
+    "deg": Boolean("angles of from/to and phi of the poses in degrees", default=False),
+    "job": String("drilling job file (kind drilling), relative to the study file",
+                  default=None),
+}, "what each run simulates")
+PARAMETER = Table({
+    "key": String("dotted robot-file key, lists from 1: drives.1.gear_ratio, controller.kp.1"),
+    "values": List("number", "the values (or range)", default=None),
+    "range": Range("the key's unit", "[low, high] (with num, or sampled by method random)",
+                   default=None),
+    "num": Integer("values spread over range (method grid)", default=None, minimum=2),
+    "scale": String("spacing of a range", default="linear", choices=SCALES),
+}, "one robot-file value to vary")
+STUDY_FILE = Table({"study": STUDY, "scenario": SCENARIO,
+                    "parameter": TableList(PARAMETER, "the values to vary")},
+                   "a scarasim design study")
+_FIELDS = {**STUDY.fields, **SCENARIO.fields, **PARAMETER.fields}
+
+STUDY_TABLES = tuple(STUDY_FILE.fields)
+STUDY_KEYS = tuple(STUDY.fields)
+PARAMETER_KEYS = tuple(PARAMETER.fields)
 _COMMON_SCENARIO_KEYS = ("kind", "mode", "t_move", "t_end", "dt_out", "rotor_coupling")
 SCENARIO_KEYS = {
     "paper": _COMMON_SCENARIO_KEYS + ("case",),
@@ -73,66 +124,9 @@ class StudyError(InputError):
 # --------------------------------------------------------------------------- loading
 
 
-class _StudyChecker:
-    """Checks values of a parsed study file; every message names file, key, value, allowed."""
-
-    def __init__(self, path: str):
-        self.path = path
-
-    def fail(self, where: str, message: str) -> StudyError:
-        return StudyError(f"{self.path}: {where}: {message}")
-
-    def only_keys(self, table: Mapping, where: str, allowed: Sequence[str]) -> None:
-        for key in table:
-            if key not in allowed:
-                raise StudyError(f"{self.path}: unknown key '{key}' in {where}; "
-                                 f"allowed: {', '.join(allowed)}")
-
-    def number(self, table: Mapping, where: str, key: str, default=None, *,
-               positive: bool = False) -> float:
-        value = table.get(key, default)
-        if value is None:
-            raise self.fail(f"{where} {key}", "missing: a number is required")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value):
-            raise self.fail(f"{where} {key} = {value!r}", "must be a finite number")
-        if positive and not value > 0:
-            raise self.fail(f"{where} {key} = {value!r}", "must be > 0")
-        return float(value)
-
-    def integer(self, table: Mapping, where: str, key: str, default=None, *,
-                minimum: int = 0) -> int:
-        value = table.get(key, default)
-        if value is None:
-            raise self.fail(f"{where} {key}", f"missing: an integer >= {minimum} is required")
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.fail(f"{where} {key} = {value!r}", f"must be an integer >= {minimum}")
-        return value
-
-    def string(self, table: Mapping, where: str, key: str, default: str,
-               choices: Sequence[str] | None = None) -> str:
-        value = table.get(key, default)
-        if not isinstance(value, str) or (choices is not None and value not in choices):
-            allowed = f"one of {', '.join(choices)}" if choices else "a string"
-            raise self.fail(f"{where} {key} = {value!r}", f"must be {allowed}")
-        return value
-
-    def boolean(self, table: Mapping, where: str, key: str, default: bool) -> bool:
-        value = table.get(key, default)
-        if not isinstance(value, bool):
-            raise self.fail(f"{where} {key} = {value!r}", "must be true or false")
-        return value
-
-    def vector(self, table: Mapping, where: str, key: str, n: int, what: str):
-        value = table.get(key)
-        if value is None:
-            return None
-        if (not isinstance(value, list) or len(value) != n
-                or any(isinstance(x, bool) or not isinstance(x, (int, float))
-                       or not math.isfinite(x) for x in value)):
-            raise self.fail(f"{where} {key} = {value!r}", f"must be {n} finite numbers ({what})")
-        return tuple(float(x) for x in value)
-
+def _value(rd: Reader, table: Mapping, where: str, key: str, default: Any = _MISSING):
+    """The checked value of one study-file key (its field in STUDY, SCENARIO or PARAMETER)."""
+    return rd.value(table, where, key, _FIELDS[key], default)
 
 def load_study(path: str | os.PathLike) -> Study:
     """Read and validate a study file; raises :class:`StudyError` (a ScarasimError) naming the
@@ -155,94 +149,89 @@ def study_from_dict(data: Mapping[str, Any], *, path: str = "<study>", text: str
     """Validate a parsed study (see :func:`load_study`)."""
     from ...model.robot import load_robot
 
-    chk = _StudyChecker(path)
+    rd = Reader(path, StudyError, unknown_top="the study file (top level)")
     base_dir = Path(path).parent if path != "<study>" else Path(".")
-    chk.only_keys(data, "the study file (top level)", STUDY_TABLES)
-    if not isinstance(data.get("study", {}), dict):
-        raise chk.fail("[study]", "must be a table")
-    st = data.get("study", {})
-    chk.only_keys(st, "[study]", STUDY_KEYS)
-    name = chk.string(st, "[study]", "name", Path(path).stem)
-    description = chk.string(st, "[study]", "description", "")
-    scenario, job = _load_scenario(chk, data.get("scenario"), base_dir)
+    rd.only_keys(data, "the study file (top level)", STUDY_TABLES)
+    st = rd.table(data, "", "study", required=False)
+    rd.only_keys(st, "[study]", STUDY_KEYS)
+    name = _value(rd, st, "[study]", "name", Path(path).stem)
+    description = _value(rd, st, "[study]", "description")
+    scenario, job = _load_scenario(rd, data.get("scenario"), base_dir)
     if job is not None and "robot" not in st:  # a drilling study varies the job's robot
         robot, robot_ref = job.robot, f"the job's ({job.robot.name})"
     else:
-        robot_ref = chk.string(st, "[study]", "robot", "paper")
+        robot_ref = _value(rd, st, "[study]", "robot")
         local = base_dir / robot_ref
         try:
             robot = load_robot(local if local.is_file() else robot_ref)
             robot.require_controller()
         except ScarasimError as exc:
-            raise chk.fail(f"[study] robot = {robot_ref!r}", str(exc)) from None
-    method = chk.string(st, "[study]", "method", "grid", METHODS)
+            raise rd.problem(f"[study] robot = {robot_ref!r}", str(exc)) from None
+    method = _value(rd, st, "[study]", "method")
     samples = None
     if method == "random":
-        samples = chk.integer(st, "[study]", "samples", minimum=1)
+        samples = _value(rd, st, "[study]", "samples", REQUIRED)
     elif "samples" in st:
-        raise chk.fail("[study] samples", f"only with method = 'random' (method is '{method}')")
-    seed = chk.integer(st, "[study]", "seed", 0, minimum=0)
-    parameters = _load_parameters(chk, data.get("parameter"), robot, method)
+        raise rd.problem("[study] samples", f"only with method = 'random' (method is '{method}')")
+    seed = _value(rd, st, "[study]", "seed")
+    parameters = _load_parameters(rd, data.get("parameter"), robot, method)
     catalog = _metric_catalog(robot, scenario, job)
-    metrics = _load_metrics(chk, st.get("metrics", list(DEFAULT_METRICS)), catalog)
+    metrics = _load_metrics(rd, st.get("metrics", list(DEFAULT_METRICS)), catalog)
     study = Study(path=path, name=name, description=description, robot=robot,
                   robot_ref=robot_ref, scenario=scenario, parameters=parameters, metrics=metrics,
                   method=method, samples=samples, seed=seed, text=text, job=job)
     n = planned_count(study)
     if n > MAX_RUNS:
-        raise chk.fail("[[parameter]]", f"the plan has {n} runs; at most {MAX_RUNS} allowed")
+        raise rd.problem("[[parameter]]", f"the plan has {n} runs; at most {MAX_RUNS} allowed")
     return study
 
 
-def _load_scenario(chk: _StudyChecker, sc, base_dir: Path) -> tuple[Scenario, Any]:
-    from ...motion import scenarios
-
+def _load_scenario(rd: Reader, sc, base_dir: Path) -> tuple[Scenario, Any]:
     if sc is None:
-        raise chk.fail("[scenario]", "missing: give kind = 'paper' (with case), 'motion' "
+        raise rd.problem("[scenario]", "missing: give kind = 'paper' (with case), 'motion' "
                        "or 'drilling'")
-    if not isinstance(sc, dict):
-        raise chk.fail("[scenario]", "must be a table")
-    kind = chk.string(sc, "[scenario]", "kind", "paper", SCENARIO_KINDS)
-    chk.only_keys(sc, f"[scenario] (kind '{kind}')", SCENARIO_KEYS[kind])
+    sc = rd.table({"scenario": sc}, "", "scenario")
+    kind = _value(rd, sc, "[scenario]", "kind")
+    rd.only_keys(sc, f"[scenario] (kind '{kind}')", SCENARIO_KEYS[kind])
     if kind == "drilling":
-        job_ref = chk.string(sc, "[scenario]", "job", "")
+        job_ref = _value(rd, sc, "[scenario]", "job", "")
         if not job_ref:
-            raise chk.fail("[scenario] job", "missing: the drilling job file")
+            raise rd.problem("[scenario] job", "missing: the drilling job file")
         try:
             from .. import drilling
         except ImportError:
-            raise chk.fail("[scenario] kind = 'drilling'", "this scarasim has no drilling "
+            raise rd.problem("[scenario] kind = 'drilling'", "this scarasim has no drilling "
                            "module (scarasim.drilling)") from None
         job_path = base_dir / job_ref if (base_dir / job_ref).is_file() else Path(job_ref)
         try:
             job = drilling.load_job(job_path)
         except ScarasimError as exc:
-            raise chk.fail(f"[scenario] job = {job_ref!r}", str(exc)) from None
+            raise rd.problem(f"[scenario] job = {job_ref!r}", str(exc)) from None
         return Scenario(kind="drilling", job_path=str(job_path)), job
 
     where = "[scenario]"
-    mode = chk.string(sc, where, "mode", "quintic", scenarios.MODES)
-    rotor_coupling = chk.boolean(sc, where, "rotor_coupling", True)
-    dt_out = chk.number(sc, where, "dt_out", 1e-3, positive=True)
+    mode = _value(rd, sc, where, "mode")
+    rotor_coupling = _value(rd, sc, where, "rotor_coupling")
+    dt_out = _value(rd, sc, where, "dt_out")
     if kind == "paper":
-        case = chk.string(sc, where, "case", "paper-3", tuple(scenarios.PAPER_CASES))
-        t_move = chk.number(sc, where, "t_move", scenarios.T_MOVE, positive=True)
-        t_end = chk.number(sc, where, "t_end", scenarios.T_END, positive=True)
+        case = _value(rd, sc, where, "case")
+        t_move = _value(rd, sc, where, "t_move", scenarios.T_MOVE)
+        t_end = _value(rd, sc, where, "t_end", scenarios.T_END)
         if mode == "quintic" and t_move > t_end:
-            raise chk.fail(f"{where} t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
+            raise rd.problem(f"{where} t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
         if dt_out >= t_end:
-            raise chk.fail(f"{where} dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
+            raise rd.problem(f"{where} dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
         return Scenario(kind="paper", case=case, mode=mode, t_move=t_move, t_end=t_end,
                         dt_out=dt_out, rotor_coupling=rotor_coupling), None
 
-    deg = chk.boolean(sc, where, "deg", False)
-    q_from = chk.vector(sc, where, "from", 4, "theta1, theta2, d3, theta4")
-    q_to = chk.vector(sc, where, "to", 4, "theta1, theta2, d3, theta4")
-    p_from = chk.vector(sc, where, "from_pose", 4, "x, y, z, phi")
-    p_to = chk.vector(sc, where, "to_pose", 4, "x, y, z, phi")
+    deg = _value(rd, sc, where, "deg")
+    q_from = _value(rd, sc, where, "from")
+    q_to = _value(rd, sc, where, "to")
+    p_from = _value(rd, sc, where, "from_pose")
+    p_to = _value(rd, sc, where, "to_pose")
     for a, b in (("from", "from_pose"), ("to", "to_pose")):
         if (sc.get(a) is None) == (sc.get(b) is None):
-            raise chk.fail(where, f"give exactly one of {a} (joint values) and {b} "
+            raise rd.problem(where, f"give exactly one of {a} (joint values) and {b} "
                            "(x, y, z, phi of the tool)")
     if deg:
         rad = math.pi / 180.0
@@ -250,97 +239,97 @@ def _load_scenario(chk: _StudyChecker, sc, base_dir: Path) -> tuple[Scenario, An
         q_to = q_to and (q_to[0] * rad, q_to[1] * rad, q_to[2], q_to[3] * rad)
         p_from = p_from and (*p_from[:3], p_from[3] * rad)
         p_to = p_to and (*p_to[:3], p_to[3] * rad)
-    elbow = chk.string(sc, where, "elbow", "pos", ("pos", "neg"))
-    t_move = chk.number(sc, where, "t_move", 1.5, positive=True)
-    t_end = chk.number(sc, where, "t_end", t_move + 1.0, positive=True)
+    elbow = _value(rd, sc, where, "elbow")
+    t_move = _value(rd, sc, where, "t_move", 1.5)
+    t_end = _value(rd, sc, where, "t_end", t_move + 1.0)
     if mode == "quintic" and t_move > t_end:
-        raise chk.fail(f"{where} t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
+        raise rd.problem(f"{where} t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
     if dt_out >= t_end:
-        raise chk.fail(f"{where} dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
+        raise rd.problem(f"{where} dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
     return Scenario(kind="motion", mode=mode, t_move=t_move, t_end=t_end, dt_out=dt_out,
                     rotor_coupling=rotor_coupling, q_from=q_from, q_to=q_to, pose_from=p_from,
                     pose_to=p_to, elbow=elbow), None
 
 
-def _load_parameters(chk: _StudyChecker, raw, robot, method: str) -> tuple[Parameter, ...]:
+def _load_parameters(rd: Reader, raw, robot, method: str) -> tuple[Parameter, ...]:
     if raw is None:
-        raise chk.fail("[[parameter]]", "missing: add at least one [[parameter]] table with "
+        raise rd.problem("[[parameter]]", "missing: add at least one [[parameter]] table with "
                        "key and values (or range)")
     if isinstance(raw, dict):
         raw = [raw]
     if not isinstance(raw, list) or not raw:
-        raise chk.fail("[[parameter]]", "must be one or more [[parameter]] tables")
+        raise rd.problem("[[parameter]]", "must be one or more [[parameter]] tables")
     params: list[Parameter] = []
     for n, table in enumerate(raw, start=1):
         if not isinstance(table, dict):
-            raise chk.fail(f"[[parameter]] {n}", "must be a table")
+            raise rd.problem(f"[[parameter]] {n}", "must be a table")
         where = f"[[parameter]] {n}"
-        chk.only_keys(table, where, PARAMETER_KEYS)
+        rd.only_keys(table, where, PARAMETER_KEYS)
         key = table.get("key")
         if not isinstance(key, str) or not key:
-            raise chk.fail(f"{where} key", f"missing or not a string ({key!r}): a dotted "
+            raise rd.problem(f"{where} key", f"missing or not a string ({key!r}): a dotted "
                            "robot-file key such as drives.1.gear_ratio or controller.kp.1")
         where = f"[[parameter]] {n} (key '{key}')"
         if key in RUN_COLUMNS or any(p.key == key for p in params):
-            raise chk.fail(where, "the key is given twice" if key not in RUN_COLUMNS
+            raise rd.problem(where, "the key is given twice" if key not in RUN_COLUMNS
                            else f"'{key}' is a reserved column name")
-        current = check_robot_key(robot, key, where=f"{chk.path}: {where}")
-        params.append(_load_parameter(chk, table, key, where, method, current))
+        current = check_robot_key(robot, key, where=f"{rd.source}: {where}")
+        params.append(_load_parameter(rd, table, key, where, method, current))
     if method == "list":
         lengths = {p.key: len(p.values) for p in params}
         if len(set(lengths.values())) > 1:
             shown = ", ".join(f"{k}: {v}" for k, v in lengths.items())
-            raise chk.fail("[[parameter]]", f"method 'list' needs the same number of values "
+            raise rd.problem("[[parameter]]", f"method 'list' needs the same number of values "
                            f"for every parameter; got {shown}")
     return tuple(params)
 
 
-def _load_parameter(chk: _StudyChecker, table: Mapping, key: str, where: str, method: str,
+def _load_parameter(rd: Reader, table: Mapping, key: str, where: str, method: str,
                     current: float) -> Parameter:
     has_values, has_range = "values" in table, "range" in table
     if has_values == has_range:
         need = "range = [low, high]" if method == "random" else \
             "values = [...] or range = [low, high] with num"
-        raise chk.fail(where, f"give exactly one of values and range ({need})")
-    scale = chk.string(table, where, "scale", "linear", SCALES)
+        raise rd.problem(where, f"give exactly one of values and range ({need})")
+    scale = _value(rd, table, where, "scale")
     if has_values:
         if method == "random":
-            raise chk.fail(f"{where} values", "method 'random' samples a range: give "
+            raise rd.problem(f"{where} values", "method 'random' samples a range: give "
                            "range = [low, high] instead")
         if "num" in table or "scale" in table:
-            raise chk.fail(where, "num and scale go with range, not with values")
+            raise rd.problem(where, "num and scale go with range, not with values")
         values = table["values"]
         if not isinstance(values, list) or not values:
-            raise chk.fail(f"{where} values = {values!r}", "must be a non-empty list of numbers")
+            raise rd.problem(f"{where} values = {values!r}", "must be a non-empty list of numbers")
         out = []
         for v in values:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise chk.fail(f"{where} values: {v!r}", "not a finite number; every value "
+                raise rd.problem(f"{where} values: {v!r}", "not a finite number; every value "
                                f"must be a number (the robot's is {current:g})")
             out.append(float(v))
         dup = sorted({v for v in out if out.count(v) > 1})
         if dup and method == "grid":
-            raise chk.fail(f"{where} values", f"{', '.join(f'{v:g}' for v in dup)} given "
+            raise rd.problem(f"{where} values", f"{', '.join(f'{v:g}' for v in dup)} given "
                            "more than once")
         return Parameter(key=key, values=tuple(out))
     rng = table["range"]
     if (not isinstance(rng, list) or len(rng) != 2
             or any(isinstance(v, bool) or not isinstance(v, (int, float))
                    or not math.isfinite(v) for v in rng)):
-        raise chk.fail(f"{where} range = {rng!r}", "must be [low, high], two finite numbers")
+        raise rd.problem(f"{where} range = {rng!r}", "must be [low, high], two finite numbers")
     low, high = float(rng[0]), float(rng[1])
     if not low < high:
-        raise chk.fail(f"{where} range = {rng!r}", "empty range: low must be < high")
+        raise rd.problem(f"{where} range = {rng!r}", "empty range: low must be < high")
     if scale == "log" and low <= 0:
-        raise chk.fail(f"{where} range = {rng!r}", "scale 'log' needs low > 0")
+        raise rd.problem(f"{where} range = {rng!r}", "scale 'log' needs low > 0")
     if method == "random":
         if "num" in table:
-            raise chk.fail(f"{where} num", "method 'random' draws [study] samples values; "
+            raise rd.problem(f"{where} num", "method 'random' draws [study] samples values; "
                            "num goes with method 'grid'")
         return Parameter(key=key, low=low, high=high, scale=scale)
     if method == "list":
-        raise chk.fail(f"{where} range", "method 'list' takes values = [...] (one per run)")
-    num = chk.integer(table, where, "num", minimum=2)
+        raise rd.problem(f"{where} range", "method 'list' takes values = [...] (one per run)")
+    num = _value(rd, table, where, "num", REQUIRED)
     return Parameter(key=key, values=_spaced(low, high, num, scale), low=low, high=high,
                      num=num, scale=scale)
 
@@ -428,9 +417,8 @@ _PROBE: dict[str, Any] = {}
 
 def _probe_summary() -> dict[str, Any]:
     if "summary" not in _PROBE:  # a cache of a constant (the summary's keys), not state
-        from ...motion import scenarios
-        from ...sim import simulation
         from ...model.robot import load_robot
+        from ...sim import simulation
 
         paper = load_robot("paper")
         ref = scenarios.paper_reference(paper, "paper-1", t_move=0.005, t_end=0.01)
@@ -442,13 +430,13 @@ def _allowed_metrics(catalog: Mapping[str, int | None]) -> str:
     return ", ".join(name if n is None else f"{name}[.1..{n}]" for name, n in catalog.items())
 
 
-def _load_metrics(chk: _StudyChecker, raw, catalog) -> tuple[str, ...]:
+def _load_metrics(rd: Reader, raw, catalog) -> tuple[str, ...]:
     if not isinstance(raw, list) or not raw or not all(isinstance(m, str) for m in raw):
-        raise chk.fail(f"[study] metrics = {raw!r}", "must be a non-empty list of names; "
+        raise rd.problem(f"[study] metrics = {raw!r}", "must be a non-empty list of names; "
                        f"allowed: {_allowed_metrics(catalog)}")
     out: list[str] = []
     for name in raw:
-        for m in expand_metric(name, catalog, where=f"{chk.path}: [study] metrics"):
+        for m in expand_metric(name, catalog, where=f"{rd.source}: [study] metrics"):
             if m not in out:
                 out.append(m)
     return tuple(out)
