@@ -51,6 +51,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from ..common.errors import InputError, MissingDataError
+from ..model.drives import drive_constants, drive_limits
+from ..model.dynamics import rotor_armature
 
 #: Mass (kg) and inertia (kg m^2) given to the tool body and taken from the quill (see above).
 TOOL_MASS = 1e-9
@@ -110,8 +112,8 @@ def _bodies(robot) -> dict:
 
 def _drive_numbers(robot) -> list[dict]:
     """Per drive: k, armature Jr k^2, damping B k^2, and the motor constants."""
-    return [dict(k=d.k, Jr=d.Jr, armature=d.Jr * d.k ** 2, damping=d.B * d.k ** 2, drive=d)
-            for d in robot.drives]
+    return [dict(k=d.k, Jr=d.Jr, armature=rotor_armature(d),
+                 damping=drive_constants(d).damping, drive=d) for d in robot.drives]
 
 
 def _limits(robot) -> list[tuple[float, float]]:
@@ -192,8 +194,6 @@ def urdf(robot) -> str:
     def moving(j, kind, parent, child, xyz, rpy, axis):
         lo, hi = _limits(robot)[j]
         if dyn and j < 3:
-            from ..model.drives import drive_limits
-
             lim = drive_limits(robot)[j]
             effort = lim.stall_force
             velocity = vel[j] if vel is not None else lim.no_load_speed

@@ -36,6 +36,7 @@ import numpy as np
 
 from . import export
 from ..common.errors import ScarasimError
+from ..model.drives import drive_constants
 
 PASS, FAIL, SKIPPED = "pass", "fail", "skipped"
 GROUPS = ("fk", "inverse", "forward", "passive", "closed-loop", "dcmotor")
@@ -225,7 +226,7 @@ def _rel(a, b) -> float:
 
 def _friction(robot) -> np.ndarray:
     """Joint damping B k^2 of each drive (N m s/rad, N s/m): the motor friction."""
-    return np.array([d.B * d.k ** 2 for d in robot.drives])
+    return np.array([drive_constants(d).damping for d in robot.drives])
 
 
 # ------------------------------------------------------------------------------ algebraic rows
@@ -461,11 +462,13 @@ def _closed_loop_rows(models: _Models) -> list[Check]:
     for j, d in enumerate(drv):
         ET.SubElement(acts, "general", name=f"drive{j + 1}_python", joint=export.JOINTS[j],
                       dyntype="integrator", gaintype="fixed",
-                      gainprm=repr(d.k * d.efficiency * d.KT), biastype="none", gear="1")
+                      gainprm=repr(drive_constants(d).force_per_amp), biastype="none",
+                      gear="1")
     text = ET.tostring(root, encoding="unicode")
     te = min(d.L / d.R for d in drv)
     h = _step_for(te, 1.5, 2.5e-4)
-    par = [(d.R, d.L, d.Ke * d.k, d.Vs, ctl.kp[j], ctl.kd[j]) for j, d in enumerate(drv)]
+    par = [(d.R, d.L, drive_constants(d).emf_per_speed, d.Vs, ctl.kp[j], ctl.kd[j])
+           for j, d in enumerate(drv)]
     rows = []
     for case, mode in [(c, m) for m in ("quintic", "step") for c in scenarios.PAPER_CASES]:
         name = f"closed loop {case}" + ("" if mode == "quintic" else " step")

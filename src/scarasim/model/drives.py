@@ -25,10 +25,12 @@ amplifier (only the voltage clamp), temperature.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..common.errors import InputError
+from .dynamics import inertia_coefficients, inverse_dynamics
 
 # ---------------------------------------------------------------- motor (eq. 45-48)
 
@@ -56,9 +58,26 @@ def motor_speed(drive, qd):
     return drive.k * qd
 
 
+class DriveConstants(NamedTuple):
+    """A drive's constants at its joint (eq. 45-51), read here by the closed loop
+    (sim/kernel.py), the inverse drive model and the exports: ``Q = force_per_amp i - damping q'``,
+    back-EMF ``emf_per_speed q'``.  The rotor's armature is dynamics.rotor_armature."""
+
+    force_per_amp: float  # k eta KT, N m/A (N/A for the quill)
+    damping: float  # B k^2, N m s/rad (N s/m)
+    emf_per_speed: float  # Ke k, V s/rad (V s/m)
+
+
+def drive_constants(drive) -> DriveConstants:
+    """The :class:`DriveConstants` of one drive (a :class:`scarasim.model.robot.Drive`)."""
+    return DriveConstants(force_per_amp=drive.k * drive.efficiency * drive.KT,
+                          damping=drive.B * drive.k ** 2, emf_per_speed=drive.Ke * drive.k)
+
+
 def joint_force(drive, i, qd):
     """Generalized force the drive puts on its joint, k (eta KT i - B k q') (N m or N)."""
-    return drive.k * (drive.efficiency * drive.KT * i - drive.B * drive.k * qd)
+    c = drive_constants(drive)
+    return c.force_per_amp * i - c.damping * qd
 
 
 def reflected_inertia(drive, J_load):
@@ -107,7 +126,8 @@ def drive_limits(robot) -> list[DriveLimits]:
     for j, d in enumerate(robot.drives, 1):
         w = d.Vs * d.efficiency * d.KT / (d.efficiency * d.KT * d.Ke + d.R * d.B)
         out.append(DriveLimits(
-            joint=j, no_load_speed=w / d.k, stall_force=d.k * d.efficiency * d.KT * d.Vs / d.R,
+            joint=j, no_load_speed=w / d.k,
+            stall_force=drive_constants(d).force_per_amp * d.Vs / d.R,
             stall_current=d.Vs / d.R, unit_speed="m/s" if j == 3 else "rad/s",
             unit_force="N" if j == 3 else "N m"))
     return out
@@ -125,7 +145,7 @@ def quill_holding(robot) -> tuple[float, float]:
     """
     robot.require_dynamics()
     d = robot.drives[2]
-    i = -robot.links.quill.mass * robot.gravity / (d.k * d.efficiency * d.KT)
+    i = -inertia_coefficients(robot).gravity / drive_constants(d).force_per_amp
     return i, d.R * i
 
 
@@ -154,7 +174,7 @@ def drive_demand(robot, t, q, qd, qdd, *, rotor_coupling: bool = True,
     """Inverse drive model: torques, currents, motor speeds and voltages a trajectory needs.
 
     For each sample, tau = M qdd + bias - f_ext; the current from Q = tau,
-    i = (tau / k + B k q') / (eta KT); V = R i + L di/dt + Ke k q' with di/dt by second-order
+    i = (tau + B k^2 q') / (k eta KT); V = R i + L di/dt + Ke k q' with di/dt by second-order
     finite differences in t.  ``exceeds`` lists the intervals where |V| > Vs.
 
     Parameters
@@ -184,20 +204,18 @@ def drive_demand(robot, t, q, qd, qdd, *, rotor_coupling: bool = True,
         if not np.all(np.isfinite(f)):
             raise InputError("external_force contains NaN or infinite values")
         external_force = f
-    from .dynamics import inverse_dynamics
-
     tau = inverse_dynamics(robot, q, qd, qdd, rotor_coupling=rotor_coupling)
     if external_force is not None:
         tau = tau - np.broadcast_to(np.asarray(external_force, float), tau.shape)
+    c = [drive_constants(d) for d in robot.drives]
+    force_per_amp = np.array([x.force_per_amp for x in c])
+    damping = np.array([x.damping for x in c])
     k = np.array([d.k for d in robot.drives])
-    eta = np.array([d.efficiency for d in robot.drives])
-    KT = np.array([d.KT for d in robot.drives])
-    B = np.array([d.B for d in robot.drives])
     R = np.array([d.R for d in robot.drives])
     L = np.array([d.L for d in robot.drives])
     Ke = np.array([d.Ke for d in robot.drives])
     Vs = np.array([d.Vs for d in robot.drives])
-    current = (tau / k + B * k * qd) / (eta * KT)
+    current = (tau + damping * qd) / force_per_amp
     omega = k * qd
     di = np.gradient(current, t, axis=0, edge_order=2)
     V = R * current + L * di + Ke * omega

@@ -8,9 +8,12 @@ theta1' + theta2' + k3 d3'.
 
 ``rotor_coupling=False`` keeps only ``Jr_i k_i^2`` on the diagonal ("armature" in Pinocchio and
 MuJoCo) and drops the off-diagonal rotor terms.  q and qd may have length 4 (theta4 ignored) or 3.
+The constant coefficients are :func:`inertia_coefficients`' alone; sim/kernel.py packs them.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,16 +27,54 @@ def _q3(x, name: str) -> np.ndarray:
     return x[..., :3]
 
 
-def _params(robot):
+class InertiaCoefficients(NamedTuple):
+    """The constant coefficients of eq. 42-44, the single source of M(q), the bias and the
+    closed loop's parameter vector (sim/kernel.py); s2, c2 = sin, cos of theta2::
+
+        M11 = m11_0 + m11_c2 c2    M12 = m12_0 + h c2    M22 = m22    M13 = M23 = m13    M33 = m33
+        bias = (-2 h s2 th1' th2' - h s2 th2'^2,  h s2 th1'^2,  -gravity)
+    """
+
+    m11_0: float  # kg m^2
+    m11_c2: float  # 2 h, kg m^2
+    m12_0: float  # kg m^2
+    h: float  # L1 (m2 r2 + me L2), kg m^2
+    m22: float  # kg m^2
+    m13: float  # Jr3 k3 with rotor coupling, else 0, kg m
+    m33: float  # m3 + Jr3 k3^2, kg
+    gravity: float  # m3 g, N
+
+
+def rotor_armature(drive) -> float:
+    """A rotor's inertia seen at its joint, Jr k^2 (kg m^2, kg for the quill)."""
+    return drive.Jr * drive.k ** 2
+
+
+def inertia_coefficients(robot, *, rotor_coupling: bool = True) -> InertiaCoefficients:
+    """The :class:`InertiaCoefficients` of a robot (``rotor_coupling``: see the module doc).
+
+    >>> from scarasim import load_robot
+    >>> round(inertia_coefficients(load_robot("paper")).h, 6)  # 0.25 (1.2 0.075 + 0.75 0.15)
+    0.050625
+    """
     robot.require_dynamics()
-    lk, (d1, d2, d3) = robot.links, robot.drives
-    g = robot.geometry
+    lk, (d1, d2, d3), g = robot.links, robot.drives, robot.geometry
+    m2, r2, J2, J3 = lk.fore_arm.mass, lk.fore_arm.com, lk.fore_arm.inertia, lk.quill.inertia
     me = lk.quill.mass + d3.stator_mass
-    return dict(
-        L1=g.L1, L2=g.L2, m1=lk.main_arm.mass, r1=lk.main_arm.com, J1=lk.main_arm.inertia,
-        m2=lk.fore_arm.mass, r2=lk.fore_arm.com, J2=lk.fore_arm.inertia,
-        m3=lk.quill.mass, J3=lk.quill.inertia, mm2=d2.stator_mass, me=me,
-        Jr1=d1.Jr, Jr2=d2.Jr, Jr3=d3.Jr, k1=d1.k, k2=d2.k, k3=d3.k, g=robot.gravity,
+    cpl = 1.0 if rotor_coupling else 0.0
+    h = g.L1 * (m2 * r2 + me * g.L2)
+    fore = J2 + m2 * r2 ** 2 + me * g.L2 ** 2 + J3  # the bodies beyond the elbow, about it
+    return InertiaCoefficients(
+        m11_0=(lk.main_arm.inertia + lk.main_arm.mass * lk.main_arm.com ** 2
+               + d2.stator_mass * g.L1 ** 2 + J2 + m2 * (g.L1 ** 2 + r2 ** 2)
+               + me * (g.L1 ** 2 + g.L2 ** 2) + J3 + rotor_armature(d1) + cpl * (d2.Jr + d3.Jr)),
+        m11_c2=2.0 * h,
+        m12_0=fore + cpl * (d2.Jr * d2.k + d3.Jr),
+        h=h,
+        m22=fore + rotor_armature(d2) + cpl * d3.Jr,
+        m13=cpl * d3.Jr * d3.k,
+        m33=lk.quill.mass + rotor_armature(d3),
+        gravity=lk.quill.mass * robot.gravity,
     )
 
 
@@ -47,49 +88,38 @@ def mass_matrix(robot, q, *, rotor_coupling: bool = True) -> np.ndarray:
     >>> round(float(M[2, 2]), 6)  # m3 + Jr3 k3^2 = 0.4 + 3.3e-6 * (2 / 0.03)^2
     0.414667
     """
-    p = _params(robot)
+    c = inertia_coefficients(robot, rotor_coupling=rotor_coupling)
     q = _q3(q, "q")
     c2 = np.cos(q[..., 1])
-    L1, L2, r2, me, m2 = p["L1"], p["L2"], p["r2"], p["me"], p["m2"]
-    cpl = 1.0 if rotor_coupling else 0.0
     M = np.zeros(q.shape[:-1] + (3, 3))
-    M11 = (p["J1"] + p["m1"] * p["r1"] ** 2 + p["mm2"] * L1 ** 2 + p["J2"]
-           + m2 * (L1 ** 2 + r2 ** 2 + 2 * L1 * r2 * c2)
-           + me * (L1 ** 2 + L2 ** 2 + 2 * L1 * L2 * c2) + p["J3"]
-           + p["Jr1"] * p["k1"] ** 2 + cpl * (p["Jr2"] + p["Jr3"]))
-    M12 = (p["J2"] + m2 * (r2 ** 2 + L1 * r2 * c2) + me * (L2 ** 2 + L1 * L2 * c2) + p["J3"]
-           + cpl * (p["Jr2"] * p["k2"] + p["Jr3"]))
-    M22 = (p["J2"] + m2 * r2 ** 2 + me * L2 ** 2 + p["J3"] + p["Jr2"] * p["k2"] ** 2
-           + cpl * p["Jr3"])
-    M13 = cpl * p["Jr3"] * p["k3"]
-    M[..., 0, 0] = M11
-    M[..., 0, 1] = M[..., 1, 0] = M12
-    M[..., 1, 1] = M22
-    M[..., 0, 2] = M[..., 2, 0] = M13
-    M[..., 1, 2] = M[..., 2, 1] = M13
-    M[..., 2, 2] = p["m3"] + p["Jr3"] * p["k3"] ** 2
+    M[..., 0, 0] = c.m11_0 + c.m11_c2 * c2
+    M[..., 0, 1] = M[..., 1, 0] = c.m12_0 + c.h * c2
+    M[..., 1, 1] = c.m22
+    M[..., 0, 2] = M[..., 2, 0] = c.m13
+    M[..., 1, 2] = M[..., 2, 1] = c.m13
+    M[..., 2, 2] = c.m33
     return M
 
 
 def bias(robot, q, qd) -> np.ndarray:
     """Coriolis, centrifugal and gravity forces, shape (..., 3): ``tau = M qdd + bias``.
 
-    ``bias = (-2 h th1' th2' - h th2'^2, h th1'^2, -m3 g)``, ``h = L1 sin(th2) (m2 r2 + me L2)``.
+    ``bias = (-2 h s2 th1' th2' - h s2 th2'^2, h s2 th1'^2, -m3 g)``, ``h = L1 (m2 r2 + me L2)``.
     The rotors add nothing here: their inertia terms do not depend on q.
-    Example: h = 0.25 sin(1) (1.2 * 0.075 + 0.75 * 0.15) = 0.04260, h * 2^2 = 0.1704.
+    Example: h s2 = 0.25 sin(1) (1.2 * 0.075 + 0.75 * 0.15) = 0.04260, h s2 * 2^2 = 0.1704.
 
     >>> from scarasim import load_robot
     >>> bias(load_robot("paper"), [0, 1, 0, 0], [2, 0, 0, 0]).round(4).tolist()
     [-0.0, 0.1704, -3.924]
     """
-    p = _params(robot)
+    c = inertia_coefficients(robot)
     q, qd = np.broadcast_arrays(_q3(q, "q"), _q3(qd, "qd"))
-    h = p["L1"] * np.sin(q[..., 1]) * (p["m2"] * p["r2"] + p["me"] * p["L2"])
+    hs = c.h * np.sin(q[..., 1])
     w1, w2 = qd[..., 0], qd[..., 1]
     out = np.empty(q.shape)
-    out[..., 0] = -2.0 * h * w1 * w2 - h * w2 * w2
-    out[..., 1] = h * w1 * w1
-    out[..., 2] = -p["m3"] * p["g"]
+    out[..., 0] = -2.0 * hs * w1 * w2 - hs * w2 * w2
+    out[..., 1] = hs * w1 * w1
+    out[..., 2] = -c.gravity
     return out
 
 
@@ -136,13 +166,13 @@ def paper_coefficients(robot, q) -> dict[str, np.ndarray]:
     """
     M = mass_matrix(robot, q)
     q = _q3(q, "q")
-    p = _params(robot)
-    h = p["L1"] * np.sin(q[..., 1]) * (p["m2"] * p["r2"] + p["me"] * p["L2"])
+    c = inertia_coefficients(robot)
+    h = c.h * np.sin(q[..., 1])
     return {
         "b11": M[..., 0, 0], "b12": M[..., 0, 1], "b13": M[..., 0, 2], "b14": 2.0 * h,
         "b15": h, "b21": M[..., 1, 0], "b22": M[..., 1, 1], "b23": M[..., 1, 2], "b24": h,
         "b31": M[..., 2, 0], "b32": M[..., 2, 1], "b33": M[..., 2, 2],
-        "b34": np.full(q.shape[:-1], p["m3"] * p["g"]),
+        "b34": np.full(q.shape[:-1], c.gravity),
     }
 
 

@@ -20,15 +20,17 @@ import numpy as np
 
 from ..common.jit import COMPILED, jit as _jit, jit_inline as _jit_inline  # noqa: F401
 from ..common.jit import jit_parallel as _jit_parallel, prange
+from ..model.drives import drive_constants
+from ..model.dynamics import inertia_coefficients
 from ..model.fastkin import sincos
 
 NX = 12
-# rigid-body block (dynamics.py, with rotor coupling switched in pack())
+# rigid-body block: dynamics.inertia_coefficients, in its order
 P_M11_0, P_M11_C, P_M12_0, P_H, P_M22, P_M13, P_M33, P_G3 = range(8)
 # drilling thrust on the quill while d3 > P_SURF: -(P_F0 + P_FC max(d3', 0)) N; P_FFT = 1
 # adds its feed-forward voltage (the "known external force")
 P_SURF, P_F0, P_FC, P_FFT = range(8, 12)
-# per driven joint j at P_DRIVE + j * P_STRIDE
+# per driven joint j at P_DRIVE + j * P_STRIDE (drives.drive_constants and the controller)
 P_DRIVE, P_STRIDE = 12, 16
 (D_KETAKT, D_BK2, D_R, D_L, D_KEK, D_VS, D_KP, D_KD, D_FEXT, D_K, D_KI, D_AW, D_KB, D_VFF,
  D_RFF, D_INVL) = range(16)
@@ -49,27 +51,10 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
     while d3 > d3_surface.  The feed-forward flags default to the robot file's.
     """
     robot.require_controller()
-    lk, drv, g = robot.links, robot.drives, robot.geometry
-    m2, r2 = lk.fore_arm.mass, lk.fore_arm.com
-    me = lk.quill.mass + drv[2].stator_mass
-    cpl = 1.0 if rotor_coupling else 0.0
-    Jr = [d.Jr for d in drv]
-    k = [d.k for d in drv]
-    b1 = g.L1 * (m2 * r2 + me * g.L2)  # coefficient of c2 in M12, and h = b1 s2
+    c = inertia_coefficients(robot, rotor_coupling=rotor_coupling)
     P = np.zeros(NP)
-    P[P_M11_0] = (lk.main_arm.inertia + lk.main_arm.mass * lk.main_arm.com ** 2
-                  + drv[1].stator_mass * g.L1 ** 2 + lk.fore_arm.inertia
-                  + m2 * (g.L1 ** 2 + r2 ** 2) + me * (g.L1 ** 2 + g.L2 ** 2)
-                  + lk.quill.inertia + Jr[0] * k[0] ** 2 + cpl * (Jr[1] + Jr[2]))
-    P[P_M11_C] = 2.0 * b1
-    P[P_M12_0] = (lk.fore_arm.inertia + m2 * r2 ** 2 + me * g.L2 ** 2 + lk.quill.inertia
-                  + cpl * (Jr[1] * k[1] + Jr[2]))
-    P[P_H] = b1
-    P[P_M22] = (lk.fore_arm.inertia + m2 * r2 ** 2 + me * g.L2 ** 2 + lk.quill.inertia
-                + Jr[1] * k[1] ** 2 + cpl * Jr[2])
-    P[P_M13] = cpl * Jr[2] * k[2]
-    P[P_M33] = lk.quill.mass + Jr[2] * k[2] ** 2
-    P[P_G3] = lk.quill.mass * robot.gravity
+    P[P_M11_0], P[P_M11_C], P[P_M12_0], P[P_H] = c.m11_0, c.m11_c2, c.m12_0, c.h
+    P[P_M22], P[P_M13], P[P_M33], P[P_G3] = c.m22, c.m13, c.m33, c.gravity
     ctl = robot.controller
     kp = ctl.kp if kp is None else kp
     kd = ctl.kd if kd is None else kd
@@ -83,14 +68,15 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
         P[P_SURF] = np.inf
     P[P_FFT] = 1.0 if fff else 0.0
     aw = {"none": AW_NONE, "clamping": AW_CLAMPING, "back-calculation": AW_BACKCALC}
-    for j, d in enumerate(drv):
+    for j, d in enumerate(robot.drives):
         o = P_DRIVE + j * P_STRIDE
-        P[o + D_KETAKT] = d.k * d.efficiency * d.KT
-        P[o + D_BK2] = d.B * d.k ** 2
+        dc = drive_constants(d)
+        P[o + D_KETAKT] = dc.force_per_amp
+        P[o + D_BK2] = dc.damping
         P[o + D_R] = d.R
         P[o + D_L] = d.L
         P[o + D_INVL] = 1.0 / d.L
-        P[o + D_KEK] = d.Ke * d.k
+        P[o + D_KEK] = dc.emf_per_speed
         P[o + D_VS] = d.Vs
         P[o + D_KP] = kp[j]
         P[o + D_KD] = kd[j]
@@ -102,8 +88,8 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
         # feed-forward: the voltage R i whose current holds the load at rest; statics give
         # Q = bias - f = (0, 0, -m3 g) - f: the quill drive pulls up against gravity
         hold = -(P[P_G3] if (gff and j == 2) else 0.0) - (f[j] if fff else 0.0)
-        P[o + D_VFF] = d.R * hold / (d.k * d.efficiency * d.KT)
-        P[o + D_RFF] = d.R / (d.k * d.efficiency * d.KT)  # volts per newton of thrust
+        P[o + D_VFF] = d.R * hold / dc.force_per_amp
+        P[o + D_RFF] = d.R / dc.force_per_amp  # volts per newton of thrust
     return P
 
 
