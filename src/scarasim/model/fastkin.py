@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from ..common.jit import jit_exact, jit_exact_inline
+from .ik_types import LIMIT_TOL, IKBatch, elbow_branches
 
 MIN_BATCH = 2048  # below this the numpy code is as fast and needs no compiler
 CHUNK = 16384  # IK chunk: six float64 buffers of this size stay in L2 cache
@@ -138,8 +139,6 @@ def _ik_pass2(p, d1, d4, lo, hi, tol, t1a, t2a, reach, q, within):
 
 def ik_branch(robot, p: np.ndarray, sign: float):
     """One elbow branch for targets p (N, 4): (q (N, 4), reachable (N,), within_limits (N,))."""
-    from .kinematics import LIMIT_TOL
-
     p = np.ascontiguousarray(p, dtype=float)
     n = p.shape[0]
     g = robot.geometry
@@ -162,9 +161,7 @@ def ik_branch(robot, p: np.ndarray, sign: float):
 
 def ik(robot, targets, *, elbow: str = "both"):
     """Batch IK of (x, y, z, phi) targets (..., 4), compiled; as :func:`kinematics.ik`."""
-    from .kinematics import IKBatch, _branches
-
-    names = _branches(elbow)
+    names = elbow_branches(elbow)
     p = np.asarray(targets, dtype=float)
     flat = p.reshape(-1, 4)
     res = [ik_branch(robot, flat, 1.0 if b == "pos" else -1.0) for b in names]

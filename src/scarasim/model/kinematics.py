@@ -13,15 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..common.errors import InputError, JointLimitError, SingularityError, UnreachableError
+from .ik_types import ELBOWS, LIMIT_TOL, IKBatch, elbow_branches  # noqa: F401 (ELBOWS re-exported)
 
 #: |sin theta2| below this is treated as singular (det J = L1 L2 sin theta2).  At 1e-6 the
 #: joint rates for a unit tool speed exceed 1e6 / L2 rad/s: no physical motion asks for that.
 SINGULAR_SIN_TOL = 1e-6
-
-#: Joint values this close outside a limit still count as within it (rounding of IK output).
-LIMIT_TOL = 1e-9
-
-ELBOWS = ("pos", "neg")
 
 
 def _as_q(q, name: str = "q") -> np.ndarray:
@@ -121,24 +117,6 @@ class IKSolution:
     violations: tuple[str, ...]  # one text per joint outside its limits
 
 
-@dataclass(frozen=True)
-class IKBatch:
-    """IK of a batch of targets.  ``q`` is NaN where unreachable.
-
-    For ``elbow="both"`` the axis before the last indexes the branch, ``[pos, neg]``:
-    ``q`` has shape (..., 2, 4) and the masks (..., 2); otherwise (..., 4) and (...,).
-    """
-
-    q: np.ndarray
-    reachable: np.ndarray
-    within_limits: np.ndarray
-
-    @property
-    def ok(self) -> np.ndarray:
-        """Reachable and within every joint limit."""
-        return self.reachable & self.within_limits
-
-
 def _split_target(target) -> tuple[np.ndarray, bool]:
     """Target(s) as (..., 4) of (x, y, z, phi); second value: was it a single target?
 
@@ -215,14 +193,6 @@ def limit_violations(robot, q) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _branches(elbow: str) -> tuple[str, ...]:
-    if elbow == "both":
-        return ELBOWS
-    if elbow in ELBOWS:
-        return (elbow,)
-    raise InputError(f"elbow must be 'pos', 'neg' or 'both'; got {elbow!r}")
-
-
 def ik(robot, target, *, elbow: str = "both"):
     """Closed-form inverse kinematics of position (MODEL.md, eq. 10-27).
 
@@ -246,7 +216,7 @@ def ik(robot, target, *, elbow: str = "both"):
     [[0.0, 1.5708, 0.0, -1.5708], [1.0808, -1.5708, 0.0, 0.49]]
     """
     p, single = _split_target(target)
-    names = _branches(elbow)
+    names = elbow_branches(elbow)
     if single and not np.all(np.isfinite(p)):
         raise InputError(f"IK target must be finite; got {p.tolist()}")
     if not single and _use_compiled(p):
@@ -271,7 +241,7 @@ def ik(robot, target, *, elbow: str = "both"):
 
 def _ik_batch_numpy(robot, p: np.ndarray, elbow: str) -> IKBatch:
     """Batch IK in numpy (small batches; the reference for fastkin.ik)."""
-    names = _branches(elbow)
+    names = elbow_branches(elbow)
     results = [_ik_branch(robot, p, 1.0 if b == "pos" else -1.0) for b in names]
     q = np.stack([r[0] for r in results], axis=-2)
     reach = np.stack([r[1] for r in results], axis=-1)
