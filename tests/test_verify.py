@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from scarasim import cli, load_robot
-from scarasim.engines import verify
+from scarasim.engines import verify, verify_drives
 
 pytest.importorskip("pinocchio")
 pytest.importorskip("mujoco")
@@ -160,9 +160,9 @@ def test_old_mujoco_skips_the_dcmotor_rows(monkeypatch):
 
 def test_paper_case_outside_the_limits_is_a_note():
     narrow = load_robot("paper").with_values({"limits.theta1_deg": [-170.0, 170.0]})
-    note = verify._paper_reference(narrow, "paper-2", "quintic")
+    note = verify_drives._paper_reference(narrow, "paper-2", "quintic")
     assert isinstance(note, str) and "paper-2" in note and "theta1" in note
-    assert not isinstance(verify._paper_reference(narrow, "paper-1", "quintic"), str)
+    assert not isinstance(verify_drives._paper_reference(narrow, "paper-1", "quintic"), str)
 
 
 def test_bad_group_and_robot_without_controller():
