@@ -5,15 +5,8 @@ the tool from the run's joint columns, traces the tool path, and prints the time
 values on every frame.  GIF frames go through Pillow; MP4 frames are piped to ``ffmpeg`` where
 it is installed.  A text progress bar goes to stderr while the frames render.
 
-The geometry (:func:`robot_skeleton`) needs no matplotlib and is shared with the browser page's
-API (scarasim.gui), so the animation and the page draw the same points.  matplotlib is imported
-only when a drawing is made.
-
-Drawing choices that the robot file does not fix: the base is drawn as a pedestal from the
-floor (a little below the lowest tool position, or z = 0) up to the arm plane z = d1, with a
-radius of 6 % of the reach L1 + L2; the quill is a rod whose bottom (the flange) sits at
-z = d1 - d3 and whose length is the stroke plus 10 % of L2, so its travel shows in the side and
-3d views; the tool runs from the flange down to the tool point, z = d1 - d3 - d4 (eq. 5).
+The points drawn come from skeleton.py (:func:`robot_skeleton`, re-exported here), which the
+browser page shares.  matplotlib is imported only when a drawing is made.
 """
 
 from __future__ import annotations
@@ -22,7 +15,6 @@ import math
 import shutil
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, TextIO
 
@@ -30,6 +22,7 @@ import numpy as np
 
 from ..common.errors import InputError, ScarasimError
 from ..common.fileio import atomic_path
+from .skeleton import DrawingScale, drawing_scale, robot_skeleton  # noqa: F401 (re-exported)
 
 VIEWS = ("top", "side", "3d", "both")
 
@@ -58,87 +51,7 @@ FFMPEG_HINT = ("writing MP4 needs the ffmpeg program, which is not installed (no
                "ffmpeg`; macOS: `brew install ffmpeg`), or write a GIF instead (--out FILE.gif)")
 
 
-# --------------------------------------------------------------------------- geometry (no matplotlib)
-
-
-@dataclass(frozen=True)
-class DrawingScale:
-    """Sizes of the drawn parts that the robot file does not fix, in m (see module text)."""
-
-    reach: float  # L1 + L2
-    base_radius: float
-    floor_z: float
-    quill_length: float
-
-
-def drawing_scale(robot) -> DrawingScale:
-    """Drawing sizes derived from the robot's geometry and limits.
-
-    >>> from scarasim import load_robot
-    >>> s = drawing_scale(load_robot("paper"))
-    >>> round(s.reach, 3), round(s.base_radius, 3), round(s.floor_z, 3), round(s.quill_length, 3)
-    (0.4, 0.024, -0.095, 0.09)
-    """
-    g, lim = robot.geometry, robot.limits
-    reach = g.L1 + g.L2
-    lowest_tool = g.d1 - lim.d3[1] - g.d4
-    return DrawingScale(reach=reach, base_radius=0.06 * reach,
-                        floor_z=min(0.0, lowest_tool) - 0.05 * reach,
-                        quill_length=(lim.d3[1] - lim.d3[0]) + 0.1 * g.L2)
-
-
-def robot_skeleton(robot, q) -> dict[str, np.ndarray]:
-    """The points a drawing of the robot joins, in the base frame (m).
-
-    Parameters
-    ----------
-    robot : Robot
-    q : array_like, shape (4,) or (N, 4)
-        (theta1, theta2, d3, theta4) in rad, rad, m, rad.
-
-    Returns
-    -------
-    dict of ndarray, each (3,) or (N, 3) unless noted:
-        ``floor`` (base pedestal foot), ``shoulder`` (joint 1, on the arm plane z = d1),
-        ``elbow`` (joint 2), ``wrist`` (fore-arm end, on the quill axis), ``quill_top``,
-        ``flange`` (quill bottom, z = d1 - d3), ``tool`` (the tool point of eq. 5),
-        ``tool_axis`` ((2,) or (N, 2): unit x axis of the tool frame in the x-y plane,
-        (cos phi, sin phi)), and ``phi`` (() or (N,), rad).
-
-    >>> from scarasim import load_robot
-    >>> s = robot_skeleton(load_robot("paper"), [0.0, math.pi / 2, 0.01, 0.0])
-    >>> s["elbow"].round(6).tolist(), s["tool"].round(6).tolist()
-    ([0.25, 0.0, 0.0], [0.25, 0.15, -0.01])
-    """
-    from ..model.kinematics import tool_pose
-
-    q = np.asarray(q, dtype=float)
-    if q.ndim == 0 or q.shape[-1] != 4:
-        raise InputError(f"q must hold four joint values (theta1, theta2, d3, theta4); "
-                         f"got shape {q.shape}")
-    g = robot.geometry
-    scale = drawing_scale(robot)
-    pose = tool_pose(robot, q)  # (..., 4): x, y, z, phi
-    t1, d3 = q[..., 0], q[..., 2]
-    zeros = np.zeros(q.shape[:-1])
-    arm_z = zeros + g.d1
-
-    def point(x, y, z):
-        return np.stack(np.broadcast_arrays(x, y, z), axis=-1).astype(float)
-
-    x, y = pose[..., 0], pose[..., 1]
-    flange_z = g.d1 - d3
-    return {
-        "floor": point(zeros, zeros, zeros + scale.floor_z),
-        "shoulder": point(zeros, zeros, arm_z),
-        "elbow": point(g.L1 * np.cos(t1), g.L1 * np.sin(t1), arm_z),
-        "wrist": point(x, y, arm_z),
-        "quill_top": point(x, y, flange_z + scale.quill_length),
-        "flange": point(x, y, flange_z),
-        "tool": point(x, y, pose[..., 2]),
-        "tool_axis": np.stack([np.cos(pose[..., 3]), np.sin(pose[..., 3])], axis=-1),
-        "phi": pose[..., 3],
-    }
+# --------------------------------------------------------------------------- frames
 
 
 def frame_times(t_start: float, t_end: float, fps: float) -> np.ndarray:
@@ -302,14 +215,7 @@ class RobotAnimation:
         a["tool"], = ax.plot([], [], "o", color=TOOL_COLOR, mec=TOOL_COLOR, ms=5, zorder=8)
         # the legend's sample is a near colour, so TOOL_COLOR marks the tool point alone
         ax.plot([], [], "o", color=_TOOL_LEGEND_COLOR, ms=5, label="tool point")
-        ax.set_aspect("equal")
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_title("top view", fontsize=9)
-        ax.grid(True, lw=0.3)
-        ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
+        _finish_plane(ax, (-lim, lim), (-lim, lim), "y [m]", "top view")
         return a
 
     def _side_limits(self) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -340,14 +246,7 @@ class RobotAnimation:
         a["quill"], = ax.plot([], [], "-", color=_QUILL_COLOR, lw=4, zorder=6)
         a["tool_body"], = ax.plot([], [], "-", color="k", lw=2, zorder=7)
         a["tool"], = ax.plot([], [], "o", color=TOOL_COLOR, mec=TOOL_COLOR, ms=5, zorder=8)
-        ax.set_aspect("equal")
-        ax.set_xlim(x0, x1)
-        ax.set_ylim(z0, z1)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("z [m]")
-        ax.set_title("side view (looking along +y)", fontsize=9)
-        ax.grid(True, lw=0.3)
-        ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
+        _finish_plane(ax, (x0, x1), (z0, z1), "z [m]", "side view (looking along +y)")
         return a
 
     def _setup_three_d(self, ax) -> dict:
@@ -440,6 +339,18 @@ class RobotAnimation:
 
     def close(self) -> None:
         self.fig.clf()
+
+
+def _finish_plane(ax, xlim, ylim, ylabel: str, title: str) -> None:
+    """Equal scales, limits, labels, title, grid and legend of the top or side view."""
+    ax.set_aspect("equal")
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
 
 
 def _circle(radius: float, color: str):
