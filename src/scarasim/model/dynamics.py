@@ -157,7 +157,7 @@ def paper_coefficients(robot, q) -> dict[str, np.ndarray]:
     ``tau2 = b21 th1'' + b22 th2'' + b23 d3'' + b24 th1'^2``,
     ``tau3 = b31 th1'' + b32 th2'' + b33 d3'' - b34``.
     Mapping to ``tau = M qdd + bias``: b11 = M11, b12 = b21 = M12, b13 = b31 = M13,
-    b22 = M22, b23 = b32 = M23, b33 = M33, b14 = 2 h, b15 = b24 = h, b34 = m3 g.
+    b22 = M22, b23 = b32 = M23, b33 = M33, b14 = 2 h s2, b15 = b24 = h s2, b34 = m3 g.
     (The paper's sign on b13 is a choice of the direction rotor 3 turns: MODEL.md.)
 
     >>> from scarasim import load_robot
@@ -167,10 +167,10 @@ def paper_coefficients(robot, q) -> dict[str, np.ndarray]:
     M = mass_matrix(robot, q)
     q = _q3(q, "q")
     c = inertia_coefficients(robot)
-    h = c.h * np.sin(q[..., 1])
+    hs = c.h * np.sin(q[..., 1])
     return {
-        "b11": M[..., 0, 0], "b12": M[..., 0, 1], "b13": M[..., 0, 2], "b14": 2.0 * h,
-        "b15": h, "b21": M[..., 1, 0], "b22": M[..., 1, 1], "b23": M[..., 1, 2], "b24": h,
+        "b11": M[..., 0, 0], "b12": M[..., 0, 1], "b13": M[..., 0, 2], "b14": 2.0 * hs,
+        "b15": hs, "b21": M[..., 1, 0], "b22": M[..., 1, 1], "b23": M[..., 1, 2], "b24": hs,
         "b31": M[..., 2, 0], "b32": M[..., 2, 1], "b33": M[..., 2, 2],
         "b34": np.full(q.shape[:-1], c.gravity),
     }
