@@ -23,6 +23,7 @@ from ...motion import trajectory
 from ...common.errors import InputError, JointLimitError, ScarasimError, UnreachableError
 from ...common.schema import (REQUIRED, Boolean, Number, Reader, String, Table, TableList, Vector,
                               read_toml)
+from ...model.drives import drive_constants
 from ...model.robot_file import CONTROLLER
 
 ORDERS = ("given", "shortest")
@@ -305,8 +306,9 @@ def quill_force_available(robot, speed: float) -> float:
     """Largest downward force (N) the quill drive produces while moving down at ``speed``
     (m/s): at the supply voltage, less the back-EMF and friction at that speed."""
     d = robot.drives[2]
-    i = (d.Vs - d.Ke * d.k * speed) / d.R
-    return d.k * d.efficiency * d.KT * i - d.B * d.k ** 2 * speed
+    c = drive_constants(d)
+    i = (d.Vs - c.emf_per_speed * speed) / d.R
+    return c.force_per_amp * i - c.damping * speed
 
 
 def check_job(job: Job) -> None:

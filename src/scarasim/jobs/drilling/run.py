@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ...model.drives import drive_constants
 from .job_file import Job, JobError, _with_controller, check_job
 from .plan import CyclePlan, plan_cycle
 
@@ -177,7 +178,7 @@ def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
                             f"(allowed {100 * job.max_saturation_fraction:g} %)")
     d = robot.drives[2]
     pd_droop = (d.R * (job.thrust_force - robot.links.quill.mass * robot.gravity)
-                / (d.k * d.efficiency * d.KT) / robot.controller.kp[2])
+                / drive_constants(d).force_per_amp / robot.controller.kp[2])
     ctl = robot.controller
     if any("too shallow" in f for f in failures) and ctl.type == "pd" \
             and not ctl.force_feedforward:
