@@ -1,8 +1,8 @@
-"""Independent Lagrange derivation of the SCARA dynamics (MODEL.md "Rigid-body dynamics").
+"""Independent Lagrange derivation of the SCARA dynamics (docs/model.md "Rigid-body dynamics").
 
 Shared by the dynamics tests (not a test module itself).  Nothing here comes from
 ``scarasim.dynamics``: the equations of motion are derived with sympy from the kinetic and
-potential energies of the bodies in MODEL.md's table, and the parameters are read from the raw
+potential energies of the bodies in docs/model.md's table, and the parameters are read from the raw
 robot file (``robot.to_dict()``), not from the library's derived properties (``Drive.k``,
 ``Drive.Jr``).
 

@@ -26,7 +26,7 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.ge
 
 @pytest.fixture(scope="session")
 def paper() -> scarasim.Robot:
-    """The paper's robot (MODEL.md "The paper robot"), with dynamics and controller data."""
+    """The paper's robot (docs/model.md "The paper robot"), with dynamics and controller data."""
     return scarasim.load_robot("paper")
 
 

@@ -1,7 +1,7 @@
 """Controllers beyond the paper's PD: steady depth error under a thrust, PID, anti-windup,
 gravity and thrust feed-forward, selected in the robot file or by override.
 
-Sign conventions of MODEL.md: d3 grows downward, gravity enters tau3 as -m3 g (it pulls the
+Sign conventions of docs/model.md: d3 grows downward, gravity enters tau3 as -m3 g (it pulls the
 quill down), the drilling thrust -(F0 + C max(d3', 0)) pushes it up.  At rest the drive must
 supply Q3 = F0 - m3 g, i.e. i3 = (F0 - m3 g) / (k3 eta3 KT3) and V3 = R3 i3 = Kp3 e3 with a PD,
 so the quill settles e3 = R3 (F0 - m3 g) / (k3 eta3 KT3 Kp3) short of its reference.

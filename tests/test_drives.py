@@ -1,6 +1,6 @@
-"""scarasim.drives against hand-computed values (MODEL.md "Drives", eq. 45-51).
+"""scarasim.drives against hand-computed values (docs/model.md "Drives", eq. 45-51).
 
-Paper drives (MODEL.md "The paper robot"): Vs = 24 V, R = 3.5 ohm, L = 1.3 mH,
+Paper drives (docs/model.md "The paper robot"): Vs = 24 V, R = 3.5 ohm, L = 1.3 mH,
 Ke = KT = 0.047, Jm = 3.3e-6 kg m^2, B = 1e-6 N m s/rad, gr1 = 90, gr2 = 220,
 D = 0.030 m (k3 = 2/D = 66.67 rad/m), eta = 0.9, 0.9, 1.0, Jg = 1e-6, 1e-6, 0.
 Quill m3 = 0.4 kg, g = 9.81 m/s^2.  Every expected value below is written as its arithmetic.

@@ -2,7 +2,7 @@
 
 Both engines model a rotor only as "armature" (Jr k^2 added to the joint's diagonal inertia),
 which is exactly scarasim's ``rotor_coupling=False``.  The models are built here, body by body,
-from the raw robot file (MODEL.md's body table):
+from the raw robot file (docs/model.md's body table):
 
 * joint 1 (revolute z, at the origin): main arm (m1, com (r1, 0, 0), Izz = J1) and the
   motor-2 stator (point mass mm2 at (L1, 0, 0));
@@ -130,7 +130,7 @@ def test_mass_matrix_vs_pinocchio_crba(robots, name):
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_pinocchio_quill_moves_down(robots, name):
-    """Set-up check: d3 > 0 lowers the quill frame (MODEL.md: d3 grows downward)."""
+    """Set-up check: d3 > 0 lowers the quill frame (docs/model.md: d3 grows downward)."""
     robot = robots[name]
     pin, model, data = _pinocchio_model(robot)
     pin.forwardKinematics(model, data, np.array([0.0, 0.0, 0.05]))

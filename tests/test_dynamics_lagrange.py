@@ -1,6 +1,6 @@
 """scarasim.dynamics against an independent Lagrange derivation (tests/_lagrange.py).
 
-The equations of motion are derived with sympy from the bodies' energies (MODEL.md "Rigid-body
+The equations of motion are derived with sympy from the bodies' energies (docs/model.md "Rigid-body
 dynamics"), never from dynamics.py's formulas, and compared at random states with
 ``robot.inverse_dynamics``, ``robot.mass_matrix``, ``robot.bias``, ``forward_dynamics`` and
 ``kinetic_energy``, with the rotor coupling on and off, for the paper robot and for a robot
@@ -145,7 +145,7 @@ def test_coupling_switch_is_seen_at_this_tolerance(robots, derivations, name):
 
 
 def test_paper_robot_hand_values(robots):
-    """A few entries of the paper robot by hand (MODEL.md's parameter table).
+    """A few entries of the paper robot by hand (docs/model.md's parameter table).
 
     At theta2 = pi/2 (c2 = 0), rotor coupling on, Jr = Jm + Jg:
     M22 = J2 + m2 r2^2 + (m3 + mm3) L2^2 + J3 + Jr2 k2^2 + Jr3

@@ -43,7 +43,7 @@ def _floats(text):
 
 
 def test_urdf_paper_by_hand():
-    """Armature, damping and limits of the paper robot, computed here from MODEL.md's table."""
+    """Armature, damping and limits of the paper robot, computed here from docs/model.md's table."""
     root = ET.fromstring(export.urdf(load_robot("paper")))
     assert root.tag == "robot"
     assert {link.get("name") for link in root.iter("link")} >= {
@@ -82,7 +82,7 @@ def test_urdf_joints_as_in_the_robot_file(robot):
 
 
 def test_urdf_masses_sum_to_the_robot_file(robot):
-    """Every body of MODEL.md's table is in the file (the stators too), and nothing else."""
+    """Every body of docs/model.md's table is in the file (the stators too), and nothing else."""
     root = ET.fromstring(export.urdf(robot))
     masses = {link.get("name"): float(link.find("inertial/mass").get("value"))
               for link in root.iter("link") if link.find("inertial") is not None}
@@ -213,7 +213,7 @@ def test_mujoco_fk_equals_robot_fk(robot):
 
 def test_mujoco_dcmotor_current_rate_by_hand():
     """MuJoCo's dcmotor with the exported gains and controls gives the paper's drive law:
-    L di/dt = clip(Kp e + Kd e', +-Vs) - R i - Ke k q' (MODEL.md "Drives"), numbers here."""
+    L di/dt = clip(Kp e + Kd e', +-Vs) - R i - Ke k q' (docs/model.md "Drives"), numbers here."""
     mujoco, model = _mujoco(load_robot("paper"))
     data = mujoco.MjData(model)
     q = np.array([0.4, 1.1, 0.02, 0.0])

@@ -96,7 +96,7 @@ def test_cases_endpoint(client):
     assert status == 200
     by_name = {x["name"]: x for x in c["cases"]}
     assert list(by_name) == ["paper-1", "paper-2", "paper-3"]
-    # MODEL.md's table: paper-3 theta1 0.232 -> 2.4695, theta2 1.3521 -> 2.0944
+    # docs/model.md's table: paper-3 theta1 0.232 -> 2.4695, theta2 1.3521 -> 2.0944
     assert by_name["paper-3"]["q_start"][:2] == [0.232, 1.3521]
     assert by_name["paper-3"]["q_end"][:2] == [2.4695, 2.0944]
     assert c["modes"] == ["quintic", "step"] and c["t_move_s"] == 1.5 and c["t_end_s"] == 2.5

@@ -169,7 +169,7 @@ def test_fk_is_eq5_elementwise(name):
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_fk_rotation_is_rz_times_rx_pi(name):
-    # MODEL.md: the rotation is Rz(phi) Rx(pi), proper (det +1), tool z axis pointing down
+    # docs/model.md: the rotation is Rz(phi) Rx(pi), proper (det +1), tool z axis pointing down
     robot = ROBOTS[name]
     q = np.random.default_rng(6).uniform(-4, 4, size=(200, 4))
     R = robot.fk(q)[..., :3, :3]

@@ -317,7 +317,7 @@ def test_preset_names():
 
 
 def test_paper_preset_has_model_md_values(paper):
-    # MODEL.md "The paper robot": given values
+    # docs/model.md "The paper robot": given values
     g = paper.geometry
     assert (g.L1, g.L2, g.d1, g.d4) == (0.25, 0.15, 0.0, 0.0)
     assert paper.limits.d3 == (0.0, 0.075)

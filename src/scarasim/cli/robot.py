@@ -36,7 +36,7 @@ def cmd_robot_show(args) -> int:
         f"{n} [{lo / DEG:g}, {hi / DEG:g}] deg" if n != "d3" else f"d3 [{lo:g}, {hi:g}] m"
         for n, (lo, hi) in zip(("theta1", "theta2", "d3", "theta4"),
                                (lim.theta1, lim.theta2, lim.d3, lim.theta4))))
-    print("D-H table (standard convention; the tool row is a fixed flip, see MODEL.md):")
+    print("D-H table (standard convention; the tool row is a fixed flip, see docs/model.md):")
     print(f"  {'joint':<7}{'theta':>8}{'d':>8}{'a':>8}{'alpha':>7}")
     for row in kinematics.dh_table(robot):
         print(f"  {row['joint']:<7}{row['theta']:>8}{row['d']:>8}{row['a']:>8}{row['alpha']:>7}")

@@ -1,6 +1,6 @@
 """URDF and MJCF descriptions of a robot, for Pinocchio, MuJoCo, ROS tools and viewers.
 
-Both files describe the bodies of MODEL.md "Rigid-body dynamics", in the same frames:
+Both files describe the bodies of docs/model.md "Rigid-body dynamics", in the same frames:
 
 =============== ======================================= =========================================
 body            joint (parent, origin, axis)             inertial
@@ -127,8 +127,8 @@ def _header(robot, fmt: str) -> list[str]:
     lines = [
         _comment(f"{fmt} of robot '{robot.name}' ({robot.source}), written by scarasim "
                  f"{__version__}; SI units (m, kg, s, rad)."),
-        _comment("Bodies and frames: MODEL.md 'Rigid-body dynamics'. Joint order theta1, theta2, "
-                 "d3, theta4; d3 grows downward (prismatic along -z). The frame 'tool' is eq. 5's "
+        _comment("Bodies and frames: scarasim's docs/model.md, section 5. Joint order theta1, "
+                 "theta2, d3, theta4; d3 grows downward (prismatic along -z). The frame 'tool' is eq. 5's "
                  "tool frame: Rz(theta1 + theta2 + theta4) Rx(pi), tool z down."),
     ]
     if robot.links is not None and robot.drives is not None:

@@ -1,4 +1,4 @@
-"""DC servo motors (eq. 45-48) and transmissions (eq. 49-51) (MODEL.md "Drives").
+"""DC servo motors (eq. 45-48) and transmissions (eq. 49-51) (docs/model.md "Drives").
 
 Parameters of one drive (a :class:`scarasim.model.robot.Drive`):
 

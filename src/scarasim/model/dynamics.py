@@ -1,4 +1,4 @@
-"""Rigid-body dynamics of the three driven joints (MODEL.md "Rigid-body dynamics", eq. 42-44).
+"""Rigid-body dynamics of the three driven joints (docs/model.md "Rigid-body dynamics", eq. 42-44).
 
 ``tau = M(q) qdd + bias(q, qd)`` over (theta1, theta2, d3); theta4 carries no dynamics.  The
 bodies: main arm (m1, r1, J1), motor-2 stator at the elbow (mm2), fore arm (m2, r2, J2), quill +
@@ -158,7 +158,7 @@ def paper_coefficients(robot, q) -> dict[str, np.ndarray]:
     ``tau3 = b31 th1'' + b32 th2'' + b33 d3'' - b34``.
     Mapping to ``tau = M qdd + bias``: b11 = M11, b12 = b21 = M12, b13 = b31 = M13,
     b22 = M22, b23 = b32 = M23, b33 = M33, b14 = 2 h s2, b15 = b24 = h s2, b34 = m3 g.
-    (The paper's sign on b13 is a choice of the direction rotor 3 turns: MODEL.md.)
+    (The paper's sign on b13 is a choice of the direction rotor 3 turns: docs/model.md.)
 
     >>> from scarasim import load_robot
     >>> round(float(paper_coefficients(load_robot("paper"), [0, 0, 0, 0])["b34"]), 3)

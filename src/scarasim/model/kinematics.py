@@ -1,4 +1,4 @@
-"""Forward, inverse, velocity and acceleration kinematics (MODEL.md, eq. 1-41).
+"""Forward, inverse, velocity and acceleration kinematics (docs/model.md, eq. 1-41).
 
 Conventions: ``q = (theta1, theta2, d3, theta4)`` in rad, rad, m, rad; the tool pose is
 ``(x, y, z, phi)`` with ``phi = theta1 + theta2 + theta4`` (eq. 25-27) and the tool z axis
@@ -194,7 +194,7 @@ def limit_violations(robot, q) -> tuple[str, ...]:
 
 
 def ik(robot, target, *, elbow: str = "both"):
-    """Closed-form inverse kinematics of position (MODEL.md, eq. 10-27).
+    """Closed-form inverse kinematics of position (docs/model.md, eq. 10-27).
 
     Parameters
     ----------
@@ -454,7 +454,7 @@ def dh_table(robot) -> list[dict]:
     """Standard D-H rows (theta, d, a, alpha) whose product, times the fixed tool flip Rx(pi),
     is eq. 5.  Joint 3 enters as d = -d3 because d3 grows downward while the D-H z axes point
     up; the flip sits at the tool frame (a flip after joint 2 would turn theta4 the other way,
-    against eq. 25-27: MODEL.md "Forward kinematics")."""
+    against eq. 25-27: docs/model.md "Forward kinematics")."""
     g = robot.geometry
     return [
         dict(joint="1 (R)", theta="theta1", d=f"{g.d1:g}", a=f"{g.L1:g}", alpha="0"),

@@ -85,7 +85,7 @@ class Drive:
 
     @property
     def Jr(self) -> float:
-        """Rotor inertia of motor plus gearbox input, kg m^2 (MODEL.md: Jr = Jm + Jg)."""
+        """Rotor inertia of motor plus gearbox input, kg m^2 (docs/model.md: Jr = Jm + Jg)."""
         return self.Jm + self.Jg
 
 
@@ -95,7 +95,7 @@ ANTI_WINDUP = ("clamping", "back-calculation", "none")
 
 @dataclass(frozen=True)
 class Controller:
-    """Per-joint gains (MODEL.md "Controller and closed loop": the paper's PD is the default).
+    """Per-joint gains (docs/model.md "Controller and closed loop": the paper's PD is the default).
 
     PID adds ``ki`` on the integral of the joint error, with anti-windup while the voltage is
     clamped: "clamping" stops integrating when that would push deeper into saturation,

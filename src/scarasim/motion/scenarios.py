@@ -1,4 +1,4 @@
-"""Named scenarios: the paper's three simulations (MODEL.md "The paper's three simulations")."""
+"""Named scenarios: the paper's three simulations (docs/model.md, section 9)."""
 
 from __future__ import annotations
 

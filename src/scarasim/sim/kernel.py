@@ -1,14 +1,15 @@
 """The closed loop of Fig. 9 as one right-hand side over flat arrays, and its integrator.
 
-Blocks (MODEL.md "Controller and closed loop"): reference -> PD -> clamp at +-Vs -> DC motor with
-armature inductance -> transmission -> rigid-body dynamics.  They are wired here once, as scalar
+Blocks (docs/model.md "Controller and closed loop"): reference -> PD -> clamp at +-Vs -> DC motor
+with armature inductance -> transmission -> rigid-body dynamics.  They are wired here once, as scalar
 code over flat float64 arrays, so that numba compiles it (and the integrator around it) to
 machine code; with numba missing, or NUMBA_DISABLE_JIT=1, the very same code runs as Python.
 
 State layout ``x`` (12,): ``[q1 q2 q3 | qd1 qd2 qd3 | i1 i2 i3 | z1 z2 z3]`` (rad, rad, m |
 rad/s, rad/s, m/s | A | rad s, rad s, m s): joints, motor currents, and the integral of the
-joint error that a PID controller uses (with the paper's PD, ki = 0 and z has no effect).  Parameter layout ``P`` (NP,): see the ``P_*`` offsets; :func:`pack` fills it from a
-Robot.  A reference is the piecewise polynomial of trajectory.py: ``breaks`` (m + 1,) and
+joint error that a PID controller uses (with the paper's PD, ki = 0 and z has no effect).
+Parameter layout ``P`` (NP,): see the ``P_*`` offsets; :func:`pack` fills it from a Robot.
+A reference is the piecewise polynomial of motion/reference.py: ``breaks`` (m + 1,) and
 ``coefs`` (m, 6, 4); theta4 (column 3) is kinematic and not integrated.
 """
 

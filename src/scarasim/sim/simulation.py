@@ -113,7 +113,7 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     reference : trajectory.Reference (quintic, step, samples, ...)
     t_end : float, s (default: the reference's t_final)
     dt_out : float, s, spacing of the output samples (the integrator picks its own steps)
-    rotor_coupling : keep the off-diagonal rotor terms of M (MODEL.md)
+    rotor_coupling : keep the off-diagonal rotor terms of M (docs/model.md)
     external_force : (3,) constant generalized force on (theta1, theta2, d3), N m / N
     thrust : (d3_surface, F0, C), drilling thrust -(F0 + C max(d3', 0)) N on the quill while
         d3 > d3_surface

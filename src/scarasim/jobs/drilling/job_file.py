@@ -6,7 +6,7 @@ A job file (TOML) names the robot, the plate (surface height, safe height), the 
 part proportional to the feed rate) and the controller (keys of the robot file's
 ``[controller]`` that replace the robot's).  See ``examples/drill_job.toml``.
 
-Heights are tool-point z values of the robot's base frame (z = d1 - d3 - d4, MODEL.md eq. 5):
+Heights are tool-point z values of the robot's base frame (z = d1 - d3 - d4, docs/model.md eq. 5):
 the quill stroke d3 in [d3_min, d3_max] reaches z in [d1 - d4 - d3_max, d1 - d4 - d3_min].
 """
 
