@@ -1,7 +1,7 @@
 """What the robot is asked to do: joint references as functions of time.
 
-Piecewise-polynomial references (``reference``) and the profiles within the rate limits
-(``trajectory``, which re-exports ``reference``), lines and arcs of the tool through IK
-(``cartesian``), the paper's cases (``scenarios``).  Rule: imports ``common`` and
-``model``; never matplotlib.
+The ``Reference`` type and the unlimited references (``reference``: quintic, step, samples,
+CSV), profiles within the joint limits (``trajectory``), lines and arcs of the tool through IK
+(``cartesian``), the paper's cases (``scenarios``).  Rule: imports ``common`` and ``model``;
+never matplotlib.
 """
