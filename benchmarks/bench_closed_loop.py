@@ -179,8 +179,8 @@ def mujoco_peer(robot, ref, t, dt_values=(1e-4, 5e-5, 2e-5)):
 def first_call_times() -> tuple[float, float]:
     """Compile time in a fresh process with an empty cache, then load time with the cache."""
     code = ("import time; t0 = time.perf_counter(); import scarasim; "
-            "from scarasim import scenarios, simulation; r = scarasim.load_robot('paper'); "
-            "simulation.simulate(r, scenarios.paper_reference(r, 'paper-3')); "
+            "from scarasim.motion import scenarios; from scarasim.sim import simulation; "
+            "r = scarasim.load_robot('paper'); simulation.simulate(r, scenarios.paper_reference(r, 'paper-3')); "
             "print(time.perf_counter() - t0)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
