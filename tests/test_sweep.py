@@ -654,3 +654,22 @@ def test_folder_and_plot_error_paths(tmp_path, capsys):
     (empty / "study.json").write_text((out / "study.json").read_text())
     code, _, err = cli_run(capsys, "sweep-plot", empty)
     assert code == 2 and "no finished runs yet" in err
+
+
+def test_resume_removes_temporary_files_of_a_killed_writer(tmp_path):
+    """A SIGKILL during a part's write leaves atomic_path's temporary file; resuming (under the
+    folder lock) removes it and keeps the real parts."""
+    schema = sweep.results_schema(["a"], ["m"])
+    (tmp_path / "parts").mkdir()
+    real = tmp_path / "parts" / "part-1-00001.parquet"
+    store._write_table(real, [{"run_id": "id0", "index": 0, "status": "ok", "error": "",
+                               "wall_time_s": 0.0, "computed_at": 0.0, "worker": "w",
+                               "a": 1.0, "m": 2.0}], schema)
+    stale = [tmp_path / "parts" / ".part-1-00002.parquet.x1y2.parquet",
+             tmp_path / ".results.parquet.abc.parquet"]
+    for f in stale:
+        f.write_bytes(b"half a parquet file")
+    s = store._ResultStore(tmp_path, schema)
+    s.load_existing()
+    assert not any(f.exists() for f in stale)
+    assert real.exists() and list(s.rows) == ["id0"]

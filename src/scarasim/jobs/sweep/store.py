@@ -103,6 +103,12 @@ class _ResultStore:
         self.last_fold = time.monotonic()
 
     def load_existing(self) -> None:
+        # a writer killed mid-write leaves its temporary file (atomic_path's ".NAME.*"); the
+        # folder is locked, so no writer of ours is alive to finish it
+        parts = self.out_dir / PARTS_DIR
+        stale = list(parts.glob(".part-*")) if parts.is_dir() else []
+        for tmp in stale + list(self.out_dir.glob(f".{RESULTS_FILE}.*")):
+            tmp.unlink(missing_ok=True)
         names = set(self.schema.names)
         for row in read_results(self.out_dir):
             self.rows[row["run_id"]] = {k: row.get(k) for k in names}
