@@ -101,7 +101,7 @@ def test_fk_json(capsys, paper):
     code, out, _ = run(["fk", *q, "--json"], capsys)
     assert code == 0
     data = json.loads(out)
-    assert set(data) == {"x", "y", "z", "phi", "T"}
+    assert set(data) == {"x", "y", "z", "phi", "T", "within_limits"} and data["within_limits"]
     T = paper.fk(q)
     assert (data["x"], data["y"], data["z"]) == pytest.approx((T[0, 3], T[1, 3], T[2, 3]), abs=1e-15)
     assert data["phi"] == pytest.approx(1.0, abs=1e-15)

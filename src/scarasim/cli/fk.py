@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 from ._common import DEG, _fmt, _four_positionals, _joint_values, _numbers, _robot_arg
 
@@ -18,6 +19,7 @@ def register(subparsers) -> None:
 
 
 def cmd_fk(args) -> int:
+    from ..model.kinematics import limit_violations
     from ..model.robot import load_robot
 
     robot = load_robot(args.robot)
@@ -26,9 +28,13 @@ def cmd_fk(args) -> int:
     T = robot.fk(q)
     x, y, z = T[0, 3], T[1, 3], T[2, 3]
     phi = q[0] + q[1] + q[3]
+    violations = limit_violations(robot, q)
+    for v in violations:  # the pose is computed all the same: fk is defined everywhere
+        print(f"scarasim fk: warning: {v} (outside the joint limits)", file=sys.stderr)
     if args.json:
         print(json.dumps({"x": x, "y": y, "z": z, "phi": phi / DEG if args.deg else phi,
-                          "T": T.tolist()}))
+                          "T": T.tolist(), "within_limits": not violations,
+                          **({"violations": list(violations)} if violations else {})}))
         return 0
     unit = "deg" if args.deg else "rad"
     print(f"x = {_fmt(x)} m\ny = {_fmt(y)} m\nz = {_fmt(z)} m\n"

@@ -61,7 +61,13 @@ def cmd_robot_show(args) -> int:
                   f"{d.stator_mass:g}")
     if robot.controller is not None:
         c = robot.controller
-        print(f"controller: PD, kp = {list(c.kp)}, kd = {list(c.kd)}")
+        line = f"controller: {c.type.upper()}, kp = {list(c.kp)}, kd = {list(c.kd)}"
+        if c.type == "pid":
+            line += f", ki = {list(c.ki)}, anti-windup {c.anti_windup}"
+            line += f" (kb = {list(c.kb)})" if c.anti_windup == "back-calculation" else ""
+        flags = [n for n, on in (("gravity", c.gravity_feedforward),
+                                 ("force", c.force_feedforward)) if on]
+        print(line + (f"; feed-forward of {' and '.join(flags)}" if flags else ""))
     print(f"gravity:  {robot.gravity:g} m/s^2")
     return 0
 
@@ -76,4 +82,8 @@ def cmd_robot_check(args) -> int:
     if robot.controller is not None:
         parts.append("closed loop")
     print(f"{args.file}: ok, robot '{robot.name}' ({', '.join(parts)})")
+    for warning in robot.warnings:
+        print(f"warning: {warning}")
+    if robot.warnings:
+        print(f"{len(robot.warnings)} warning(s): the file is valid, but check these values")
     return 0

@@ -47,7 +47,10 @@ def _with_unit(text: str, unit: str) -> str:
 
 @dataclass(frozen=True)
 class Number:
-    """A finite number (TOML integer or float), returned as float."""
+    """A finite number (TOML integer or float), returned as float.
+
+    ``positive``, ``minimum`` and ``maximum`` bound what can be physical (outside: an error);
+    ``usual`` is the range of real machines (outside: a warning, :attr:`Reader.warnings`)."""
 
     unit: str = ""
     doc: str = ""
@@ -55,6 +58,7 @@ class Number:
     positive: bool = False
     minimum: float | None = None
     maximum: float | None = None
+    usual: tuple[float, float] | None = None
 
     def check(self, rd: "Reader", where: str, key: str, value) -> float:
         if not _finite_number(value):
@@ -66,6 +70,7 @@ class Number:
             raise rd.fail(where, key, value, _with_unit(f"must be >= {self.minimum:g}", self.unit))
         if self.maximum is not None and x > self.maximum:
             raise rd.fail(where, key, value, _with_unit(f"must be <= {self.maximum:g}", self.unit))
+        _check_usual(rd, where, key, value, (x,), self.usual, self.unit)
         return x
 
     def needs(self) -> str:
@@ -80,6 +85,16 @@ class Number:
         if self.maximum is not None:
             out["maximum"] = self.maximum
         return out
+
+
+def _check_usual(rd: "Reader", where: str, key: str, value, xs, usual, unit: str) -> None:
+    if usual is not None and not all(usual[0] <= x <= usual[1] for x in xs):
+        rd.warn(where, key, value, _with_unit(f"unusual: real machines have "
+                                              f"{usual[0]:g} .. {usual[1]:g}", unit))
+
+
+def _usual_doc(usual) -> str:
+    return f" (usually {usual[0]:g} .. {usual[1]:g})" if usual else ""
 
 
 @dataclass(frozen=True)
@@ -140,7 +155,8 @@ class Boolean:
 
 @dataclass(frozen=True)
 class Vector:
-    """``n`` finite numbers, returned as a tuple of floats; ``per`` says what each one is for."""
+    """``n`` finite numbers, returned as a tuple of floats; ``per`` says what each one is for.
+    Bounds and ``usual`` apply to every entry, as for :class:`Number`."""
 
     n: int
     unit: str = ""
@@ -149,24 +165,31 @@ class Vector:
     positive: bool = False
     minimum: float | None = None
     per: str = ""
+    maximum: float | None = None
+    usual: tuple[float, float] | None = None
 
     def check(self, rd: "Reader", where: str, key: str, value) -> tuple[float, ...]:
         ok = (isinstance(value, list) and len(value) == self.n
               and all(_finite_number(x) and (x > 0 or not self.positive)
-                      and (self.minimum is None or x >= self.minimum) for x in value))
+                      and (self.minimum is None or x >= self.minimum)
+                      and (self.maximum is None or x <= self.maximum) for x in value))
         if not ok:
             raise rd.fail(where, key, value, "must be " + self.needs())
-        return tuple(float(x) for x in value)
+        xs = tuple(float(x) for x in value)
+        _check_usual(rd, where, key, value, xs, self.usual, self.unit)
+        return xs
 
     def needs(self) -> str:
         bound = " > 0" if self.positive else (f" >= {self.minimum:g}"
                                               if self.minimum is not None else "")
+        if self.maximum is not None:
+            bound += f" and <= {self.maximum:g}" if bound else f" <= {self.maximum:g}"
         unit = f" ({self.unit})" if self.unit else ""
         per = f", {self.per}" if self.per else ""
         return f"{self.n} finite numbers{bound}{unit}{per}"
 
     def json(self) -> dict:
-        item = Number(positive=self.positive, minimum=self.minimum).json()
+        item = Number(positive=self.positive, minimum=self.minimum, maximum=self.maximum).json()
         return {"type": "array", "items": item, "minItems": self.n, "maxItems": self.n}
 
 
@@ -178,6 +201,8 @@ class Range:
     doc: str = ""
     default: Any = REQUIRED
     scale: float = 1.0
+    limit: float | None = None  # |min|, |max| <= limit (in ``unit``): beyond it, an error
+    usual: tuple[float, float] | None = None  # both ends inside: else a warning
 
     def check(self, rd: "Reader", where: str, key: str, value) -> tuple[float, float]:
         if not (isinstance(value, list) and len(value) == 2 and all(map(_finite_number, value))):
@@ -185,13 +210,20 @@ class Range:
         lo, hi = float(value[0]), float(value[1])
         if not lo < hi:
             raise rd.fail(where, key, value, f"min must be < max ({self.unit})")
+        if self.limit is not None and max(abs(lo), abs(hi)) > self.limit:
+            raise rd.fail(where, key, value, f"must lie within [-{self.limit:g}, "
+                                             f"{self.limit:g}] {self.unit}")
+        _check_usual(rd, where, key, value, (lo, hi), self.usual, self.unit)
         return lo * self.scale, hi * self.scale
 
     def needs(self) -> str:
         return f"[min, max] in {self.unit}"
 
     def json(self) -> dict:
-        return {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
+        item: dict[str, Any] = {"type": "number"}
+        if self.limit is not None:
+            item.update(minimum=-self.limit, maximum=self.limit)
+        return {"type": "array", "items": item, "minItems": 2, "maxItems": 2}
 
 
 @dataclass(frozen=True)
@@ -283,6 +315,9 @@ def read_toml(path: str | os.PathLike, error: type = InputError, *,
         raise error(no_such_file or f"{path}: no such file") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not a text (UTF-8) file: byte {exc.start} cannot be read") \
+            from None
     except OSError as exc:
         raise error(f"{path}: cannot read: {exc.strerror}") from None
 
@@ -294,7 +329,11 @@ class Reader:
     source: str
     error: type = InputError
     unknown_top: str = "the top level"
-    _seen: list = field(default_factory=list, repr=False)
+    warnings: list[str] = field(default_factory=list)  # values allowed but unusual
+
+    def warn(self, where: str, key: str, value: Any, text: str) -> None:
+        name = f"{where} {key}" if where and key else (where or key)
+        self.warnings.append(f"{self.source}: {name} = {value!r}: {text}")
 
     def fail(self, where: str, key: str, value: Any, allowed: str) -> Exception:
         """The error for a bad value (``value`` is ``None``-safe; use :meth:`missing` for none)."""
@@ -356,7 +395,7 @@ def _short(value: Any, limit: int = 60) -> str:
 def json_schema(spec, *, title: str | None = None, root: bool = True) -> dict:
     """The JSON Schema of a field tree (``root``: with ``$schema`` and ``title``)."""
     out = spec.json()
-    doc = getattr(spec, "doc", "")
+    doc = getattr(spec, "doc", "") + _usual_doc(getattr(spec, "usual", None))
     unit = getattr(spec, "unit", "")
     if doc or unit:
         out["description"] = f"{doc} [{unit}]" if doc and unit else (doc or f"[{unit}]")

@@ -39,6 +39,8 @@ class Robot:
     gravity: float = 9.81
     description: str = ""
     source: str = field(default="<dict>", compare=False)
+    #: values the file may hold but real machines rarely have (``scarasim robot check``)
+    warnings: tuple[str, ...] = field(default=(), compare=False, repr=False)
     _data: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     # -- data access -------------------------------------------------------------------------

@@ -35,36 +35,52 @@ from .parameters import (ANTI_WINDUP, CONTROLLER_TYPES, Controller, Drive, Geome
 DEG = math.pi / 180.0
 DEFAULT_KB = (10.0, 10.0, 10.0)  # back-calculation gain, 1/s, when the file gives none
 
+# Bounds: what cannot be physical is refused (a 1e-300 m arm, a 1e300 V supply: they also
+# overflow the arithmetic); "usual" is what real SCARAs and their servo drives have, and a value
+# outside it is accepted with a warning (`scarasim robot check` lists them).
+_LENGTH = dict(maximum=100.0, usual=(0.01, 3.0))
 GEOMETRY = Table({
-    "L1": Number("m", "main arm length, joint 1 to joint 2", positive=True),
-    "L2": Number("m", "fore arm length, joint 2 to the quill axis", positive=True),
-    "d1": Number("m", "height of the arm plane above the base", default=0.0),
-    "d4": Number("m", "tool length below the quill end", default=0.0, minimum=0.0),
+    "L1": Number("m", "main arm length, joint 1 to joint 2", positive=True, minimum=1e-4,
+                 **_LENGTH),
+    "L2": Number("m", "fore arm length, joint 2 to the quill axis", positive=True,
+                 minimum=1e-4, **_LENGTH),
+    "d1": Number("m", "height of the arm plane above the base", default=0.0, minimum=-100.0,
+                 maximum=100.0, usual=(-3.0, 3.0)),
+    "d4": Number("m", "tool length below the quill end", default=0.0, minimum=0.0,
+                 maximum=100.0, usual=(0.0, 1.0)),
 }, "arm lengths and offsets (eq. 5)")
 
 _ANGLE_LIMITS = {}
-for _j in ("theta1", "theta2", "theta4"):
-    _ANGLE_LIMITS[_j] = Range("rad", f"{_j} range (or {_j}_deg)", default=None)
-    _ANGLE_LIMITS[f"{_j}_deg"] = Range("deg", f"{_j} range in degrees", default=None, scale=DEG)
+for _j, _turn in (("theta1", 1.0), ("theta2", 1.0), ("theta4", 4.0)):
+    _ANGLE_LIMITS[_j] = Range("rad", f"{_j} range (or {_j}_deg)", default=None, limit=100.0,
+                              usual=(-_turn * 2 * math.pi, _turn * 2 * math.pi))
+    _ANGLE_LIMITS[f"{_j}_deg"] = Range("deg", f"{_j} range in degrees", default=None,
+                                       scale=DEG, limit=100.0 / DEG,
+                                       usual=(-_turn * 360.0, _turn * 360.0))
 LIMITS = Table({
     "theta1": _ANGLE_LIMITS["theta1"], "theta1_deg": _ANGLE_LIMITS["theta1_deg"],
     "theta2": _ANGLE_LIMITS["theta2"], "theta2_deg": _ANGLE_LIMITS["theta2_deg"],
-    "d3": Range("m", "quill stroke, d3 grows downward"),
+    "d3": Range("m", "quill stroke, d3 grows downward", limit=100.0, usual=(-1.0, 2.0)),
     "theta4": _ANGLE_LIMITS["theta4"], "theta4_deg": _ANGLE_LIMITS["theta4_deg"],
     "velocity": Vector(4, "rad/s, rad/s, m/s, rad/s", "largest joint speeds, for planning",
-                       default=None, positive=True, per="one per joint"),
+                       default=None, positive=True, per="one per joint", maximum=1e4,
+                       usual=(1e-3, 100.0)),
     "acceleration": Vector(4, "rad/s^2, rad/s^2, m/s^2, rad/s^2",
                            "largest joint accelerations, for planning", default=None,
-                           positive=True, per="one per joint"),
+                           positive=True, per="one per joint", maximum=1e6,
+                           usual=(1e-3, 1e4)),
 }, "joint ranges; one of theta_i and theta_i_deg for each angle",
     exactly_one=(("theta1", "theta1_deg"), ("theta2", "theta2_deg"), ("theta4", "theta4_deg")))
 
 
 def _arm(doc: str, com: bool = True) -> Table:
-    fields = {"mass": Number("kg", "mass", positive=True)}
+    fields = {"mass": Number("kg", "mass", positive=True, minimum=1e-6, maximum=1e4,
+                             usual=(0.005, 200.0))}
     if com:
-        fields["com"] = Number("m", "centre of mass from the link's joint", minimum=0.0)
-    fields["inertia"] = Number("kg m^2", "inertia about its own vertical axis", minimum=0.0)
+        fields["com"] = Number("m", "centre of mass from the link's joint", minimum=0.0,
+                               maximum=100.0, usual=(0.0, 3.0))
+    fields["inertia"] = Number("kg m^2", "inertia about its own vertical axis", minimum=0.0,
+                               maximum=1e4, usual=(0.0, 50.0))
     return Table(fields, doc)
 
 
@@ -74,39 +90,50 @@ LINKS = Table({
     "quill": _arm("the quill with the tool (sits on the fore-arm end)", com=False),
 }, "inertial data of the bodies", required=False)
 
-_MOTOR_UNITS = dict(Vs="V", R="ohm", L="H", Ke="V s/rad", KT="N m/A", Jm="kg m^2",
-                    B="N m s/rad")
-_MOTOR_DOCS = dict(Vs="supply voltage", R="armature resistance", L="armature inductance",
-                   Ke="back-EMF constant", KT="torque constant", Jm="rotor inertia",
-                   B="viscous friction at the motor shaft")
+# unit, description, hard [min, max], usual range
+_MOTOR = dict(
+    Vs=("V", "supply voltage", (1e-3, 1e4), (3.0, 1000.0)),
+    R=("ohm", "armature resistance", (1e-6, 1e6), (0.01, 1000.0)),
+    L=("H", "armature inductance", (1e-9, 10.0), (1e-6, 1.0)),
+    Ke=("V s/rad", "back-EMF constant", (1e-6, 1e3), (1e-3, 10.0)),
+    KT=("N m/A", "torque constant", (1e-6, 1e3), (1e-3, 10.0)),
+    Jm=("kg m^2", "rotor inertia", (1e-12, 10.0), (1e-8, 1e-2)),
+    B=("N m s/rad", "viscous friction at the motor shaft", (0.0, 1e3), (0.0, 1.0)),
+)
 DRIVE = Table({
-    **{k: Number(u, _MOTOR_DOCS[k], positive=k != "B", minimum=0.0)
-       for k, u in _MOTOR_UNITS.items()},
+    **{k: Number(u, doc, positive=k != "B", minimum=lo, maximum=hi, usual=usual)
+       for k, (u, doc, (lo, hi), usual) in _MOTOR.items()},
     "gear_ratio": Number("", "motor turns per joint turn (joints 1, 2)", default=None,
-                         positive=True),
+                         positive=True, minimum=1e-3, maximum=1e5, usual=(1.0, 1000.0)),
     "worm_wheel_diameter": Number("m", "worm wheel diameter (the quill, joint 3)",
-                                  default=None, positive=True),
+                                  default=None, positive=True, minimum=1e-4, maximum=10.0,
+                                  usual=(0.002, 0.5)),
     "efficiency": Number("", "transmission efficiency on the motor torque", positive=True,
-                         maximum=1.0),
-    "Jg": Number("kg m^2", "gearbox inertia at the motor side", default=0.0, minimum=0.0),
-    "stator_mass": Number("kg", "motor body riding on the arm (drives 2, 3)", default=0.0,
-                          minimum=0.0),
+                         maximum=1.0, usual=(0.3, 1.0)),
+    "Jg": Number("kg m^2", "gearbox inertia at the motor side", default=0.0, minimum=0.0,
+                 maximum=10.0, usual=(0.0, 1e-2)),
+    "stator_mass": Number("kg", "motor body riding on the arm (drives 2, 3; drive 1's sits on "
+                                "the base and has no effect)", default=0.0, minimum=0.0,
+                          maximum=1e3, usual=(0.0, 50.0)),
 }, "DC motor and transmission", exactly_one=(("gear_ratio", "worm_wheel_diameter"),))
 DRIVES = Table({str(j): DRIVE for j in (1, 2, 3)}, "drives of joints 1, 2 and 3 (the quill)",
                required=False)
 
+
+def _gains(unit: str, doc: str, maximum: float, usual: float, **kw) -> Vector:
+    return Vector(3, unit, doc, minimum=0.0, maximum=maximum, usual=(0.0, usual),
+                  per="one per driven joint", **kw)
+
+
 CONTROLLER = Table({
     "type": String("pd (the paper's) or pid", default="pd", choices=CONTROLLER_TYPES),
-    "kp": Vector(3, "V/rad, V/rad, V/m", "proportional gains", minimum=0.0,
-                 per="one per driven joint"),
-    "kd": Vector(3, "V s/rad, V s/rad, V s/m", "derivative gains", minimum=0.0,
-                 per="one per driven joint"),
-    "ki": Vector(3, "V/(rad s), V/(rad s), V/(m s)", "integral gains (type pid)",
-                 default=None, minimum=0.0, per="one per driven joint"),
+    "kp": _gains("V/rad, V/rad, V/m", "proportional gains", 1e9, 1e6),
+    "kd": _gains("V s/rad, V s/rad, V s/m", "derivative gains", 1e7, 1e4),
+    "ki": _gains("V/(rad s), V/(rad s), V/(m s)", "integral gains (type pid)", 1e11, 1e8,
+                 default=None),
     "anti_windup": String("integrator handling while the voltage is clamped",
                           default="clamping", choices=ANTI_WINDUP),
-    "kb": Vector(3, "1/s", "back-calculation gains", default=DEFAULT_KB, minimum=0.0,
-                 per="one per driven joint"),
+    "kb": _gains("1/s", "back-calculation gains", 1e7, 1e4, default=DEFAULT_KB),
     "gravity_feedforward": Boolean("add the voltage that holds gravity", default=False),
     "force_feedforward": Boolean("add the voltage that holds the known external force",
                                  default=False),
@@ -115,7 +142,8 @@ CONTROLLER = Table({
 ROBOT_FILE = Table({
     "name": String("robot name (default: the file name)", default=None),
     "description": String("one line about the robot", default=""),
-    "gravity": Number("m/s^2", "gravitational acceleration", default=9.81, minimum=0.0),
+    "gravity": Number("m/s^2", "gravitational acceleration", default=9.81, minimum=0.0,
+                      maximum=100.0, usual=(9.7, 9.9)),
     "geometry": GEOMETRY,
     "limits": LIMITS,
     "links": LINKS,
@@ -162,8 +190,21 @@ def parse_robot(data: dict, source: str, default_name: str) -> dict[str, Any]:
         controller = _controller(rd, data)
     if controller is not None and (links is None or drives is None):
         raise rd.problem("", "[controller] needs [links] and [drives] too")
+    _warn_unusual_combinations(rd, geometry, links, drives)
     return dict(name=name, description=top["description"], geometry=geometry, limits=limits,
-                links=links, drives=drives, controller=controller, gravity=top["gravity"])
+                links=links, drives=drives, controller=controller, gravity=top["gravity"],
+                warnings=tuple(rd.warnings))
+
+
+def _warn_unusual_combinations(rd: Reader, geometry: Geometry, links, drives) -> None:
+    if links is not None:
+        for part, length in (("main_arm", geometry.L1), ("fore_arm", geometry.L2)):
+            com = getattr(links, part).com
+            if com > length:
+                rd.warn(f"[links.{part}]", "com", com, f"beyond the link's length {length:g} m")
+    if drives is not None and drives[0].stator_mass > 0:
+        rd.warn("[drives.1]", "stator_mass", drives[0].stator_mass,
+                "no effect: motor 1 sits on the base (stator_mass counts on drives 2 and 3)")
 
 
 def _section(rd: Reader, data: Mapping, where: str, key: str, spec: Table) -> dict[str, Any]:
