@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 
+from .. import __version__
 from ..common.errors import ScarasimError
 from ._common import _Parser
 
@@ -27,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="scarasim",
                      description="Model, simulate and verify SCARA robots driven by DC servo "
                                  "motors.  SI units (rad, m) unless --deg is given.")
-    parser.add_argument("--version", action="version", version="scarasim 0.1.0")
+    parser.add_argument("--version", action="version", version=f"scarasim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
