@@ -94,6 +94,13 @@ def test_layers_import_downward_only():
     assert bad == [], "imports against the layers:\n" + "\n".join(sorted(bad))
 
 
+def test_layers_never_import_the_front_door():
+    """scarasim/__init__ re-exports from the layers; a layer importing it would hide an upward
+    dependency behind a name that has no layer."""
+    bad = [m for m, deps in _graph().items() if _layer(m) is not None and "scarasim" in deps]
+    assert bad == [], f"modules importing the package root: {bad}"
+
+
 def test_lower_layers_never_import_plotting():
     bad = []
     for path in SRC.rglob("*.py"):

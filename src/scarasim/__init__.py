@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from .common.errors import (InputError, JointLimitError, MissingDataError, RobotFileError,
                      ScarasimError, SimulationError, SingularityError, UnreachableError)
+from .common.version import __version__
 from .model.robot import Robot, load_robot, preset_names, robot_from_dict
 
-__version__ = "0.1.0"
 
 __all__ = [
     "Robot", "load_robot", "preset_names", "robot_from_dict", "simulate", "simulate_batch",

@@ -22,8 +22,8 @@ def register(subparsers) -> None:
                     "type, unit, range and default.  Editors use it to complete and check TOML "
                     "files (e.g. Taplo / Even Better TOML: a '#:schema FILE' first line).  The "
                     "same field descriptions check the files when scarasim loads them; rules "
-                    "across keys (exactly one of two keys, a hole within reach) are checked by "
-                    "scarasim only.")
+                    "that need the robot or the model (a hole within reach, a thrust the quill "
+                    "can push) are checked by scarasim only.")
     p.add_argument("kind", choices=tuple(SCHEMAS), help="which file")
     p.add_argument("--out", metavar="FILE", help="write to FILE (atomically) instead of stdout")
     p.set_defaults(func=cmd_schema)

@@ -9,8 +9,9 @@ first problem as one line in one format for every file::
     FILE: [section] key missing: required: what is allowed
     FILE: unknown key 'k' in [section]; allowed: a, b, c (got k = value)
 
-Rules that tie several keys together (exactly one of two keys, a height above another) stay in
-the loaders, which raise through :meth:`Reader.fail` so that their messages look the same.
+Rules that tie several keys together stay in the loaders (a height above another), which raise
+through :meth:`Reader.fail` so that their messages look the same; "exactly one of these keys"
+is also declared on the :class:`Table` (``exactly_one``) so that the JSON Schema carries it.
 :func:`json_schema` turns the same fields into a JSON Schema (draft 2020-12) for editors.
 """
 
@@ -74,7 +75,7 @@ class Number:
         return x
 
     def needs(self) -> str:
-        return _with_unit("a number", self.unit)
+        return _with_unit("a number", self.unit) + (f" ({self.doc})" if self.doc else "")
 
     def json(self) -> dict:
         out: dict[str, Any] = {"type": "number"}

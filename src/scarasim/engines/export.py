@@ -122,7 +122,7 @@ def _limits(robot) -> list[tuple[float, float]]:
 
 
 def _header(robot, fmt: str) -> list[str]:
-    from .. import __version__
+    from ..common.version import __version__
 
     lines = [
         _comment(f"{fmt} of robot '{robot.name}' ({robot.source}), written by scarasim "

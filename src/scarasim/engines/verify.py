@@ -32,9 +32,8 @@ from typing import Callable, Iterable
 import numpy as np
 
 from ..common.errors import ScarasimError
-from .verify_base import (FAIL, INSTALL_HINT, PASS, SKIPPED, Check,  # noqa: F401 (the API)
-                          EngineMissingError, _Models, engines, mujoco_has_dcmotor)
-from .verify_drives import _closed_loop_rows, _dcmotor_rows, dcmotor_robot  # noqa: F401
+from .verify_base import FAIL, PASS, SKIPPED, Check, _Models, engines  # noqa: F401 (the API)
+from .verify_drives import _closed_loop_rows, _dcmotor_rows
 from .verify_rigid import _fk_rows, _forward_rows, _inverse_rows, _passive_row
 
 GROUPS = ("fk", "inverse", "forward", "passive", "closed-loop", "dcmotor")

@@ -15,8 +15,9 @@ import numpy as np
 from ..common.errors import InputError, JointLimitError, SingularityError, UnreachableError
 from .ik_types import ELBOWS, LIMIT_TOL, IKBatch, elbow_branches  # noqa: F401 (ELBOWS re-exported)
 
-#: |sin theta2| below this is treated as singular (det J = L1 L2 sin theta2).  At 1e-6 the
-#: joint rates for a unit tool speed exceed 1e6 / L2 rad/s: no physical motion asks for that.
+#: |sin theta2| below this is treated as singular (det J = L1 L2 sin theta2).  At 1e-6 a unit
+#: tool speed in the worst direction asks theta1 for 1 / (L1 |sin theta2|) = 1e6 / L1 rad/s:
+#: no physical motion asks for that.
 SINGULAR_SIN_TOL = 1e-6
 
 

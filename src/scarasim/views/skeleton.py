@@ -1,5 +1,5 @@
 """The robot drawn as points: the sizes a drawing adds to the robot file, and the joints'
-positions.  No matplotlib: shared by the animation and the browser page's API (scarasim.gui), so
+positions.  No matplotlib: shared by the animation and the browser page's API (scarasim.views.gui), so
 both draw the same points.
 
 Drawing choices that the robot file does not fix: the base is drawn as a pedestal from the
