@@ -80,6 +80,8 @@ def cmd_sweep(args) -> int:
         print(f"\nscarasim sweep: interrupted; {saved} of {len(runs)} runs are saved in {out}; "
               "continue with --resume", file=sys.stderr)
         return 130
+    for text in outcome.warnings:
+        print(f"scarasim sweep: warning: {text}", file=sys.stderr)
     print(f"computed {outcome.computed} runs on {outcome.where} in {outcome.seconds:.1f} s"
           + (f"; {outcome.reused} from before" if outcome.reused else ""))
     ok = [r for r in outcome.rows if r["status"] == "ok"]

@@ -5,7 +5,8 @@ metrics to collect) and validates all of it before any run, naming the file, the
 and what is allowed.  :func:`run_study` computes the runs on a local process pool or an
 existing Dask scheduler and streams one row per run (the varied values, the metrics,
 ``status`` "ok" or "failed" and the ``error`` text) to ``DIR/results.parquet``;
-:func:`read_results` reads them back, also from a study killed part-way.
+:func:`read_results` reads them back, also from a study killed part-way (a damaged file is
+named, with the way out; ``resume`` sets a damaged part file aside and computes its runs again).
 
 The modules: ``study`` (the study file and its checks), ``plan`` (the validated study and its
 runs), ``run`` (one run: the scenario simulated on a robot variant), ``execute`` (running the
@@ -20,7 +21,8 @@ from .plan import Parameter, Study, default_chunk_size, plan_runs, planned_count
 from .progress import Progress
 from .run import (Outcome, Run, RunSetup, Scenario, metric_value, run_chunk, run_one,
                   scenario_reference, simulate_scenario)
-from .store import (LOCK_FILE, PARTS_DIR, RESULTS_FILE, STUDY_RECORD, folder_lock,
+from .store import (LOCK_FILE, PARTS_DIR, RESULTS_FILE, STUDY_RECORD, DamagedFileError,
+                    folder_lock,
                     pareto_front, prepare_folder, read_results, read_study_record,
                     results_schema)
 from .study import (DEFAULT_METRICS, MAX_RUNS, METHODS, PARAMETER_KEYS, RUN_COLUMNS, SCALES,
@@ -36,5 +38,5 @@ __all__ = [
     "metric_value", "run_one", "run_chunk",
     "run_study", "SweepOutcome", "auto_workers", "local_workers", "Progress",
     "read_results", "read_study_record", "results_schema", "prepare_folder", "folder_lock",
-    "pareto_front", "RESULTS_FILE", "PARTS_DIR", "STUDY_RECORD", "LOCK_FILE",
+    "pareto_front", "DamagedFileError", "RESULTS_FILE", "PARTS_DIR", "STUDY_RECORD", "LOCK_FILE",
 ]

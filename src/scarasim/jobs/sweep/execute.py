@@ -137,7 +137,8 @@ def _execute_dask(chunks, setup: RunSetup, client,
 @dataclass(frozen=True)
 class SweepOutcome:
     """What :func:`run_study` did: planned runs, runs found from before, runs computed now,
-    failed runs (all of them), chunks lost to dead workers, the results rows."""
+    failed runs (all of them), chunks lost to dead workers, the results rows, warnings
+    (damaged part files set aside)."""
 
     planned: int
     reused: int
@@ -147,6 +148,7 @@ class SweepOutcome:
     seconds: float
     where: str
     rows: tuple[dict, ...] = field(repr=False, default=())
+    warnings: tuple[str, ...] = ()
 
 
 def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None = None,
@@ -202,10 +204,9 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
 
     schema = results_schema(study.keys, study.metrics)
     store = _ResultStore(out_dir, schema)
-    if had:
-        store.load_existing()
-        if store.unfolded:  # a killed study's parts: fold them now
-            store.fold()
+    warnings = store.load_existing() if had else []
+    if store.unfolded:  # a killed study's parts: fold them now
+        store.fold()
     rec = study.record()
     rec["fingerprint"] = study.fingerprint
     rec["planned_runs"] = planned_count(study)
@@ -258,4 +259,5 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
     rows = tuple(sorted(store.rows.values(), key=lambda r: r["index"]))
     return SweepOutcome(planned=len(runs), reused=reused, computed=counts["computed"],
                         failed=sum(r["status"] != "ok" for r in rows), lost=tuple(lost),
-                        seconds=time.monotonic() - start, where=where, rows=rows)
+                        seconds=time.monotonic() - start, where=where, rows=rows,
+                        warnings=tuple(warnings))

@@ -67,13 +67,53 @@ def _part_files(out_dir: Path) -> list[Path]:
     return sorted(parts.glob("part-*.parquet")) if parts.is_dir() else []
 
 
+RESUME_COMMAND = "`scarasim sweep STUDY.toml --out DIR --resume`"
+
+
+class DamagedFileError(StudyError):
+    """A Parquet file of a study folder cannot be read: truncated, damaged, or not a results
+    table.  The message says how to recover: its runs are simply computed again."""
+
+    def __init__(self, path: Path, reason: str):
+        self.path, self.reason = path, reason
+        way_out = (f"move it aside and run {RESUME_COMMAND}" if path.name == RESULTS_FILE
+                   else f"move it aside ({RESUME_COMMAND} does it for you)")
+        super().__init__(f"{path}: {reason}; {way_out}: the runs it held are computed again")
+
+
+def _arrow_reason(exc: Exception) -> str:
+    """pyarrow's complaint in short: without the path it repeats, its first sentence."""
+    text = str(exc)
+    if text.startswith("Could not open Parquet input source"):
+        text = text.split("': ", 1)[-1]
+    lines = text.splitlines() or [type(exc).__name__]
+    return lines[0].split(". ")[0].rstrip(".")[:200]
+
+
+def _read_rows(path: Path) -> list[dict]:
+    """The rows of one results or part file; DamagedFileError if it is not a readable one
+    (FileNotFoundError passes: a part folded away while being listed)."""
+    pa = _pyarrow()
+    try:
+        table = pa.parquet.read_table(path)
+        if not {"run_id", "index"} <= set(table.column_names):
+            raise DamagedFileError(path, "not a results table of a study "
+                                   "(no run_id, index columns)")
+        return table.to_pylist()
+    except FileNotFoundError:
+        raise
+    except (pa.ArrowException, OSError) as exc:
+        raise DamagedFileError(path, "damaged or truncated Parquet file "
+                               f"({_arrow_reason(exc)})") from None
+
+
 def read_results(out_dir: str | os.PathLike) -> list[dict[str, Any]]:
     """Every recorded run of a study folder, one dict per run, in plan order.
 
     Reads ``results.parquet`` and the part files not yet folded into it (a study killed
-    part-way), each run once.  Safe while a study is writing the folder.
+    part-way), each run once.  Safe while a study is writing the folder.  A file that
+    cannot be read raises :class:`DamagedFileError` naming it.
     """
-    pa = _pyarrow()
     out_dir = Path(out_dir)
     for _attempt in range(20):  # a part can vanish between listing and reading: list again
         try:
@@ -81,7 +121,7 @@ def read_results(out_dir: str | os.PathLike) -> list[dict[str, Any]]:
             files += _part_files(out_dir)
             rows: dict[str, dict] = {}
             for f in files:
-                for row in pa.parquet.read_table(f).to_pylist():
+                for row in _read_rows(f):
                     rows.setdefault(row["run_id"], row)
             return sorted(rows.values(), key=lambda r: r["index"])
         except FileNotFoundError:
@@ -102,17 +142,37 @@ class _ResultStore:
         self.seq = 0
         self.last_fold = time.monotonic()
 
-    def load_existing(self) -> None:
+    def load_existing(self) -> list[str]:
+        """Take in the folder's recorded runs; returns warnings (the part files set aside)."""
+        self._remove_temporaries()
+        warnings = self._set_aside_damaged_parts()
+        names = set(self.schema.names)
+        for row in read_results(self.out_dir):
+            self.rows[row["run_id"]] = {k: row.get(k) for k in names}
+        self.unfolded = _part_files(self.out_dir)
+        return warnings
+
+    def _remove_temporaries(self) -> None:
         # a writer killed mid-write leaves its temporary file (atomic_path's ".NAME.*"); the
         # folder is locked, so no writer of ours is alive to finish it
         parts = self.out_dir / PARTS_DIR
         stale = list(parts.glob(".part-*")) if parts.is_dir() else []
         for tmp in stale + list(self.out_dir.glob(f".{RESULTS_FILE}.*")):
             tmp.unlink(missing_ok=True)
-        names = set(self.schema.names)
-        for row in read_results(self.out_dir):
-            self.rows[row["run_id"]] = {k: row.get(k) for k in names}
-        self.unfolded = _part_files(self.out_dir)
+
+    def _set_aside_damaged_parts(self) -> list[str]:
+        # a damaged part holds a few runs at most, which are computed again: rename it (kept
+        # for a look, out of the part-*.parquet pattern) rather than stop the study
+        warnings = []
+        for part in _part_files(self.out_dir):
+            try:
+                _read_rows(part)
+            except DamagedFileError as exc:
+                aside = part.with_name(part.name + ".corrupt")
+                part.replace(aside)
+                warnings.append(f"{part}: {exc.reason}; set aside as {aside.name}: the runs "
+                                "it held are computed again")
+        return warnings
 
     def add(self, rows: list[dict]) -> None:
         self.seq += 1
