@@ -30,7 +30,8 @@ def register(subparsers) -> None:
     p.add_argument("--chunk-size", type=int, metavar="N",
                    help="runs per task (default: about 4 tasks per worker, at most 8 runs)")
     p.add_argument("--dry-run", action="store_true",
-                   help="validate the study and print its plan; run nothing")
+                   help="validate the study, build every planned variant's robot (warn of "
+                   "values the robot file refuses) and print the plan; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=cmd_sweep)
 
@@ -56,14 +57,19 @@ def cmd_sweep(args) -> int:
         over = "grid over " + " x ".join(f"{p.key} ({len(p.values)})" for p in study.parameters)
     else:
         over = f"{study.method} of " + ", ".join(study.keys)
+    check = sweep.check_variants(study, runs)  # every run refused: an error, nothing run
     print(f"study {study.name}: {study.scenario.describe()} on robot {study.robot.name}, "
           f"{len(runs)} runs ({over})")
+    if check.refused:
+        print(f"scarasim sweep: warning: {check.warning(study.path)}", file=sys.stderr)
     if args.dry_run:
         for p in study.parameters:
             shown = (", ".join(f"{v:g}" for v in p.values) if p.values is not None
                      else f"{p.scale} uniform in [{p.low:g}, {p.high:g}], seed {study.seed}")
             print(f"  {p.key}: {shown}")
         print(f"  metrics: {', '.join(study.metrics)}")
+        if not check.refused:
+            print(f"  {check.summary()}")
         for r in runs[:5]:
             print(f"  run {r.index} ({r.run_id}): "
                   + ", ".join(f"{k} = {v:g}" for k, v in r.values))

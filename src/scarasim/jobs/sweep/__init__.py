@@ -11,7 +11,8 @@ named, with the way out; ``resume`` sets a damaged part file aside and computes 
 The modules: ``study`` (the study file and its checks), ``plan`` (the validated study and its
 runs), ``run`` (one run: the scenario simulated on a robot variant), ``execute`` (running the
 runs in-process, on local processes or on Dask), ``store`` (the study folder on disk, crash
-safe) and ``progress`` (the progress line).
+safe), ``variants`` (the planned robot variants checked against the robot file before any run)
+and ``progress`` (the progress line).
 """
 
 from __future__ import annotations
@@ -28,9 +29,11 @@ from .store import (LOCK_FILE, PARTS_DIR, RESULTS_FILE, STUDY_RECORD, DamagedFil
 from .study import (DEFAULT_METRICS, MAX_RUNS, METHODS, PARAMETER_KEYS, RUN_COLUMNS, SCALES,
                     SCENARIO_KEYS, SCENARIO_KINDS, STUDY_KEYS, STUDY_TABLES, StudyError,
                     check_robot_key, expand_metric, load_study, study_from_dict)
+from .variants import VariantCheck, check_variants
 
 __all__ = [
     "load_study", "study_from_dict", "check_robot_key", "expand_metric", "StudyError",
+    "check_variants", "VariantCheck",
     "METHODS", "SCALES", "SCENARIO_KINDS", "STUDY_TABLES", "STUDY_KEYS", "PARAMETER_KEYS",
     "SCENARIO_KEYS", "DEFAULT_METRICS", "RUN_COLUMNS", "MAX_RUNS",
     "Parameter", "Study", "run_id", "planned_count", "plan_runs", "default_chunk_size",

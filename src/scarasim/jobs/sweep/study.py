@@ -49,6 +49,12 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10 only
     import tomli as tomllib
 
+#: The shortest move or simulated time a scenario may ask for, s.  Shorter ones have no
+#: physical meaning for these drives and break the quintic's coefficients (1/T^5 overflows at
+#: T = 1e-100).  To become the shared floor of scarasim.motion.reference once that lands.
+MIN_DURATION_S = 1e-4
+MAX_OUTPUT_SAMPLES = 10_000_000  # t_end / dt_out; simulate refuses more (sim/simulation.py)
+
 METHODS = ("grid", "list", "random")
 SCALES = ("linear", "log")
 SCENARIO_KINDS = ("paper", "motion", "drilling")
@@ -73,9 +79,10 @@ SCENARIO = Table({
                    choices=tuple(scenarios.PAPER_CASES)),
     "mode": String("quintic over t_move then hold, or a set-point step", default="quintic",
                    choices=scenarios.MODES),
-    "t_move": Number("s", "quintic duration (default 1.5)", default=None, positive=True),
+    "t_move": Number("s", "quintic duration (default 1.5)", default=None, positive=True,
+                     minimum=MIN_DURATION_S),
     "t_end": Number("s", "simulated time (default 2.5 for a case, t_move + 1 for a motion)",
-                    default=None, positive=True),
+                    default=None, positive=True, minimum=MIN_DURATION_S),
     "dt_out": Number("s", "output sample spacing", default=1e-3, positive=True),
     "rotor_coupling": Boolean("the rotors' coupling terms in M(q)", default=True),
     "from": Vector(4, _JOINTS, "start configuration (kind motion)", default=None),
@@ -217,10 +224,7 @@ def _load_scenario(rd: Reader, sc, base_dir: Path) -> tuple[Scenario, Any]:
         case = _value(rd, sc, where, "case")
         t_move = _value(rd, sc, where, "t_move", scenarios.T_MOVE)
         t_end = _value(rd, sc, where, "t_end", scenarios.T_END)
-        if mode == "quintic" and t_move > t_end:
-            raise rd.problem(f"{where} t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
-        if dt_out >= t_end:
-            raise rd.problem(f"{where} dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
+        _check_times(rd, mode, t_move, t_end, dt_out)
         return Scenario(kind="paper", case=case, mode=mode, t_move=t_move, t_end=t_end,
                         dt_out=dt_out, rotor_coupling=rotor_coupling), None
 
@@ -242,13 +246,21 @@ def _load_scenario(rd: Reader, sc, base_dir: Path) -> tuple[Scenario, Any]:
     elbow = _value(rd, sc, where, "elbow")
     t_move = _value(rd, sc, where, "t_move", 1.5)
     t_end = _value(rd, sc, where, "t_end", t_move + 1.0)
-    if mode == "quintic" and t_move > t_end:
-        raise rd.problem(f"{where} t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
-    if dt_out >= t_end:
-        raise rd.problem(f"{where} dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
+    _check_times(rd, mode, t_move, t_end, dt_out)
     return Scenario(kind="motion", mode=mode, t_move=t_move, t_end=t_end, dt_out=dt_out,
                     rotor_coupling=rotor_coupling, q_from=q_from, q_to=q_to, pose_from=p_from,
                     pose_to=p_to, elbow=elbow), None
+
+
+def _check_times(rd: Reader, mode: str, t_move: float, t_end: float, dt_out: float) -> None:
+    """The rules across the scenario's times (each is checked alone by its field)."""
+    if mode == "quintic" and t_move > t_end:
+        raise rd.problem(f"[scenario] t_move = {t_move:g}", f"longer than t_end = {t_end:g} s")
+    if dt_out >= t_end:
+        raise rd.problem(f"[scenario] dt_out = {dt_out:g}", f"must be < t_end = {t_end:g} s")
+    if t_end / dt_out > MAX_OUTPUT_SAMPLES:
+        raise rd.problem(f"[scenario] dt_out = {dt_out:g}", f"t_end / dt_out = "
+                         f"{t_end / dt_out:.3g} output samples; at most {MAX_OUTPUT_SAMPLES:.0e}")
 
 
 def _load_parameters(rd: Reader, raw, robot, method: str) -> tuple[Parameter, ...]:
