@@ -147,7 +147,7 @@ def test_tune_cli(capsys):
     assert out["bounds"] == [[300.0, 2400.0], [2.0, 40.0]]
     assert cli.main(args) == 0
     text = capsys.readouterr().out
-    assert "max_tracking_error_theta1_rad: 0.0" in text and "[controller] kp = [" in text
+    assert "max_tracking_error_theta1_rad: 0.0" in text and "[controller]\nkp = [" in text
     for extra, message in (
             (["--objective", "nope"], "unknown metric 'nope'"),
             (["--params", "controller.zz"], "no 'zz' in controller"),

@@ -13,7 +13,9 @@ def register(subparsers) -> None:
         "tune", help="optimise gains (or any robot values) for a scenario with scipy",
         description="Minimize a summary metric of a scenario over robot-file values "
         "(scipy.optimize within bounds; log-scaled where the lower bound is > 0) and report "
-        "the best values found with the metric before and after.")
+        "the best values found with the metric before and after, and the robot-file lines "
+        "(TOML) that set them.  Values the objective does not see (a probe of +-5 %% first) "
+        "stay at the robot's.")
     p.add_argument("case", metavar="CASE|STUDY.toml",
                    help="a paper case (paper-1, paper-2, paper-3) or a study file whose "
                    "[study] robot and [scenario] are used")
@@ -33,6 +35,10 @@ def register(subparsers) -> None:
     p.add_argument("--budget", type=int, default=60, metavar="N",
                    help="most simulations to spend (default 60)")
     p.add_argument("--seed", type=int, default=0, help="seed of differential evolution")
+    p.add_argument("--probe", type=float, default=0.05, metavar="FRACTION",
+                   help="first move each value by +-FRACTION (2 simulations each, in the "
+                   "budget) and freeze at the robot's value those the objective does not see "
+                   "(default 0.05; 0: tune every value)")
     _robot_arg(p)
     p.add_argument("--mode", choices=("quintic", "step"), default="quintic",
                    help="reference of a paper case (default quintic; a study file has its own)")
@@ -52,6 +58,9 @@ def cmd_tune(args) -> int:
 
     if args.budget < 1:
         raise UserError(f"--budget must be >= 1 simulation; got {args.budget}")
+    if not 0.0 <= args.probe < 1.0:
+        raise UserError(f"--probe must be >= 0 and < 1 (a fraction of each value); "
+                        f"got {args.probe:g}")
     _positive(args.dt_out, "--dt-out")
     job = None
     if args.case in scenarios.PAPER_CASES:
@@ -79,7 +88,7 @@ def cmd_tune(args) -> int:
     bounds = tune.parse_bounds(args.bounds)
     result = tune.tune(robot, scenario, keys, args.objective, bounds=bounds,
                        method=args.method, budget=args.budget, seed=args.seed,
-                       maximize=args.maximize, job=job)
+                       maximize=args.maximize, job=job, probe=args.probe)
     if args.json:
         print(json.dumps({
             "scenario": name, "objective": result.objective, "method": result.method,
@@ -88,7 +97,7 @@ def cmd_tune(args) -> int:
             "before": dict(zip(result.keys, result.x_start)),
             "best": dict(zip(result.keys, result.x_best)),
             "objective_before": result.f_start, "objective_best": result.f_best,
-            "message": result.message}))
+            "frozen": list(result.frozen), "message": result.message}))
         return 0
     goal = "maximize" if args.maximize else "minimize"
     print(f"tune {name} on robot {robot.name}: {goal} {result.objective}, {result.method}, "
@@ -96,37 +105,43 @@ def cmd_tune(args) -> int:
     width = max(len(k) for k in result.keys) + 2
     print(f"  {'value':<{width}}{'before':>12}{'best':>12}   bounds")
     for k, a, b, (lo, hi) in zip(result.keys, result.x_start, result.x_best, result.bounds):
-        print(f"  {k:<{width}}{a:>12.5g}{b:>12.5g}   [{lo:g}, {hi:g}]")
+        mark = "   frozen" if k in result.frozen else ""
+        print(f"  {k:<{width}}{a:>12.5g}{b:>12.5g}   [{lo:g}, {hi:g}]{mark}")
     change = 100.0 * result.improvement
     print(f"  {result.objective}: {result.f_start:.6g} -> {result.f_best:.6g} "
           f"({change:+.1f} %)")
-    if result.message:
-        print(f"  note: {result.message}")
-    print("  robot-file lines with the best values:")
-    for line in _robot_file_lines(robot, result.keys, result.x_best):
-        print(f"    {line}")
+    for note in result.notes:
+        print(f"  note: {note}")
+    print("  robot-file lines with the best values (TOML, to paste over the robot file):")
+    print(_robot_file_toml(robot, result.keys, result.x_best), end="")
     return 0
 
 
-def _robot_file_lines(robot, keys, values) -> list[str]:
-    """TOML lines that set the tuned values: ``[controller] kp = [a, b, c]`` (the untuned
-    entries of a list keep the robot's values)."""
+def _robot_file_toml(robot, keys, values) -> str:
+    """TOML that sets the tuned values: top-level keys first, then a table per section
+    (``[controller]``, ``[drives.1]`` ...); a list is written whole, its untuned entries at
+    the robot's values.  Numbers in full (repr): pasted, they give the tuned result exactly."""
     data = robot.to_dict()
-    lines: dict[str, object] = {}
+    tables: dict[str, dict[str, object]] = {}
     for key, value in zip(keys, values):
         parts = key.split(".")
-        if parts[-1].isdigit():
-            table, name, index = parts[:-2], parts[-2], int(parts[-1])
+        if parts[-1].isdigit():  # an entry of a list: the whole list
+            path, name, index = parts[:-2], parts[-2], int(parts[-1])
             node = data
-            for part in table:
+            for part in path:
                 node = node[part]
-            current = lines.setdefault((".".join(table), name), list(node[name]))
-            current[index - 1] = value
+            entries = tables.setdefault(".".join(path), {}).setdefault(name, list(node[name]))
+            entries[index - 1] = float(value)
         else:
-            lines[(".".join(parts[:-1]), parts[-1])] = value
-    out = []
-    for (table, name), value in lines.items():
-        shown = ("[" + ", ".join(f"{v:.6g}" for v in value) + "]" if isinstance(value, list)
-                 else f"{value:.6g}")
-        out.append((f"[{table}] " if table else "") + f"{name} = {shown}")
-    return out
+            tables.setdefault(".".join(parts[:-1]), {})[parts[-1]] = float(value)
+    lines = [f"{name} = {_toml_value(v)}" for name, v in tables.pop("", {}).items()]
+    for table, entries in tables.items():
+        lines.append(f"[{table}]")
+        lines += [f"{name} = {_toml_value(v)}" for name, v in entries.items()]
+    return "".join(line + "\n" for line in lines)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, list):
+        return "[" + ", ".join(repr(float(v)) for v in value) + "]"
+    return repr(float(value))

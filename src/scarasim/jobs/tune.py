@@ -6,6 +6,10 @@ found and the metric before and after.  The search runs in a unit box: each valu
 from its bounds linearly, or logarithmically when the lower bound is > 0 (gains spread over
 decades).  A run that fails (diverges, leaves the robot's validation) scores ``FAILED_SCORE``;
 the budget caps the number of simulations exactly.
+
+Before the search each value is probed (moved by +-5 %): one whose move the objective does not
+see (the quill's gains for an x-y path deviation) is frozen at the robot's value, since any
+value would do for the objective and the search would drift it where other metrics suffer.
 """
 
 from __future__ import annotations
@@ -23,6 +27,10 @@ from .sweep.study import _metric_catalog
 METHODS = ("powell", "nelder-mead", "l-bfgs-b", "de")
 FAILED_SCORE = 1e12  # a failed run's objective: worse than any real one, finite for scipy
 DEFAULT_SPAN = 4.0  # default bounds: the robot's value / 4 .. * 4
+PROBE = 0.05  # the sensitivity probe moves each value by this fraction, both ways
+# a probe changing the objective by less than this share of it is integration noise (at the
+# default tolerances ~1e-8 on paper-3; a gain the objective sees moves it by > 1e-3 at 5 %)
+INSENSITIVE_REL = 1e-5
 
 
 class _BudgetSpent(Exception):
@@ -46,7 +54,13 @@ class TuneResult:
     n_evaluations: int
     start_row: Mapping[str, Any]
     best_row: Mapping[str, Any]
-    message: str = ""
+    frozen: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
+
+    @property
+    def message(self) -> str:
+        """The notes in one line ('' if none)."""
+        return "; ".join(self.notes)
 
     @property
     def improvement(self) -> float:
@@ -228,7 +242,8 @@ def _simplex(u0: np.ndarray) -> np.ndarray:
 
 def tune(robot, scenario: Scenario, keys: Sequence[str], objective: str, *,
          bounds: Mapping[str, tuple[float, float]] | None = None, method: str = "powell",
-         budget: int = 60, seed: int = 0, maximize: bool = False, job=None) -> TuneResult:
+         budget: int = 60, seed: int = 0, maximize: bool = False, job=None,
+         probe: float = PROBE) -> TuneResult:
     """Minimize (or maximize) a summary metric of ``scenario`` over robot-file values.
 
     Parameters
@@ -239,7 +254,11 @@ def tune(robot, scenario: Scenario, keys: Sequence[str], objective: str, *,
     objective : a summary metric, ``name`` or ``name.i`` (e.g. ``peak_current_a.1``)
     bounds : {key: (low, high)}; a list key's bounds apply to each entry; default the robot's
         value / 4 .. * 4
-    method, budget, seed : see :func:`minimize_bounded`; budget counts simulations
+    method, budget, seed : see :func:`minimize_bounded`; budget counts simulations (the
+        probe's included)
+    probe : each value is first moved by this fraction both ways (two simulations); if the
+        objective does not change (by :data:`INSENSITIVE_REL` of it), the value is frozen at
+        the robot's.  0: no probe.
 
     Returns
     -------
@@ -252,40 +271,104 @@ def tune(robot, scenario: Scenario, keys: Sequence[str], objective: str, *,
     if len(cols) != 1:
         raise InputError(f"--objective '{objective}' has {len(cols)} entries (one per motor); "
                          f"pick one: {', '.join(cols)}")
+    if not 0.0 <= probe < 1.0:
+        raise InputError(f"probe must be >= 0 and < 1 (a fraction of each value); got {probe}")
     spans = resolve_bounds(robot, names, bounds or {})
-    setup = RunSetup(robot=robot, scenario=scenario, metrics=(objective,), job=job)
-    sign = -1.0 if maximize else 1.0
-    rows: dict[str, dict] = {}
-
-    def evaluate(x) -> dict:
-        values = dict(zip(names, (float(v) for v in x)))
-        rid = run_id(values)
-        if rid not in rows:  # scipy revisits points; a simulation is deterministic
-            rows[rid] = run_one(setup, Run(index=len(rows), run_id=rid,
-                                           values=tuple(values.items())))
-        return rows[rid]
-
-    def score(x) -> float:
-        row = evaluate(x)
-        value = row[objective]
-        return sign * value if row["status"] == "ok" and math.isfinite(value) else FAILED_SCORE
-
-    start = [check_robot_key(robot, k) for k in names]
-    start_row = evaluate(start)
+    runs = _Runs(RunSetup(robot=robot, scenario=scenario, metrics=(objective,), job=job),
+                 names, objective, -1.0 if maximize else 1.0)
+    start = np.array([check_robot_key(robot, k) for k in names], float)
+    start_row = runs.row(start)
     if start_row["status"] != "ok":
         raise ScarasimError(f"the scenario fails with the robot file's values, so there is "
                             f"nothing to start from: {start_row['error']}")
-    x_best, f_best, n = minimize_bounded(score, start, spans, method=method, budget=budget,
-                                         seed=seed)
-    best_row = evaluate(x_best)
-    x_search_start = _UnitBox(spans).to_values(_UnitBox(spans).to_unit(start))
-    clipped = not np.allclose(x_search_start, start, rtol=1e-12, atol=0.0)
-    if sign * start_row[objective] <= f_best:  # the file's values beat everything seen
-        x_best, best_row = np.array(start, float), start_row
-    message = ("the robot file's values lie outside the bounds: the search started from them "
-               "clipped into the bounds" if clipped else "")
+    frozen, notes = _freeze_unseen(runs, start, spans, probe, budget)
+    free = [j for j in range(len(names)) if names[j] not in frozen]
+    x_best = start.copy()
+    if free:
+        x_best, clipped = _search(runs, start, free, spans, method, budget, seed)
+        if clipped:
+            notes.insert(0, "the robot file's values lie outside the bounds: the search "
+                         "started from them clipped into the bounds")
+    best_row = runs.row(x_best)
+    if runs.sign * start_row[objective] <= runs.score(x_best):  # the file's values beat all
+        x_best, best_row = start, start_row
     return TuneResult(keys=tuple(names), bounds=tuple(spans), objective=objective,
-                      method=method, x_start=tuple(start), f_start=float(start_row[objective]),
+                      method=method, x_start=tuple(float(v) for v in start),
+                      f_start=float(start_row[objective]),
                       x_best=tuple(float(v) for v in x_best),
-                      f_best=float(best_row[objective]), n_evaluations=len(rows),
-                      start_row=start_row, best_row=best_row, message=message)
+                      f_best=float(best_row[objective]), n_evaluations=len(runs.rows),
+                      start_row=start_row, best_row=best_row, frozen=tuple(frozen),
+                      notes=tuple(notes))
+
+
+class _Runs:
+    """The scenario's runs at value vectors, each simulated once (scipy revisits points; a
+    simulation is deterministic)."""
+
+    def __init__(self, setup: RunSetup, names: Sequence[str], objective: str, sign: float):
+        self.setup, self.names, self.objective, self.sign = setup, list(names), objective, sign
+        self.rows: dict[str, dict] = {}
+
+    def row(self, x) -> dict:
+        values = dict(zip(self.names, (float(v) for v in x)))
+        rid = run_id(values)
+        if rid not in self.rows:
+            self.rows[rid] = run_one(self.setup, Run(index=len(self.rows), run_id=rid,
+                                                     values=tuple(values.items())))
+        return self.rows[rid]
+
+    def score(self, x) -> float:
+        row = self.row(x)
+        value = row[self.objective]
+        ok = row["status"] == "ok" and math.isfinite(value)
+        return self.sign * value if ok else FAILED_SCORE
+
+
+def _freeze_unseen(runs: _Runs, start: np.ndarray, spans, probe: float,
+                   budget: int) -> tuple[list[str], list[str]]:
+    """The keys whose +-probe move leaves the objective unchanged, and the notes to say so."""
+    n = len(start)
+    if probe == 0.0:
+        return [], []
+    if budget < 2 + 2 * n:  # the start, two probes per value, one search step
+        return [], [f"too small a budget to probe which values the objective sees "
+                    f"({budget} simulations; the probe needs {2 * n} after the start and the "
+                    f"search one more): every value is tuned"]
+    f0 = runs.score(start)
+    frozen = []
+    for j, (lo, hi) in enumerate(spans):
+        step = probe * abs(start[j]) if start[j] != 0 else probe * (hi - lo)
+        changes = []
+        for moved in (start[j] - step, start[j] + step):
+            x = start.copy()
+            x[j] = moved
+            changes.append(abs(runs.score(x) - f0))  # a failed probe: FAILED_SCORE, seen
+        if max(changes) <= INSENSITIVE_REL * abs(f0):
+            frozen.append(runs.names[j])
+    if not frozen:
+        return [], []
+    moves = "it moves" if len(frozen) == 1 else "each moves"
+    return frozen, [f"frozen at the robot's values: {', '.join(frozen)} ({runs.objective} "
+                    f"changes by less than {INSENSITIVE_REL:g} of its value when {moves} by "
+                    f"{100 * probe:g} %)"]
+
+
+def _search(runs: _Runs, start: np.ndarray, free: list[int], spans, method: str, budget: int,
+            seed: int) -> tuple[np.ndarray, bool]:
+    """The best point over the free values (the others at the start), and whether the start
+    lay outside the bounds (the search then starts from it clipped)."""
+    free_spans = [spans[j] for j in free]
+
+    def full(x_free) -> np.ndarray:
+        x = start.copy()
+        x[free] = x_free
+        return x
+
+    # the search's first call is the start, already simulated: one more call than is left
+    left = budget - len(runs.rows) + 1
+    x_free, _, _ = minimize_bounded(lambda xf: runs.score(full(xf)), start[free], free_spans,
+                                    method=method, budget=left, seed=seed)
+    box = _UnitBox(free_spans)
+    clipped = not np.allclose(box.to_values(box.to_unit(start[free])), start[free],
+                              rtol=1e-12, atol=0.0)
+    return full(x_free), clipped
