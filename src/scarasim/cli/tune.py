@@ -14,7 +14,7 @@ def register(subparsers) -> None:
         description="Minimize a summary metric of a scenario over robot-file values "
         "(scipy.optimize within bounds; log-scaled where the lower bound is > 0) and report "
         "the best values found with the metric before and after, and the robot-file lines "
-        "(TOML) that set them.  Values the objective does not see (a probe of +-5 %% first) "
+        "(TOML) that set them.  Values the objective does not see (a probe of +-5 % first) "
         "stay at the robot's.")
     p.add_argument("case", metavar="CASE|STUDY.toml",
                    help="a paper case (paper-1, paper-2, paper-3) or a study file whose "
