@@ -104,53 +104,67 @@ def _optional(table: Table, doc: str) -> Table:
                   for k, f in table.fields.items()}, doc, required=False)
 
 
+# Plausible ranges: a value outside them is a typing error (feed = 1e-308), not a job; inside
+# them every time, speed and height of the cycle stays far from overflow.
+HEIGHT_M = 10.0  # |z| of the plate, |x|, |y| of a hole
+MIN_SPEED = 1e-5  # m/s, feed and retract: 1 m in a day
+MAX_WAIT_S = 60.0  # dwell, settle
+MAX_RAPID = {"velocity": 100.0, "acceleration": 1e4}  # rad/s, m/s; rad/s^2, m/s^2
+
 PLATE = Table({
-    "surface_z": Number("m", "tool-point z of the plate top"),
-    "safe_z": Number("m", "tool-point z of the rapid moves, above surface_z"),
+    "surface_z": Number("m", "tool-point z of the plate top", minimum=-HEIGHT_M,
+                        maximum=HEIGHT_M),
+    "safe_z": Number("m", "tool-point z of the rapid moves, above surface_z",
+                     minimum=-HEIGHT_M, maximum=HEIGHT_M),
     "approach": Number("m", "height above the surface where the plunge starts", default=0.002,
-                       minimum=0.0),
+                       minimum=0.0, maximum=1.0),
 }, "the plate, as tool-point heights (z = d1 - d3 - d4)")
 DRILLING = Table({
-    "feed": Number("m/s", "plunge speed", positive=True),
-    "dwell": Number("s", "time at the bottom of each hole", default=0.2, minimum=0.0),
+    "feed": Number("m/s", "plunge speed", positive=True, minimum=MIN_SPEED, maximum=1.0),
+    "dwell": Number("s", "time at the bottom of each hole", default=0.2, minimum=0.0,
+                    maximum=MAX_WAIT_S),
     "retract_speed": Number("m/s", "retract speed (default: the rapid limit of d3)",
-                            default=None, positive=True),
+                            default=None, positive=True, minimum=MIN_SPEED, maximum=10.0),
 }, "the plunge")
 RAPID = Table({
     "profile": String("profile of the moves between holes", default="trapezoidal",
                       choices=trajectory.PROFILES),
     "velocity": Vector(4, "rad/s, rad/s, m/s, rad/s",
                        "joint speed limits (default: the robot file's)", default=None,
-                       positive=True),
+                       minimum=1e-4),
     "acceleration": Vector(4, "rad/s^2, rad/s^2, m/s^2, rad/s^2",
                            "joint acceleration limits (default: the robot file's)",
-                           default=None, positive=True),
+                           default=None, minimum=1e-3),
     "velocity_scale": Number("", "fraction of the speed limits used", default=1.0,
-                             positive=True, maximum=1.0),
+                             positive=True, minimum=1e-3, maximum=1.0),
     "acceleration_scale": Number("", "fraction of the acceleration limits used", default=1.0,
-                                 positive=True, maximum=1.0),
+                                 positive=True, minimum=1e-3, maximum=1.0),
     "settle": Number("s", "wait at safe height after each rapid move", default=0.0,
-                     minimum=0.0),
+                     minimum=0.0, maximum=MAX_WAIT_S),
 }, "the rapid moves between holes", required=False)
 THRUST = Table({
     "force": Number("N", "constant part F0 of the thrust on the quill", default=0.0,
-                    minimum=0.0),
+                    minimum=0.0, maximum=1e4),
     "per_feed": Number("N s/m", "part C proportional to the plunge speed", default=0.0,
-                       minimum=0.0),
+                       minimum=0.0, maximum=1e6),
 }, "the drill's thrust while below the surface: -(F0 + C d3')", required=False)
 TOLERANCE = Table({
-    "xy_mm": Number("mm", "largest x-y error of a hole", default=0.05, positive=True),
-    "depth_mm": Number("mm", "largest depth error of a hole", default=0.1, positive=True),
+    "xy_mm": Number("mm", "largest x-y error of a hole", default=0.05, positive=True,
+                    maximum=1000.0),
+    "depth_mm": Number("mm", "largest depth error of a hole", default=0.1, positive=True,
+                       maximum=1000.0),
     "saturation_fraction": Number("", "largest fraction of the cycle at the supply voltage",
                                   default=0.10, minimum=0.0, maximum=1.0),
 }, "what the job must reach", required=False)
 OUTPUT = Table({
-    "dt": Number("s", "output sample spacing", default=1e-3, positive=True, maximum=0.1),
+    "dt": Number("s", "output sample spacing", default=1e-3, positive=True, minimum=1e-5,
+                 maximum=0.1),
 }, "output of the run", required=False)
 HOLE = Table({
-    "x": Number("m", "hole centre x"),
-    "y": Number("m", "hole centre y"),
-    "depth": Number("m", "depth below the plate surface", positive=True),
+    "x": Number("m", "hole centre x", minimum=-HEIGHT_M, maximum=HEIGHT_M),
+    "y": Number("m", "hole centre y", minimum=-HEIGHT_M, maximum=HEIGHT_M),
+    "depth": Number("m", "depth below the plate surface", positive=True, minimum=1e-6,
+                    maximum=1.0),
 }, "one hole")
 JOB_FILE = Table({
     "name": String("job name (default: the file name)", default=None),
@@ -161,7 +175,8 @@ JOB_FILE = Table({
     "home": Vector(2, "x, y in m", "where the cycle starts (default: above the first hole)",
                    default=None),
     "return_home": Boolean("end the cycle back at home", default=False),
-    "theta4": Number("rad", "tool angle joint, held", default=0.0),
+    "theta4": Number("rad", "tool angle joint, held", default=0.0, minimum=-100.0,
+                     maximum=100.0),
     "plate": PLATE,
     "drilling": DRILLING,
     "rapid": RAPID,
@@ -225,6 +240,7 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
                                                        f"{safe_z - surface_z:g} m")
     dr = rd.read(rd.table(data, "", "drilling"), "[drilling]", DRILLING)
     rp = rd.read(rd.table(data, "", "rapid", required=False), "[rapid]", RAPID)
+    _check_rapid_maxima(rd, data, rp)
     v_abs, a_abs = rp["velocity"], rp["acceleration"]
     if v_abs is None or a_abs is None:
         try:
@@ -255,6 +271,14 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
                                for k, v in ctl.items()))
     check_job(job)
     return job
+
+
+def _check_rapid_maxima(rd: Reader, data: Mapping, rapid: Mapping) -> None:
+    # the field tree's Vector has a minimum only: the upper ends are checked here
+    for key, top in MAX_RAPID.items():
+        if rapid[key] is not None and max(rapid[key]) > top:
+            raise rd.fail("[rapid]", key, data["rapid"][key],
+                          f"must be <= {top:g} ({RAPID.fields[key].unit})")
 
 
 def _holes(rd: Reader, data: Mapping) -> tuple[Hole, ...]:
@@ -316,6 +340,10 @@ def check_job(job: Job) -> None:
 
     Raises JobError naming the hole (its number and position) or the field."""
     robot = job.robot
+    lo4, hi4 = robot.limits.theta4
+    if not lo4 <= job.theta4 <= hi4:
+        raise JobError(f"{job.source}: theta4 = {job.theta4:g} rad: outside the robot's limits "
+                       f"[{lo4:g}, {hi4:g}] rad")
     lo, hi = robot.limits.d3
     d3_safe = job.d3_at(job.safe_z)
     if d3_safe < lo - 1e-12:

@@ -103,6 +103,15 @@ def simulate_job(job: Job, *, robot=None, order: str | None = None, controller=N
     when a hole misses its tolerance, a drive sits at its supply voltage for more than the
     allowed fraction of the cycle, or the simulation fails.
     """
+    try:
+        return _simulate_job(job, robot, order, controller, rtol, atol_scale)
+    except ArithmeticError as exc:  # overflow, a float error: values the ranges let through
+        raise JobError(f"{job.source}: the drilling cycle cannot be computed with this job's "
+                       f"values ({type(exc).__name__}: {exc}); check the feed, speeds, times "
+                       "and heights against `scarasim schema job`") from None
+
+
+def _simulate_job(job: Job, robot, order, controller, rtol, atol_scale) -> JobResult:
     from ...sim.simulation import simulate
 
     if robot is not None:
