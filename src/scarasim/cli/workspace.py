@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
-from ._common import DEG
+from pathlib import Path
+
+from ._common import DEG, UserError
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")  # what matplotlib's Agg backend writes here
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("workspace", help="reachable workspace: ranges and a top-view plot")
     p.add_argument("robot", metavar="NAME|FILE", help="preset name or robot TOML file")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the workspace from above")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the workspace from above (PNG, PDF "
+                   "or SVG, by the file's suffix)")
     p.set_defaults(func=cmd_workspace)
 
 
@@ -16,6 +21,9 @@ def cmd_workspace(args) -> int:
     from ..model import kinematics
     from ..model.robot import load_robot
 
+    if args.plot and Path(args.plot).suffix.lower() not in PLOT_SUFFIXES:
+        raise UserError(f"--plot {args.plot}: must end in .png, .pdf or .svg (the figure's "
+                        "format follows the suffix)")
     robot = load_robot(args.robot)
     w = kinematics.workspace(robot)
     t1lo, t1hi = w.theta1_range
