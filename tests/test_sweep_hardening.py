@@ -239,3 +239,26 @@ def test_a_large_grid_is_checked_at_its_edges(tmp_path, monkeypatch):
     assert check.checked == 7 and check.refused == 2
     assert check.first.startswith("run 2 (drives.1.gear_ratio = 60, controller.kp.1 = -1): ")
     assert "variants at the edges of the grid" in check.what
+
+
+# --------------------------------------------------------------------------- item 6
+
+
+@pytest.mark.parametrize("content, where", [
+    (b"\xff\xfe[\x00s\x00t\x00u\x00d\x00y\x00]\x00", "byte 0xff at position 0"),  # UTF-16
+    ('[study]\nname = "café"\n'.encode("latin-1"), "byte 0xe9 at position 19"),
+    (bytes(range(256)), "byte 0x80 at position 128"),
+])
+def test_a_study_file_that_is_not_utf8_text_is_named(tmp_path, capsys, content, where):
+    path = tmp_path / "study.toml"
+    path.write_bytes(content)
+    expected = (f"{path}: not a text (UTF-8) file ({where}); a study file is TOML text: "
+                "save it as UTF-8")
+    with pytest.raises(StudyError) as err:
+        sweep.load_study(path)
+    assert str(err.value) == expected
+    for args in (("sweep", path, "--dry-run"),
+                 ("tune", path, "--params", "controller.kp.1", "--objective",
+                  "max_path_deviation_mm")):
+        code, _, err = cli_run(capsys, *args)
+        assert code == 2 and err == f"scarasim {args[0]}: error: {expected}\n"

@@ -142,9 +142,12 @@ def load_study(path: str | os.PathLike) -> Study:
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise StudyError(f"{path}: cannot read the study file: "
-                         f"{getattr(exc, 'strerror', None) or exc}") from None
+    except UnicodeDecodeError as exc:  # a binary file, UTF-16, Latin-1 ...
+        raise StudyError(f"{path}: not a text (UTF-8) file (byte 0x{exc.object[exc.start]:02x} "
+                         f"at position {exc.start}); a study file is TOML text: save it as "
+                         "UTF-8") from None
+    except OSError as exc:
+        raise StudyError(f"{path}: cannot read the study file: {exc.strerror or exc}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
