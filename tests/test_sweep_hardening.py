@@ -7,34 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from scarasim import cli
 from scarasim.jobs import sweep
 from scarasim.jobs.sweep import StudyError, store
+from test_sweep import PAPER_STUDY, cli_run, write
 
-STUDY = """
-[study]
-name = "small"
-metrics = ["max_path_deviation_mm", "peak_current_a.1"]
-[scenario]
-kind = "paper"
-case = "paper-3"
-dt_out = 5e-3
-[[parameter]]
-key = "drives.1.gear_ratio"
-values = [60, 120]
-"""
-
-
-def write(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
-
-
-def cli_run(capsys, *args):
-    code = cli.main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
+# the small study of test_sweep with its first parameter only: two runs
+STUDY = PAPER_STUDY.split('[[parameter]]\nkey = "controller.kp.1"')[0]
+METRICS = ["max_path_deviation_mm", "peak_current_a.1", "final_error_d3_m"]
 
 
 def one_line_error(err: str, command: str) -> str:
@@ -93,8 +72,7 @@ def test_results_file_without_run_ids_is_not_a_results_table(finished, capsys):
 
 def _split_into_results_and_part(out: Path, rows: list[dict]) -> Path:
     """As a killed study leaves it: run 0 in results.parquet, run 1 in a part file."""
-    schema = store.results_schema(["drives.1.gear_ratio"],
-                                  ["max_path_deviation_mm", "peak_current_a.1"])
+    schema = store.results_schema(["drives.1.gear_ratio"], METRICS)
     store._write_table(out / sweep.RESULTS_FILE, rows[:1], schema)
     part = out / sweep.PARTS_DIR / "part-1-00001.parquet"
     store._write_table(part, rows[1:], schema)
