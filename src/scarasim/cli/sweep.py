@@ -40,6 +40,25 @@ def _fmt(v) -> str:
     return f"{v:.5g}" if isinstance(v, float) else str(v)
 
 
+def _print_plan(study, runs, check) -> None:
+    """The dry run's report: the values, the metrics, the robot file's verdict, the runs."""
+    # only the dry run warns: a real run records them as failed runs and lists them at the end
+    if check.refused:
+        print(f"scarasim sweep: warning: {check.warning(study.path)}", file=sys.stderr)
+    for p in study.parameters:
+        shown = (", ".join(f"{v:g}" for v in p.values) if p.values is not None
+                 else f"{p.scale} uniform in [{p.low:g}, {p.high:g}], seed {study.seed}")
+        print(f"  {p.key}: {shown}")
+    print(f"  metrics: {', '.join(study.metrics)}")
+    if not check.refused:
+        print(f"  {check.summary()}")
+    for r in runs[:5]:
+        print(f"  run {r.index} ({r.run_id}): "
+              + ", ".join(f"{k} = {v:g}" for k, v in r.values))
+    if len(runs) > 5:
+        print(f"  ... {len(runs) - 5} more")
+
+
 def cmd_sweep(args) -> int:
     from ..jobs import sweep
 
@@ -60,21 +79,8 @@ def cmd_sweep(args) -> int:
     check = sweep.check_variants(study, runs)  # every run refused: an error, nothing run
     print(f"study {study.name}: {study.scenario.describe()} on robot {study.robot.name}, "
           f"{len(runs)} runs ({over})")
-    if check.refused:
-        print(f"scarasim sweep: warning: {check.warning(study.path)}", file=sys.stderr)
     if args.dry_run:
-        for p in study.parameters:
-            shown = (", ".join(f"{v:g}" for v in p.values) if p.values is not None
-                     else f"{p.scale} uniform in [{p.low:g}, {p.high:g}], seed {study.seed}")
-            print(f"  {p.key}: {shown}")
-        print(f"  metrics: {', '.join(study.metrics)}")
-        if not check.refused:
-            print(f"  {check.summary()}")
-        for r in runs[:5]:
-            print(f"  run {r.index} ({r.run_id}): "
-                  + ", ".join(f"{k} = {v:g}" for k, v in r.values))
-        if len(runs) > 5:
-            print(f"  ... {len(runs) - 5} more")
+        _print_plan(study, runs, check)
         return 0
     out = Path(args.out)
     try:
