@@ -26,7 +26,8 @@ def register(subparsers) -> None:
                    help="submit to an existing Dask distributed scheduler, e.g. "
                    "tcp://10.0.0.5:8786 (its workers need scarasim installed)")
     p.add_argument("--resume", action="store_true",
-                   help="continue the study in DIR: compute only the runs it lacks")
+                   help="continue the study in DIR: compute only the runs it lacks (a "
+                   "damaged part file is set aside as *.corrupt and its runs computed again)")
     p.add_argument("--chunk-size", type=int, metavar="N",
                    help="runs per task (default: about 4 tasks per worker, at most 8 runs)")
     p.add_argument("--dry-run", action="store_true",
