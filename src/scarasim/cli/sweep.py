@@ -26,17 +26,38 @@ def register(subparsers) -> None:
                    help="submit to an existing Dask distributed scheduler, e.g. "
                    "tcp://10.0.0.5:8786 (its workers need scarasim installed)")
     p.add_argument("--resume", action="store_true",
-                   help="continue the study in DIR: compute only the runs it lacks")
+                   help="continue the study in DIR: compute only the runs it lacks (a "
+                   "damaged part file is set aside as *.corrupt and its runs computed again)")
     p.add_argument("--chunk-size", type=int, metavar="N",
                    help="runs per task (default: about 4 tasks per worker, at most 8 runs)")
     p.add_argument("--dry-run", action="store_true",
-                   help="validate the study and print its plan; run nothing")
+                   help="validate the study, build every planned variant's robot (warn of "
+                   "values the robot file refuses) and print the plan; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=cmd_sweep)
 
 
 def _fmt(v) -> str:
     return f"{v:.5g}" if isinstance(v, float) else str(v)
+
+
+def _print_plan(study, runs, check) -> None:
+    """The dry run's report: the values, the metrics, the robot file's verdict, the runs."""
+    # only the dry run warns: a real run records them as failed runs and lists them at the end
+    if check.refused:
+        print(f"scarasim sweep: warning: {check.warning(study.path)}", file=sys.stderr)
+    for p in study.parameters:
+        shown = (", ".join(f"{v:g}" for v in p.values) if p.values is not None
+                 else f"{p.scale} uniform in [{p.low:g}, {p.high:g}], seed {study.seed}")
+        print(f"  {p.key}: {shown}")
+    print(f"  metrics: {', '.join(study.metrics)}")
+    if not check.refused:
+        print(f"  {check.summary()}")
+    for r in runs[:5]:
+        print(f"  run {r.index} ({r.run_id}): "
+              + ", ".join(f"{k} = {v:g}" for k, v in r.values))
+    if len(runs) > 5:
+        print(f"  ... {len(runs) - 5} more")
 
 
 def cmd_sweep(args) -> int:
@@ -56,19 +77,11 @@ def cmd_sweep(args) -> int:
         over = "grid over " + " x ".join(f"{p.key} ({len(p.values)})" for p in study.parameters)
     else:
         over = f"{study.method} of " + ", ".join(study.keys)
+    check = sweep.check_variants(study, runs)  # every run refused: an error, nothing run
     print(f"study {study.name}: {study.scenario.describe()} on robot {study.robot.name}, "
           f"{len(runs)} runs ({over})")
     if args.dry_run:
-        for p in study.parameters:
-            shown = (", ".join(f"{v:g}" for v in p.values) if p.values is not None
-                     else f"{p.scale} uniform in [{p.low:g}, {p.high:g}], seed {study.seed}")
-            print(f"  {p.key}: {shown}")
-        print(f"  metrics: {', '.join(study.metrics)}")
-        for r in runs[:5]:
-            print(f"  run {r.index} ({r.run_id}): "
-                  + ", ".join(f"{k} = {v:g}" for k, v in r.values))
-        if len(runs) > 5:
-            print(f"  ... {len(runs) - 5} more")
+        _print_plan(study, runs, check)
         return 0
     out = Path(args.out)
     try:
@@ -80,6 +93,8 @@ def cmd_sweep(args) -> int:
         print(f"\nscarasim sweep: interrupted; {saved} of {len(runs)} runs are saved in {out}; "
               "continue with --resume", file=sys.stderr)
         return 130
+    for text in outcome.warnings:
+        print(f"scarasim sweep: warning: {text}", file=sys.stderr)
     print(f"computed {outcome.computed} runs on {outcome.where} in {outcome.seconds:.1f} s"
           + (f"; {outcome.reused} from before" if outcome.reused else ""))
     ok = [r for r in outcome.rows if r["status"] == "ok"]
