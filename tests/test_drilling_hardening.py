@@ -29,11 +29,11 @@ from test_drilling import TWO_HOLES, _example_dict, _job, _toml_text
     ({"rapid.acceleration_scale": 1e-300}, None,
      "[rapid] acceleration_scale = 1e-300: must be >= 0.001"),
     ({"rapid.velocity": [1e-300, 1.0, 1.0, 1.0]}, None,
-     "[rapid] velocity = [1e-300, 1.0, 1.0, 1.0]: must be 4 finite numbers >= 0.0001 "
-     "(rad/s, rad/s, m/s, rad/s)"),
+     "[rapid] velocity = [1e-300, 1.0, 1.0, 1.0]: must be 4 finite numbers >= 0.0001 and "
+     "<= 100 (rad/s, rad/s, m/s, rad/s)"),
     ({"rapid.acceleration": [1.0, 1e-300, 1.0, 1.0]}, None,
-     "[rapid] acceleration = [1.0, 1e-300, 1.0, 1.0]: must be 4 finite numbers >= 0.001 "
-     "(rad/s^2, rad/s^2, m/s^2, rad/s^2)"),
+     "[rapid] acceleration = [1.0, 1e-300, 1.0, 1.0]: must be 4 finite numbers >= 0.001 and "
+     "<= 10000 (rad/s^2, rad/s^2, m/s^2, rad/s^2)"),
     ({"thrust.force": 1e300}, None, "[thrust] force = 1e+300: must be <= 10000 N"),
     ({"thrust.per_feed": 1e300}, None, "[thrust] per_feed = 1e+300: must be <= 1e+06 N s/m"),
     ({"theta4": 1e300}, None, "theta4 = 1e+300: must be <= 100 rad"),
@@ -44,10 +44,11 @@ from test_drilling import TWO_HOLES, _example_dict, _job, _toml_text
     ({}, [{"x": 0.3, "y": 0.0, "depth": 1e300}], "hole 1 depth = 1e+300: must be <= 1 m"),
     ({}, [{"x": 0.3, "y": 0.0, "depth": 1e-300}], "hole 1 depth = 1e-300: must be >= 1e-06 m"),
     ({"rapid.velocity": [1e300, 1.0, 1.0, 1.0]}, None,
-     "[rapid] velocity = [1e+300, 1.0, 1.0, 1.0]: must be <= 100 (rad/s, rad/s, m/s, rad/s)"),
+     "[rapid] velocity = [1e+300, 1.0, 1.0, 1.0]: must be 4 finite numbers >= 0.0001 and <= 100 "
+     "(rad/s, rad/s, m/s, rad/s)"),
     ({"rapid.acceleration": [1.0, 1.0, 1.0, 1e300]}, None,
-     "[rapid] acceleration = [1.0, 1.0, 1.0, 1e+300]: must be <= 10000 "
-     "(rad/s^2, rad/s^2, m/s^2, rad/s^2)"),
+     "[rapid] acceleration = [1.0, 1.0, 1.0, 1e+300]: must be 4 finite numbers >= 0.001 and "
+     "<= 10000 (rad/s^2, rad/s^2, m/s^2, rad/s^2)"),
     ({"theta4": 7.0}, None, "theta4 = 7 rad: outside the robot's limits [-6.28319, 6.28319] rad"),
 ])
 def test_absurd_job_values_are_refused_by_their_range(changes, holes, message):

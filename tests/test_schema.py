@@ -162,11 +162,26 @@ def test_json_schema_of_a_small_tree():
 # --------------------------------------------------------------------------- the command
 
 
+def test_study_with_one_parameter_table_passes_the_schema_as_the_loader():
+    from scarasim.jobs import sweep
+
+    path = EXAMPLES["study"][0]
+    with open(path, "rb") as fh:
+        data = tomllib.load(fh)
+    data["parameter"] = data["parameter"][0]  # [parameter], not [[parameter]]
+    assert list(_validator("study").iter_errors(data)) == []
+    sweep.study_from_dict(data, path=str(path))
+    data["parameter"]["range"] = [1, 2]  # values and range: one of them
+    assert list(_validator("study").iter_errors(data))
+
+
 def test_job_schema_nests_the_robot_controller_keys():
     ctl = schema_of("job")["properties"]["controller"]
     assert set(ctl["properties"]) == set(schema_of("robot")["properties"]["controller"]
                                          ["properties"])
     assert ctl["required"] == []
+    # a key the job leaves out keeps the robot's value: the schema must not promise a default
+    assert all("default" not in f for f in ctl["properties"].values())
     assert schema_of("job")["properties"]["holes"]["items"]["required"] == ["x", "y", "depth"]
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from ...motion import trajectory
 from ...common.errors import InputError, JointLimitError, ScarasimError, UnreachableError
-from ...common.schema import (REQUIRED, Boolean, Number, Reader, String, Table, TableList, Vector,
+from ...common.schema import (Boolean, Number, Reader, String, Table, TableList, Vector,
                               read_toml)
 from ...model.drives import drive_constants
 from ...model.robot_file import CONTROLLER
@@ -99,9 +99,10 @@ class Job:
 
 
 def _optional(table: Table, doc: str) -> Table:
-    """``table`` with every key optional (the job's [controller] overrides the robot's)."""
-    return Table({k: replace(f, default=None) if f.default is REQUIRED else f
-                  for k, f in table.fields.items()}, doc, required=False)
+    """``table`` with every key optional and no defaults: a key the job leaves out keeps the
+    robot's value (the job's [controller] overrides the robot's)."""
+    return Table({k: replace(f, default=None) for k, f in table.fields.items()}, doc,
+                 required=False)
 
 
 # Plausible ranges: a value outside them is a typing error (feed = 1e-308), not a job; inside
@@ -131,10 +132,10 @@ RAPID = Table({
                       choices=trajectory.PROFILES),
     "velocity": Vector(4, "rad/s, rad/s, m/s, rad/s",
                        "joint speed limits (default: the robot file's)", default=None,
-                       minimum=1e-4),
+                       minimum=1e-4, maximum=MAX_RAPID["velocity"]),
     "acceleration": Vector(4, "rad/s^2, rad/s^2, m/s^2, rad/s^2",
                            "joint acceleration limits (default: the robot file's)",
-                           default=None, minimum=1e-3),
+                           default=None, minimum=1e-3, maximum=MAX_RAPID["acceleration"]),
     "velocity_scale": Number("", "fraction of the speed limits used", default=1.0,
                              positive=True, minimum=1e-3, maximum=1.0),
     "acceleration_scale": Number("", "fraction of the acceleration limits used", default=1.0,
@@ -240,7 +241,6 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
                                                        f"{safe_z - surface_z:g} m")
     dr = rd.read(rd.table(data, "", "drilling"), "[drilling]", DRILLING)
     rp = rd.read(rd.table(data, "", "rapid", required=False), "[rapid]", RAPID)
-    _check_rapid_maxima(rd, data, rp)
     v_abs, a_abs = rp["velocity"], rp["acceleration"]
     if v_abs is None or a_abs is None:
         try:
@@ -271,14 +271,6 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
                                for k, v in ctl.items()))
     check_job(job)
     return job
-
-
-def _check_rapid_maxima(rd: Reader, data: Mapping, rapid: Mapping) -> None:
-    # the field tree's Vector has a minimum only: the upper ends are checked here
-    for key, top in MAX_RAPID.items():
-        if rapid[key] is not None and max(rapid[key]) > top:
-            raise rd.fail("[rapid]", key, data["rapid"][key],
-                          f"must be <= {top:g} ({RAPID.fields[key].unit})")
 
 
 def _holes(rd: Reader, data: Mapping) -> tuple[Hole, ...]:

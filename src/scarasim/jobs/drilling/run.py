@@ -12,10 +12,10 @@ from typing import Any
 import numpy as np
 
 from ...model.drives import drive_constants
+from ...model.parameters import CONTROLLER_TYPES
 from .job_file import Job, JobError, _with_controller, check_job
 from .plan import CyclePlan, plan_cycle
 
-CONTROLLER_TYPES = ("pd", "pid")
 #: Integrator tolerances of the cycle simulation.  The thrust switches on where the tool
 #: meets the plate, and a PD quill that cannot yet push through rests on the surface there (a
 #: sliding mode): at simulate's default atol that costs some 10^5 steps per hole.  Ten times

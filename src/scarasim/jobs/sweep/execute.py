@@ -15,7 +15,8 @@ from ...common.errors import InputError, ScarasimError
 from .plan import Study, _chunks, default_chunk_size, plan_runs, planned_count
 from .progress import Progress
 from .run import RunSetup, run_chunk
-from .store import STUDY_RECORD, _ResultStore, folder_lock, prepare_folder, results_schema
+from .store import (STUDY_COPY, STUDY_RECORD, _ResultStore, folder_lock, prepare_folder,
+                    results_schema)
 
 DASK_CONNECT_TIMEOUT_S = 10.0  # give up on an unreachable scheduler after this long
 WORKER_START_S = 1.5  # a spawned worker's start: imports and the kernels from numba's cache
@@ -213,7 +214,7 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
     out_dir.mkdir(parents=True, exist_ok=True)
     write_text(out_dir / STUDY_RECORD, json.dumps(rec, indent=2, default=str) + "\n")
     if study.text:
-        write_text(out_dir / "study.toml", study.text)
+        write_text(out_dir / STUDY_COPY, study.text)
 
     runs = plan_runs(study)
     todo = [r for r in runs if r.run_id not in store.rows]

@@ -28,6 +28,7 @@ CONSOLIDATE_EVERY_S = 2.0  # how often the part files are folded into results.pa
 RESULTS_FILE = "results.parquet"
 PARTS_DIR = "parts"
 STUDY_RECORD = "study.json"
+STUDY_COPY = "study.toml"  # the study file as given, beside its results
 LOCK_FILE = ".lock"
 
 
@@ -157,7 +158,9 @@ class _ResultStore:
         # folder is locked, so no writer of ours is alive to finish it
         parts = self.out_dir / PARTS_DIR
         stale = list(parts.glob(".part-*")) if parts.is_dir() else []
-        for tmp in stale + list(self.out_dir.glob(f".{RESULTS_FILE}.*")):
+        for name in (RESULTS_FILE, STUDY_RECORD, STUDY_COPY):
+            stale += self.out_dir.glob(f".{name}.*")
+        for tmp in stale:
             tmp.unlink(missing_ok=True)
 
     def _set_aside_damaged_parts(self) -> list[str]:

@@ -38,8 +38,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ...common.errors import InputError, ScarasimError
-from ...common.schema import (_MISSING, REQUIRED, Boolean, Integer, List, Number, Range, Reader,
-                              String, Table, TableList, Vector)
+from ...common.schema import (_MISSING, REQUIRED, AnyOf, Boolean, Integer, List, Number, Range,
+                              Reader, String, Table, TableList, Vector)
 from ...motion import scenarios
 from .plan import Parameter, Study, planned_count
 from .run import Scenario, simulate_scenario
@@ -101,9 +101,10 @@ PARAMETER = Table({
                    default=None),
     "num": Integer("values spread over range (method grid)", default=None, minimum=2),
     "scale": String("spacing of a range", default="linear", choices=SCALES),
-}, "one robot-file value to vary")
+}, "one robot-file value to vary", exactly_one=(("values", "range"),))
 STUDY_FILE = Table({"study": STUDY, "scenario": SCENARIO,
-                    "parameter": TableList(PARAMETER, "the values to vary")},
+                    "parameter": AnyOf((TableList(PARAMETER), PARAMETER),
+                                       "the values to vary: [[parameter]] tables (or one)")},
                    "a scarasim design study")
 _FIELDS = {**STUDY.fields, **SCENARIO.fields, **PARAMETER.fields}
 
@@ -134,6 +135,7 @@ class StudyError(InputError):
 def _value(rd: Reader, table: Mapping, where: str, key: str, default: Any = _MISSING):
     """The checked value of one study-file key (its field in STUDY, SCENARIO or PARAMETER)."""
     return rd.value(table, where, key, _FIELDS[key], default)
+
 
 def load_study(path: str | os.PathLike) -> Study:
     """Read and validate a study file; raises :class:`StudyError` (a ScarasimError) naming the
@@ -199,7 +201,7 @@ def study_from_dict(data: Mapping[str, Any], *, path: str = "<study>", text: str
 def _load_scenario(rd: Reader, sc, base_dir: Path) -> tuple[Scenario, Any]:
     if sc is None:
         raise rd.problem("[scenario]", "missing: give kind = 'paper' (with case), 'motion' "
-                       "or 'drilling'")
+                         "or 'drilling'")
     sc = rd.table({"scenario": sc}, "", "scenario")
     kind = _value(rd, sc, "[scenario]", "kind")
     rd.only_keys(sc, f"[scenario] (kind '{kind}')", SCENARIO_KEYS[kind])
@@ -207,11 +209,8 @@ def _load_scenario(rd: Reader, sc, base_dir: Path) -> tuple[Scenario, Any]:
         job_ref = _value(rd, sc, "[scenario]", "job", "")
         if not job_ref:
             raise rd.problem("[scenario] job", "missing: the drilling job file")
-        try:
-            from .. import drilling
-        except ImportError:
-            raise rd.problem("[scenario] kind = 'drilling'", "this scarasim has no drilling "
-                           "module (scarasim.drilling)") from None
+        from .. import drilling
+
         job_path = base_dir / job_ref if (base_dir / job_ref).is_file() else Path(job_ref)
         try:
             job = drilling.load_job(job_path)
@@ -239,7 +238,7 @@ def _load_scenario(rd: Reader, sc, base_dir: Path) -> tuple[Scenario, Any]:
     for a, b in (("from", "from_pose"), ("to", "to_pose")):
         if (sc.get(a) is None) == (sc.get(b) is None):
             raise rd.problem(where, f"give exactly one of {a} (joint values) and {b} "
-                           "(x, y, z, phi of the tool)")
+                             "(x, y, z, phi of the tool)")
     if deg:
         rad = math.pi / 180.0
         q_from = q_from and (q_from[0] * rad, q_from[1] * rad, q_from[2], q_from[3] * rad)
@@ -269,7 +268,7 @@ def _check_times(rd: Reader, mode: str, t_move: float, t_end: float, dt_out: flo
 def _load_parameters(rd: Reader, raw, robot, method: str) -> tuple[Parameter, ...]:
     if raw is None:
         raise rd.problem("[[parameter]]", "missing: add at least one [[parameter]] table with "
-                       "key and values (or range)")
+                         "key and values (or range)")
     if isinstance(raw, dict):
         raw = [raw]
     if not isinstance(raw, list) or not raw:
@@ -283,11 +282,11 @@ def _load_parameters(rd: Reader, raw, robot, method: str) -> tuple[Parameter, ..
         key = table.get("key")
         if not isinstance(key, str) or not key:
             raise rd.problem(f"{where} key", f"missing or not a string ({key!r}): a dotted "
-                           "robot-file key such as drives.1.gear_ratio or controller.kp.1")
+                             "robot-file key such as drives.1.gear_ratio or controller.kp.1")
         where = f"[[parameter]] {n} (key '{key}')"
         if key in RUN_COLUMNS or any(p.key == key for p in params):
             raise rd.problem(where, "the key is given twice" if key not in RUN_COLUMNS
-                           else f"'{key}' is a reserved column name")
+                             else f"'{key}' is a reserved column name")
         current = check_robot_key(robot, key, where=f"{rd.source}: {where}")
         params.append(_load_parameter(rd, table, key, where, method, current))
     if method == "list":
@@ -295,7 +294,7 @@ def _load_parameters(rd: Reader, raw, robot, method: str) -> tuple[Parameter, ..
         if len(set(lengths.values())) > 1:
             shown = ", ".join(f"{k}: {v}" for k, v in lengths.items())
             raise rd.problem("[[parameter]]", f"method 'list' needs the same number of values "
-                           f"for every parameter; got {shown}")
+                             f"for every parameter; got {shown}")
     return tuple(params)
 
 
@@ -310,7 +309,7 @@ def _load_parameter(rd: Reader, table: Mapping, key: str, where: str, method: st
     if has_values:
         if method == "random":
             raise rd.problem(f"{where} values", "method 'random' samples a range: give "
-                           "range = [low, high] instead")
+                             "range = [low, high] instead")
         if "num" in table or "scale" in table:
             raise rd.problem(where, "num and scale go with range, not with values")
         values = table["values"]
@@ -320,12 +319,12 @@ def _load_parameter(rd: Reader, table: Mapping, key: str, where: str, method: st
         for v in values:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise rd.problem(f"{where} values: {v!r}", "not a finite number; every value "
-                               f"must be a number (the robot's is {current:g})")
+                                 f"must be a number (the robot's is {current:g})")
             out.append(float(v))
         dup = sorted({v for v in out if out.count(v) > 1})
         if dup and method == "grid":
             raise rd.problem(f"{where} values", f"{', '.join(f'{v:g}' for v in dup)} given "
-                           "more than once")
+                             "more than once")
         return Parameter(key=key, values=tuple(out))
     rng = table["range"]
     if (not isinstance(rng, list) or len(rng) != 2
@@ -340,7 +339,7 @@ def _load_parameter(rd: Reader, table: Mapping, key: str, where: str, method: st
     if method == "random":
         if "num" in table:
             raise rd.problem(f"{where} num", "method 'random' draws [study] samples values; "
-                           "num goes with method 'grid'")
+                             "num goes with method 'grid'")
         return Parameter(key=key, low=low, high=high, scale=scale)
     if method == "list":
         raise rd.problem(f"{where} range", "method 'list' takes values = [...] (one per run)")
@@ -448,7 +447,7 @@ def _allowed_metrics(catalog: Mapping[str, int | None]) -> str:
 def _load_metrics(rd: Reader, raw, catalog) -> tuple[str, ...]:
     if not isinstance(raw, list) or not raw or not all(isinstance(m, str) for m in raw):
         raise rd.problem(f"[study] metrics = {raw!r}", "must be a non-empty list of names; "
-                       f"allowed: {_allowed_metrics(catalog)}")
+                         f"allowed: {_allowed_metrics(catalog)}")
     out: list[str] = []
     for name in raw:
         for m in expand_metric(name, catalog, where=f"{rd.source}: [study] metrics"):
