@@ -459,9 +459,8 @@ def plan(robot, path, *, elbow: str = "pos", scaling: str = "quintic",
             raise InputError(f"duration {duration:.6g} s is too short for "
                              f"{trajectory._limit_text(j, kind, lim)} along the "
                              f"{path.kind}: at least {t_fast:.6g} s")
-    T = t_fast if duration is None else float(duration)
-    if not (math.isfinite(T) and T > 0):
-        raise InputError(f"duration must be a positive number of seconds; got {T}")
+    T = (max(t_fast, trajectory.MIN_DURATION_S) if duration is None
+         else trajectory._check_time(duration, "duration"))
 
     n_phase = 32
     while True:

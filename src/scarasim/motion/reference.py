@@ -23,6 +23,12 @@ from ..common.errors import InputError, JointLimitError
 
 DEGREE = 5  # coefficient slots per piece (quintic)
 
+#: Shortest move, hold or run, s.  The fastest physics of the loop is the armature's electrical
+#: time constant L/R (0.37 ms on the paper's drives, 0.29 ms on tests/data/asym.toml); a move
+#: faster than a fraction of it is a step to the drives (use a step), and far below it a
+#: quintic's 1/T**5 overflows (T < ~1e-62 s).
+MIN_DURATION_S = 1e-4
+
 
 @dataclass(frozen=True)
 class Reference:
@@ -71,6 +77,26 @@ class Reference:
         return self.evaluate(t)[0]
 
 
+def check_arrays(ref: Reference) -> None:
+    """Refuse a Reference (one built by hand, say) whose arrays the compiled loop cannot read:
+    wrong shapes, breaks that do not increase, NaN or infinite values.  The constructors
+    here never build one."""
+    b, c, q0 = (np.asarray(a) for a in (ref.breaks, ref.coefs, ref.q_start))
+    if b.ndim != 1 or b.size < 2 or c.shape != (b.size - 1, DEGREE + 1, 4) or q0.shape != (4,):
+        raise InputError(f"reference: breaks {b.shape}, coefs {c.shape}, q_start {q0.shape}; "
+                         f"allowed (m + 1,), (m, {DEGREE + 1}, 4), (4,) with m >= 1")
+    if not np.all(np.isfinite(b)) or not np.all(np.diff(b) > 0):
+        raise InputError(f"reference: breaks must be finite and increase strictly; got "
+                         f"{b.tolist()[:8]}")
+    bad = ~np.all(np.isfinite(c), axis=(1, 2))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InputError(f"reference: piece {k + 1} (t = {b[k]:g} .. {b[k + 1]:g} s) has NaN "
+                         "or infinite coefficients")
+    if not np.all(np.isfinite(q0)):
+        raise InputError(f"reference: q_start contains NaN or infinite values: {q0.tolist()}")
+
+
 def _check_q(robot, q, name: str) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape != (4,):
@@ -90,6 +116,10 @@ def _check_time(value: float, name: str) -> float:
     value = float(value)
     if not math.isfinite(value) or value <= 0:
         raise InputError(f"{name} must be a positive number of seconds; got {value}")
+    if value < MIN_DURATION_S:
+        raise InputError(f"{name} {value:g} s is shorter than the floor MIN_DURATION_S = "
+                         f"{MIN_DURATION_S:g} s (a fraction of the drives' electrical time "
+                         "constant L/R); for an instant move use a step")
     return value
 
 
@@ -143,13 +173,15 @@ def from_samples(robot, t, q, *, check_limits: bool = True) -> Reference:
         bad = int(np.flatnonzero(np.diff(t) <= 0)[0])
         raise InputError(f"sample times must increase strictly; t[{bad + 1}] = {t[bad + 1]} "
                          f"follows t[{bad}] = {t[bad]}")
-    if t.size == 2:
-        spline = CubicSpline(t, q, axis=0, bc_type="clamped")
-    else:
-        spline = CubicSpline(t, q, axis=0, bc_type="not-a-knot")
+    _check_time(t[-1] - t[0], "the samples' time span")
+    with np.errstate(all="ignore"):
+        spline = CubicSpline(t, q, axis=0, bc_type="clamped" if t.size == 2 else "not-a-knot")
     coefs = np.zeros((t.size - 1, DEGREE + 1, 4))
     for j in range(4):  # scipy stores the highest power first
         coefs[:, j, :] = spline.c[3 - j]
+    if not np.all(np.isfinite(coefs)):  # samples so close in time that 1/h**3 overflows
+        raise InputError(f"the samples are too close in time for a spline (shortest spacing "
+                         f"{np.min(np.diff(t)):g} s): its coefficients overflow")
     ref = Reference(breaks=t - t[0], coefs=coefs, q_start=q[0].copy(), kind="samples",
                     t_final=float(t[-1] - t[0]))
     if check_limits:

@@ -13,8 +13,9 @@ import math
 import numpy as np
 
 from ..common.errors import InputError, MissingDataError
-from .reference import (DEGREE, Reference, _check_q, _check_time, _constant_piece,  # noqa: F401
-                        concatenate, from_samples, hold, quintic, read_csv, step)
+from .reference import (DEGREE, MIN_DURATION_S, Reference, _check_q, _check_time,  # noqa: F401
+                        _constant_piece, concatenate, from_samples, hold, quintic, read_csv,
+                        step)
 
 PROFILES = ("quintic", "trapezoidal")
 
@@ -118,8 +119,8 @@ def _quintic_limited(robot, q0, q1, t_move, v, a) -> Reference:
         t_v = QUINTIC_PEAK_VELOCITY * d / v  # per joint
         t_a = np.sqrt(QUINTIC_PEAK_ACCELERATION * d / a)
         t_min = float(np.max(np.maximum(t_v, t_a)))
-        if t_move is None:
-            t_move = t_min
+        if t_move is None:  # the fastest move, but never shorter than the floor
+            t_move = max(t_min, MIN_DURATION_S)
         elif t_move < t_min * (1.0 - 1e-12):
             j = int(np.argmax(np.maximum(t_v, t_a)))
             which, lim = ("velocity", v[j]) if t_v[j] >= t_a[j] else ("acceleration", a[j])
@@ -163,6 +164,8 @@ def _trapezoid_limited(q0, q1, t_move, v, a) -> Reference:
         v_s, a_s = float(np.min(ratio_v)), float(np.min(ratio_a))
         try:
             T, t_blend, speed = _trapezoid_shape(t_move, v_s, a_s)
+            if T < MIN_DURATION_S:  # the fastest move of a tiny distance: stretched to the floor
+                T, t_blend, speed = _trapezoid_shape(MIN_DURATION_S, v_s, a_s)
         except ValueError as exc:
             t_min = exc.args[0]
             jv, ja = int(np.argmin(ratio_v)), int(np.argmin(ratio_a))
@@ -301,6 +304,8 @@ def via_points(robot, points, *, profile: str = "quintic", durations=None, veloc
                 or not np.all(durations > 0):
             raise InputError(f"durations must be {len(pts) - 1} positive numbers of seconds "
                              f"(one per segment); got {np.asarray(durations).tolist()}")
+        for k, h in enumerate(durations):
+            _check_time(h, f"durations[{k}]")
     has_limits = not given or velocity is not None or robot.limits.velocity is not None
     v, a = rate_limits(robot, velocity, acceleration) if has_limits else (None, None)
     if len(pts) == 2:

@@ -2,5 +2,6 @@
 
 The compiled right-hand side and its integrator (``kernel``), ``simulate`` and the kinematic run
 with their ``Result`` (``simulation``), many variants at once (``batch``), the summary metrics
-(``metrics``).  Rule: imports ``common``, ``model`` and ``motion``; never matplotlib.
+(``metrics``), the checks a run passes before it starts (``checks``: settings, inputs, step
+budget).  Rule: imports ``common``, ``model`` and ``motion``; never matplotlib.
 """

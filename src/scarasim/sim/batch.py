@@ -14,10 +14,10 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import kernel
+from . import checks, kernel
 from ..common.errors import InputError
 from .simulation import (DEFAULT_ATOL, DEFAULT_RTOL, STATE_BOUND, Result, _closed_loop_columns,
-                         _frozen, _time_grid, summarize)
+                         _frozen, summarize)
 from ..motion.trajectory import Reference
 
 
@@ -72,7 +72,8 @@ def _normalize(overrides) -> list[dict[str, float]]:
 def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str, float]] |
                    Mapping[str, Sequence[float]], *, t_end: float | None = None,
                    dt_out: float = 1e-3, rotor_coupling: bool = True, rtol: float = DEFAULT_RTOL,
-                   atol=None, max_steps: int = 5_000_000) -> BatchResult:
+                   atol=None, h_max: float | None = None,
+                   max_steps: int = 5_000_000) -> BatchResult:
     """Simulate B variants of ``robot`` on one reference, in parallel.
 
     Parameters
@@ -95,19 +96,18 @@ def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str,
     robots = tuple(robot.with_values(o) if o else robot for o in rows)
     for r in robots:
         r.require_controller()
-    t_end = reference.t_final if t_end is None else float(t_end)
-    t = _time_grid(t_end, dt_out)
+    run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
+                          default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)
+    t = run.t
     Ps = np.stack([kernel.pack(r, rotor_coupling=rotor_coupling) for r in robots])
+    checks.check_step_budget(Ps, reference, run)
     X0 = np.zeros((len(rows), kernel.NX))
     X0[:, :3] = reference.q_start[:3]
-    atol_v = (DEFAULT_ATOL if atol is None
-              else np.broadcast_to(np.asarray(atol, float), (kernel.NX,)))
     t_int = time.perf_counter()
     Y, status, _, _, _, V, Q = kernel.integrate_batch(
         X0, t, Ps, np.ascontiguousarray(reference.breaks, dtype=float),
-        np.ascontiguousarray(reference.coefs, dtype=float), float(rtol),
-        np.ascontiguousarray(atol_v, dtype=float), float(max(t_end / 20.0, 1e-6)),
-        int(max_steps), STATE_BOUND)
+        np.ascontiguousarray(reference.coefs, dtype=float), run.rtol, run.atol, run.h_max,
+        run.max_steps, STATE_BOUND)
     integration = time.perf_counter() - t_int
     from .metrics import run_metrics
     from .simulation import SETTLE_TOL_MM

@@ -286,6 +286,8 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
     control; the electrical mode bounds the step where it is fast (explicit stability).
     """
     n_out = t_out.shape[0]
+    if n_out == 0:  # nothing to compute (and no row 0 to write)
+        return OK, 0.0, x0.copy(), 0, 0
     Y[:, :] = np.nan
     # without integral action z has no effect: integrate the 9 physical states only
     nx = NX

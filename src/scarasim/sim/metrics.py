@@ -20,6 +20,17 @@ PER_RUN = ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settl
 
 
 @jit_inline
+def _max_nan(a, b):
+    """max(a, b) that keeps a NaN: a NaN sample makes the metric NaN, not the largest of the
+    finite ones."""
+    if a != a:
+        return a
+    if b != b or b > a:
+        return b
+    return a
+
+
+@jit_inline
 def _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
     n = t.shape[0]
     span = max(t[n - 1] - t[0], 1e-300)
@@ -36,11 +47,11 @@ def _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
             prev_on = 0.0
             for k in range(n):
                 e = abs(qr[k, j] - Y[b, k, j])
-                mx_e = max(mx_e, e)
+                mx_e = _max_nan(mx_e, e)
                 i = Y[b, k, 6 + j]
-                pk_i = max(pk_i, abs(i))
+                pk_i = _max_nan(pk_i, abs(i))
                 v = V[b, k, j]
-                pk_v = max(pk_v, abs(v))
+                pk_v = _max_nan(pk_v, abs(v))
                 on = 1.0 if abs(v) >= vs[b, j] * (1.0 - 1e-12) else 0.0
                 if k > 0:
                     dt = t[k] - t[k - 1]
@@ -74,7 +85,7 @@ def _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
             xr = L1 * c1 + L2 * c12
             yr = L1 * s1 + L2 * s12
             tool = math.hypot(x - xr, y - yr)
-            mx_tool = max(mx_tool, tool)
+            mx_tool = _max_nan(mx_tool, tool)
             if math.hypot(x - xf, y - yf) > settle_tol:
                 last_far = k
             p = V[b, k, 0] * Y[b, k, 6] + V[b, k, 1] * Y[b, k, 7] + V[b, k, 2] * Y[b, k, 8]
@@ -84,7 +95,7 @@ def _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
         per_run[b, 0] = mx_tool * 1e3
         per_run[b, 1] = tool * 1e3
         per_run[b, 2] = energy
-        per_run[b, 3] = t[min(last_far + 1, n - 1)]
+        per_run[b, 3] = t[min(last_far + 1, n - 1)] if math.isfinite(xf + yf) else np.nan
 
 
 @jit
@@ -105,15 +116,33 @@ def run_metrics(t, Y, qr, V, geom, vs, settle_tol_m) -> dict[str, np.ndarray]:
 
     Returns {name: (B, 3)} for :data:`PER_MOTOR` and {name: (B,)} for :data:`PER_RUN`;
     errors are q_ref - q; settling is the first time after which the tool point stays within
-    ``settle_tol_m`` of its final position.
+    ``settle_tol_m`` of its final position.  A NaN sample makes its metrics NaN; an empty run
+    has NaN metrics.
     """
-    nb = Y.shape[0]
-    per_motor = np.empty((nb, len(PER_MOTOR), 3))
-    per_run = np.empty((nb, len(PER_RUN)))
+    nb, n = Y.shape[0], len(t)
+    per_motor = np.full((nb, len(PER_MOTOR), 3), np.nan)
+    per_run = np.full((nb, len(PER_RUN)), np.nan)
+    _check_shapes(n, nb, Y, qr, V, geom, vs)
+    if n == 0:  # an empty run has no metrics
+        return _named(per_motor, per_run)
     kernel = _metrics_parallel if nb > 1 else _metrics_serial  # no thread start for one run
     kernel(np.ascontiguousarray(t, float), Y, np.ascontiguousarray(qr, float), V,
              np.ascontiguousarray(geom, float), np.ascontiguousarray(vs, float),
              float(settle_tol_m), per_motor, per_run)
+    return _named(per_motor, per_run)
+
+
+def _check_shapes(n, nb, Y, qr, V, geom, vs) -> None:
+    """The compiled pass reads these without bounds checks: refuse arrays that are too small."""
+    ok = (Y.ndim == 3 and Y.shape[1] == n and Y.shape[2] >= 9 and np.ndim(qr) == 2
+          and np.shape(qr)[0] == n and np.shape(qr)[1] >= 3 and V.shape == (nb, n, 3)
+          and np.shape(geom) == (nb, 2) and np.shape(vs) == (nb, 3))
+    if not ok:
+        raise ValueError(f"run_metrics: inconsistent shapes t ({n},), Y {Y.shape}, qr "
+                         f"{np.shape(qr)}, V {V.shape}, geom {np.shape(geom)}, vs {np.shape(vs)}")
+
+
+def _named(per_motor, per_run) -> dict[str, np.ndarray]:
     out = {name: per_motor[:, m, :] for m, name in enumerate(PER_MOTOR)}
     out.update({name: per_run[:, m] for m, name in enumerate(PER_RUN)})
     return out
@@ -134,16 +163,46 @@ def _segment_distance(px, py, path, s):
     return math.sqrt(ex * ex + ey * ey)
 
 
+@jit_inline
+def _cell(v, lo, cell, ncell):
+    """Grid index of coordinate v, clamped to 0 .. ncell - 1 before the conversion to int (a
+    NaN or an overflowed coordinate must never become an index out of the grid)."""
+    f = (v - lo) / cell
+    if not f >= 0.0:  # also NaN
+        return 0
+    if f >= ncell - 1:
+        return ncell - 1
+    return int(f)
+
+
+@jit
+def _all_finite(a):
+    for v in a.ravel():
+        if not math.isfinite(v):
+            return False
+    return True
+
+
 @jit
 def _path_deviation_kernel(path, pts, out):
     """Exact nearest-segment distances, with a uniform grid of cells over the segments so that
-    a point looks only at the cells within its current best distance."""
+    a point looks only at the cells within its current best distance.  NaN for a point that is
+    not finite, and for every point when the path is not."""
     m = path.shape[0] - 1
     npts = pts.shape[0]
-    xmin = min(path[:, 0].min(), pts[:, 0].min())
-    ymin = min(path[:, 1].min(), pts[:, 1].min())
-    xmax = max(path[:, 0].max(), pts[:, 0].max())
-    ymax = max(path[:, 1].max(), pts[:, 1].max())
+    if m < 1 or not _all_finite(path):
+        out[:] = np.nan
+        return
+    xmin = path[:, 0].min()
+    ymin = path[:, 1].min()
+    xmax = path[:, 0].max()
+    ymax = path[:, 1].max()
+    for n in range(npts):
+        if math.isfinite(pts[n, 0]) and math.isfinite(pts[n, 1]):
+            xmin = min(xmin, pts[n, 0])
+            ymin = min(ymin, pts[n, 1])
+            xmax = max(xmax, pts[n, 0])
+            ymax = max(ymax, pts[n, 1])
     span = max(xmax - xmin, ymax - ymin, 1e-12)
     ncell = max(1, min(256, int(math.sqrt(m)) + 1))  # cells per side
     cell = span / ncell * (1.0 + 1e-9)
@@ -156,12 +215,12 @@ def _path_deviation_kernel(path, pts, out):
             fill = count[:-1].copy()
             members = np.empty(count[ncell * ncell], np.int64)
         for sgm in range(m):
-            i0 = int((min(path[sgm, 0], path[sgm + 1, 0]) - xmin) / cell)
-            i1 = int((max(path[sgm, 0], path[sgm + 1, 0]) - xmin) / cell)
-            j0 = int((min(path[sgm, 1], path[sgm + 1, 1]) - ymin) / cell)
-            j1 = int((max(path[sgm, 1], path[sgm + 1, 1]) - ymin) / cell)
-            for i in range(i0, min(i1, ncell - 1) + 1):
-                for j in range(j0, min(j1, ncell - 1) + 1):
+            i0 = _cell(min(path[sgm, 0], path[sgm + 1, 0]), xmin, cell, ncell)
+            i1 = _cell(max(path[sgm, 0], path[sgm + 1, 0]), xmin, cell, ncell)
+            j0 = _cell(min(path[sgm, 1], path[sgm + 1, 1]), ymin, cell, ncell)
+            j1 = _cell(max(path[sgm, 1], path[sgm + 1, 1]), ymin, cell, ncell)
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
                     c = i * ncell + j
                     if pass_ == 0:
                         count[c + 1] += 1
@@ -172,6 +231,9 @@ def _path_deviation_kernel(path, pts, out):
     for n in range(npts):
         px = pts[n, 0]
         py = pts[n, 1]
+        if not (math.isfinite(px) and math.isfinite(py)):
+            out[n] = np.nan
+            continue
         # seed with the previous point's nearest segment (points move continuously) and the
         # segment at the same fraction of the run: the best of them bounds the cells to visit
         s0 = min(m - 1, (n * m) // max(npts - 1, 1))
@@ -180,10 +242,10 @@ def _path_deviation_kernel(path, pts, out):
         if d_prev < best:
             best = d_prev
             s0 = s_prev
-        i0 = max(0, int((px - best - xmin) / cell))
-        i1 = min(ncell - 1, int((px + best - xmin) / cell))
-        j0 = max(0, int((py - best - ymin) / cell))
-        j1 = min(ncell - 1, int((py + best - ymin) / cell))
+        i0 = _cell(px - best, xmin, cell, ncell)
+        i1 = _cell(px + best, xmin, cell, ncell)
+        j0 = _cell(py - best, ymin, cell, ncell)
+        j1 = _cell(py + best, ymin, cell, ncell)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 c = i * ncell + j
@@ -214,11 +276,19 @@ def path_deviation(path_xy, pts) -> np.ndarray:
     """Distance of each point (N, 2) to the polyline path (M, 2), (N,): exact for the path
     with points closer than 1e-9 m to their predecessor merged, so within 1e-9 m."""
     path_xy = np.asarray(path_xy, float)
+    pts = np.ascontiguousarray(pts, float)
+    for name, a in (("path", path_xy), ("points", pts)):  # the kernel reads columns 0 and 1
+        if a.ndim != 2 or a.shape[1] != 2:
+            raise ValueError(f"{name} must be (n, 2) coordinates; got shape {a.shape}")
+    out = np.empty(len(pts))
+    if len(path_xy) == 0 or not np.all(np.isfinite(path_xy)):
+        out[:] = np.nan  # no path, no distance
+        return out
     # drop path points within 1e-9 m of the last one kept (a quintic's ends crowd its samples);
     # the polyline moves by less than that
     keep = _thin(np.ascontiguousarray(path_xy), 1e-9)
     path_xy = path_xy[keep]
-    out = np.empty(len(pts))
-    _path_deviation_kernel(np.ascontiguousarray(path_xy, float),
-                           np.ascontiguousarray(pts, float), out)
+    if len(path_xy) == 1:  # a path of one point: the segment from it to itself
+        path_xy = np.vstack([path_xy, path_xy])
+    _path_deviation_kernel(np.ascontiguousarray(path_xy, float), pts, out)
     return out

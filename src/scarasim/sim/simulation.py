@@ -15,8 +15,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import kernel
-from ..common.errors import InputError, SimulationError
+from . import checks, kernel
+from ..common.errors import SimulationError
 from ..motion.trajectory import Reference
 
 #: Columns of every Result's time series, in this order (timeseries.csv header).
@@ -80,17 +80,7 @@ def _frozen(cols: dict[str, np.ndarray]) -> Mapping[str, np.ndarray]:
     return MappingProxyType(cols)
 
 
-def _time_grid(t_end: float, dt_out: float) -> np.ndarray:
-    if not np.isfinite(t_end) or t_end <= 0:
-        raise InputError(f"end time must be a positive number of seconds; got {t_end}")
-    if not np.isfinite(dt_out) or dt_out <= 0:
-        raise InputError(f"output step dt_out must be a positive number of seconds; got {dt_out}")
-    n = int(round(t_end / dt_out))
-    if n < 1 or n > 10_000_000:
-        raise InputError(f"t_end / dt_out = {t_end / dt_out:.3g} output samples; allowed 1 .. 1e7")
-    t = np.linspace(0.0, t_end, n + 1) if abs(n * dt_out - t_end) < 1e-9 * t_end else \
-        np.append(np.arange(0.0, t_end, dt_out), t_end)
-    return t
+_time_grid = checks.time_grid  # the name the jobs and views import
 
 
 def _tool_columns(robot, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -103,8 +93,8 @@ def _tool_columns(robot, q: np.ndarray) -> dict[str, np.ndarray]:
 def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out: float = 1e-3,
              rotor_coupling: bool = True, external_force=None, thrust=None, kp=None, kd=None,
              ki=None, gravity_feedforward=None, force_feedforward=None,
-             rtol: float = DEFAULT_RTOL, atol=None, max_steps: int = 5_000_000,
-             raise_on_failure: bool = False) -> Result:
+             rtol: float = DEFAULT_RTOL, atol=None, h_max: float | None = None,
+             max_steps: int = 5_000_000, raise_on_failure: bool = False) -> Result:
     """Simulate the closed loop of Fig. 9 for a joint reference.
 
     Parameters
@@ -119,39 +109,39 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
         d3 > d3_surface
     kp, kd, ki : (3,) gains overriding the robot file's
     gravity_feedforward, force_feedforward : override the robot file's controller flags
-    rtol, atol : integrator tolerances (atol per state, (12,), or a scalar)
+    rtol, atol : integrator tolerances (atol per state, (12,), or a scalar), each > 0
+    h_max : largest integrator step, s (default t_end / 20)
+    max_steps : integrator steps (accepted and rejected) before the run gives up.  A run whose
+        step count, bounded by the drives' electrical mode, exceeds it is refused at once.
 
     Returns
     -------
     Result with the columns of :data:`COLUMNS` and the summary of :func:`summarize`.  A run that
     diverges returns ``success=False`` with the time and state in ``message`` (or raises
-    SimulationError with ``raise_on_failure=True``).
+    SimulationError with ``raise_on_failure=True``).  Bad arguments (NaN gains or forces,
+    tolerances <= 0, a reference with NaN) raise InputError naming the argument.
     """
     robot.require_controller()
-    t_end = reference.t_final if t_end is None else float(t_end)
-    t = _time_grid(t_end, dt_out)
+    run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
+                          default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)
+    checks.finite_inputs(kp=kp, kd=kd, ki=ki, external_force=external_force, thrust=thrust)
     P = kernel.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
                     external_force=external_force, thrust=thrust,
                     gravity_feedforward=gravity_feedforward, force_feedforward=force_feedforward)
-    atol_v = (DEFAULT_ATOL if atol is None
-              else np.broadcast_to(np.asarray(atol, float), (kernel.NX,)))
+    checks.check_step_budget([P], reference, run)
+    t = run.t
     x0 = np.zeros(kernel.NX)
     x0[:3] = reference.q_start[:3]
     breaks = np.ascontiguousarray(reference.breaks, dtype=float)
     coefs = np.ascontiguousarray(reference.coefs, dtype=float)
     start = time.perf_counter()
     Y, status, t_stop, x_stop, n_acc, n_rej = kernel.integrate(
-        x0, t, P, breaks, coefs, float(rtol), np.ascontiguousarray(atol_v, dtype=float),
-        float(max(t_end / 20.0, 1e-6)), int(max_steps), STATE_BOUND)
+        x0, t, P, breaks, coefs, run.rtol, run.atol, run.h_max, run.max_steps, STATE_BOUND)
     wall = time.perf_counter() - start
     success = status == kernel.OK
     message = "ok"
     if not success:
-        why = {kernel.DIVERGED: "diverged", kernel.STEP_TOO_SMALL: "step size underflow",
-               kernel.TOO_MANY_STEPS: f"more than {max_steps} steps"}[int(status)]
-        state = ", ".join(f"{v:.6g}" for v in x_stop)
-        message = (f"simulation {why} at t = {t_stop:.6g} s; state [q1 q2 q3 qd1 qd2 qd3 i1 i2 "
-                   f"i3 z1 z2 z3] = [{state}]")
+        message = failure_message(int(status), t_stop, x_stop, run.max_steps)
         if raise_on_failure:
             raise SimulationError(message)
         keep = np.all(np.isfinite(Y), axis=1)
@@ -163,6 +153,15 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
                    reference=reference.kind, t_end_s=float(t[-1]))
     return Result(columns=_frozen(cols), summary=MappingProxyType(_plain(summary)),
                   success=success, message=message, kind="closed-loop")
+
+
+def failure_message(status: int, t_stop: float, x_stop, max_steps: int) -> str:
+    """What stopped the integrator, when, and the state it stopped in."""
+    why = {kernel.DIVERGED: "diverged", kernel.STEP_TOO_SMALL: "step size underflow",
+           kernel.TOO_MANY_STEPS: f"more than {max_steps} steps"}[status]
+    state = ", ".join(f"{v:.6g}" for v in x_stop)
+    return (f"simulation {why} at t = {t_stop:.6g} s; state [q1 q2 q3 qd1 qd2 qd3 i1 i2 i3 "
+            f"z1 z2 z3] = [{state}]")
 
 
 def _closed_loop_columns(robot, reference, t, Y, P) -> dict[str, np.ndarray]:

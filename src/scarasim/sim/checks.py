@@ -1,0 +1,202 @@
+"""What a run needs before it starts: its integrator settings and inputs checked (one clear
+error naming the bad argument instead of a ZeroDivisionError or a "diverged at t = 0 s"), and
+its step budget estimated (a run that cannot finish within ``max_steps`` is refused at once,
+not after minutes of integration).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kernel
+from ..common.errors import InputError
+from ..motion.reference import MIN_DURATION_S, Reference, _check_time, check_arrays
+
+MAX_SAMPLES = 10_000_000  # output samples of one run
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Checked settings of one integration."""
+
+    t: np.ndarray  # output times, s
+    rtol: float
+    atol: np.ndarray  # (NX,)
+    h_max: float  # s
+    max_steps: int
+
+    @property
+    def t_end(self) -> float:
+        return float(self.t[-1])
+
+
+def time_grid(t_end: float, dt_out: float) -> np.ndarray:
+    """Output times 0 .. t_end every dt_out (the last interval may be shorter)."""
+    t_end = _number(t_end, "end time")
+    if not math.isfinite(t_end) or t_end <= 0:
+        raise InputError(f"end time must be a positive number of seconds; got {t_end}")
+    dt_out = _number(dt_out, "output step dt_out")
+    if not math.isfinite(dt_out) or dt_out <= 0:
+        raise InputError(f"output step dt_out must be a positive number of seconds; got {dt_out}")
+    n = round(t_end / dt_out)
+    if n < 1 or n > MAX_SAMPLES:
+        raise InputError(f"t_end / dt_out = {t_end / dt_out:.3g} output samples; allowed 1 .. "
+                         f"{MAX_SAMPLES:.0e}")
+    if abs(n * dt_out - t_end) < 1e-9 * t_end:
+        return np.linspace(0.0, t_end, n + 1)
+    return np.append(np.arange(0.0, t_end, dt_out), t_end)
+
+
+def settings(reference: Reference, *, t_end, dt_out, rtol, atol, default_atol, h_max,
+             max_steps) -> Settings:
+    """Checked integrator settings; the reference's arrays checked too (a Reference built by
+    hand may hold NaN).  ``t_end`` None is the reference's t_final, ``h_max`` None t_end / 20."""
+    check_arrays(reference)
+    t_end = reference.t_final if t_end is None else t_end
+    t = time_grid(_check_time(_number(t_end, "end time"), "end time"), dt_out)
+    rtol = _number(rtol, "rtol")
+    if not (math.isfinite(rtol) and 0.0 < rtol < 1.0):
+        raise InputError(f"rtol = {rtol:g}: allowed a relative tolerance 0 < rtol < 1 "
+                         "(default 1e-7)")
+    atol_v = default_atol if atol is None else _atol(atol)
+    h = max(t[-1] / 20.0, 1e-6) if h_max is None else _number(h_max, "h_max")
+    if not (math.isfinite(h) and h > 0):
+        raise InputError(f"h_max = {h:g}: allowed a positive largest step in seconds")
+    return Settings(t=t, rtol=rtol, atol=np.ascontiguousarray(atol_v, dtype=float), h_max=h,
+                    max_steps=_max_steps(max_steps))
+
+
+def _number(value, name: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number; got {value!r}") from None
+
+
+def _atol(atol) -> np.ndarray:
+    try:
+        a = np.asarray(atol, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"atol must be numbers; got {atol!r}") from None
+    if a.ndim == 0:
+        a = np.full(kernel.NX, float(a))
+    if a.shape != (kernel.NX,) or not np.all(np.isfinite(a)) or not np.all(a > 0):
+        raise InputError(f"atol = {np.asarray(atol).tolist()}: allowed one positive finite "
+                         f"number, or {kernel.NX} (one per state [q | qd | i | z])")
+    return a
+
+
+def _max_steps(value) -> int:
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if not ok and isinstance(value, float) and value.is_integer():
+        ok = True
+    if not ok or value < 1:
+        raise InputError(f"max_steps = {value!r}: allowed a whole number of steps >= 1")
+    return int(value)
+
+
+def finite_inputs(**values) -> None:
+    """Refuse NaN or infinite gains, forces and thrust by name (None: not given)."""
+    for name, value in values.items():
+        if value is None:
+            continue
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{name} must be 3 numbers; got {value!r}") from None
+        if a.shape != (3,):
+            raise InputError(f"{name} must be 3 numbers (one per driven joint, or "
+                             f"d3_surface, F0, C for thrust); got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{name} = {a.tolist()} contains NaN or infinite values; allowed "
+                             "3 finite numbers")
+        if name in ("kp", "kd", "ki") and np.any(a < 0):
+            raise InputError(f"{name} = {a.tolist()}: gains must be >= 0")
+
+
+# --------------------------------------------------------------------------- step budget
+
+def _dp5_stability(z: np.ndarray) -> np.ndarray:
+    """|R(z)| of Dormand-Prince 5(4) (the 5th-order solution that the integrator keeps)."""
+    return np.abs(1 + z * (1 + z * (1 / 2 + z * (1 / 6 + z * (1 / 24 + z * (1 / 120
+                                                                         + z / 600))))))
+
+
+def _stable_steps(lam: np.ndarray) -> np.ndarray:
+    """Largest h with h * lam inside the stability region (from the origin outwards), for
+    each decaying mode lam: a scan for the first exit, then bisection."""
+    hi = 4.0 / np.abs(lam)  # the region lies within |z| < 3.6 in the left half-plane
+    frac = np.arange(1, 65) / 64
+    outside = _dp5_stability(frac[:, None] * hi * lam) > 1.0  # (64, n)
+    first = np.where(outside.any(axis=0), outside.argmax(axis=0), len(frac) - 1)
+    lo, hi = np.where(first > 0, frac[first - 1], 0.0) * hi, frac[first] * hi
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        inside = _dp5_stability(mid * lam) <= 1.0
+        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+    return lo
+
+
+def stable_step(P, reference: Reference, t: float) -> float:
+    """Largest step the explicit integrator can keep up on the loop (parameter vector P)
+    held at rest at the reference's start or end configuration (the larger of the two: a
+    long run's step count is at least t_end / this).  Bounded by the fastest decaying mode,
+    the armature's electrical one: about 3.4 L/R, 1.27 ms at the end of paper-3, where 50 s
+    runs average 1.25 ms per step."""
+    h = []
+    for q in (reference.q_start, reference.q_end):
+        x = np.zeros(kernel.NX)
+        x[:3] = q[:3]
+        lam = np.linalg.eigvals(_jacobian(P, reference, x, t))
+        lam = lam[lam.real < -1e-9 * np.abs(lam)]  # decaying modes only bound the step
+        h.append(float(np.min(_stable_steps(lam))) if lam.size else math.inf)
+    return max(h)
+
+
+def _jacobian(P, reference, x, t) -> np.ndarray:
+    """d(dx/dt)/dx of the physical states (q, qd, i) by central differences."""
+    breaks = np.ascontiguousarray(reference.breaks, dtype=float)
+    coefs = np.ascontiguousarray(reference.coefs, dtype=float)
+    J = np.empty((9, 9))
+    fp, fm = np.empty(kernel.NX), np.empty(kernel.NX)
+    for m in range(9):
+        d = 1e-7 * max(1.0, abs(x[m]))
+        xp, xm = x.copy(), x.copy()
+        xp[m] += d
+        xm[m] -= d
+        kernel.rhs(t, xp, P, breaks, coefs, fp)
+        kernel.rhs(t, xm, P, breaks, coefs, fm)
+        J[:, m] = (fp[:9] - fm[:9]) / (2 * d)
+    return J
+
+
+#: A run whose step cap allows steps this short on average needs no estimate: no DC drive's
+#: electrical mode is that fast (it would take L/R < 0.3 us).
+UNCHECKED_STEP_S = 1e-6
+#: A cap below this many steps is a deliberate short run (a probe, a test): running into it
+#: takes well under a second, and the run returns its partial result as a failure.
+CHECKED_CAP = 100_000
+
+
+def check_step_budget(Ps, reference: Reference, run: Settings) -> None:
+    """Refuse a run whose stability-bounded step count alone exceeds max_steps (for a batch:
+    the variant with the most steps), unless the cap is small (:data:`CHECKED_CAP`)."""
+    if run.max_steps < CHECKED_CAP or run.t_end / run.max_steps <= UNCHECKED_STEP_S:
+        return
+    h = min(min(stable_step(P, reference, run.t_end) for P in Ps), run.h_max)
+    needed = run.t_end / h
+    if needed <= run.max_steps:
+        return
+    raise InputError(
+        f"t_end = {run.t_end:g} s needs about {needed:.2g} integrator steps (the explicit step "
+        f"stays below {h * 1e3:.3g} ms, bounded by the drives' electrical mode), more than "
+        f"max_steps = {run.max_steps}: shorten t_end to at most {run.max_steps * h:.3g} s, or "
+        f"raise max_steps above {needed:.2g}")
+
+
+__all__ = ["MIN_DURATION_S", "Settings", "check_step_budget", "finite_inputs", "settings",
+           "stable_step", "time_grid"]
