@@ -58,7 +58,7 @@ def test_simulate_reference_csv(tmp_path, capsys):
     ref = tmp_path / "ref.csv"
     ref.write_text("t,q1,q2,q3,q4\n0,0.2,1.0,0,0\n0.5,0.4,1.1,0.01,0\n1.0,0.5,1.2,0.02,0\n")
     rc = cli.main(["simulate", "--reference", str(ref), "--out", str(tmp_path / "o"), "--json",
-                   "--no-figures"])
+                   "--no-figures", "--settle", "0"])
     assert rc == 0
     s = json.loads(capsys.readouterr().out)
     assert s["reference"] == "samples" and s["t_end_s"] == pytest.approx(1.0)

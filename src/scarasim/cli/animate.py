@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def _view_size(text: str) -> tuple[int, int]:
@@ -28,7 +29,12 @@ def cmd_animate(args) -> int:
     from ._common import UserError
     from ..common.errors import RobotFileError
     from ..model.robot import load_robot
+    from ..views.report import check_writable
 
+    check_writable(args.out)  # before reading and rendering anything
+    if Path(args.out).is_dir():
+        raise UserError(f"--out {args.out}: is a folder; give the animation file's name, "
+                        "e.g. run.gif")
     columns, summary = animation.read_run(args.run_dir)
     robot_ref = args.robot if args.robot is not None else summary.get("robot")
     if not robot_ref:

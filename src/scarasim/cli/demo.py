@@ -11,10 +11,22 @@ from .simulate import _run_case
 def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="the main job: the paper's three cases into a folder")
     _robot_arg(p)
-    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    p.add_argument("--out", default="out", metavar="DIR",
+                   help="output folder (default out); each case's folder in it is replaced "
+                   "whole")
     p.add_argument("--modes", nargs="+", choices=("quintic", "step"), default=["quintic", "step"],
                    help="reference modes to run (default: both)")
     p.set_defaults(func=cmd_demo)
+
+
+def _run_dir(out, case: str, mode: str):
+    return out / (case if mode == "quintic" else f"{case}-step")
+
+
+def _run_dirs(out, modes):
+    from ..motion import scenarios
+
+    return [_run_dir(out, case, mode) for mode in modes for case in scenarios.PAPER_CASES]
 
 
 def cmd_demo(args) -> int:
@@ -26,17 +38,20 @@ def cmd_demo(args) -> int:
     from ..common.fileio import write_text
     from ..model.robot import load_robot
 
+    out = Path(args.out)
     _check_out_dir(args.out)
+    report.check_writable(out)  # before any simulation
+    for run_dir in _run_dirs(out, args.modes):
+        report.check_run_target(run_dir)
     robot = load_robot(args.robot)
     robot.require_controller()
-    out = Path(args.out)
     rows, summaries = [], {}
     for mode in args.modes:
         for case in scenarios.PAPER_CASES:
             ref = scenarios.paper_reference(robot, case, mode=mode)
             name = case if mode == "quintic" else f"{case} step"
-            run_dir = out / (case if mode == "quintic" else f"{case}-step")
-            closed = _run_case(robot, ref, run_dir, f"{robot.name}: {name}", 1e-3)
+            closed = _run_case(robot, ref, _run_dir(out, case, mode), f"{robot.name}: {name}",
+                               1e-3)
             summaries[name] = dict(closed.summary)
             rows.append(report.table_row(name, closed.summary))
     table = "\n".join([report.TABLE_HEADER, report.TABLE_UNITS, *rows])

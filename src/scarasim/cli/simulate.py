@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import json
+import math
 
 from ..common.errors import ScarasimError
 from ._common import (UserError, _check_out_dir, _joint_values, _numbers, _positive,
                       _robot_arg)
+
+DEFAULT_SETTLE = 1.0  # s held after a move or a CSV reference, as the paper cases hold
+MAX_STEPS = 5_000_000  # simulate()'s default
 
 
 def register(subparsers) -> None:
@@ -20,18 +24,44 @@ def register(subparsers) -> None:
     p.add_argument("--to", dest="to_q", nargs=4, metavar=("Q1", "Q2", "Q3", "Q4"),
                    help="end configuration")
     p.add_argument("--reference", metavar="FILE.csv",
-                   help="joint samples with header t,q1,q2,q3,q4 (SI), interpolated smoothly")
+                   help="joint samples with header t,q1,q2,q3,q4 (SI), interpolated smoothly; "
+                   "the last sample is held for --settle")
     _robot_arg(p)
     p.add_argument("--mode", choices=("quintic", "step"), default="quintic",
                    help="quintic over --t-move then hold, or a set-point step (default quintic)")
-    p.add_argument("--t-move", type=float, help="quintic duration, s (default 1.5)")
-    p.add_argument("--t-end", type=float, help="simulated time, s (default 2.5 for a case)")
+    p.add_argument("--t-move", type=float,
+                   help="quintic duration, s (default 1.5; at least MIN_DURATION_S = 1e-4 s)")
+    p.add_argument("--settle", type=float, metavar="SECONDS",
+                   help=f"time held after the move or after the last sample of --reference, "
+                   f"for the loop to settle (default {DEFAULT_SETTLE}; a paper case: its 1.5 s "
+                   "move + 1.0 s = 2.5 s)")
+    p.add_argument("--t-end", type=float,
+                   help="simulated time, s (default: --t-move, or the last sample of "
+                   "--reference, plus --settle)")
     p.add_argument("--dt-out", type=float, default=1e-3, help="output sample spacing, s")
+    p.add_argument("--max-steps", type=int, default=MAX_STEPS, metavar="N",
+                   help=f"integrator steps before the run gives up (default {MAX_STEPS}); a "
+                   "run that needs more is refused at once")
     p.add_argument("--deg", action="store_true", help="--from/--to angles in degrees")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder, replaced whole by the new run (a folder holding files "
+                   "that no run writes is refused)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_simulate)
+
+
+def _end_time(args, t_last: float) -> float:
+    """--t-end, or the end of the move (or of the samples) plus --settle."""
+    if args.t_end is not None:
+        if args.settle is not None:
+            raise UserError("give --t-end or --settle, not both")
+        _positive(args.t_end, "--t-end")
+        return args.t_end
+    settle = DEFAULT_SETTLE if args.settle is None else args.settle
+    if not (math.isfinite(settle) and settle >= 0):
+        raise UserError(f"--settle must be zero or a positive number of seconds; got {settle:g}")
+    return t_last + settle
 
 
 def _reference_from_args(args, robot):
@@ -41,25 +71,18 @@ def _reference_from_args(args, robot):
     if picks != 1 or (args.from_q is None) != (args.to_q is None):
         raise UserError("give exactly one of: a CASE (" + ", ".join(scenarios.PAPER_CASES)
                         + "), --from Q1 Q2 Q3 Q4 --to Q1 Q2 Q3 Q4, or --reference FILE.csv")
-    if args.case is not None:
-        t_move = scenarios.T_MOVE if args.t_move is None else args.t_move
-        t_end = scenarios.T_END if args.t_end is None else args.t_end
-        _positive(t_move, "--t-move")
-        _positive(t_end, "--t-end")
-        return scenarios.paper_reference(robot, args.case, mode=args.mode, t_move=t_move,
-                                         t_end=t_end), args.case
     if args.reference is not None:
         ref = trajectory.read_csv(robot, args.reference)
-        if args.t_end is not None:
-            _positive(args.t_end, "--t-end")
-            ref = _with_t_final(ref, args.t_end)
-        return ref, f"reference {args.reference}"
+        return _with_t_final(ref, _end_time(args, float(ref.breaks[-1]))), \
+            f"reference {args.reference}"
+    t_move = scenarios.T_MOVE if args.t_move is None else args.t_move
+    _positive(t_move, "--t-move")
+    t_end = _end_time(args, t_move)
+    if args.case is not None:
+        return scenarios.paper_reference(robot, args.case, mode=args.mode, t_move=t_move,
+                                         t_end=t_end), args.case
     q0 = _joint_values(_numbers(args.from_q, ("--from Q1", "Q2", "Q3", "Q4")), args.deg)
     q1 = _joint_values(_numbers(args.to_q, ("--to Q1", "Q2", "Q3", "Q4")), args.deg)
-    t_move = 1.5 if args.t_move is None else args.t_move
-    _positive(t_move, "--t-move")
-    t_end = t_move + 1.0 if args.t_end is None else args.t_end
-    _positive(t_end, "--t-end")
     if args.mode == "step":
         return trajectory.step(robot, q0, q1, t_final=t_end), "motion"
     if t_move > t_end:
@@ -70,15 +93,19 @@ def _reference_from_args(args, robot):
 def _with_t_final(ref, t_end):
     from dataclasses import replace
 
-    return replace(ref, t_final=float(t_end))
+    from ..motion.reference import _check_time
+
+    return replace(ref, t_final=_check_time(t_end, "end time"))
 
 
-def _run_case(robot, ref, out_dir, title, dt_out, figures=True):
+def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_STEPS):
     from ..views import report
-    from ..sim.simulation import kinematic_run, simulate
+    from ..sim import simulation
 
-    closed = simulate(robot, ref, dt_out=dt_out)
-    kin = kinematic_run(robot, ref, t_end=closed.t[-1], dt_out=dt_out)
+    closed = simulation.simulate(robot, ref, dt_out=dt_out, max_steps=max_steps)
+    if not closed.success and len(closed.t) < 2:  # failed before its first sample: no run
+        raise SimulationFailed(closed.message)
+    kin = simulation.kinematic_run(robot, ref, t_end=closed.t[-1], dt_out=dt_out)
     if out_dir is not None:
         report.write_run(out_dir, robot, ref, closed, kin, title=title, figures=figures)
     if not closed.success:
@@ -93,14 +120,17 @@ class SimulationFailed(ScarasimError):
 def cmd_simulate(args) -> int:
     from ..model.robot import load_robot
 
+    from ..views.report import check_run_target
+
     _positive(args.dt_out, "--dt-out")
     _check_out_dir(args.out)
+    check_run_target(args.out)
     robot = load_robot(args.robot)
     robot.require_controller()
     ref, name = _reference_from_args(args, robot)
     mode = ref.kind
     closed = _run_case(robot, ref, args.out, f"{robot.name}: {name} ({mode})", args.dt_out,
-                       figures=not args.no_figures)
+                       figures=not args.no_figures, max_steps=args.max_steps)
     if args.json:
         print(json.dumps(dict(closed.summary)))
     else:

@@ -1,29 +1,134 @@
-"""Run directories: time series, summary and figures of a simulation, written atomically."""
+"""Run folders: time series, summary and figures of a simulation, written whole.
+
+A run is written into a staging folder beside its target and moved into place at the end, so
+the target always holds one whole run: the older one (a run killed or failing on the way) or
+the new one, never a mix.  A folder holding files that no run writes is never replaced.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import glob
 import json
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
-from ..common.fileio import write_text
+from ..common.errors import InputError
+from ..common.fileio import _umask, write_text
+
+#: The files of a run folder: the data, and the figures plotting.save_case_figures writes.
+RUN_FILES = ("timeseries.csv", "kinematic.csv", "summary.json", "joint_angles.png",
+             "tool_path.png", "tool_xy_time.png", "drives.png")
 
 
 def write_run(out_dir, robot, reference, closed, kinematic, *, title: str,
               figures: bool = True) -> dict:
     """Write DIR/timeseries.csv (closed loop), DIR/kinematic.csv, DIR/summary.json and the
-    figures.  Returns the summary written."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    figures, replacing an older run in DIR whole.  Returns the summary written."""
     summary = {"title": title, "robot": robot.name, "reference": reference.kind,
                "closed_loop": dict(closed.summary)}
-    write_text(out / "timeseries.csv", closed.to_csv_text())
-    write_text(out / "kinematic.csv", kinematic.to_csv_text())
-    if figures:
-        from . import plotting
+    with staged_folder(out_dir) as stage:
+        write_text(stage / "timeseries.csv", closed.to_csv_text())
+        write_text(stage / "kinematic.csv", kinematic.to_csv_text())
+        if figures:
+            from . import plotting
 
-        summary["figures"] = plotting.save_case_figures(closed, kinematic, robot, out, title)
-    write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+            summary["figures"] = plotting.save_case_figures(closed, kinematic, robot, stage,
+                                                            title)
+        write_text(stage / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def check_writable(path, *, option: str = "--out") -> None:
+    """Fail before any work when ``path`` (a folder or a file to write) cannot be created:
+    its nearest existing ancestor must be a folder we can create entries in."""
+    path = Path(path)
+    above = path.parent
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        raise InputError(f"{option} {path}: cannot be written: {above} is a file, not a folder")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".probe-", dir=above))
+    except OSError as exc:
+        raise InputError(f"{option} {path}: cannot be written: cannot create files in "
+                         f"{above} ({exc.strerror or exc})") from None
+
+
+def check_run_target(out_dir, *, option: str = "--out") -> None:
+    """Fail before any work when a run cannot be written to ``out_dir``: not creatable, or an
+    existing folder holding files that no run writes (they would be lost)."""
+    out = Path(out_dir)
+    check_writable(out, option=option)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{option} {out}: exists and is not a folder")
+    if out.is_dir():
+        other = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
+        if other:
+            raise InputError(f"{option} {out}: holds {other[0]}, which no run writes; a run "
+                             "replaces its folder whole: give a new or empty folder, or one "
+                             "that holds a run")
+
+
+@contextlib.contextmanager
+def staged_folder(target):
+    """Yield a new folder beside ``target``; on success it takes target's place (an older
+    run's folder is renamed aside, the new one renamed in, the old one removed).  A failure
+    removes the staging folder; a killed process leaves it hidden beside the target, and the
+    next run there removes it."""
+    target = Path(target)
+    check_run_target(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale(target)
+    stage = Path(tempfile.mkdtemp(prefix=_hidden(target, "partial"), dir=target.parent))
+    os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes it private; folders follow the umask
+    try:
+        yield stage
+        _swap_in(stage, target)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+
+
+def _hidden(target: Path, what: str) -> str:
+    return f".{target.name}.{what}-{os.getpid()}-"
+
+
+def _swap_in(stage: Path, target: Path) -> None:
+    if not target.exists():
+        os.rename(stage, target)
+        return
+    old = Path(tempfile.mkdtemp(prefix=_hidden(target, "old"), dir=target.parent))
+    os.rename(target, old)  # onto the empty placeholder: replaces it
+    os.rename(stage, target)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _remove_stale(target: Path) -> None:
+    """Remove the staging folders of runs killed on their way to ``target`` (their process is
+    gone); an older run renamed aside by a run killed before it renamed its own in goes back."""
+    for kind in ("old", "partial"):
+        for p in sorted(target.parent.glob(f".{glob.escape(target.name)}.{kind}-*-*")):
+            if _alive(p.name.split(f".{kind}-", 1)[1].split("-", 1)[0]):
+                continue
+            if kind == "old" and not target.exists():
+                os.rename(p, target)
+            else:
+                shutil.rmtree(p, ignore_errors=True)
+
+
+def _alive(pid_text: str) -> bool:
+    if not pid_text.isdigit() or os.name != "posix":
+        return True  # not ours to judge: leave it
+    try:
+        os.kill(int(pid_text), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 TABLE_HEADER = (f"{'case':<16}{'final err th1':>14}{'th2':>11}{'d3':>10}"
