@@ -41,6 +41,8 @@ from ...common.errors import InputError, ScarasimError
 from ...common.schema import (_MISSING, REQUIRED, AnyOf, Boolean, Integer, List, Number, Range,
                               Reader, String, Table, TableList, Vector)
 from ...motion import scenarios
+from ...motion.reference import MIN_DURATION_S
+from ...sim.checks import MAX_SAMPLES as MAX_OUTPUT_SAMPLES
 from .plan import Parameter, Study, planned_count
 from .run import Scenario, simulate_scenario
 
@@ -49,11 +51,6 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10 only
     import tomli as tomllib
 
-#: The shortest move or simulated time a scenario may ask for, s.  Shorter ones have no
-#: physical meaning for these drives and break the quintic's coefficients (1/T^5 overflows at
-#: T = 1e-100).  To become the shared floor of scarasim.motion.reference once that lands.
-MIN_DURATION_S = 1e-4
-MAX_OUTPUT_SAMPLES = 10_000_000  # t_end / dt_out; simulate refuses more (sim/simulation.py)
 
 METHODS = ("grid", "list", "random")
 SCALES = ("linear", "log")
