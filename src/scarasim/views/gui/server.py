@@ -17,36 +17,37 @@ Endpoints (JSON in, JSON out; SI units: rad, m, s, A, V):
                             the ideal path and the summary
 =========================  ======================================================================
 
-Every input is validated (types, ranges, joint limits, ``t_end <= 20 s``, at most 20000 output
-samples, a 64 kB body); a bad request gets a 4xx answer ``{"error": "..."}``.  The server is
-threaded and at most ``max_simulations`` simulations run at once (the compiled kernel releases
-the GIL), so a long simulation does not hold up the other requests; one more gets 429.
+Every input is validated (types, ranges, joint limits, durations between 1 ms and 20 s,
+``dt_out`` between 10 us and min(1 s, t_end / 2), at most 20000 output samples, a 64 kB body); a
+bad request gets a 4xx answer ``{"error": "..."}``.  Requests are answered by a pool of worker
+threads (:mod:`.transport`: bounded threads and connections, read time-outs) and at most
+``max_simulations`` simulations run at once (the compiled kernel releases the GIL), so a long
+simulation does not hold up the other requests; one more gets 429.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import mimetypes
 import sys
 import threading
 import traceback
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from pathlib import Path
 from typing import Any, Callable
-from urllib.parse import urlsplit
 
 import numpy as np
 
 from ...common.errors import ScarasimError
+from .transport import (MAX_BODY_BYTES, MAX_CONNECTIONS, MAX_HANDLERS, READ_TIMEOUT_S,
+                        STATIC_DIR, BoundedServer, Handler)
 
-STATIC_DIR = Path(__file__).with_name("static")
+__all__ = ["Api", "ApiError", "make_server", "serve_in_thread", "STATIC_DIR", "MAX_BODY_BYTES"]
 
 #: Caps on what one request may ask for.
 MAX_T_END_S = 20.0
+MIN_DURATION_S = 1e-3  # t_move, t_end: shorter is no physical move (and 1e-300 crashed the kernel)
+DT_OUT_RANGE_S = (1e-5, 1.0)
 MAX_SAMPLES = 20_000
-MAX_BODY_BYTES = 64 * 1024
 MAX_SIMULATIONS = 2
 DEFAULT_DT_OUT_S = 2e-3
 WORKSPACE_GRID = 201  # cells per side of the workspace grid
@@ -77,22 +78,52 @@ _MISSING = object()
 def _only_keys(body: dict, allowed: tuple[str, ...]) -> None:
     for key in body:
         if key not in allowed:
-            raise _bad(f"unknown key '{key}'; allowed: {', '.join(allowed)}")
+            raise _bad(f"unknown key '{key[:60]}'; allowed: {', '.join(allowed)}")
 
 
-def _number(body: dict, key: str, *, default: Any = _MISSING, lo: float | None = None,
-            hi: float | None = None, lo_open: bool = False, unit: str = "") -> float:
+def _show(value) -> str:
+    """A value as JSON for an error message, shortened (it may be 60 kB, or nested deep)."""
+    try:
+        text = json.dumps(value)
+    except (RecursionError, ValueError):
+        return "a value nested too deeply"
+    return text if len(text) <= 60 else text[:60] + "..."
+
+
+def _as_float(value) -> float | None:
+    """``value`` as a finite float, or None: bools, non-numbers, NaN, inf and integers beyond
+    the float range (a 400-digit literal) are no numbers here."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        value = float(value)
+    except OverflowError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _number(body: dict, key: str, *, default: Any = _MISSING, unit: str = "") -> float:
     value = body.get(key, default)
     u = f" {unit}" if unit else ""
     if value is _MISSING:
         raise _bad(f"'{key}' is required (a number{u})")
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _bad(f"'{key}' must be a finite number{u}; got {json.dumps(value)}")
-    value = float(value)
-    if lo is not None and (value <= lo if lo_open else value < lo):
-        raise _bad(f"'{key}' = {value:g}{u} must be {'>' if lo_open else '>='} {lo:g}{u}")
-    if hi is not None and value > hi:
-        raise _bad(f"'{key}' = {value:g}{u} must be <= {hi:g}{u}")
+    number = _as_float(value)
+    if number is None:
+        raise _bad(f"'{key}' must be a finite number{u}; got {_show(value)}")
+    return number
+
+
+def _duration(body: dict, key: str, default: float, lo: float, hi: float,
+              allowed: str = "") -> float:
+    """A time in seconds within [lo, hi]; the refusal names the field and the allowed range."""
+    value = _number(body, key, default=default, unit="s")
+    allowed = f"(allowed {allowed or f'{lo:g} s to {hi:g} s'})"
+    if value <= 0:
+        raise _bad(f"'{key}' = {value:g} s must be > 0 {allowed}")
+    if value < lo:
+        raise _bad(f"'{key}' = {value:g} s must be >= {lo:g} s {allowed}")
+    if value > hi:
+        raise _bad(f"'{key}' = {value:g} s must be <= {hi:g} s {allowed}")
     return value
 
 
@@ -102,21 +133,22 @@ def _vector(body: dict, key: str, names: tuple[str, ...], bounds: tuple[float, .
         raise _bad(f"'{key}' is required: [{', '.join(names)}]")
     if not isinstance(value, list) or len(value) != len(names):
         raise _bad(f"'{key}' must be a list of {len(names)} numbers [{', '.join(names)}]; "
-                   f"got {json.dumps(value)[:80]}")
+                   f"got {_show(value)}")
     out = []
     for name, bound, v in zip(names, bounds, value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise _bad(f"'{key}': {name} must be a finite number; got {json.dumps(v)}")
-        if abs(v) > bound:
-            raise _bad(f"'{key}': {name} = {v:g} is out of range (|{name}| <= {bound:g})")
-        out.append(float(v))
+        number = _as_float(v)
+        if number is None:
+            raise _bad(f"'{key}': {name} must be a finite number; got {_show(v)}")
+        if abs(number) > bound:
+            raise _bad(f"'{key}': {name} = {number:g} is out of range (|{name}| <= {bound:g})")
+        out.append(number)
     return out
 
 
 def _choice(body: dict, key: str, allowed: tuple[str, ...], default: str) -> str:
     value = body.get(key, default)
     if value not in allowed:
-        raise _bad(f"'{key}' must be one of {', '.join(allowed)}; got {json.dumps(value)}")
+        raise _bad(f"'{key}' must be one of {', '.join(allowed)}; got {_show(value)}")
     return value
 
 
@@ -195,9 +227,16 @@ class Api:
             raise ApiError(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
                            f"request body of {len(body)} bytes; at most {MAX_BODY_BYTES}")
         try:
-            data = json.loads(body.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError) as exc:
-            raise _bad(f"the request body is not valid JSON: {exc}") from None
+            text = body.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise _bad(f"the request body is not UTF-8 text (byte {exc.start}); send JSON "
+                       "encoded as UTF-8") from None
+        try:
+            data = json.loads(text)
+        except RecursionError:  # json's decoder recurses once per level
+            raise _bad("the request body is nested too deeply to be a request") from None
+        except ValueError as exc:
+            raise _bad(f"the request body is not valid JSON: {str(exc)[:120]}") from None
         if not isinstance(data, dict):
             raise _bad(f"the request body must be a JSON object; got {type(data).__name__}")
         return data
@@ -226,9 +265,11 @@ class Api:
             and r.drives is not None,
             "supply_voltage": [d.Vs for d in r.drives] if r.drives else None,
             "home": self._home(),
-            "api_limits": {"max_t_end_s": MAX_T_END_S, "max_samples": MAX_SAMPLES,
+            "api_limits": {"max_t_end_s": MAX_T_END_S, "min_duration_s": MIN_DURATION_S,
+                           "dt_out_range_s": list(DT_OUT_RANGE_S), "max_samples": MAX_SAMPLES,
                            "max_simulations": self.max_simulations,
-                           "default_dt_out_s": DEFAULT_DT_OUT_S},
+                           "default_dt_out_s": DEFAULT_DT_OUT_S,
+                           "max_body_bytes": MAX_BODY_BYTES},
         }
 
     def _home(self) -> list[float]:
@@ -338,13 +379,7 @@ class Api:
         if has_case == ("from" in body or "to" in body):
             raise _bad("give either 'case' (" + ", ".join(scenarios.PAPER_CASES)
                        + ") or both 'from' and 'to' (joint values)")
-        default_end = scenarios.T_END if has_case else None
-        t_move = _number(body, "t_move", default=scenarios.T_MOVE, lo=0.0, lo_open=True,
-                         hi=MAX_T_END_S, unit="s")
-        t_end = _number(body, "t_end", default=default_end if has_case else t_move + 1.0,
-                        lo=0.0, lo_open=True, hi=MAX_T_END_S, unit="s")
-        dt_out = _number(body, "dt_out", default=DEFAULT_DT_OUT_S, lo=0.0, lo_open=True,
-                         hi=t_end, unit="s")
+        t_move, t_end, dt_out = self._durations(body, has_case)
         n_samples = int(round(t_end / dt_out)) + 1
         if n_samples > MAX_SAMPLES:
             raise _bad(f"t_end / dt_out gives {n_samples} samples; at most {MAX_SAMPLES} "
@@ -374,6 +409,20 @@ class Api:
         finally:
             self._sim_slots.release()
         return self._result_json(result, ref, title)
+
+    @staticmethod
+    def _durations(body: dict, has_case: bool) -> tuple[float, float, float]:
+        """t_move, t_end, dt_out: each within its physical range (a motion's t_end defaults
+        to t_move + 1 s, dt_out to 2 ms or t_end / 2, whichever is smaller)."""
+        from ...motion import scenarios
+
+        t_move = _duration(body, "t_move", scenarios.T_MOVE, MIN_DURATION_S, MAX_T_END_S)
+        default_end = scenarios.T_END if has_case else min(t_move + 1.0, MAX_T_END_S)
+        t_end = _duration(body, "t_end", default_end, MIN_DURATION_S, MAX_T_END_S)
+        lo, hi = DT_OUT_RANGE_S
+        dt_out = _duration(body, "dt_out", min(DEFAULT_DT_OUT_S, t_end / 2), lo,
+                           min(hi, t_end / 2), f"{lo:g} s to min({hi:g} s, t_end / 2)")
+        return t_move, t_end, dt_out
 
     def _result_json(self, result, ref, title: str) -> dict:
         from ..animation import robot_skeleton
@@ -405,124 +454,40 @@ class Api:
                 "supply_voltage": [d.Vs for d in self.robot.drives]}
 
 
-# --------------------------------------------------------------------------- HTTP
-
-
-class _Handler(BaseHTTPRequestHandler):
-    server_version = "scarasim-gui/1"
-    api: Api  # set on the subclass made by make_server
-    quiet: bool = True
-    allowed_hosts: tuple[str, ...] | None = None
-
-    def log_message(self, format, *args):  # noqa: A002 - the base class's name
-        if not self.quiet:
-            super().log_message(format, *args)
-
-    def _send(self, status: int, payload: bytes, content_type: str) -> None:
-        self.send_response(status)
-        self.send_header("Content-Type", content_type)
-        self.send_header("Content-Length", str(len(payload)))
-        self.send_header("Cache-Control", "no-store")
-        self.send_header("X-Content-Type-Options", "nosniff")
-        self.end_headers()
-        if self.command != "HEAD":
-            self.wfile.write(payload)
-
-    def _json(self, status: int, answer: dict) -> None:
-        self._send(status, json.dumps(answer, separators=(",", ":")).encode(),
-                   "application/json; charset=utf-8")
-
-    def _host_ok(self) -> bool:
-        """Refuse other Host names when serving loopback (a DNS-rebinding page elsewhere)."""
-        if self.allowed_hosts is None:
-            return True
-        host = (self.headers.get("Host") or "").strip().lower()
-        if host.startswith("["):  # [::1]:port
-            host = host[1:].split("]", 1)[0]
-        else:
-            host = host.rsplit(":", 1)[0]
-        return host in self.allowed_hosts
-
-    def do_GET(self):  # noqa: N802 - http.server's naming
-        if not self._host_ok():
-            return self._json(HTTPStatus.FORBIDDEN, {"error": "unexpected Host header"})
-        path = urlsplit(self.path).path
-        if path.startswith("/api/"):
-            return self._json(*self.api.handle("GET", path))
-        if path in ("/", "/index.html"):
-            return self._static("index.html")
-        if path.startswith("/static/"):
-            return self._static(path[len("/static/"):])
-        if path == "/favicon.ico":
-            return self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
-        self._json(HTTPStatus.NOT_FOUND, {"error": f"no such page: {path}"})
-
-    do_HEAD = do_GET
-
-    def do_POST(self):  # noqa: N802
-        if not self._host_ok():
-            return self._json(HTTPStatus.FORBIDDEN, {"error": "unexpected Host header"})
-        path = urlsplit(self.path).path
-        ctype = (self.headers.get("Content-Type") or "").split(";")[0].strip().lower()
-        try:
-            length = int(self.headers.get("Content-Length") or 0)
-        except ValueError:
-            return self._json(HTTPStatus.BAD_REQUEST, {"error": "bad Content-Length"})
-        if length > MAX_BODY_BYTES:
-            return self._json(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
-                              {"error": f"request body of {length} bytes; at most "
-                                        f"{MAX_BODY_BYTES}"})
-        body = self.rfile.read(length) if length > 0 else b""
-        if path.startswith("/api/") and ctype != "application/json":
-            # a JSON content type makes a cross-site form post impossible without CORS
-            return self._json(HTTPStatus.UNSUPPORTED_MEDIA_TYPE,
-                              {"error": "send the request body as application/json"})
-        self._json(*self.api.handle("POST", path, body))
-
-    def _refuse(self):
-        self._json(HTTPStatus.METHOD_NOT_ALLOWED, {"error": f"{self.command} is not supported"})
-
-    do_PUT = do_DELETE = do_PATCH = _refuse
-
-    def _static(self, name: str) -> None:
-        base = STATIC_DIR.resolve()
-        target = (base / name).resolve()
-        if base not in target.parents or not target.is_file():
-            return self._json(HTTPStatus.NOT_FOUND, {"error": f"no such file: {name}"})
-        ctype = mimetypes.guess_type(target.name)[0] or "application/octet-stream"
-        if ctype.startswith("text/") or ctype in ("application/javascript",
-                                                  "text/javascript"):
-            ctype += "; charset=utf-8"
-        self._send(HTTPStatus.OK, target.read_bytes(), ctype)
+# --------------------------------------------------------------------------- the server
 
 
 def make_server(robot, *, host: str = "127.0.0.1", port: int = 0, quiet: bool = True,
-                max_simulations: int = MAX_SIMULATIONS) -> ThreadingHTTPServer:
-    """A threaded HTTP server for the page and the API over ``robot`` (not yet serving).
+                max_simulations: int = MAX_SIMULATIONS, read_timeout: float = READ_TIMEOUT_S,
+                max_handlers: int = MAX_HANDLERS,
+                max_connections: int = MAX_CONNECTIONS) -> BoundedServer:
+    """An HTTP server for the page and the API over ``robot`` (not yet serving).
 
     ``port=0`` picks a free port; the server's ``url`` attribute gives the address.  Call
     ``serve_forever()`` (or :func:`serve_in_thread`) and ``shutdown()``; ``server_close()``.
+    ``read_timeout`` (s) closes a connection that sends nothing for that long; at most
+    ``max_handlers`` requests are answered at once, and past ``max_connections`` open
+    connections a client gets 503 (:mod:`.transport`).  ValueError for a limit out of range.
     """
     api = Api(robot, max_simulations=max_simulations)
     loopback = host in LOOPBACK_NAMES
-    handler = type("Handler", (_Handler,), {
+    handler = type("ApiHandler", (Handler,), {
         "api": api, "quiet": quiet,
         "allowed_hosts": ("127.0.0.1", "localhost", "::1") if loopback else None})
-    server_cls = ThreadingHTTPServer
+    server_cls = BoundedServer
     if ":" in host:  # an IPv6 literal
         import socket
 
-        server_cls = type("ThreadingHTTPServer6", (ThreadingHTTPServer,),
-                          {"address_family": socket.AF_INET6})
-    server = server_cls((host.strip("[]"), port), handler)
-    server.daemon_threads = True
+        server_cls = type("BoundedServer6", (BoundedServer,), {"address_family": socket.AF_INET6})
+    server = server_cls((host.strip("[]"), port), handler, read_timeout=read_timeout,
+                        max_handlers=max_handlers, max_connections=max_connections)
     server.api = api
     shown = f"[{host.strip('[]')}]" if ":" in host else host
     server.url = f"http://{shown}:{server.server_address[1]}/"
     return server
 
 
-def serve_in_thread(server: ThreadingHTTPServer) -> threading.Thread:
+def serve_in_thread(server: BoundedServer) -> threading.Thread:
     """Run ``server.serve_forever`` in a daemon thread (tests, notebooks); returns the thread."""
     thread = threading.Thread(target=server.serve_forever, name="scarasim-gui", daemon=True)
     thread.start()

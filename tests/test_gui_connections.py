@@ -1,0 +1,165 @@
+"""The browser tool's server under many connections: a burst of clients is answered in full,
+silent connections cost no thread and are closed after the read timeout, and past the cap on
+open connections a client gets a quick 503.  Outcomes are counted, never timed (generous
+time-outs only); ``benchmarks/bench_gui_load.py`` prints the latencies.
+"""
+
+from __future__ import annotations
+
+import collections
+import http.client
+import json
+import socket
+import threading
+import time
+
+import pytest
+
+from scarasim.views.gui import server as gui_server
+
+FK_BODY = json.dumps({"q": [0.1, 0.2, 0.0, 0.0]})
+
+
+@pytest.fixture
+def serve(paper):
+    """Start servers over the paper robot with the given options; all are stopped afterwards."""
+    started = []
+
+    def start(**kw):
+        srv = gui_server.make_server(paper, port=0, **kw)
+        gui_server.serve_in_thread(srv)
+        started.append(srv)
+        return srv
+
+    yield start
+    for srv in started:
+        srv.shutdown()
+        srv.server_close()
+
+
+def _fk(srv, timeout: float = 60.0) -> int:
+    conn = http.client.HTTPConnection("127.0.0.1", srv.server_address[1], timeout=timeout)
+    try:
+        conn.request("POST", "/api/fk", body=FK_BODY, headers={"Content-Type": "application/json"})
+        resp = conn.getresponse()
+        answer = json.loads(resp.read())
+        assert resp.status != 200 or answer["within_limits"] is True
+        return resp.status
+    finally:
+        conn.close()
+
+
+def _idle(srv, n: int) -> list[socket.socket]:
+    return [socket.create_connection(("127.0.0.1", srv.server_address[1]), timeout=30)
+            for _ in range(n)]
+
+
+def _wait_until(condition, timeout: float = 30.0) -> bool:
+    end = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+def test_200_concurrent_fk_requests_are_all_answered(serve):
+    srv = serve()
+    n = 200
+    start = threading.Barrier(n)
+    outcomes = collections.Counter()
+    lock = threading.Lock()
+
+    def client():
+        start.wait()
+        try:
+            outcome = _fk(srv)
+        except OSError as exc:  # a reset or a refused connection: the bug this guards
+            outcome = type(exc).__name__
+        with lock:
+            outcomes[outcome] += 1
+
+    threads = [threading.Thread(target=client) for _ in range(n)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert outcomes == {200: n}
+    assert _wait_until(lambda: srv.open_connections == 0)
+
+
+def test_silent_connections_hold_no_thread_and_block_nobody(serve):
+    srv = serve(read_timeout=60)
+    threads_before = threading.active_count()
+    idle = _idle(srv, 300)
+    try:
+        assert _wait_until(lambda: srv.open_connections == 300), srv.open_connections
+        assert threading.active_count() == threads_before  # the waiting room holds them
+        assert _fk(srv) == 200  # answered while the 300 are still open
+        assert srv.open_connections >= 300  # (the fk connection may not be released yet)
+    finally:
+        for s in idle:
+            s.close()
+    assert _wait_until(lambda: srv.open_connections == 0), srv.open_connections
+
+
+def test_silent_connections_are_closed_after_the_read_timeout(serve):
+    srv = serve(read_timeout=0.5)
+    idle = _idle(srv, 50)
+    for s in idle:
+        assert s.recv(1) == b""  # the server closed it (else: socket.timeout after 30 s)
+        s.close()
+    assert _wait_until(lambda: srv.open_connections == 0), srv.open_connections
+    assert _fk(srv) == 200
+
+
+def test_requests_stalled_midway_free_their_handler(serve):
+    """Both handlers of a 2-handler server are held by requests stalled after their first
+    line; they are dropped at the read timeout and the queued request is answered."""
+    srv = serve(read_timeout=0.5, max_handlers=2)
+    stalled = _idle(srv, 2)
+    for s in stalled:
+        s.sendall(b"GET /api/robot HTTP/1.1\r\n")
+    assert _fk(srv) == 200
+    for s in stalled:
+        assert s.recv(1) == b""
+        s.close()
+
+
+def test_a_body_that_stops_arriving_gets_408(serve):
+    srv = serve(read_timeout=0.5)
+    with socket.create_connection(("127.0.0.1", srv.server_address[1]), timeout=30) as s:
+        s.sendall(b"POST /api/fk HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json"
+                  b"\r\nContent-Length: 100\r\n\r\n" + FK_BODY.encode())
+        reply = b"".join(iter(lambda: s.recv(65536), b""))
+    head, _, body = reply.partition(b"\r\n\r\n")
+    assert head.split()[1] == b"408", reply
+    assert "100 bytes" in json.loads(body)["error"]
+    assert _fk(srv) == 200
+
+
+def test_connections_past_the_cap_get_a_quick_503(serve):
+    srv = serve(read_timeout=60, max_connections=10)
+    idle = _idle(srv, 10)
+    try:
+        assert _wait_until(lambda: srv.open_connections == 10)
+        for _ in range(50):  # each client reads the refusal (not a reset: its request is read)
+            conn = http.client.HTTPConnection("127.0.0.1", srv.server_address[1], timeout=30)
+            conn.request("POST", "/api/fk", body=FK_BODY,
+                         headers={"Content-Type": "application/json"})
+            resp = conn.getresponse()
+            assert resp.status == 503 and resp.getheader("Retry-After") == "1"
+            assert "10 connections" in json.loads(resp.read())["error"]
+            conn.close()
+    finally:
+        for s in idle:
+            s.close()
+    assert _wait_until(lambda: srv.open_connections == 0)
+    assert _fk(srv) == 200
+
+
+def test_make_server_refuses_nonsense_limits(paper):
+    for kw in ({"read_timeout": 0}, {"max_handlers": 0}, {"max_connections": 0},
+               {"read_timeout": float("nan")}):
+        with pytest.raises(ValueError):
+            gui_server.make_server(paper, port=0, **kw)
