@@ -163,3 +163,53 @@ def test_make_server_refuses_nonsense_limits(paper):
                {"read_timeout": float("nan")}):
         with pytest.raises(ValueError):
             gui_server.make_server(paper, port=0, **kw)
+
+
+@pytest.fixture
+def small_send_buffers(monkeypatch):
+    """Accepted sockets get a 4 kB send buffer: the kernel cannot take a whole answer at once,
+    as on a slow link."""
+    from scarasim.views.gui import transport
+
+    accept = transport.BoundedServer.process_request
+
+    def process_request(self, request, client_address):
+        request.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
+        accept(self, request, client_address)
+
+    monkeypatch.setattr(transport.BoundedServer, "process_request", process_request)
+
+
+def _send_simulate(s: socket.socket, **body) -> None:
+    data = json.dumps(body).encode()
+    s.sendall(b"POST /api/simulate HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
+              b"application/json\r\nContent-Length: %d\r\n\r\n%s" % (len(data), data))
+
+
+def test_a_big_answer_to_a_slow_steady_reader_arrives_whole(serve, small_send_buffers):
+    """The read time-out (0.5 s) bounds each piece of an answer, not the whole: a 2.5 MB
+    answer read 64 kB at most every 20 ms (so over more than 39 x 20 ms) arrives whole."""
+    srv = serve(read_timeout=0.5)
+    with socket.create_connection(("127.0.0.1", srv.server_address[1]), timeout=180) as s:
+        _send_simulate(s, case="paper-3", dt_out=2e-4)
+        chunks = [s.recv(65536)]  # the simulation has run once the answer starts
+        while chunks[-1]:
+            time.sleep(0.02)
+            chunks.append(s.recv(65536))
+    head, _, payload = b"".join(chunks).partition(b"\r\n\r\n")
+    assert head.split()[1] == b"200" and len(chunks) > 40
+    answer = json.loads(payload)
+    assert answer["n_samples"] == 12501 and len(answer["columns"]["q1"]) == 12501
+
+
+def test_a_client_that_stops_reading_is_dropped(serve, small_send_buffers):
+    """A client that reads nothing of its answer holds the only handler until the read
+    time-out; then it is dropped and the next request is answered."""
+    srv = serve(read_timeout=0.5, max_handlers=1)
+    with socket.create_connection(("127.0.0.1", srv.server_address[1]), timeout=180) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        _send_simulate(s, case="paper-3", dt_out=2e-4)
+        assert _fk(srv, timeout=180) == 200
+        # what the kernels hold still arrives, then the end (the FIN waits behind that data)
+        received = b"".join(iter(lambda: s.recv(65536), b""))
+    assert 0 < len(received) < 2_000_000  # cut: not the whole 2.5 MB answer

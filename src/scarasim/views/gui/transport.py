@@ -39,6 +39,7 @@ MAX_HANDLERS = 64  # worker threads answering requests
 MAX_CONNECTIONS = 512  # open connections (waiting, queued, being answered); then 503
 REQUEST_QUEUE_SIZE = 256  # listen backlog (socketserver's default of 5 resets a burst)
 MAX_DISCARD_BYTES = 16 * 2 ** 20  # of a refused body still arriving, read and dropped
+SEND_PIECE_BYTES = 16 * 1024  # an answer is sent in pieces: the time-out bounds each one
 MAX_LOG_CHARS = 200
 MAX_ECHO_CHARS = 80  # of a path or header shown back in an error message
 
@@ -101,7 +102,11 @@ class Handler(BaseHTTPRequestHandler):
         self.send_header("X-Content-Type-Options", "nosniff")
         self.end_headers()
         if self.command != "HEAD":
-            self.wfile.write(payload)
+            # a socket time-out bounds a whole sendall; a slow link (a 4 MB answer at 50 kB/s)
+            # is fine as long as every piece leaves in time: only a stalled client is dropped
+            view = memoryview(payload)
+            for start in range(0, len(view), SEND_PIECE_BYTES):
+                self.wfile.write(view[start:start + SEND_PIECE_BYTES])
 
     def _json(self, status: int, answer: dict) -> None:
         self._send(status, json.dumps(answer, separators=(",", ":")).encode(),
