@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).parent
-SCRIPTS = ["bench_startup.py", "bench_kinematics.py", "bench_batch.py", "bench_closed_loop.py"]
+SCRIPTS = ["bench_startup.py", "bench_kinematics.py", "bench_batch.py", "bench_closed_loop.py",
+           "bench_gui_load.py"]
 
 
 def main() -> int:
