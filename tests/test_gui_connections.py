@@ -213,3 +213,16 @@ def test_a_client_that_stops_reading_is_dropped(serve, small_send_buffers):
         # what the kernels hold still arrives, then the end (the FIN waits behind that data)
         received = b"".join(iter(lambda: s.recv(65536), b""))
     assert 0 < len(received) < 2_000_000  # cut: not the whole 2.5 MB answer
+
+
+def test_the_help_states_the_limits_the_server_uses():
+    import subprocess
+    import sys
+
+    from scarasim.views.gui import transport
+
+    text = " ".join(subprocess.run([sys.executable, "-m", "scarasim", "gui", "--help"],
+                                   capture_output=True, text=True, check=True).stdout.split())
+    assert f"a connection silent for {transport.READ_TIMEOUT_S:g} s is closed" in text
+    assert f"{transport.MAX_HANDLERS} requests are answered at once" in text
+    assert f"past {transport.MAX_CONNECTIONS} open connections a client gets 503" in text

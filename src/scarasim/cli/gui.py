@@ -57,12 +57,14 @@ def register(subparsers) -> None:
         "inverse kinematics, the reachable workspace, and closed-loop simulations of the "
         "paper's cases or of a motion between two poses, with plots and playback.  Every "
         "number comes from the library through the server's JSON API; the page needs no "
-        "internet.")
+        "internet.  A bad request gets a 4xx JSON error; a connection silent for 10 s is "
+        "closed; 64 requests are answered at once, and past 512 open connections a client "
+        "gets 503.")
     _robot_arg(p)
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=_port, default=DEFAULT_PORT,
                    help=f"port to listen on (default {DEFAULT_PORT}; 0 = any free port)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
-    p.add_argument("--verbose", action="store_true", help="log every request on stderr")
+    p.add_argument("--verbose", action="store_true", help="log every request on stderr (one short line each)")
     p.set_defaults(func=cmd_gui)

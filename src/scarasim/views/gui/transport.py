@@ -9,9 +9,10 @@
 * :class:`BoundedServer` listens with a backlog of ``REQUEST_QUEUE_SIZE`` (a burst of clients
   waits in the kernel instead of being reset), keeps the connections that have sent nothing
   yet in one waiting room (a selector, no thread each) and closes those still silent after
-  ``read_timeout``; ``max_handlers`` worker threads answer; every later read on a connection
-  times out after ``read_timeout`` too; past ``max_connections`` open connections a client
-  gets a 503 at once.
+  ``read_timeout``; ``max_handlers`` worker threads answer; every later read on a connection,
+  and every 16 kB piece of an answer, times out after ``read_timeout`` too (a stalled client
+  is dropped, a slow one is not); past ``max_connections`` open connections a client gets a
+  503 at once.
 """
 
 from __future__ import annotations
