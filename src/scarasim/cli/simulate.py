@@ -93,9 +93,9 @@ def _reference_from_args(args, robot):
 def _with_t_final(ref, t_end):
     from dataclasses import replace
 
-    from ..motion.reference import _check_time
+    from ..motion.reference import check_time
 
-    return replace(ref, t_final=_check_time(t_end, "end time"))
+    return replace(ref, t_final=check_time(t_end, "end time"))
 
 
 def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_STEPS):

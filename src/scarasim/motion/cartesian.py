@@ -2,7 +2,7 @@
 
 A path is a pose ``p(s) = (x, y, z, phi)`` over ``s in [0, 1]`` with its derivatives
 ``p_s``, ``p_ss`` (:class:`LinePath`, :class:`ArcPath`).  :func:`plan` turns one into a joint
-:class:`~scarasim.trajectory.Reference` on a chosen elbow branch:
+:class:`~scarasim.motion.reference.Reference` on a chosen elbow branch:
 
 1. the path is sampled densely and every sample is checked (:func:`check_path`): a path that
    leaves the workspace, crosses a singularity (``|sin theta2| < singular_tol``) or breaks a
@@ -29,6 +29,7 @@ import numpy as np
 
 from ..model import kinematics
 from . import trajectory
+from .reference import check_time
 from ..common.errors import InputError, JointLimitError, SingularityError, UnreachableError
 
 #: |sin theta2| below this counts as a singular configuration on a planned path: there the
@@ -460,7 +461,7 @@ def plan(robot, path, *, elbow: str = "pos", scaling: str = "quintic",
                              f"{trajectory._limit_text(j, kind, lim)} along the "
                              f"{path.kind}: at least {t_fast:.6g} s")
     T = (max(t_fast, trajectory.MIN_DURATION_S) if duration is None
-         else trajectory._check_time(duration, "duration"))
+         else check_time(duration, "duration"))
 
     n_phase = 32
     while True:
@@ -474,7 +475,7 @@ def plan(robot, path, *, elbow: str = "pos", scaling: str = "quintic",
     from dataclasses import replace
 
     if t_final is not None:
-        ref = replace(ref, t_final=trajectory._check_time(t_final, "end time"))
+        ref = replace(ref, t_final=check_time(t_final, "end time"))
     return CartesianPlan(reference=ref, path=path, elbow=elbow, scaling=scaling, duration=T,
                          fastest_duration=t_fast, n_knots=len(ref.breaks),
                          max_deviation_m=dev,

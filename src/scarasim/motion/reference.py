@@ -97,7 +97,7 @@ def check_arrays(ref: Reference) -> None:
         raise InputError(f"reference: q_start contains NaN or infinite values: {q0.tolist()}")
 
 
-def _check_q(robot, q, name: str) -> np.ndarray:
+def check_q(robot, q, name: str) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape != (4,):
         raise InputError(f"{name} must be four joint values (theta1, theta2, d3, theta4); "
@@ -112,7 +112,7 @@ def _check_q(robot, q, name: str) -> np.ndarray:
     return q
 
 
-def _check_time(value: float, name: str) -> float:
+def check_time(value: float, name: str) -> float:
     value = float(value)
     if not math.isfinite(value) or value <= 0:
         raise InputError(f"{name} must be a positive number of seconds; got {value}")
@@ -132,26 +132,26 @@ def quintic(robot, q_start, q_end, t_move: float, *, t_final: float | None = Non
     >>> ref.evaluate(0.5)[0].round(6).tolist(), ref.evaluate(0.5)[1].round(6).tolist()
     ([0.5, 1.0, 0.0, 0.0], [1.875, 0.0, 0.0, 0.0])
     """
-    q0 = _check_q(robot, q_start, "start configuration")
-    q1 = _check_q(robot, q_end, "end configuration")
-    T = _check_time(t_move, "move time")
+    q0 = check_q(robot, q_start, "start configuration")
+    q1 = check_q(robot, q_end, "end configuration")
+    T = check_time(t_move, "move time")
     d = q1 - q0
     coefs = np.zeros((1, DEGREE + 1, 4))
     coefs[0, 0] = q0
     coefs[0, 3] = 10.0 * d / T ** 3
     coefs[0, 4] = -15.0 * d / T ** 4
     coefs[0, 5] = 6.0 * d / T ** 5
-    tf = T if t_final is None else _check_time(t_final, "end time")
+    tf = T if t_final is None else check_time(t_final, "end time")
     return Reference(breaks=np.array([0.0, T]), coefs=coefs, q_start=q0, kind="quintic",
                      t_final=tf)
 
 
 def step(robot, q_start, q_end, *, t_final: float = 1.0) -> Reference:
     """Set point that jumps from q_start to q_end at t = 0 (the Simulink step)."""
-    q0 = _check_q(robot, q_start, "start configuration")
-    q1 = _check_q(robot, q_end, "end configuration")
-    tf = _check_time(t_final, "end time")
-    return Reference(breaks=np.array([0.0, tf]), coefs=_constant_piece(q1), q_start=q0,
+    q0 = check_q(robot, q_start, "start configuration")
+    q1 = check_q(robot, q_end, "end configuration")
+    tf = check_time(t_final, "end time")
+    return Reference(breaks=np.array([0.0, tf]), coefs=constant_piece(q1), q_start=q0,
                      kind="step", t_final=tf)
 
 
@@ -173,7 +173,7 @@ def from_samples(robot, t, q, *, check_limits: bool = True) -> Reference:
         bad = int(np.flatnonzero(np.diff(t) <= 0)[0])
         raise InputError(f"sample times must increase strictly; t[{bad + 1}] = {t[bad + 1]} "
                          f"follows t[{bad}] = {t[bad]}")
-    _check_time(t[-1] - t[0], "the samples' time span")
+    check_time(t[-1] - t[0], "the samples' time span")
     with np.errstate(all="ignore"):
         spline = CubicSpline(t, q, axis=0, bc_type="clamped" if t.size == 2 else "not-a-knot")
     coefs = np.zeros((t.size - 1, DEGREE + 1, 4))
@@ -230,7 +230,7 @@ def read_csv(robot, path) -> Reference:
         raise type(exc)(f"{path}: {exc}") from None
 
 
-def _constant_piece(q) -> np.ndarray:
+def constant_piece(q) -> np.ndarray:
     c = np.zeros((1, DEGREE + 1, 4))
     c[0, 0] = q
     return c
@@ -238,9 +238,9 @@ def _constant_piece(q) -> np.ndarray:
 
 def hold(robot, q, duration: float) -> Reference:
     """Stay at q (at rest) for ``duration`` seconds."""
-    q = _check_q(robot, q, "hold configuration")
-    T = _check_time(duration, "hold time")
-    return Reference(breaks=np.array([0.0, T]), coefs=_constant_piece(q), q_start=q,
+    q = check_q(robot, q, "hold configuration")
+    T = check_time(duration, "hold time")
+    return Reference(breaks=np.array([0.0, T]), coefs=constant_piece(q), q_start=q,
                      kind="hold", t_final=T)
 
 
@@ -277,4 +277,4 @@ def concatenate(references, *, kind: str = "sequence", t_final: float | None = N
         t += float(b[-1])
     all_breaks = np.concatenate(breaks)
     return Reference(breaks=all_breaks, coefs=np.concatenate(coefs), q_start=refs[0].q_start,
-                     kind=kind, t_final=t if t_final is None else _check_time(t_final, "end time"))
+                     kind=kind, t_final=t if t_final is None else check_time(t_final, "end time"))

@@ -13,8 +13,8 @@ import math
 import numpy as np
 
 from ..common.errors import InputError, MissingDataError
-from .reference import (DEGREE, MIN_DURATION_S, Reference, _check_q, _check_time,  # noqa: F401
-                        _constant_piece, concatenate, from_samples, hold, quintic, read_csv,
+from .reference import (DEGREE, MIN_DURATION_S, Reference, check_q, check_time,  # noqa: F401
+                        constant_piece, concatenate, from_samples, hold, quintic, read_csv,
                         step)
 
 PROFILES = ("quintic", "trapezoidal")
@@ -86,18 +86,18 @@ def point_to_point(robot, q_start, q_end, *, profile: str = "trapezoidal",
     """
     if profile not in PROFILES:
         raise InputError(f"profile must be one of {', '.join(PROFILES)}; got {profile!r}")
-    q0 = _check_q(robot, q_start, "start configuration")
-    q1 = _check_q(robot, q_end, "end configuration")
+    q0 = check_q(robot, q_start, "start configuration")
+    q1 = check_q(robot, q_end, "end configuration")
     d = q1 - q0
     if t_move is not None:
-        t_move = _check_time(t_move, "move time")
+        t_move = check_time(t_move, "move time")
     if not np.any(d != 0.0):
         if t_move is None:
             raise InputError("start and end configurations are the same: a move needs a "
                              "duration (t_move) or a different end")
         return hold(robot, q0, t_move) if t_final is None else \
-            Reference(breaks=np.array([0.0, t_move]), coefs=_constant_piece(q0), q_start=q0,
-                      kind="hold", t_final=_check_time(t_final, "end time"))
+            Reference(breaks=np.array([0.0, t_move]), coefs=constant_piece(q0), q_start=q0,
+                      kind="hold", t_final=check_time(t_final, "end time"))
     need_limits = t_move is None
     v = a = None
     if need_limits or robot.limits.velocity is not None or velocity is not None:
@@ -109,7 +109,7 @@ def point_to_point(robot, q_start, q_end, *, profile: str = "trapezoidal",
     if t_final is not None:
         from dataclasses import replace
 
-        ref = replace(ref, t_final=_check_time(t_final, "end time"))
+        ref = replace(ref, t_final=check_time(t_final, "end time"))
     return ref
 
 
@@ -292,7 +292,7 @@ def via_points(robot, points, *, profile: str = "quintic", durations=None, veloc
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 4 or pts.shape[0] < 2:
         raise InputError(f"via points must be an (n, 4) array with n >= 2; got shape {pts.shape}")
-    pts = np.array([_check_q(robot, p, f"point {k + 1}") for k, p in enumerate(pts)])
+    pts = np.array([check_q(robot, p, f"point {k + 1}") for k, p in enumerate(pts)])
     seg = np.diff(pts, axis=0)
     if np.any(np.all(seg == 0.0, axis=1)):
         k = int(np.flatnonzero(np.all(seg == 0.0, axis=1))[0])
@@ -305,7 +305,7 @@ def via_points(robot, points, *, profile: str = "quintic", durations=None, veloc
             raise InputError(f"durations must be {len(pts) - 1} positive numbers of seconds "
                              f"(one per segment); got {np.asarray(durations).tolist()}")
         for k, h in enumerate(durations):
-            _check_time(h, f"durations[{k}]")
+            check_time(h, f"durations[{k}]")
     has_limits = not given or velocity is not None or robot.limits.velocity is not None
     v, a = rate_limits(robot, velocity, acceleration) if has_limits else (None, None)
     if len(pts) == 2:
@@ -320,7 +320,7 @@ def via_points(robot, points, *, profile: str = "quintic", durations=None, veloc
     kind = f"via-{profile}"
     ref = Reference(breaks=breaks, coefs=coefs, q_start=pts[0].copy(), kind=kind,
                     t_final=float(breaks[-1]) if t_final is None
-                    else _check_time(t_final, "end time"))
+                    else check_time(t_final, "end time"))
     return ref
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import kernel
 from ..common.errors import InputError
-from ..motion.reference import MIN_DURATION_S, Reference, _check_time, check_arrays
+from ..motion.reference import MIN_DURATION_S, Reference, check_time, check_arrays
 
 MAX_SAMPLES = 10_000_000  # output samples of one run
 
@@ -57,7 +57,7 @@ def settings(reference: Reference, *, t_end, dt_out, rtol, atol, default_atol, h
     hand may hold NaN).  ``t_end`` None is the reference's t_final, ``h_max`` None t_end / 20."""
     check_arrays(reference)
     t_end = reference.t_final if t_end is None else t_end
-    t = time_grid(_check_time(_number(t_end, "end time"), "end time"), dt_out)
+    t = time_grid(check_time(_number(t_end, "end time"), "end time"), dt_out)
     rtol = _number(rtol, "rtol")
     if not (math.isfinite(rtol) and 0.0 < rtol < 1.0):
         raise InputError(f"rtol = {rtol:g}: allowed a relative tolerance 0 < rtol < 1 "

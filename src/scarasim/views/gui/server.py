@@ -244,7 +244,7 @@ class Api:
     # -- endpoints -----------------------------------------------------------------------------
 
     def robot_info(self, _: dict) -> dict:
-        from ..animation import drawing_scale
+        from ..skeleton import drawing_scale
         from ...model.kinematics import workspace
         from ...model.robot import preset_names
 
@@ -326,7 +326,7 @@ class Api:
         return np.array(q)
 
     def _pose(self, q: np.ndarray) -> dict:
-        from ..animation import robot_skeleton
+        from ..skeleton import robot_skeleton
 
         T = self.robot.fk(q)
         sk = robot_skeleton(self.robot, q)
@@ -425,7 +425,7 @@ class Api:
         return t_move, t_end, dt_out
 
     def _result_json(self, result, ref, title: str) -> dict:
-        from ..animation import robot_skeleton
+        from ..skeleton import robot_skeleton
 
         q = result.array(["q1", "q2", "q3", "q4"])
         sk = robot_skeleton(self.robot, q)
