@@ -77,16 +77,23 @@ def tight_reference(robot, ref, t_eval, rotor_coupling=True):
     return sol.y.T
 
 
-@pytest.mark.parametrize("mode", ["quintic", "step"])
-@pytest.mark.parametrize("case", CASES)
-def test_accuracy_against_tight_reference(robot, case, mode):
-    ref = scenarios.paper_reference(robot, case, mode=mode)
-    res = simulate(robot, ref)
+def assert_meets_the_targets(robot, ref, res) -> np.ndarray:
+    """A run's largest joint errors against :func:`tight_reference` within 1e-6 rad and 1e-8 m;
+    returns them, (3,)."""
     assert res.success, res.message
     Y = tight_reference(robot, ref, res.t)
     err = np.max(np.abs(res.array(["q1", "q2", "q3"]) - Y[:, :3]), axis=0)
     assert err[0] < 1e-6 and err[1] < 1e-6, err  # rad
     assert err[2] < 1e-8, err  # m
+    return err
+
+
+@pytest.mark.parametrize("mode", ["quintic", "step"])
+@pytest.mark.parametrize("case", CASES)
+def test_accuracy_against_tight_reference(robot, case, mode):
+    ref = scenarios.paper_reference(robot, case, mode=mode)
+    res = simulate(robot, ref)
+    assert_meets_the_targets(robot, ref, res)
     assert res.t[-1] == pytest.approx(2.5)
 
 

@@ -145,7 +145,8 @@ def thrust_force(x, P):
 def control(e, ed, z, v_ff, P, j):
     """PD (or PID) law plus feed-forward, clamped at the supply voltage (Fig. 9).
 
-    Returns (V clamped, dz/dt) with the anti-windup rule applied to the integral."""
+    Returns (V clamped, dz/dt, u unclamped) with the anti-windup rule applied to the
+    integral."""
     o = P_DRIVE + j * P_STRIDE
     u = P[o + D_KP] * e + P[o + D_KD] * ed + P[o + D_KI] * z + v_ff
     vs = P[o + D_VS]
@@ -161,34 +162,50 @@ def control(e, ed, z, v_ff, P, j):
                 dz = 0.0
         elif P[o + D_AW] == AW_BACKCALC:
             dz = e + P[o + D_KB] * (v - u) / P[o + D_KI]
-    return v, dz
+    return v, dz, u
 
 
 @_jit_inline
 def drive(t_ref, k, tau, hold, x, f_thrust, P, coefs, j):
     """Block chain of driven joint j: reference -> PD(+I, feed-forward) -> clamp -> motor ->
-    transmission.  Returns (di/dt, dz/dt, generalized force Q_j, clamped voltage)."""
+    transmission.  Returns (di/dt, dz/dt, generalized force Q_j, clamped voltage, unclamped
+    demand u)."""
     o = P_DRIVE + j * P_STRIDE
     r, rd = ref_joint(coefs, k, tau, hold, j)
     v_ff = P[o + D_VFF]
     if j == 2 and P[P_FFT] != 0.0:
         v_ff -= P[o + D_RFF] * f_thrust
-    v, dz = control(r - x[j], rd - x[3 + j], x[9 + j], v_ff, P, j)
+    v, dz, u = control(r - x[j], rd - x[3 + j], x[9 + j], v_ff, P, j)
     w = x[3 + j]
     i = x[6 + j]
     di = (v - P[o + D_R] * i - P[o + D_KEK] * w) * P[o + D_INVL]  # motor (45-46)
     Q = P[o + D_KETAKT] * i - P[o + D_BK2] * w + P[o + D_FEXT]  # transmission (47-51)
-    return di, dz, Q, v
+    return di, dz, Q, v, u
+
+
+@_jit_inline
+def clamp_gap(t, x, P, breaks, coefs, j, side):
+    """u - Vs (side +1) or u + Vs (side -1) of driven joint j at (t, x): the demand's distance
+    from the clamp's corner, whose sign tells on which side of it the drive is."""
+    k, tau, hold = ref_piece(t, breaks)
+    u = drive(t, k, tau, hold, x, thrust_force(x, P), P, coefs, j)[4]
+    return u - side * P[P_DRIVE + j * P_STRIDE + D_VS]
 
 
 @_jit
 def rhs(t, x, P, breaks, coefs, dx):
     """dx/dt of the closed loop at (t, x), written into dx (NX,).  Allocates nothing."""
+    rhs_sides(t, x, P, breaks, coefs, dx)
+
+
+@_jit_inline
+def rhs_sides(t, x, P, breaks, coefs, dx):
+    """:func:`rhs`; returns the three drives' clamp sides (+1 at +Vs, -1 at -Vs, 0 between)."""
     k, tau, hold = ref_piece(t, breaks)
     f_thrust = thrust_force(x, P)
-    dx[6], dx[9], Q0, _ = drive(t, k, tau, hold, x, f_thrust, P, coefs, 0)
-    dx[7], dx[10], Q1, _ = drive(t, k, tau, hold, x, f_thrust, P, coefs, 1)
-    dx[8], dx[11], Q2, _ = drive(t, k, tau, hold, x, f_thrust, P, coefs, 2)
+    dx[6], dx[9], Q0, v0, u0 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 0)
+    dx[7], dx[10], Q1, v1, u1 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 1)
+    dx[8], dx[11], Q2, v2, u2 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 2)
     Q2 += f_thrust
     s2, c2 = sincos(x[1])
     h = P[P_H] * s2
@@ -216,6 +233,9 @@ def rhs(t, x, P, breaks, coefs, dx):
     dx[3] = (A00 * r0 + A01 * r1 + A02 * r2) * inv
     dx[4] = (A01 * r0 + A11 * r1 + A12 * r2) * inv
     dx[5] = (A02 * r0 + A12 * r1 + A22 * r2) * inv
+    # clamp sides: +1 clamped at +Vs, -1 at -Vs, 0 in between (branch-free)
+    return (int(u0 > v0) - int(u0 < v0), int(u1 > v1) - int(u1 < v1),
+            int(u2 > v2) - int(u2 < v2))
 
 
 @_jit
@@ -227,7 +247,7 @@ def outputs_into(t_out, Y, P, breaks, coefs, V, Q):
         k, tau, hold = ref_piece(t_out[s], breaks)
         f_thrust = thrust_force(x, P)
         for j in range(3):
-            _, _, q, v = drive(t_out[s], k, tau, hold, x, f_thrust, P, coefs, j)
+            _, _, q, v, _ = drive(t_out[s], k, tau, hold, x, f_thrust, P, coefs, j)
             V[s, j] = v
             Q[s, j] = q - P[P_DRIVE + j * P_STRIDE + D_FEXT]
 
@@ -266,6 +286,74 @@ _P = np.array([
 ])
 
 
+#: A clamp corner within this fraction of a step's ends is left inside the step: the part of
+#: the step beyond the corner is too short to matter.
+EVENT_EDGE = 1e-6
+
+
+@_jit_inline
+def dense_state(x, K, h, th, nx, w, out, row):
+    """The 4th-order dense output at t + th h into out[row, :nx] (w: scratch (7,))."""
+    for l in range(7):
+        w[l] = th * (_P[l, 0] + th * (_P[l, 1] + th * (_P[l, 2] + th * _P[l, 3])))
+    for m in range(nx):
+        acc = 0.0
+        for l in range(7):
+            acc += K[l, m] * w[l]
+        out[row, m] = x[m] + h * acc
+
+
+@_jit
+def corner_fraction(t, h, x, xn, K, nx, P, breaks, coefs, j, side, w, xe):
+    """Fraction of the step (t, t + h] just past the corner (side +1: +Vs, -1: -Vs) of joint
+    j's clamp, located on the dense output by the Illinois method; 1 when the step's ends do
+    not bracket it."""
+    ga = clamp_gap(t, x, P, breaks, coefs, j, side)
+    gb = clamp_gap(t + h, xn, P, breaks, coefs, j, side)
+    if ga * gb > 0.0 or gb == 0.0:
+        return 1.0
+    a, b = 0.0, 1.0
+    kept = 0  # which end the last two updates kept (Illinois: halve a stuck end's value)
+    for m in range(nx, NX):
+        xe[0, m] = x[m]
+    for _ in range(60):
+        c = b - gb * (b - a) / (gb - ga)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        dense_state(x, K, h, c, nx, w, xe, 0)
+        gc = clamp_gap(t + c * h, xe[0], P, breaks, coefs, j, side)
+        if gc * gb > 0.0:
+            b, gb = c, gc
+            if kept == -1:
+                ga *= 0.5
+            kept = -1
+        else:
+            a, ga = c, gc
+            if kept == 1:
+                gb *= 0.5
+            kept = 1
+        if b - a <= 1e-12:
+            break
+    return b
+
+
+@_jit
+def clamp_event(t, h, x, xn, K, nx, P, breaks, coefs, sides, sides_new, w, xe):
+    """Fraction of the step (t, t + h] just past the first clamp corner inside it, or 0 when
+    none lies inside (away from the step's ends); sides, sides_new: the three clamp sides at
+    t and t + h."""
+    first = 1.0
+    for j in range(3):
+        old, new = sides[j], sides_new[j]
+        if new != old:
+            side = float(old if old != 0 else new)  # the corner met first
+            first = min(first, corner_fraction(t, h, x, xn, K, nx, P, breaks, coefs, j, side,
+                                               w, xe))
+    if EVENT_EDGE < first < 1.0 - EVENT_EDGE:
+        return first
+    return 0.0
+
+
 @_jit
 def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound):
     """:func:`integrate_into` with a new output array; same returns with Y first."""
@@ -281,9 +369,11 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
 
     Writes the state at the output times into Y (len(t_out), NX), from the 4th-order dense
     output (rows after a failure are NaN), and returns (status, t_stop, x_stop, n_accepted,
-    n_rejected).
-    ``atol`` is per state component (NX,).  Steps shrink at the saturation corners by the error
-    control; the electrical mode bounds the step where it is fast (explicit stability).
+    n_rejected: steps redone, too inaccurate or cut short at a clamp's corner).
+    ``atol`` is per state component (NX,).  A step inside which a drive's clamp switches (the
+    right-hand side has a corner there, which the error estimate does not see) is redone up to
+    just past the switch, so that no step straddles a corner; the electrical mode bounds the
+    step where it is fast (explicit stability).
     """
     n_out = t_out.shape[0]
     if n_out == 0:  # nothing to compute (and no row 0 to write)
@@ -301,12 +391,14 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         x[nx:] = 0.0
     xn = x.copy()
     xs = x.copy()
+    xe = np.empty((1, NX))  # a state on the dense output (clamp corners)
     t = t_out[0]
     t_end = t_out[n_out - 1]
     Y[0, :] = x
     j_out = 1
-    rhs(t, x, P, breaks, coefs, K[0])
+    sides = rhs_sides(t, x, P, breaks, coefs, K[0])  # clamp sides at t
     h = min(1e-5, h_max)
+    h_resume = 0.0  # after a step cut short at a clamp corner: the step size to go on with
     facold = 1e-4
     n_acc = 0
     n_rej = 0
@@ -330,7 +422,7 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             for l in range(6):
                 acc += _B[l] * K[l, m]
             xn[m] = x[m] + h * acc
-        rhs(t + h, xn, P, breaks, coefs, K[6])
+        sides_new = rhs_sides(t + h, xn, P, breaks, coefs, K[6])
         err = 0.0
         finite = True
         for m in range(nx):
@@ -352,6 +444,15 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         # step size control with Hairer's stabilized (PI) controller, as in DOPRI5
         fac11 = err ** 0.17 if err > 0.0 else 0.0
         if err <= 1.0:
+            th_event = 0.0
+            if sides_new != sides:
+                th_event = clamp_event(t, h, x, xn, K, nx, P, breaks, coefs, sides, sides_new,
+                                       w, xe)
+            if th_event > 0.0:  # redo the step, to end just past the clamp's corner
+                h_resume = h
+                h = th_event * h
+                n_rej += 1
+                continue
             fac = fac11 / facold ** 0.04 / 0.9
             fac = max(0.1, min(5.0, fac))
             h_new = h / fac if fac > 0.0 else h * 10.0
@@ -360,14 +461,7 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             facold = max(err, 1e-4)
             # dense output for the output times inside (t, t + h]
             while j_out < n_out and t_out[j_out] <= t + h * (1.0 + 1e-13):
-                th = (t_out[j_out] - t) / h
-                for l in range(7):
-                    w[l] = th * (_P[l, 0] + th * (_P[l, 1] + th * (_P[l, 2] + th * _P[l, 3])))
-                for m in range(nx):
-                    acc = 0.0
-                    for l in range(7):
-                        acc += K[l, m] * w[l]
-                    Y[j_out, m] = x[m] + h * acc
+                dense_state(x, K, h, (t_out[j_out] - t) / h, nx, w, Y, j_out)
                 for m in range(nx, NX):
                     Y[j_out, m] = 0.0  # z is not integrated without integral action
                 j_out += 1
@@ -380,11 +474,14 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             for m in range(nx):
                 x[m] = xn[m]
                 K[0, m] = K[6, m]
+            sides = sides_new
             n_acc += 1
             rejected = False
-            h = min(h_new, h_max)
+            h = min(max(h_new, h_resume), h_max)  # a cut step does not hold back the next
+            h_resume = 0.0
         else:
             h = h / min(5.0, fac11 / 0.9)
+            h_resume = 0.0
             n_rej += 1
             rejected = True
     return OK, t, x, n_acc, n_rej

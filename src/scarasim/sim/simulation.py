@@ -28,9 +28,11 @@ COLUMNS = (
 )
 
 #: Default tolerances of the compiled integrator.  At these every paper case, quintic and step,
-#: stays within 1e-7 rad / 2e-11 m of a DOP853 rtol = atol = 1e-12 reference (the targets are
-#: 1e-6 rad / 1e-8 m: tests/test_simulation.py); tighter tolerances cost steps, looser ones buy
-#: nothing because the electrical mode (L/R = 0.37 ms) then bounds the explicit step anyway.
+#: stays within 1e-9 rad / 3e-11 m of a DOP853 rtol = atol = 1e-12 reference (the targets are
+#: 1e-6 rad / 1e-8 m: tests/test_simulation.py), and so do random robots around the paper's
+#: (tests/test_accuracy_random_robots.py, with the clamps' corners located by the kernel);
+#: tighter tolerances cost steps, looser ones buy nothing because the electrical mode
+#: (L/R = 0.37 ms) then bounds the explicit step anyway.
 DEFAULT_RTOL = 1e-7
 DEFAULT_ATOL = np.array([1e-8, 1e-8, 1e-10, 1e-6, 1e-6, 1e-8, 1e-5, 1e-5, 1e-5,
                          1e-7, 1e-7, 1e-9])
