@@ -203,6 +203,7 @@ def paper3(paper):
     (dict(dt_out=float("nan")), "dt_out must be a positive number of seconds; got nan"),
     (dict(dt_out=-1e-3), "dt_out must be a positive"),
     (dict(dt_out=10.0), "output samples; allowed 1"),
+    (dict(dt_out=1e-320), "t_end / dt_out = inf output samples"),
     (dict(t_end=float("inf")), "end time must be a positive number of seconds; got inf"),
     (dict(t_end=0.0), "end time must be a positive"),
     (dict(t_end=5e-5), "end time 5e-05 s is shorter than the floor"),

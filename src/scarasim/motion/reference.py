@@ -85,15 +85,14 @@ def check_arrays(ref: Reference) -> None:
     if b.ndim != 1 or b.size < 2 or c.shape != (b.size - 1, DEGREE + 1, 4) or q0.shape != (4,):
         raise InputError(f"reference: breaks {b.shape}, coefs {c.shape}, q_start {q0.shape}; "
                          f"allowed (m + 1,), (m, {DEGREE + 1}, 4), (4,) with m >= 1")
-    if not np.all(np.isfinite(b)) or not np.all(np.diff(b) > 0):
+    if not (np.isfinite(b).all() and (np.diff(b) > 0).all()):
         raise InputError(f"reference: breaks must be finite and increase strictly; got "
                          f"{b.tolist()[:8]}")
-    bad = ~np.all(np.isfinite(c), axis=(1, 2))
-    if bad.any():
-        k = int(np.flatnonzero(bad)[0])
+    if not np.isfinite(c).all():
+        k = int(np.flatnonzero(~np.all(np.isfinite(c), axis=(1, 2)))[0])
         raise InputError(f"reference: piece {k + 1} (t = {b[k]:g} .. {b[k + 1]:g} s) has NaN "
                          "or infinite coefficients")
-    if not np.all(np.isfinite(q0)):
+    if not np.isfinite(q0).all():
         raise InputError(f"reference: q_start contains NaN or infinite values: {q0.tolist()}")
 
 

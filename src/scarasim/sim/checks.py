@@ -14,7 +14,7 @@ import numpy as np
 
 from . import kernel
 from ..common.errors import InputError
-from ..motion.reference import MIN_DURATION_S, Reference, _check_time, check_arrays
+from ..motion.reference import Reference, _check_time, check_arrays
 
 MAX_SAMPLES = 10_000_000  # output samples of one run
 
@@ -42,9 +42,10 @@ def time_grid(t_end: float, dt_out: float) -> np.ndarray:
     dt_out = _number(dt_out, "output step dt_out")
     if not math.isfinite(dt_out) or dt_out <= 0:
         raise InputError(f"output step dt_out must be a positive number of seconds; got {dt_out}")
-    n = round(t_end / dt_out)
+    ratio = t_end / dt_out  # inf for a subnormal dt_out
+    n = round(ratio) if ratio < MAX_SAMPLES + 1 else MAX_SAMPLES + 1
     if n < 1 or n > MAX_SAMPLES:
-        raise InputError(f"t_end / dt_out = {t_end / dt_out:.3g} output samples; allowed 1 .. "
+        raise InputError(f"t_end / dt_out = {ratio:.3g} output samples; allowed 1 .. "
                          f"{MAX_SAMPLES:.0e}")
     if abs(n * dt_out - t_end) < 1e-9 * t_end:
         return np.linspace(0.0, t_end, n + 1)
@@ -197,6 +198,3 @@ def check_step_budget(Ps, reference: Reference, run: Settings) -> None:
         f"max_steps = {run.max_steps}: shorten t_end to at most {run.max_steps * h:.3g} s, or "
         f"raise max_steps above {needed:.2g}")
 
-
-__all__ = ["MIN_DURATION_S", "Settings", "check_step_budget", "finite_inputs", "settings",
-           "stable_step", "time_grid"]
