@@ -3,20 +3,21 @@
 ``plot_plate`` draws the plate from above: the holes, the planned and the simulated tool paths,
 and the point reached at the end of each dwell with its error magnified (the factor is in the
 legend).  ``plot_hole_errors`` shows each hole's x-y and depth error against the tolerances.
+``plate_figure`` returns both side by side as a Figure, ``save_plate_figure`` writes it.  No
+pyplot: the backend stays whatever the caller chose.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.patches import Patch, Rectangle
 
-matplotlib.use("Agg")  # files only
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..model import kinematics  # noqa: E402
-from ..common.fileio import save_figure  # noqa: E402
+from ..model import kinematics
+from ..common.fileio import save_figure
+from .figures import blank_figure, new_figure
 
 
 def magnification(max_error_m: float, plate_size_m: float, *, fraction: float = 0.04) -> float:
@@ -38,7 +39,7 @@ def plot_plate(result, ax=None):
     """Top view of the plate: targets, planned and simulated tool paths (mm), reached points
     with magnified errors."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7, 6))
+        _, ax = new_figure((7, 6))
     job, res = result.job, result.result
     xs = np.array([h.x for h in job.holes])
     ys = np.array([h.y for h in job.holes])
@@ -47,9 +48,9 @@ def plot_plate(result, ax=None):
     if job.home is not None:
         x0, x1 = min(x0, job.home[0] - pad), max(x1, job.home[0] + pad)
         y0, y1 = min(y0, job.home[1] - pad), max(y1, job.home[1] + pad)
-    ax.add_patch(plt.Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0),
-                               facecolor="#f2efe6", edgecolor="0.5", lw=0.8, zorder=0,
-                               label=f"plate (surface z = {1e3 * job.surface_z:g} mm)"))
+    ax.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0),
+                           facecolor="#f2efe6", edgecolor="0.5", lw=0.8, zorder=0,
+                           label=f"plate (surface z = {1e3 * job.surface_z:g} mm)"))
     w = kinematics.workspace(job.robot)
     ang = np.linspace(0, 2 * math.pi, 721)
     for r, style in ((w.r_min, ":"), (w.r_max, "--")):
@@ -98,7 +99,7 @@ def plot_hole_errors(result, axes=None):
     on a log scale (errors are often orders of magnitude inside the tolerances), with the
     job's tolerances; depth bars coloured by sign."""
     if axes is None:
-        _, axes = plt.subplots(2, 1, figsize=(5, 6), sharex=True)
+        _, axes = new_figure((5, 6), 2, 1, sharex=True)
     job = result.job
     labels = [str(h.number) for h in result.holes]
     pos = np.arange(len(labels))
@@ -113,8 +114,6 @@ def plot_hole_errors(result, axes=None):
     axes[1].bar(pos, np.maximum(np.abs(dep), floor), color=colors)
     axes[1].axhline(job.tol_depth_mm * 1e3, color="r", ls=":", lw=1.2,
                     label=f"tolerance {job.tol_depth_mm * 1e3:g} um")
-    from matplotlib.patches import Patch
-
     sign_handles = [Patch(color="#9467bd", label="too shallow"),
                     Patch(color="#ff7f0e", label="too deep")]
     axes[1].set_ylabel("|depth error| [um]")
@@ -133,17 +132,19 @@ def plot_hole_errors(result, axes=None):
     return axes
 
 
-def save_plate_figure(result, path) -> str:
-    """plate view and per-hole errors side by side, saved atomically; returns the file name."""
-    from pathlib import Path
-
-    fig = plt.figure(figsize=(12, 7.0))
+def plate_figure(result):
+    """The plate view and the per-hole errors side by side, as a Figure."""
+    fig = blank_figure((12, 7.0))
     grid = fig.add_gridspec(2, 2, width_ratios=[1.7, 1.0])
     plot_plate(result, fig.add_subplot(grid[:, 0]))
     ax_xy = fig.add_subplot(grid[0, 1])
     ax_dep = fig.add_subplot(grid[1, 1], sharex=ax_xy)
     plot_hole_errors(result, [ax_xy, ax_dep])
     fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def save_plate_figure(result, path) -> str:
+    """The plate figure saved atomically; returns the file name."""
+    save_figure(plate_figure(result), path, dpi=110)
     return Path(path).name

@@ -1,26 +1,26 @@
 """Figures (matplotlib).  Imported only by the commands that draw; the library never imports it.
 
-Every ``plot_*`` function takes ``ax=None`` and returns the axes it drew on.
+Every ``plot_*`` function takes ``ax=None`` and returns the axes it drew on.  The ``*_figure``
+functions return whole Figures (in a notebook the cell shows them); the ``save_*`` ones write
+the same figures to files.  No pyplot: the backend stays whatever the caller chose.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")  # files only; no screen on a server
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..model import kinematics  # noqa: E402
-from ..common.fileio import save_figure  # noqa: E402
+from ..model import kinematics
+from ..common.fileio import save_figure
+from .figures import new_figure
 
 
 def plot_workspace(robot, ax=None, *, n: int = 400):
     """Top view of the reachable region of the tool point (joint limits included)."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(6, 6))
+        _, ax = new_figure((6, 6))
     w = kinematics.workspace(robot)
     lim = 1.05 * w.r_max
     xs = np.linspace(-lim, lim, n)
@@ -46,12 +46,16 @@ def plot_workspace(robot, ax=None, *, n: int = 400):
     return ax
 
 
-def save_workspace_plot(robot, path) -> None:
-    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+def workspace_figure(robot):
+    """The workspace top view as a Figure."""
+    fig, ax = new_figure((6.5, 6.5))
     plot_workspace(robot, ax)
     fig.tight_layout()
-    save_figure(fig, path, dpi=120)
-    plt.close(fig)
+    return fig
+
+
+def save_workspace_plot(robot, path) -> None:
+    save_figure(workspace_figure(robot), path, dpi=120)
 
 
 # --------------------------------------------------------------------------- simulation figures
@@ -79,7 +83,7 @@ def _overlay(ax, closed, kinematic, series, scale: float = 1.0):
 def plot_joint_angles(closed, kinematic, ax=None):
     """Input angles theta1, theta2 against time (Figs. 6a/7a/8a), closed loop over kinematic."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7, 4))
+        _, ax = new_figure((7, 4))
     _overlay(ax, closed, kinematic, [("q1", "#1f77b4", "theta1 closed loop"),
                                      ("q2", "#2ca02c", "theta2 closed loop")])
     return _finish(ax, "time [s]", "joint angle [rad]")
@@ -88,7 +92,7 @@ def plot_joint_angles(closed, kinematic, ax=None):
 def plot_quill(closed, kinematic, ax=None):
     """Quill stroke d3 against time, in mm (grows downward)."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7, 2.5))
+        _, ax = new_figure((7, 2.5))
     ax.plot(kinematic.t, 1e3 * kinematic["q3"], **_KIN)
     ax.plot(closed.t, 1e3 * closed["q3"], **{**_CL, "color": "#9467bd"})
     return _finish(ax, "time [s]", "d3 [mm]")
@@ -97,7 +101,7 @@ def plot_quill(closed, kinematic, ax=None):
 def plot_tool_path(closed, kinematic, ax=None):
     """End-effector path Y against X (Figs. 6b/7b/8b), in mm."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(5.5, 5.5))
+        _, ax = new_figure((5.5, 5.5))
     ax.plot(1e3 * kinematic["x"], 1e3 * kinematic["y"], **_KIN)
     ax.plot(1e3 * closed["x"], 1e3 * closed["y"], **_CL)
     ax.plot(1e3 * kinematic["x"][0], 1e3 * kinematic["y"][0], "o", color="g", label="start")
@@ -112,7 +116,7 @@ def plot_tool_path(closed, kinematic, ax=None):
 def plot_xy_time(closed, kinematic, ax=None):
     """X and Y of the tool against time (Figs. 6c/7c/8c), in mm."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7, 4))
+        _, ax = new_figure((7, 4))
     _overlay(ax, closed, kinematic, [("x", "#1f77b4", "X closed loop"),
                                      ("y", "#ff7f0e", "Y closed loop")], scale=1e3)
     return _finish(ax, "time [s]", "tool position [mm]")
@@ -121,7 +125,7 @@ def plot_xy_time(closed, kinematic, ax=None):
 def plot_drives(closed, robot, axes=None):
     """Motor currents and armature voltages, with the supply limits +-Vs drawn."""
     if axes is None:
-        _, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+        _, axes = new_figure((7, 5.5), 2, 1, sharex=True)
     colors = ("#1f77b4", "#2ca02c", "#9467bd")
     for j in range(3):
         axes[0].plot(closed.t, closed[f"i{j + 1}"], color=colors[j], lw=1.3, label=f"motor {j + 1}")
@@ -139,33 +143,32 @@ def plot_drives(closed, robot, axes=None):
     return axes
 
 
-def save_case_figures(closed, kinematic, robot, out_dir, title: str) -> list[str]:
-    """Write the paper's figure set for one run into out_dir; returns the file names."""
-    from pathlib import Path
-
-    out_dir = Path(out_dir)
-    written = []
-
-    def save(fig, name):
-        fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        save_figure(fig, out_dir / name, dpi=110)
-        plt.close(fig)
-        written.append(name)
-
-    fig, axes = plt.subplots(2, 1, figsize=(7, 6), gridspec_kw=dict(height_ratios=[2, 1]),
-                             sharex=True)
+def case_figures(closed, kinematic, robot, title: str) -> dict:
+    """The paper's figure set for one run: {file name: Figure}, each titled ``title``."""
+    figs = {}
+    fig, axes = new_figure((7, 6), 2, 1, gridspec_kw=dict(height_ratios=[2, 1]), sharex=True)
     plot_joint_angles(closed, kinematic, axes[0])
     axes[0].set_xlabel("")
     plot_quill(closed, kinematic, axes[1])
-    save(fig, "joint_angles.png")
-    fig, ax = plt.subplots(figsize=(6, 6))
+    figs["joint_angles.png"] = fig
+    fig, ax = new_figure((6, 6))
     plot_tool_path(closed, kinematic, ax)
-    save(fig, "tool_path.png")
-    fig, ax = plt.subplots(figsize=(7, 4))
+    figs["tool_path.png"] = fig
+    fig, ax = new_figure((7, 4))
     plot_xy_time(closed, kinematic, ax)
-    save(fig, "tool_xy_time.png")
-    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    figs["tool_xy_time.png"] = fig
+    fig, axes = new_figure((7, 5.5), 2, 1, sharex=True)
     plot_drives(closed, robot, axes)
-    save(fig, "drives.png")
-    return written
+    figs["drives.png"] = fig
+    for fig in figs.values():
+        fig.suptitle(title, fontsize=10)
+        fig.tight_layout()
+    return figs
+
+
+def save_case_figures(closed, kinematic, robot, out_dir, title: str) -> list[str]:
+    """Write the paper's figure set for one run into out_dir; returns the file names."""
+    figs = case_figures(closed, kinematic, robot, title)
+    for name, fig in figs.items():
+        save_figure(fig, Path(out_dir) / name, dpi=110)
+    return list(figs)

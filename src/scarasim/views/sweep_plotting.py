@@ -3,7 +3,9 @@ the Pareto front of two metrics.  Imported only by `scarasim sweep-plot`.
 
 Every ``plot_*`` function takes the result rows of :func:`scarasim.jobs.sweep.read_results`,
 ``ax=None``, and returns the axes it drew on.  Failed runs are drawn as grey crosses (lines,
-Pareto) or hatched cells (heatmap), never silently dropped.
+Pareto) or hatched cells (heatmap), never silently dropped.  :func:`figure` returns one such
+drawing as a Figure (for a notebook), :func:`save` writes it.  No pyplot: the backend stays
+whatever the caller chose.
 """
 
 from __future__ import annotations
@@ -12,16 +14,14 @@ import math
 from collections import defaultdict
 from typing import Mapping, Sequence
 
-import matplotlib
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.patches import Rectangle
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-matplotlib.use("Agg")  # files only; no screen on a server
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
-
-from ..common.fileio import save_figure  # noqa: E402
-from ..jobs.sweep import pareto_front  # noqa: E402
+from ..common.fileio import save_figure
+from ..jobs.sweep import pareto_front
+from .figures import new_figure
 
 
 def _ok(row: Mapping) -> bool:
@@ -38,11 +38,11 @@ def plot_metric_vs_parameter(rows: Sequence[Mapping], key: str, metric: str,
     """The metric against one parameter; one line per combination of the ``others``
     parameters (at most 10 lines; beyond that, points)."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7, 4.5))
+        _, ax = new_figure((7, 4.5))
     groups: dict[tuple, list[Mapping]] = defaultdict(list)
     for r in rows:
         groups[tuple(r[k] for k in others)].append(r)
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     if len(groups) > 10:  # samples, not a grid: points coloured by the next parameter
         ok = [r for r in rows if _ok(r)]
         points = ax.scatter([r[key] for r in ok], [r[metric] for r in ok], s=14,
@@ -103,7 +103,7 @@ def plot_heatmap(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, a
     """The metric over two parameters (a grid); the best cell is outlined in red, failed
     cells hatched.  With more parameters a cell shows the best over the others."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7.5, 5.5))
+        _, ax = new_figure((7.5, 5.5))
     n_x = len({r[key_x] for r in rows})
     n_y = len({r[key_y] for r in rows})
     if n_x * n_y > 4 * len(rows) or max(n_x, n_y) > 60:  # random samples: no grid
@@ -141,7 +141,7 @@ def plot_scatter(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, a
     """The runs in the plane of two parameters, coloured by the metric (samples that do not
     form a grid); the best run ringed in red, failed runs as grey crosses."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7.5, 5.5))
+        _, ax = new_figure((7.5, 5.5))
     ok = [r for r in rows if _ok(r) and math.isfinite(r[metric])]
     x = np.array([r[key_x] for r in ok])
     y = np.array([r[key_y] for r in ok])
@@ -175,7 +175,7 @@ def plot_pareto(rows: Sequence[Mapping], metric_a: str, metric_b: str,
     """Every ok run in the plane of two metrics, the Pareto front (both minimized) in red with
     the parameter values of its points."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(7.5, 5.5))
+        _, ax = new_figure((7.5, 5.5))
     ok = [r for r in rows if _ok(r) and math.isfinite(r[metric_a]) and math.isfinite(r[metric_b])]
     a = np.array([r[metric_a] for r in ok])
     b = np.array([r[metric_b] for r in ok])
@@ -205,14 +205,16 @@ def plot_pareto(rows: Sequence[Mapping], metric_a: str, metric_b: str,
     return ax
 
 
+def figure(draw, *, title: str = "", size=(7.5, 5.5), **kwargs):
+    """``draw(ax=ax, **kwargs)`` on a new Figure of ``size`` inches, titled; returns it."""
+    fig, ax = new_figure(size)
+    draw(ax=ax, **kwargs)
+    if title:
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def save(draw, path, *, title: str = "", size=(7.5, 5.5), **kwargs) -> None:
-    """Draw with ``draw(rows..., ax=ax)`` on a new figure and save it atomically as PNG."""
-    fig, ax = plt.subplots(figsize=size)
-    try:
-        draw(ax=ax, **kwargs)
-        if title:
-            ax.set_title(title, fontsize=10)
-        fig.tight_layout()
-        save_figure(fig, path, dpi=120)
-    finally:
-        plt.close(fig)
+    """The :func:`figure` of ``draw`` saved atomically as PNG."""
+    save_figure(figure(draw, title=title, size=size, **kwargs), path, dpi=120)
