@@ -52,6 +52,61 @@ class BatchResult:
         return Result(columns=_frozen(cols), summary=summary, success=bool(self.success[b]),
                       message="ok" if self.success[b] else "failed")
 
+    def table(self) -> dict[str, np.ndarray]:
+        """{column: (B,)}: the varied values by dotted key, ``success``, and each metric (a
+        per-motor metric as ``name.1`` .. ``name.3``, as studies name them)."""
+        keys = list(dict.fromkeys(k for o in self.overrides for k in o))
+        cols = {k: np.array([o.get(k, np.nan) for o in self.overrides], dtype=float)
+                for k in keys}
+        cols["success"] = np.asarray(self.success, dtype=bool)
+        for name, values in self.metrics.items():
+            if np.ndim(values) == 1:
+                cols[name] = np.asarray(values)
+            else:
+                cols.update({f"{name}.{j + 1}": values[:, j] for j in range(values.shape[1])})
+        return cols
+
+    def to_pandas(self):
+        """A pandas DataFrame with one row per variant (index ``variant``) and the columns of
+        :meth:`table` (needs pandas)."""
+        from .frames import data_frame, optional_import
+
+        pd = optional_import("pandas", "to_pandas()")
+        return data_frame(self.table(), index=pd.RangeIndex(len(self), name="variant"))
+
+    def _headline(self) -> str:
+        keys = ", ".join(dict.fromkeys(k for o in self.overrides for k in o)) or "nothing"
+        return (f"BatchResult({len(self)} variants, {int(np.sum(self.success))} ok, "
+                f"{float(self.t[-1] - self.t[0]):.4g} s, {len(self.t)} samples; varied: {keys})")
+
+    def _metric_rows(self) -> list[tuple[str, str]]:
+        """Each metric over the variants that have it: min .. max (per motor: the largest
+        magnitude of each motor)."""
+        rows = []
+        for name, v in self.metrics.items():
+            if np.ndim(v) == 1:
+                ok = v[np.isfinite(v)]
+                rows.append((name, f"{ok.min():.4g} .. {ok.max():.4g}" if ok.size else "nan"))
+            else:
+                peaks = [_largest(v[:, j]) for j in range(v.shape[1])]
+                rows.append((f"{name} (largest)", "[" + ", ".join(peaks) + "]"))
+        return rows
+
+    def __repr__(self) -> str:
+        from .frames import repr_text
+
+        return repr_text(self._headline(), self._metric_rows())
+
+    def _repr_html_(self) -> str:
+        from .frames import repr_html
+
+        return repr_html(self._headline(), self._metric_rows())
+
+
+def _largest(values: np.ndarray) -> str:
+    ok = np.abs(values[np.isfinite(values)])
+    return f"{ok.max():.4g}" if ok.size else "nan"
+
 
 def _normalize(overrides) -> list[dict[str, float]]:
     """A list of {dotted key: value} dicts, from a list of dicts or a table {key: values}."""

@@ -27,6 +27,21 @@ COLUMNS = (
     + ["x", "y", "z", "phi"]
 )
 
+#: Unit of each column of :data:`COLUMNS` (q3 is the quill stroke, tau3 its drive force).
+UNITS = {
+    "t": "s", **{f"q{j}": u for j, u in zip(range(1, 5), ("rad", "rad", "m", "rad"))},
+    **{f"qd{j}": u for j, u in zip(range(1, 5), ("rad/s", "rad/s", "m/s", "rad/s"))},
+    **{f"q{j}_ref": u for j, u in zip(range(1, 5), ("rad", "rad", "m", "rad"))},
+    **{f"i{j}": "A" for j in range(1, 4)}, **{f"v{j}": "V" for j in range(1, 4)},
+    "tau1": "N m", "tau2": "N m", "tau3": "N", "x": "m", "y": "m", "z": "m", "phi": "rad",
+}
+
+#: Summary numbers a Result's repr shows (those its summary holds).
+MAIN_METRICS = ("max_path_deviation_mm", "max_tool_error_mm", "final_tool_error_mm",
+                "max_tracking_error_theta1_rad", "max_tracking_error_theta2_rad",
+                "max_tracking_error_d3_m", "settling_time_s", "peak_current_a",
+                "saturated_time_s", "supply_energy_j")
+
 #: Default tolerances of the compiled integrator.  At these every paper case, quintic and step,
 #: stays within 1e-7 rad / 2e-11 m of a DOP853 rtol = atol = 1e-12 reference (the targets are
 #: 1e-6 rad / 1e-8 m: tests/test_simulation.py); tighter tolerances cost steps, looser ones buy
@@ -71,6 +86,45 @@ class Result:
         buf.write(",".join(COLUMNS) + "\n")
         np.savetxt(buf, data, delimiter=",", fmt="%.12g")
         return buf.getvalue()
+
+    def to_pandas(self):
+        """A pandas DataFrame indexed by time ``t``, one column per signal; the units in
+        ``df.attrs["units"]``, the summary in ``df.attrs["summary"]`` (needs pandas)."""
+        from .frames import data_frame, time_index
+
+        signals = {n: self.columns[n] for n in COLUMNS[1:]}
+        return data_frame(signals, index=time_index(self.t), units=UNITS, summary=self.summary)
+
+    def to_xarray(self):
+        """An xarray Dataset on coordinate ``t``: one variable per signal with its ``units``
+        attribute, the summary as dataset attributes (needs xarray)."""
+        from .frames import time_dataset
+
+        signals = {n: self.columns[n] for n in COLUMNS[1:]}
+        return time_dataset(self.t, signals, UNITS, self.summary)
+
+    def to_mat(self, path) -> None:
+        """Write a MATLAB file atomically: one variable per column, ``columns`` and ``units``
+        cell arrays, the summary as a struct."""
+        from .frames import write_mat
+
+        write_mat(path, {n: self.columns[n] for n in COLUMNS}, UNITS, self.summary)
+
+    def _headline(self) -> str:
+        t = self.t
+        span = float(t[-1] - t[0]) if len(t) else 0.0
+        return (f"Result({self.kind}, success={self.success}, {span:.4g} s, {len(t)} samples"
+                + ("" if self.success else f": {self.message}") + ")")
+
+    def __repr__(self) -> str:
+        from .frames import metric_rows, repr_text
+
+        return repr_text(self._headline(), metric_rows(self.summary, MAIN_METRICS))
+
+    def _repr_html_(self) -> str:
+        from .frames import metric_rows, repr_html
+
+        return repr_html(self._headline(), metric_rows(self.summary, MAIN_METRICS))
 
 
 def _frozen(cols: dict[str, np.ndarray]) -> Mapping[str, np.ndarray]:

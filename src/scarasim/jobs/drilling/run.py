@@ -69,6 +69,39 @@ class JobResult:
         """"ok", or the causes of failure joined."""
         return str(self.summary["message"])
 
+    def to_pandas(self):
+        """The holes table (columns :data:`HOLE_COLUMNS` but ``number``, as holes.csv) as a
+        pandas DataFrame indexed by hole ``number``, rows in drilling order; units in
+        ``df.attrs["units"]``, the summary in ``df.attrs["summary"]`` (needs pandas)."""
+        from ...sim.frames import data_frame, optional_import
+
+        pd = optional_import("pandas", "to_pandas()")
+        rows = [hole_values(h) for h in self.holes]
+        cols = {c: [r[k] for r in rows] for k, c in enumerate(HOLE_COLUMNS)}
+        index = pd.Index(cols.pop("number"), name="number", dtype=int)
+        return data_frame(cols, index=index, units=HOLE_UNITS, summary=self.summary)
+
+    def _headline(self) -> str:
+        s = self.summary
+        return (f"JobResult({s['job']}, success={self.success}, {s['holes_ok']} of "
+                f"{s['n_holes']} holes ok, cycle {s['cycle_time_s']:.4g} s, {s['controller']})")
+
+    def __repr__(self) -> str:
+        from ...sim.frames import metric_rows, repr_text
+
+        return repr_text(self._headline(), metric_rows(self.summary, JOB_METRICS))
+
+    def _repr_html_(self) -> str:
+        from ...sim.frames import metric_rows, repr_html
+
+        return repr_html(self._headline(), metric_rows(self.summary, JOB_METRICS))
+
+
+#: Summary numbers a JobResult's repr shows.
+JOB_METRICS = ("max_position_error_mm", "max_depth_error_mm", "rapid_time_s",
+               "route_length_mm", "peak_current_a", "saturated_fraction", "supply_energy_j",
+               "message")
+
 
 def _controller_text(robot) -> str:
     c = robot.controller
@@ -241,14 +274,23 @@ HOLE_COLUMNS = ("number", "x", "y", "depth", "x_reached", "y_reached", "z_reache
                 "peak_current1_a", "peak_current2_a", "peak_current3_a",
                 "saturated_time1_s", "saturated_time2_s", "saturated_time3_s")
 
+#: Unit of each column of :data:`HOLE_COLUMNS` after ``number``.
+HOLE_UNITS = {c: ("A" if c.startswith("peak_current") else "mm" if c.endswith("_mm") else
+                  "s" if c.endswith("_s") else "m") for c in HOLE_COLUMNS[1:]}
+
+
+def hole_values(h: HoleResult) -> list:
+    """One hole's values in the order of :data:`HOLE_COLUMNS`."""
+    return [h.number] + [float(getattr(h, c)) for c in HOLE_COLUMNS[1:14]] \
+        + [float(v) for v in (*h.peak_current_a, *h.saturated_time_s)]
+
 
 def holes_csv_text(result: JobResult) -> str:
     """One line per hole, in drilling order (columns :data:`HOLE_COLUMNS`, SI and mm)."""
     lines = [",".join(HOLE_COLUMNS)]
     for h in result.holes:
-        values = [str(h.number)] + [f"{getattr(h, c):.9g}" for c in HOLE_COLUMNS[1:14]]
-        values += [f"{v:.9g}" for v in (*h.peak_current_a, *h.saturated_time_s)]
-        lines.append(",".join(values))
+        number, *values = hole_values(h)
+        lines.append(",".join([str(number)] + [f"{v:.9g}" for v in values]))
     return "\n".join(lines) + "\n"
 
 
