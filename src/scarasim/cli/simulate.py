@@ -11,13 +11,15 @@ from ._common import (UserError, _check_out_dir, _joint_values, _numbers, _posit
 
 DEFAULT_SETTLE = 1.0  # s held after a move or a CSV reference, as the paper cases hold
 MAX_STEPS = 5_000_000  # simulate()'s default
+FORMATS = ("csv", "mat")
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="closed-loop simulation of a paper case or a motion",
                        description="Simulate the closed loop of the paper's Fig. 9 and the "
                        "kinematic run; write DIR/timeseries.csv, DIR/kinematic.csv, "
-                       "DIR/summary.json and figures.")
+                       "DIR/summary.json and figures (and the time series as MATLAB files "
+                       "with --format mat).")
     p.add_argument("case", nargs="?", metavar="CASE", help="paper-1, paper-2 or paper-3")
     p.add_argument("--from", dest="from_q", nargs=4, metavar=("Q1", "Q2", "Q3", "Q4"),
                    help="start configuration (rad, rad, m, rad; degrees with --deg)")
@@ -47,6 +49,11 @@ def register(subparsers) -> None:
                    help="output folder, replaced whole by the new run (a folder holding files "
                    "that no run writes is refused)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--format", choices=FORMATS, default="csv",
+                   help="csv (default): the time series as CSV; mat: also DIR/timeseries.mat "
+                   "and DIR/kinematic.mat for MATLAB (one variable per column, the cell arrays "
+                   "'columns' and 'units', the struct 'summary'); the CSV files are written "
+                   "either way (`scarasim animate` reads them)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_simulate)
 
@@ -98,7 +105,8 @@ def _with_t_final(ref, t_end):
     return replace(ref, t_final=check_time(t_end, "end time"))
 
 
-def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_STEPS):
+def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_STEPS,
+              mat=False):
     from ..views import report
     from ..sim import simulation
 
@@ -107,7 +115,8 @@ def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_ST
         raise SimulationFailed(closed.message)
     kin = simulation.kinematic_run(robot, ref, t_end=closed.t[-1], dt_out=dt_out)
     if out_dir is not None:
-        report.write_run(out_dir, robot, ref, closed, kin, title=title, figures=figures)
+        report.write_run(out_dir, robot, ref, closed, kin, title=title, figures=figures,
+                         mat=mat)
     if not closed.success:
         raise SimulationFailed(closed.message)
     return closed
@@ -130,7 +139,8 @@ def cmd_simulate(args) -> int:
     ref, name = _reference_from_args(args, robot)
     mode = ref.kind
     closed = _run_case(robot, ref, args.out, f"{robot.name}: {name} ({mode})", args.dt_out,
-                       figures=not args.no_figures, max_steps=args.max_steps)
+                       figures=not args.no_figures, max_steps=args.max_steps,
+                       mat=args.format == "mat")
     if args.json:
         print(json.dumps(dict(closed.summary)))
     else:
@@ -139,6 +149,7 @@ def cmd_simulate(args) -> int:
         print(report.TABLE_HEADER)
         print(report.TABLE_UNITS)
         print(report.table_row(name, closed.summary))
-        print(f"wrote {args.out}/timeseries.csv, summary.json"
+        print(f"wrote {args.out}/timeseries.csv, "
+              + ("timeseries.mat, " if args.format == "mat" else "") + "summary.json"
               + ("" if args.no_figures else ", figures"))
     return 0

@@ -21,17 +21,23 @@ from ..common.fileio import _umask, write_text
 #: The files of a run folder: the data, and the figures plotting.save_case_figures writes.
 RUN_FILES = ("timeseries.csv", "kinematic.csv", "summary.json", "joint_angles.png",
              "tool_path.png", "tool_xy_time.png", "drives.png")
+#: ... and the MATLAB files of a run written with mat=True.
+MAT_FILES = ("timeseries.mat", "kinematic.mat")
 
 
 def write_run(out_dir, robot, reference, closed, kinematic, *, title: str,
-              figures: bool = True) -> dict:
+              figures: bool = True, mat: bool = False) -> dict:
     """Write DIR/timeseries.csv (closed loop), DIR/kinematic.csv, DIR/summary.json and the
-    figures, replacing an older run in DIR whole.  Returns the summary written."""
+    figures, with ``mat`` also DIR/timeseries.mat and DIR/kinematic.mat (MATLAB), replacing
+    an older run in DIR whole.  Returns the summary written."""
     summary = {"title": title, "robot": robot.name, "reference": reference.kind,
                "closed_loop": dict(closed.summary)}
     with staged_folder(out_dir) as stage:
         write_text(stage / "timeseries.csv", closed.to_csv_text())
         write_text(stage / "kinematic.csv", kinematic.to_csv_text())
+        if mat:
+            closed.to_mat(stage / "timeseries.mat")
+            kinematic.to_mat(stage / "kinematic.mat")
         if figures:
             from . import plotting
 
@@ -65,7 +71,7 @@ def check_run_target(out_dir, *, option: str = "--out") -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"{option} {out}: exists and is not a folder")
     if out.is_dir():
-        other = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
+        other = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES + MAT_FILES)
         if other:
             raise InputError(f"{option} {out}: holds {other[0]}, which no run writes; a run "
                              "replaces its folder whole: give a new or empty folder, or one "
