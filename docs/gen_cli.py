@@ -13,7 +13,7 @@ from typing import Iterator
 
 from scarasim.cli.main import build_parser
 
-WIDTH = 96  # characters of a help text line: fits the page's code blocks
+WIDTH = 80  # characters of a help text line: the width of the page's code blocks
 
 
 def _help_text(parser: argparse.ArgumentParser) -> str:

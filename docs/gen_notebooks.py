@@ -30,8 +30,8 @@ def notebook_markdown(path: str | Path) -> str:
         elif cell["cell_type"] == "markdown":
             out.append(text)
     note = (f'!!! note "Run it yourself"\n    This page is the notebook [`{path.name}`]'
-            f"({path.name}) without its outputs.  Download it and run it in Jupyter "
-            "(`pip install 'scarasim[docs]'` brings JupyterLab's kernel), or run every "
-            "tutorial as a test: `pytest --nbmake docs/tutorials`.")
+            f"({path.name}) without its outputs.  Download it and run it in Jupyter, or run "
+            "every tutorial as a test: `pytest --nbmake docs/tutorials` (the `test` extra "
+            "installs nbmake and the kernel).")
     out.insert(1 if out and out[0].startswith("# ") else 0, note)
     return "\n\n".join(out) + "\n"
