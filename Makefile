@@ -1,12 +1,13 @@
-# Two entry points for a fresh machine with only Python 3 and make:
+# Entry points for a fresh machine with only Python 3 and make:
 #   make demo   -> the paper's three simulations, figures and summary into out/
-#   make test   -> the whole test suite
+#   make test   -> the whole test suite, the tutorial notebooks and the docs build included
+#   make docs   -> the documentation site into site/
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 
-.PHONY: demo test bench clean chromium
+.PHONY: demo test docs bench clean chromium
 
 $(VENV)/.base: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,6 +17,10 @@ $(VENV)/.base: pyproject.toml
 
 $(VENV)/.test: $(VENV)/.base
 	$(PIP) install --quiet -e '.[test]'
+	touch $@
+
+$(VENV)/.docs: $(VENV)/.base
+	$(PIP) install --quiet -e '.[docs]'
 	touch $@
 
 $(VENV)/.bench: $(VENV)/.base
@@ -32,11 +37,15 @@ chromium:
 demo: $(VENV)/.base
 	$(VENV)/bin/scarasim demo --out out
 
+# docs/tutorials: nbmake runs each notebook in a fresh kernel
 test: $(VENV)/.test chromium
-	$(PY) -m pytest -q src tests
+	$(PY) -m pytest -q --nbmake --nbmake-timeout=300 src tests docs/tutorials
+
+docs: $(VENV)/.docs
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --site-dir site
 
 bench: $(VENV)/.bench
 	$(PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out site .pytest_cache
