@@ -135,7 +135,10 @@ def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str,
     ----------
     overrides : list of {dotted key: value} (one per variant), or a table {dotted key: (B,)}
         e.g. ``{"controller.kp.1": [500, 600, 700], "drives.1.gear_ratio": [80, 90, 100]}``.
-    Other parameters as :func:`scarasim.sim.simulation.simulate`.
+
+    Other Parameters
+    ----------------
+    t_end, dt_out, rtol, atol, ... : as :func:`scarasim.sim.simulation.simulate`.
 
     >>> from scarasim import load_robot
 
