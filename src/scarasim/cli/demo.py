@@ -16,6 +16,7 @@ def register(subparsers) -> None:
                    "whole")
     p.add_argument("--modes", nargs="+", choices=("quintic", "step"), default=["quintic", "step"],
                    help="reference modes to run (default: both)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=cmd_demo)
 
 
@@ -36,6 +37,7 @@ def cmd_demo(args) -> int:
     from ..views import report
     from ..motion import scenarios
     from ..common.fileio import write_text
+    from ..common.progress import Bar
     from ..model.robot import load_robot
 
     out = Path(args.out)
@@ -46,14 +48,18 @@ def cmd_demo(args) -> int:
     robot = load_robot(args.robot)
     robot.require_controller()
     rows, summaries = [], {}
-    for mode in args.modes:
-        for case in scenarios.PAPER_CASES:
-            ref = scenarios.paper_reference(robot, case, mode=mode)
-            name = case if mode == "quintic" else f"{case} step"
-            closed = _run_case(robot, ref, _run_dir(out, case, mode), f"{robot.name}: {name}",
-                               1e-3)
-            summaries[name] = dict(closed.summary)
-            rows.append(report.table_row(name, closed.summary))
+    n_runs = len(args.modes) * len(scenarios.PAPER_CASES)
+    with Bar(n_runs, "demo", "case", enabled=not args.quiet) as bar:
+        for mode in args.modes:
+            for case in scenarios.PAPER_CASES:
+                name = case if mode == "quintic" else f"{case} step"
+                bar.note(name)
+                ref = scenarios.paper_reference(robot, case, mode=mode)
+                closed = _run_case(robot, ref, _run_dir(out, case, mode),
+                                   f"{robot.name}: {name}", 1e-3)
+                summaries[name] = dict(closed.summary)
+                rows.append(report.table_row(name, closed.summary))
+                bar.advance()
     table = "\n".join([report.TABLE_HEADER, report.TABLE_UNITS, *rows])
     note = ("closed loop (Fig. 9: PD -> +-Vs clamp -> DC motor -> transmission -> dynamics) "
             "against the kinematic run (the joints on the reference).\npath dev = largest "

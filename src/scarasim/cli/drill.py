@@ -11,10 +11,16 @@ import json
 def cmd_drill(args) -> int:
     from ..jobs import drilling
     from ..views import drill_report
+    from ..common.progress import Bar
 
     job = drilling.load_job(args.job)
-    result = drilling.simulate_job(job, order=args.order, controller=args.controller)
-    written = drill_report.write_outputs(result, args.out, figures=not args.no_figures)
+    with Bar(2, f"drill {job.name}", "step", enabled=not args.quiet) as bar:
+        bar.note("simulating the cycle")
+        result = drilling.simulate_job(job, order=args.order, controller=args.controller)
+        bar.advance()
+        bar.note("writing the outputs")
+        written = drill_report.write_outputs(result, args.out, figures=not args.no_figures)
+        bar.advance()
     if args.json:
         print(json.dumps(drilling.result_json(result)))
     else:
@@ -66,6 +72,7 @@ def register(subparsers) -> None:
                    help="replace the controller type of the job (pid without ki anywhere uses "
                         "ki = [0, 0, 60000]; feed-forward flags stay as the job sets them)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true",
                    help='print {"holes": [{"x", "y", "xy_error_mm", "depth_error_mm", '
                         '"time_s", ...}], "cycle_time_s", ...} instead of the table')

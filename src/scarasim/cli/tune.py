@@ -48,12 +48,14 @@ def register(subparsers) -> None:
                    help="output sample spacing the metric is read off, s, of a paper case "
                    "(default 1e-3)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=cmd_tune)
 
 
 def cmd_tune(args) -> int:
     from ..motion import scenarios
     from ..jobs import sweep, tune
+    from ..common.progress import Bar
     from ..model.robot import load_robot
 
     if args.budget < 1:
@@ -86,9 +88,12 @@ def cmd_tune(args) -> int:
                         "or a study file (.toml)")
     keys = [k.strip() for k in args.params.split(",") if k.strip()]
     bounds = tune.parse_bounds(args.bounds)
-    result = tune.tune(robot, scenario, keys, args.objective, bounds=bounds,
-                       method=args.method, budget=args.budget, seed=args.seed,
-                       maximize=args.maximize, job=job, probe=args.probe)
+    # a clock, not a count: jobs.tune reports no simulation as it finishes
+    with Bar(None, f"tune {name}", enabled=not args.quiet) as bar:
+        bar.note(f"{args.method}, at most {args.budget} simulations")
+        result = tune.tune(robot, scenario, keys, args.objective, bounds=bounds,
+                           method=args.method, budget=args.budget, seed=args.seed,
+                           maximize=args.maximize, job=job, probe=args.probe)
     if args.json:
         print(json.dumps({
             "scenario": name, "objective": result.objective, "method": result.method,

@@ -22,6 +22,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the random configurations and states (default 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=cmd_verify)
 
 
@@ -31,10 +32,14 @@ def _plain(x):
 
 def cmd_verify(args) -> int:
     from ..engines import verify
+    from ..common.progress import Bar
     from ..model.robot import load_robot
 
     robot = load_robot(args.robot)
-    rows = verify.run_checks(robot, seed=args.seed)
+    # a clock, not a count: run_checks reports no check as it finishes
+    with Bar(None, "verify", enabled=not args.quiet) as bar:
+        bar.note(f"robot {robot.name} against Pinocchio and MuJoCo")
+        rows = verify.run_checks(robot, seed=args.seed)
     ok = verify.all_passed(rows)
     if args.json:
         print(json.dumps({

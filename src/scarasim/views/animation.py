@@ -363,34 +363,25 @@ def _circle(radius: float, color: str):
 
 
 class _Progress:
-    """A one-line text progress bar, redrawn in place."""
+    """The frames rendered: a bar on a terminal (common.progress), one line when done
+    elsewhere (a log or a pipe)."""
 
     def __init__(self, total: int, stream: TextIO | None, label: str):
+        from ..common.progress import Bar
+
         self.total, self.stream, self.label = total, stream, label
-        self._last = -1
+        self.bar = Bar(total, label, "frame", stream=stream, enabled=stream is not None)
+        self._done = 0
 
     def update(self, done: int) -> None:
-        if self.stream is None:
-            return
-        if not getattr(self.stream, "isatty", lambda: False)():
-            # a log file or a pipe: one line when starting and one when done, no redraws
-            if done == 0:
-                self.stream.write(f"{self.label}: {self.total} frames ...\n")
-            elif done == self.total:
-                self.stream.write(f"{self.label}: {done}/{self.total} frames done\n")
+        self.bar.advance(done - self._done)
+        self._done = done
+        if done == self.total and self.stream is not None and not self.bar.shown:
+            self.stream.write(f"{self.label}: {done}/{self.total} frames done\n")
             self.stream.flush()
-            return
-        width = 30
-        filled = int(width * done / max(self.total, 1))
-        percent = int(100 * done / max(self.total, 1))
-        if percent == self._last and done != self.total:
-            return
-        self._last = percent
-        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] "
-                          f"{done}/{self.total} frames {percent:3d}%")
-        if done == self.total:
-            self.stream.write("\n")
-        self.stream.flush()
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 def _format_of(path: Path) -> str:
@@ -442,6 +433,7 @@ def animate(result, robot, out, *, fps: float = DEFAULT_FPS, view: str = "both",
         else:
             _write_mp4(anim, out, bar, exe)
     finally:
+        bar.close()
         anim.close()
     return out
 

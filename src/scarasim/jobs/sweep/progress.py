@@ -1,4 +1,4 @@
-"""The progress line of a running study."""
+"""The progress of a running study: a bar on a terminal, one closing line elsewhere."""
 
 from __future__ import annotations
 
@@ -6,31 +6,40 @@ import math
 import sys
 import time
 
+from ...common.progress import Bar
+
 
 class Progress:
-    """A progress line on a stream (stderr): runs done, failed, rate and the time left.
+    """Runs done, failed, rate and the time left, on a stream (stderr).
 
-    On a terminal the line redraws in place; elsewhere (a log) a line every few seconds.
+    On a terminal (or with ``SCARASIM_PROGRESS=always``) a bar redraws in place; elsewhere (a
+    log) nothing while the study runs, and one line, :meth:`line`, when the last run is in.
     """
 
-    def __init__(self, total: int, *, stream=None, enabled: bool = True, every_s: float = 5.0):
+    def __init__(self, total: int, *, stream=None, enabled: bool = True):
         self.total = total
         self.stream = sys.stderr if stream is None else stream
         self.enabled = enabled
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.every_s = every_s if not self.tty else 0.1
+        self.bar = Bar(total, "sweep", "run", stream=self.stream, enabled=enabled)
         self.start = time.monotonic()
-        self.last = -math.inf
         self.done = 0
         self.failed = 0
 
     def update(self, ok: int, failed: int) -> None:
         self.done += ok + failed
         self.failed += failed
-        now = time.monotonic()
-        if self.done >= self.total or now - self.last >= self.every_s:
-            self.last = now
-            self._draw(now)
+        self.bar.note(f"{self.failed} failed")
+        self.bar.advance(ok + failed)
+        if self.done >= self.total:
+            self.finish()
+
+    def finish(self) -> None:
+        """Close the bar; without one, write the closing line (for the log)."""
+        if self.enabled and not self.bar.shown:
+            self.stream.write("sweep " + self.line() + "\n")
+            self.stream.flush()
+        self.bar.close()
+        self.enabled = False  # once
 
     def line(self, now: float | None = None) -> str:
         now = time.monotonic() if now is None else now
@@ -43,13 +52,6 @@ class Progress:
         return (f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} runs, "
                 f"{self.failed} failed, {rate:.2f} runs/s, "
                 + (f"ETA {eta}" if self.done < self.total else f"took {_clock(elapsed)}"))
-
-    def _draw(self, now: float) -> None:
-        if not self.enabled:
-            return
-        end = "" if self.tty and self.done < self.total else "\n"
-        self.stream.write(("\r" if self.tty else "") + "sweep " + self.line(now) + end)
-        self.stream.flush()
 
 
 def _clock(seconds: float) -> str:
