@@ -35,8 +35,11 @@ def _run(capsys, *args) -> tuple[int, str, str]:
 
 
 def test_examples_are_one_set_of_files_in_the_package():
-    assert EXAMPLES.resolve() == ROOT / "src" / "scarasim" / "examples"
+    # in the repository examples/ links to the package's folder; an sdist holds copies
+    package = ROOT / "src" / "scarasim" / "examples"
     assert sorted(p.name for p in EXAMPLES.iterdir()) == sorted(SHIPPED)
+    for name in SHIPPED:
+        assert (EXAMPLES / name).read_bytes() == (package / name).read_bytes()
 
 
 def test_examples_command_copies_lists_and_refuses_to_overwrite(tmp_path, capsys):

@@ -138,10 +138,19 @@ def test_sweep_progress_on_a_terminal_counts_the_failed_runs(forced):
     assert "5/5" in text and "2 failed" in text and "sweep [" not in text  # the bar, no log line
 
 
-def test_verify_has_quiet(capsys):
+def test_verify_shows_its_clock_and_quiet_silences_it(capsys, monkeypatch):
     pytest.importorskip("pinocchio")
     pytest.importorskip("mujoco")
-    from scarasim.cli.main import build_parser
+    import functools
 
-    args = build_parser().parse_args(["verify", "--quiet"])
-    assert args.quiet is True
+    from scarasim.engines import verify
+
+    # the forward-kinematics checks only: the bar's plumbing, not the engines, is tested here
+    monkeypatch.setattr(verify, "run_checks", functools.partial(verify.run_checks,
+                                                                groups=("fk",)))
+    monkeypatch.setenv(progress.ENV, "always")
+    code, out, err = _run(capsys, "verify")
+    assert code == 0 and "verify, robot paper against Pinocchio and MuJoCo [" in err
+    assert "2 passed, 0 failed" in out
+    code, _, err = _run(capsys, "verify", "--quiet")
+    assert code == 0 and err == ""
