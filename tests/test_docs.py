@@ -93,14 +93,15 @@ def test_job_and_study_tables_include_array_tables():
 def test_cli_reference_has_every_command_with_its_help():
     md = gen_cli.cli_markdown()
     top = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)][0]
-    assert len(top.choices) == len(COMMAND_MODULES) == 17
+    n = len(COMMAND_MODULES)
+    assert len(top.choices) == n and n >= 18 and "examples" in top.choices
     for name in ("robot", "robot show", "robot check", "plan joint", "plan line", "plan arc",
                  *top.choices):
         assert f"`scarasim {name}` {{ #scarasim-{name.replace(' ', '-')} }}" in md, name
     assert "usage: scarasim robot check [-h] FILE" in md
     assert "--max-steps" in md  # an option of `simulate`, deep in its help
     blocks = re.findall(r"```text\n(.*?)```", md, re.DOTALL)
-    assert len(blocks) == 1 + 17 + 2 + 3  # top level, commands, robot's and plan's subcommands
+    assert len(blocks) == 1 + n + 2 + 3  # top level, commands, robot's and plan's subcommands
     assert max(len(line) for b in blocks for line in b.splitlines()) <= gen_cli.WIDTH
 
 
