@@ -79,7 +79,7 @@ def _commands(tmp_path):
                   "drill plate-10: 100%"),
         "tune": (["tune", "paper-1", "--params", "controller.kp.1", "--objective",
                   "max_path_deviation_mm", "--budget", "3", "--t-move", "0.2", "--t-end",
-                  "0.3"], "tune paper-1 (quintic), powell, at most 3 simulations ["),
+                  "0.3"], "tune paper-1 (quintic): 100%"),
         "sweep": (["sweep", STUDY, "--out", tmp_path / "s", "--workers", "1"],
                   "sweep: 100%"),
         "animate": (["animate", run, "--out", tmp_path / "a.gif", "--fps", "4", "--size",
@@ -154,3 +154,17 @@ def test_verify_shows_its_clock_and_quiet_silences_it(capsys, monkeypatch):
     assert "2 passed, 0 failed" in out
     code, _, err = _run(capsys, "verify", "--quiet")
     assert code == 0 and err == ""
+
+
+def test_tune_reports_each_new_simulation_once():
+    """The tune bar counts simulations: on_run fires once per run, revisited points not again."""
+    from scarasim import load_robot
+    from scarasim.jobs import tune
+    from scarasim.jobs.sweep import Scenario
+
+    calls = []
+    res = tune.tune(load_robot("paper"), Scenario(kind="paper", case="paper-1", t_move=0.2,
+                                                  t_end=0.3),
+                    ["controller.kp.1"], "max_path_deviation_mm", budget=6,
+                    on_run=lambda: calls.append(1))
+    assert len(calls) == res.n_evaluations and 1 <= res.n_evaluations <= 6

@@ -88,12 +88,14 @@ def cmd_tune(args) -> int:
                         "or a study file (.toml)")
     keys = [k.strip() for k in args.params.split(",") if k.strip()]
     bounds = tune.parse_bounds(args.bounds)
-    # a clock, not a count: jobs.tune reports no simulation as it finishes
-    with Bar(None, f"tune {name}", enabled=not args.quiet) as bar:
-        bar.note(f"{args.method}, at most {args.budget} simulations")
+    # counts simulations against the budget; a search that converges early ends the bar full
+    with Bar(args.budget, f"tune {name}", unit="sim", enabled=not args.quiet) as bar:
+        bar.note(args.method)
         result = tune.tune(robot, scenario, keys, args.objective, bounds=bounds,
                            method=args.method, budget=args.budget, seed=args.seed,
-                           maximize=args.maximize, job=job, probe=args.probe)
+                           maximize=args.maximize, job=job, probe=args.probe,
+                           on_run=bar.advance)
+        bar.finish()
     if args.json:
         print(json.dumps({
             "scenario": name, "objective": result.objective, "method": result.method,

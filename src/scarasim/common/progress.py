@@ -56,6 +56,12 @@ class Bar:
         if self._bar is not None:
             self._bar.set_postfix_str(text)
 
+    def finish(self) -> None:
+        """The work ended before ``total`` (a search that converged): the bar ends full."""
+        if self._bar is not None and self._bar.total is not None:
+            self._bar.total = self._bar.n
+            self._bar.refresh()
+
     def close(self) -> None:
         self._stop.set()
         if self._bar is not None:

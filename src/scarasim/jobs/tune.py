@@ -243,7 +243,7 @@ def _simplex(u0: np.ndarray) -> np.ndarray:
 def tune(robot, scenario: Scenario, keys: Sequence[str], objective: str, *,
          bounds: Mapping[str, tuple[float, float]] | None = None, method: str = "powell",
          budget: int = 60, seed: int = 0, maximize: bool = False, job=None,
-         probe: float = PROBE) -> TuneResult:
+         probe: float = PROBE, on_run: Callable[[], None] | None = None) -> TuneResult:
     """Minimize (or maximize) a summary metric of ``scenario`` over robot-file values.
 
     Parameters
@@ -259,6 +259,7 @@ def tune(robot, scenario: Scenario, keys: Sequence[str], objective: str, *,
     probe : each value is first moved by this fraction both ways (two simulations); if the
         objective does not change (by :data:`INSENSITIVE_REL` of it), the value is frozen at
         the robot's.  0: no probe.
+    on_run : called after each new simulation (a progress bar counts them)
 
     Returns
     -------
@@ -275,7 +276,7 @@ def tune(robot, scenario: Scenario, keys: Sequence[str], objective: str, *,
         raise InputError(f"probe must be >= 0 and < 1 (a fraction of each value); got {probe}")
     spans = resolve_bounds(robot, names, bounds or {})
     runs = _Runs(RunSetup(robot=robot, scenario=scenario, metrics=(objective,), job=job),
-                 names, objective, -1.0 if maximize else 1.0)
+                 names, objective, -1.0 if maximize else 1.0, on_run)
     start = np.array([check_robot_key(robot, k) for k in names], float)
     start_row = runs.row(start)
     if start_row["status"] != "ok":
@@ -305,8 +306,10 @@ class _Runs:
     """The scenario's runs at value vectors, each simulated once (scipy revisits points; a
     simulation is deterministic)."""
 
-    def __init__(self, setup: RunSetup, names: Sequence[str], objective: str, sign: float):
+    def __init__(self, setup: RunSetup, names: Sequence[str], objective: str, sign: float,
+                 on_run: Callable[[], None] | None = None):
         self.setup, self.names, self.objective, self.sign = setup, list(names), objective, sign
+        self.on_run = on_run
         self.rows: dict[str, dict] = {}
 
     def row(self, x) -> dict:
@@ -315,6 +318,8 @@ class _Runs:
         if rid not in self.rows:
             self.rows[rid] = run_one(self.setup, Run(index=len(self.rows), run_id=rid,
                                                      values=tuple(values.items())))
+            if self.on_run is not None:
+                self.on_run()
         return self.rows[rid]
 
     def score(self, x) -> float:
