@@ -54,10 +54,16 @@ def robots_and_moves(draw, base):
 
 
 def test_the_draws_stay_within_the_robot_file_rules(paper):
-    """Every scaled key exists in the paper's robot file (a typo would silently add a key)."""
+    """Every scaled key exists in the paper's robot file (a typo would silently add a key), and
+    the robots at both ends of the draws load without an error or a warning."""
     data = paper.to_dict()
     for key in SCALED + EFFICIENCIES:
         assert _value(data, key) >= 0.0, key
+    for factor, eta in ((0.5, 0.5), (2.0, 1.0)):
+        values = {k: _value(data, k) * factor for k in SCALED}
+        values.update({k: eta for k in EFFICIENCIES})
+        robot = paper.with_values(values)
+        assert robot.warnings == () and robot.drives[0].efficiency == eta
 
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])

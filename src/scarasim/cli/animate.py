@@ -19,8 +19,11 @@ def _fps(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not (value > 0 and value <= 120):
-        raise argparse.ArgumentTypeError(f"{text} frames per second: allowed 0 < fps <= 120")
+    from ..views.animation import MAX_FPS, MIN_FPS
+
+    if not (MIN_FPS <= value <= MAX_FPS):
+        raise argparse.ArgumentTypeError(f"{text} frames per second: allowed {MIN_FPS:g} to "
+                                         f"{MAX_FPS:g}")
     return value
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 
-from ._common import DEG, _joint_values, _numbers, _Parser, _positive, _robot_arg
+from ._common import DEG, UserError, _joint_values, _numbers, _Parser, _positive, _robot_arg
 
 
 def _write_samples(path, reference, dt: float) -> int:
@@ -16,7 +16,12 @@ def _write_samples(path, reference, dt: float) -> int:
 
     from ..common.fileio import write_text
 
+    from ..sim.checks import MAX_SAMPLES
+
     T = float(reference.breaks[-1])
+    if not T / dt <= MAX_SAMPLES:
+        raise UserError(f"--dt {dt:g} s over {T:g} s gives {T / dt:.3g} samples; at most "
+                        f"{MAX_SAMPLES:.0e} (a larger --dt)")
     n = max(2, int(math.ceil(T / dt)) + 1)
     t = np.linspace(0.0, T, n)
     q = reference.evaluate(t)[0]

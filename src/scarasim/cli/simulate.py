@@ -149,7 +149,7 @@ def cmd_simulate(args) -> int:
         print(report.TABLE_HEADER)
         print(report.TABLE_UNITS)
         print(report.table_row(name, closed.summary))
-        print(f"wrote {args.out}/timeseries.csv, "
-              + ("timeseries.mat, " if args.format == "mat" else "") + "summary.json"
+        mat = "timeseries.mat, kinematic.mat, " if args.format == "mat" else ""
+        print(f"wrote {args.out}/timeseries.csv, kinematic.csv, {mat}summary.json"
               + ("" if args.no_figures else ", figures"))
     return 0

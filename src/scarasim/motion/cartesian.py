@@ -46,13 +46,20 @@ SCALINGS = ("quintic", "trapezoidal")
 # --------------------------------------------------------------------------- paths
 
 
+#: Largest |x|, |y|, |z| (m) and |phi| (rad) of a path's poses: far beyond any SCARA's reach,
+#: far below where the sampling of a path (its length / 0.1 mm) overflows.
+POSE_LIMIT = 100.0
+#: Largest |sweep| of an arc, rad (four turns).
+SWEEP_LIMIT = 8 * math.pi
+
+
 def _pose(value, name: str) -> np.ndarray:
     a = np.asarray(value, dtype=float)
     if a.shape == (3,):
         a = np.append(a, 0.0)
-    if a.shape != (4,) or not np.all(np.isfinite(a)):
-        raise InputError(f"{name} must be (x, y, z) or (x, y, z, phi), finite, in m and rad; "
-                         f"got {np.asarray(value).tolist()}")
+    if a.shape != (4,) or not np.all(np.isfinite(a)) or np.any(np.abs(a) > POSE_LIMIT):
+        raise InputError(f"{name} must be (x, y, z) or (x, y, z, phi), finite, in m and rad, "
+                         f"each within +-{POSE_LIMIT:g}; got {np.asarray(value).tolist()}")
     return a
 
 
@@ -148,11 +155,13 @@ def arc_path(start, center, sweep: float, *, end_z: float | None = None,
     to ``end_z`` / ``end_phi`` (default: unchanged)."""
     p0 = _pose(start, "arc start")
     c = np.asarray(center, dtype=float)
-    if c.shape != (2,) or not np.all(np.isfinite(c)):
-        raise InputError(f"arc center must be (x, y) in m; got {np.asarray(center).tolist()}")
+    if c.shape != (2,) or not np.all(np.isfinite(c)) or np.any(np.abs(c) > POSE_LIMIT):
+        raise InputError(f"arc center must be (x, y) in m, each within +-{POSE_LIMIT:g}; got "
+                         f"{np.asarray(center).tolist()}")
     sweep = float(sweep)
-    if not math.isfinite(sweep) or sweep == 0.0:
-        raise InputError(f"arc sweep must be a finite non-zero angle in rad; got {sweep}")
+    if not math.isfinite(sweep) or sweep == 0.0 or abs(sweep) > SWEEP_LIMIT:
+        raise InputError(f"arc sweep must be a non-zero angle within +-{SWEEP_LIMIT:.6g} rad "
+                         f"(four turns); got {sweep}")
     radius = float(math.hypot(p0[0] - c[0], p0[1] - c[1]))
     if radius == 0.0:
         raise InputError("arc start lies on its centre: the radius is zero")

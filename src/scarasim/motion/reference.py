@@ -28,6 +28,9 @@ DEGREE = 5  # coefficient slots per piece (quintic)
 #: faster than a fraction of it is a step to the drives (use a step), and far below it a
 #: quintic's 1/T**5 overflows (T < ~1e-62 s).
 MIN_DURATION_S = 1e-4
+#: Longest move, hold or run, s (116 days).  Far beyond what the step and sample caps of a
+#: simulation reach, and far below where a quintic's T**5 overflows (T > ~1e61 s).
+MAX_DURATION_S = 1e7
 
 
 @dataclass(frozen=True)
@@ -119,6 +122,9 @@ def check_time(value: float, name: str) -> float:
         raise InputError(f"{name} {value:g} s is shorter than the floor MIN_DURATION_S = "
                          f"{MIN_DURATION_S:g} s (a fraction of the drives' electrical time "
                          "constant L/R); for an instant move use a step")
+    if value > MAX_DURATION_S:
+        raise InputError(f"{name} {value:g} s is longer than MAX_DURATION_S = "
+                         f"{MAX_DURATION_S:g} s")
     return value
 
 

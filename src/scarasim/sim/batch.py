@@ -116,7 +116,10 @@ def _normalize(overrides) -> list[dict[str, float]]:
         if len(sizes) != 1:
             raise InputError(f"override columns must have equal lengths; got "
                              f"{ {k: len(v) for k, v in cols.items()} }")
-        n = sizes.pop()
+        n = sizes.pop() if sizes else 0
+        if n == 0:
+            raise InputError(f"simulate_batch needs at least one variant; the override table "
+                             f"{list(cols) or '{}'} holds no values")
         return [{k: float(v[b]) for k, v in cols.items()} for b in range(n)]
     rows = [dict(o) for o in overrides]
     if not rows:

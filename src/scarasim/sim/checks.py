@@ -17,6 +17,8 @@ from ..common.errors import InputError
 from ..motion.reference import Reference, check_arrays, check_time
 
 MAX_SAMPLES = 10_000_000  # output samples of one run
+MAX_STEPS = 10**12  # integrator steps of one run (the compiled loop counts in int64)
+MIN_H_MAX = 1e-9  # s: a largest step below this only ends in a step-size underflow
 
 
 @dataclass(frozen=True)
@@ -65,8 +67,8 @@ def settings(reference: Reference, *, t_end, dt_out, rtol, atol, default_atol, h
                          "(default 1e-7)")
     atol_v = default_atol if atol is None else _atol(atol)
     h = max(t[-1] / 20.0, 1e-6) if h_max is None else _number(h_max, "h_max")
-    if not (math.isfinite(h) and h > 0):
-        raise InputError(f"h_max = {h:g}: allowed a positive largest step in seconds")
+    if not (math.isfinite(h) and h >= MIN_H_MAX):
+        raise InputError(f"h_max = {h:g}: allowed a largest step of at least {MIN_H_MAX:g} s")
     return Settings(t=t, rtol=rtol, atol=np.ascontiguousarray(atol_v, dtype=float), h_max=h,
                     max_steps=_max_steps(max_steps))
 
@@ -95,8 +97,9 @@ def _max_steps(value) -> int:
     ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
     if not ok and isinstance(value, float) and value.is_integer():
         ok = True
-    if not ok or value < 1:
-        raise InputError(f"max_steps = {value!r}: allowed a whole number of steps >= 1")
+    if not ok or not 1 <= value <= MAX_STEPS:
+        raise InputError(f"max_steps = {value!r}: allowed a whole number of steps from 1 to "
+                         f"{MAX_STEPS:.0e}")
     return int(value)
 
 

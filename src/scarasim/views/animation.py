@@ -30,6 +30,8 @@ VIEWS = ("top", "side", "3d", "both")
 DEFAULT_SIZES = {"top": (560, 560), "side": (720, 400), "3d": (640, 560), "both": (1000, 500)}
 DEFAULT_FPS = 20.0
 MAX_FRAMES = 5000  # a 250 s run at 20 frames/s; beyond that ask for a lower --fps
+#: GIF frame delays are 16-bit counts of 1/100 s (at most 655 s): fps from 0.01 to 120
+MIN_FPS, MAX_FPS = 0.01, 120.0
 DPI = 100
 
 #: Colour of the tool-point marker, used by nothing else on a frame (tests find its pixels).
@@ -60,8 +62,9 @@ def frame_times(t_start: float, t_end: float, fps: float) -> np.ndarray:
     >>> frame_times(0.0, 2.5, 10).size, float(frame_times(0.0, 2.5, 10)[-1])
     (26, 2.5)
     """
-    if not (math.isfinite(fps) and fps > 0):
-        raise InputError(f"frames per second must be a positive number; got {fps}")
+    if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise InputError(f"frames per second must be from {MIN_FPS:g} to {MAX_FPS:g}; "
+                         f"got {fps}")
     span = float(t_end) - float(t_start)
     if not (math.isfinite(span) and span >= 0):
         raise InputError(f"the run's time span [{t_start}, {t_end}] s is not valid")

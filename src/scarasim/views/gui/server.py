@@ -45,7 +45,8 @@ __all__ = ["Api", "ApiError", "make_server", "serve_in_thread", "STATIC_DIR", "M
 
 #: Caps on what one request may ask for.
 MAX_T_END_S = 20.0
-MIN_DURATION_S = 1e-3  # t_move, t_end: shorter is no physical move (and 1e-300 crashed the kernel)
+#: t_move, t_end: shorter is no physical move for the page (1e-300 once crashed the kernel)
+API_MIN_DURATION_S = 1e-3
 DT_OUT_RANGE_S = (1e-5, 1.0)
 MAX_SAMPLES = 20_000
 MAX_SIMULATIONS = 2
@@ -265,7 +266,7 @@ class Api:
             and r.drives is not None,
             "supply_voltage": [d.Vs for d in r.drives] if r.drives else None,
             "home": self._home(),
-            "api_limits": {"max_t_end_s": MAX_T_END_S, "min_duration_s": MIN_DURATION_S,
+            "api_limits": {"max_t_end_s": MAX_T_END_S, "min_duration_s": API_MIN_DURATION_S,
                            "dt_out_range_s": list(DT_OUT_RANGE_S), "max_samples": MAX_SAMPLES,
                            "max_simulations": self.max_simulations,
                            "default_dt_out_s": DEFAULT_DT_OUT_S,
@@ -416,9 +417,9 @@ class Api:
         to t_move + 1 s, dt_out to 2 ms or t_end / 2, whichever is smaller)."""
         from ...motion import scenarios
 
-        t_move = _duration(body, "t_move", scenarios.T_MOVE, MIN_DURATION_S, MAX_T_END_S)
+        t_move = _duration(body, "t_move", scenarios.T_MOVE, API_MIN_DURATION_S, MAX_T_END_S)
         default_end = scenarios.T_END if has_case else min(t_move + 1.0, MAX_T_END_S)
-        t_end = _duration(body, "t_end", default_end, MIN_DURATION_S, MAX_T_END_S)
+        t_end = _duration(body, "t_end", default_end, API_MIN_DURATION_S, MAX_T_END_S)
         lo, hi = DT_OUT_RANGE_S
         dt_out = _duration(body, "dt_out", min(DEFAULT_DT_OUT_S, t_end / 2), lo,
                            min(hi, t_end / 2), f"{lo:g} s to min({hi:g} s, t_end / 2)")
