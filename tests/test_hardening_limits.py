@@ -41,7 +41,7 @@ def one_line_error(capsys, argv, *expected):
     (["plan", "line", "--from", "0.3", "0", "-0.01", "0", "--to", "0.25", "0.15", "-0.01", "0",
       "--out", "{tmp}/p.csv", "--dt", "1e-300"], "samples; at most 1e+07 (a larger --dt)"),
     (["simulate", "paper-3", "--max-steps", "1000000000000000000000000", "--out", "{tmp}/o"],
-     "allowed a whole number of steps from 1 to 1e+12"),
+     "allowed a whole number of steps >= 1 (at most 1e+12)"),
 ])
 def test_upper_ends_are_one_line_errors(tmp_path, capsys, argv, expected):
     one_line_error(capsys, [a.format(tmp=tmp_path) for a in argv], expected)
@@ -61,8 +61,8 @@ def test_animate_frame_rate_is_bounded(tmp_path, capsys):
 def test_library_bounds():
     robot = scarasim.load_robot("paper")
     ref = scenarios.paper_reference(robot, "paper-1", t_move=0.1, t_end=0.2)
-    with pytest.raises(scarasim.InputError, match="h_max = 1e-300: allowed a largest step of "
-                                                  "at least 1e-09 s"):
+    with pytest.raises(scarasim.InputError, match="h_max = 1e-300: allowed a positive largest "
+                                                  "step in seconds, at least 1e-09 s"):
         simulate(robot, ref, h_max=1e-300)
     with pytest.raises(scarasim.InputError, match="needs at least one variant"):
         simulate_batch(robot, ref, {"controller.kp.1": []})

@@ -68,7 +68,8 @@ def settings(reference: Reference, *, t_end, dt_out, rtol, atol, default_atol, h
     atol_v = default_atol if atol is None else _atol(atol)
     h = max(t[-1] / 20.0, 1e-6) if h_max is None else _number(h_max, "h_max")
     if not (math.isfinite(h) and h >= MIN_H_MAX):
-        raise InputError(f"h_max = {h:g}: allowed a largest step of at least {MIN_H_MAX:g} s")
+        raise InputError(f"h_max = {h:g}: allowed a positive largest step in seconds, at least "
+                         f"{MIN_H_MAX:g} s")
     return Settings(t=t, rtol=rtol, atol=np.ascontiguousarray(atol_v, dtype=float), h_max=h,
                     max_steps=_max_steps(max_steps))
 
@@ -98,8 +99,8 @@ def _max_steps(value) -> int:
     if not ok and isinstance(value, float) and value.is_integer():
         ok = True
     if not ok or not 1 <= value <= MAX_STEPS:
-        raise InputError(f"max_steps = {value!r}: allowed a whole number of steps from 1 to "
-                         f"{MAX_STEPS:.0e}")
+        raise InputError(f"max_steps = {value!r}: allowed a whole number of steps >= 1 (at most "
+                         f"{MAX_STEPS:.0e})")
     return int(value)
 
 

@@ -63,8 +63,8 @@ def frame_times(t_start: float, t_end: float, fps: float) -> np.ndarray:
     (26, 2.5)
     """
     if not (math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
-        raise InputError(f"frames per second must be from {MIN_FPS:g} to {MAX_FPS:g}; "
-                         f"got {fps}")
+        raise InputError(f"frames per second must be a positive number from {MIN_FPS:g} to "
+                         f"{MAX_FPS:g}; got {fps}")
     span = float(t_end) - float(t_start)
     if not (math.isfinite(span) and span >= 0):
         raise InputError(f"the run's time span [{t_start}, {t_end}] s is not valid")
