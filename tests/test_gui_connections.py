@@ -160,7 +160,7 @@ def test_connections_past_the_cap_get_a_quick_503(serve):
 
 def test_make_server_refuses_nonsense_limits(paper):
     for kw in ({"read_timeout": 0}, {"max_handlers": 0}, {"max_connections": 0},
-               {"read_timeout": float("nan")}):
+               {"read_timeout": float("nan")}, {"request_deadline": -1.0}):
         with pytest.raises(ValueError):
             gui_server.make_server(paper, port=0, **kw)
 
@@ -224,5 +224,63 @@ def test_the_help_states_the_limits_the_server_uses():
     text = " ".join(subprocess.run([sys.executable, "-m", "scarasim", "gui", "--help"],
                                    capture_output=True, text=True, check=True).stdout.split())
     assert f"a connection silent for {transport.READ_TIMEOUT_S:g} s is closed" in text
+    assert f"a request must arrive whole within {transport.REQUEST_DEADLINE_S:g} s" in text
     assert f"{transport.MAX_HANDLERS} requests are answered at once" in text
     assert f"past {transport.MAX_CONNECTIONS} open connections a client gets 503" in text
+
+
+def _trickle(sock, data: bytes, every: float, stop) -> None:
+    """Send ``data`` a byte at a time, ``every`` s apart, until done or the server closes."""
+    for byte in data:
+        if stop.is_set():
+            return
+        try:
+            sock.sendall(bytes([byte]))
+        except OSError:
+            return
+        time.sleep(every)
+
+
+@pytest.mark.parametrize("part", ["headers", "body"])
+def test_a_request_trickling_in_is_cut_off_at_the_request_deadline(serve, part):
+    """A byte every 0.2 s never trips the 1 s read time-out, but the whole request must arrive
+    within the 1.5 s deadline: the handler is freed and the connection closed well before
+    the trickle would end (about 8 s)."""
+    import threading
+
+    srv = serve(read_timeout=1.0, request_deadline=1.5, max_handlers=1)
+    head = (b"POST /api/fk HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+            b"Content-Length: " + str(len(FK_BODY)).encode() + b"\r\n\r\n")
+    with socket.create_connection(("127.0.0.1", srv.server_address[1]), timeout=30) as s:
+        if part == "body":
+            s.sendall(head)
+        data = (head if part == "headers" else b"") + FK_BODY.encode()
+        stop = threading.Event()
+        sender = threading.Thread(target=_trickle, args=(s, data, 0.2, stop), daemon=True)
+        start = time.monotonic()
+        sender.start()
+        reply = b"".join(iter(lambda: s.recv(65536), b""))
+        took = time.monotonic() - start
+        stop.set()
+    assert 1.4 < took < 6.0, took  # cut at the deadline, not at the end of the trickle
+    if part == "body":  # the headers came whole: the refusal says why
+        head_, _, body = reply.partition(b"\r\n\r\n")
+        assert head_.split()[1] == b"408", reply
+        assert "did not arrive whole within 1.5 s" in json.loads(body)["error"]
+    assert _fk(srv) == 200  # the only handler is free again
+
+
+def test_a_slow_answer_is_not_cut_by_the_request_deadline(serve):
+    """The deadline covers the request only: an answer that takes longer (a 20 s simulation,
+    10,000 samples) still arrives whole."""
+    srv = serve(request_deadline=0.02)
+    conn = http.client.HTTPConnection("127.0.0.1", srv.server_address[1], timeout=60)
+    start = time.monotonic()
+    conn.request("POST", "/api/simulate", headers={"Content-Type": "application/json"},
+                 body=json.dumps({"case": "paper-3", "t_end": 20.0, "dt_out": 0.002}))
+    resp = conn.getresponse()
+    answer = json.loads(resp.read())
+    took = time.monotonic() - start
+    conn.close()
+    assert resp.status == 200 and answer["success"] is True and answer["n_samples"] == 10001
+    assert took > 0.02  # the answer did outlast the deadline

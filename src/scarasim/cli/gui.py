@@ -58,8 +58,8 @@ def register(subparsers) -> None:
         "paper's cases or of a motion between two poses, with plots and playback.  Every "
         "number comes from the library through the server's JSON API; the page needs no "
         "internet.  A bad request gets a 4xx JSON error; a connection silent for 10 s is "
-        "closed; 64 requests are answered at once, and past 512 open connections a client "
-        "gets 503.")
+        "closed, and a request must arrive whole within 30 s; 64 requests are answered at "
+        "once, and past 512 open connections a client gets 503.")
     _robot_arg(p)
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1: this machine only)")

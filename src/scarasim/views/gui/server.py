@@ -39,7 +39,7 @@ import numpy as np
 
 from ...common.errors import ScarasimError
 from .transport import (MAX_BODY_BYTES, MAX_CONNECTIONS, MAX_HANDLERS, READ_TIMEOUT_S,
-                        STATIC_DIR, BoundedServer, Handler)
+                        REQUEST_DEADLINE_S, STATIC_DIR, BoundedServer, Handler)
 
 __all__ = ["Api", "ApiError", "make_server", "serve_in_thread", "STATIC_DIR", "MAX_BODY_BYTES"]
 
@@ -460,13 +460,14 @@ class Api:
 
 def make_server(robot, *, host: str = "127.0.0.1", port: int = 0, quiet: bool = True,
                 max_simulations: int = MAX_SIMULATIONS, read_timeout: float = READ_TIMEOUT_S,
-                max_handlers: int = MAX_HANDLERS,
-                max_connections: int = MAX_CONNECTIONS) -> BoundedServer:
+                max_handlers: int = MAX_HANDLERS, max_connections: int = MAX_CONNECTIONS,
+                request_deadline: float = REQUEST_DEADLINE_S) -> BoundedServer:
     """An HTTP server for the page and the API over ``robot`` (not yet serving).
 
     ``port=0`` picks a free port; the server's ``url`` attribute gives the address.  Call
     ``serve_forever()`` (or :func:`serve_in_thread`) and ``shutdown()``; ``server_close()``.
-    ``read_timeout`` (s) closes a connection that sends nothing for that long; at most
+    ``read_timeout`` (s) closes a connection that sends nothing for that long, and a request
+    must arrive whole within ``request_deadline`` (s); at most
     ``max_handlers`` requests are answered at once, and past ``max_connections`` open
     connections a client gets 503 (:mod:`.transport`).  ValueError for a limit out of range.
     """
@@ -481,7 +482,8 @@ def make_server(robot, *, host: str = "127.0.0.1", port: int = 0, quiet: bool = 
 
         server_cls = type("BoundedServer6", (BoundedServer,), {"address_family": socket.AF_INET6})
     server = server_cls((host.strip("[]"), port), handler, read_timeout=read_timeout,
-                        max_handlers=max_handlers, max_connections=max_connections)
+                        max_handlers=max_handlers, max_connections=max_connections,
+                        request_deadline=request_deadline)
     server.api = api
     shown = f"[{host.strip('[]')}]" if ":" in host else host
     server.url = f"http://{shown}:{server.server_address[1]}/"

@@ -11,8 +11,8 @@
   yet in one waiting room (a selector, no thread each) and closes those still silent after
   ``read_timeout``; ``max_handlers`` worker threads answer; every later read on a connection,
   and every 16 kB piece of an answer, times out after ``read_timeout`` too (a stalled client
-  is dropped, a slow one is not); past ``max_connections`` open connections a client gets a
-  503 at once.
+  is dropped, a slow one is not); a request must arrive whole within ``request_deadline``;
+  past ``max_connections`` open connections a client gets a 503 at once.
 """
 
 from __future__ import annotations
@@ -36,6 +36,9 @@ STATIC_DIR = Path(__file__).with_name("static")
 
 MAX_BODY_BYTES = 64 * 1024
 READ_TIMEOUT_S = 10.0  # a connection silent this long (before or within its request) is closed
+#: a whole request (line, headers, body) must arrive within this, however it trickles in: a
+#: byte every few seconds never trips READ_TIMEOUT_S but must not hold a handler for long
+REQUEST_DEADLINE_S = 30.0
 MAX_HANDLERS = 64  # worker threads answering requests
 MAX_CONNECTIONS = 512  # open connections (waiting, queued, being answered); then 503
 REQUEST_QUEUE_SIZE = 256  # listen backlog (socketserver's default of 5 resets a burst)
@@ -81,6 +84,31 @@ class Handler(BaseHTTPRequestHandler):
             if not self._answered:
                 self.log_message('"%s" dropped: %s', getattr(self, "requestline", ""),
                                  type(exc).__name__)
+
+    def handle_one_request(self):
+        # a watchdog ends the reading of a request that trickles in for too long: shutting the
+        # socket's read side makes the blocked read return, and the request fails as cut off
+        watchdog = threading.Timer(self.server.request_deadline, self._cut_off)
+        watchdog.daemon = True
+        self._watchdog, self._cut = watchdog, False
+        watchdog.start()
+        try:
+            super().handle_one_request()
+        finally:
+            watchdog.cancel()
+
+    def _request_read(self) -> None:
+        """The request has arrived whole: the deadline no longer applies (the answer may take
+        as long as a simulation does)."""
+        self._watchdog.cancel()
+
+    def _cut_off(self) -> None:
+        self._cut = True
+        self.close_connection = True
+        try:
+            self.connection.shutdown(socket.SHUT_RD)
+        except OSError:  # already closed
+            pass
 
     def log_message(self, format, *args):  # noqa: A002 - the base class's name
         if not self.quiet:
@@ -162,6 +190,7 @@ class Handler(BaseHTTPRequestHandler):
     # -- methods -----------------------------------------------------------------------------
 
     def do_GET(self):  # noqa: N802 - http.server's naming
+        self._request_read()  # no body
         self._answer(self._get)
 
     do_HEAD = do_GET
@@ -211,10 +240,15 @@ class Handler(BaseHTTPRequestHandler):
         length = int(text)
         try:
             body = self.rfile.read(length)
+            self._request_read()
         except TimeoutError:
             raise Refused(HTTPStatus.REQUEST_TIMEOUT, f"the request body ({length} bytes "
                           f"announced) stopped arriving for {self.connection.gettimeout():g} s") \
                 from None
+        if len(body) < length and self._cut:
+            raise Refused(HTTPStatus.REQUEST_TIMEOUT, f"the request did not arrive whole within "
+                          f"{self.server.request_deadline:g} s ({len(body)} of {length} body "
+                          "bytes)")
         if len(body) < length:
             raise Refused(HTTPStatus.BAD_REQUEST, f"the request body ended after {len(body)} "
                           f"of the {length} bytes its Content-Length announced")
@@ -239,10 +273,11 @@ class Handler(BaseHTTPRequestHandler):
 # --------------------------------------------------------------------------- the server
 
 
-def _check_limits(read_timeout, max_handlers, max_connections) -> None:
-    if isinstance(read_timeout, bool) or not isinstance(read_timeout, (int, float)) \
-            or not math.isfinite(read_timeout) or read_timeout <= 0:
-        raise ValueError(f"read_timeout must be a number of seconds > 0; got {read_timeout!r}")
+def _check_limits(read_timeout, max_handlers, max_connections, request_deadline) -> None:
+    for name, s in (("read_timeout", read_timeout), ("request_deadline", request_deadline)):
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) \
+                or s <= 0:
+            raise ValueError(f"{name} must be a number of seconds > 0; got {s!r}")
     for name, n in (("max_handlers", max_handlers), ("max_connections", max_connections)):
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"{name} must be a whole number >= 1; got {n!r}")
@@ -254,10 +289,12 @@ class BoundedServer(HTTPServer):
     request_queue_size = REQUEST_QUEUE_SIZE
 
     def __init__(self, address, handler, *, read_timeout: float = READ_TIMEOUT_S,
-                 max_handlers: int = MAX_HANDLERS, max_connections: int = MAX_CONNECTIONS):
-        _check_limits(read_timeout, max_handlers, max_connections)
+                 max_handlers: int = MAX_HANDLERS, max_connections: int = MAX_CONNECTIONS,
+                 request_deadline: float = REQUEST_DEADLINE_S):
+        _check_limits(read_timeout, max_handlers, max_connections, request_deadline)
         super().__init__(address, handler)
         self.read_timeout = float(read_timeout)
+        self.request_deadline = float(request_deadline)
         self.max_connections = max_connections
         self._open = 0
         self._open_lock = threading.Lock()
