@@ -41,6 +41,9 @@ READ_TIMEOUT_S = 10.0  # a connection silent this long (before or within its req
 REQUEST_DEADLINE_S = 30.0
 MAX_HANDLERS = 64  # worker threads answering requests
 MAX_CONNECTIONS = 512  # open connections (waiting, queued, being answered); then 503
+#: refused connections kept open for a moment so that their client reads the 503 (no thread
+#: each, a file descriptor); past this many a refused connection is closed at once
+MAX_LINGERING = 512
 REQUEST_QUEUE_SIZE = 256  # listen backlog (socketserver's default of 5 resets a burst)
 MAX_DISCARD_BYTES = 16 * 2 ** 20  # of a refused body still arriving, read and dropped
 SEND_PIECE_BYTES = 16 * 1024  # an answer is sent in pieces: the time-out bounds each one
@@ -331,7 +334,7 @@ class BoundedServer(HTTPServer):
             request.shutdown(socket.SHUT_WR)
         except OSError:
             return request.close()
-        if self._room.refused_count() >= self.max_connections:
+        if self._room.refused_count() >= MAX_LINGERING:
             return request.close()  # a flood: no lingering either
         self._room.add(request, None, _WaitingRoom.REFUSED)
 
