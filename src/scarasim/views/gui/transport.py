@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import collections
+import heapq
 import json
 import math
 import mimetypes
@@ -91,19 +92,17 @@ class Handler(BaseHTTPRequestHandler):
     def handle_one_request(self):
         # a watchdog ends the reading of a request that trickles in for too long: shutting the
         # socket's read side makes the blocked read return, and the request fails as cut off
-        watchdog = threading.Timer(self.server.request_deadline, self._cut_off)
-        watchdog.daemon = True
-        self._watchdog, self._cut = watchdog, False
-        watchdog.start()
+        self._cut = False
+        self._watch = self.server.deadlines.add(self.server.request_deadline, self._cut_off)
         try:
             super().handle_one_request()
         finally:
-            watchdog.cancel()
+            self._watch.cancel()
 
     def _request_read(self) -> None:
         """The request has arrived whole: the deadline no longer applies (the answer may take
         as long as a simulation does)."""
-        self._watchdog.cancel()
+        self._watch.cancel()
 
     def _cut_off(self) -> None:
         self._cut = True
@@ -303,6 +302,7 @@ class BoundedServer(HTTPServer):
         self._open_lock = threading.Lock()
         self._ready: queue.SimpleQueue = queue.SimpleQueue()  # (socket, address) to answer
         self._room = _WaitingRoom(self._ready.put, self._release, self.read_timeout)
+        self.deadlines = _Deadlines()
         self._workers = [threading.Thread(target=self._work, name=f"scarasim-gui-{k}",
                                           daemon=True) for k in range(max_handlers)]
         for worker in self._workers:
@@ -363,8 +363,63 @@ class BoundedServer(HTTPServer):
         if not hasattr(self, "_room"):  # binding failed: TCPServer.__init__ closes at once
             return
         self._room.close()
+        self.deadlines.close()
         for _ in self._workers:
             self._ready.put(None)
+
+
+class _Deadline:
+    """One watched deadline; :meth:`cancel` before it passes and its action never runs."""
+
+    __slots__ = ("when", "action", "cancelled")
+
+    def __init__(self, when: float, action):
+        self.when, self.action, self.cancelled = when, action, False
+
+    def cancel(self) -> None:
+        self.cancelled = True
+
+    def __lt__(self, other: "_Deadline") -> bool:
+        return self.when < other.when
+
+
+class _Deadlines:
+    """Actions due at deadlines, run by one thread for the whole server (not one per request,
+    as threading.Timer would start)."""
+
+    def __init__(self):
+        self._heap: list[_Deadline] = []
+        self._wake = threading.Condition()
+        self._closed = False
+        threading.Thread(target=self._run, name="scarasim-gui-deadlines", daemon=True).start()
+
+    def add(self, seconds: float, action) -> _Deadline:
+        entry = _Deadline(time.monotonic() + seconds, action)
+        with self._wake:
+            heapq.heappush(self._heap, entry)
+            if self._heap[0] is entry:
+                self._wake.notify()
+        return entry
+
+    def close(self) -> None:
+        with self._wake:
+            self._closed = True
+            self._wake.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._wake:
+                while not self._closed and (not self._heap or self._heap[0].cancelled
+                                            or self._heap[0].when > time.monotonic()):
+                    if self._heap and self._heap[0].cancelled:
+                        heapq.heappop(self._heap)
+                        continue
+                    wait = self._heap[0].when - time.monotonic() if self._heap else None
+                    self._wake.wait(wait)
+                if self._closed:
+                    return
+                due = heapq.heappop(self._heap)
+            due.action()
 
 
 class _WaitingRoom:
