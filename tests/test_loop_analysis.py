@@ -1,0 +1,188 @@
+"""Loop analysis: the linearized loop against the compiled right-hand side, margins against
+python-control and hand values, the delay, the `loop` command."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+control = pytest.importorskip("control")
+
+from scarasim import load_robot  # noqa: E402
+from scarasim.common.errors import InputError  # noqa: E402
+from scarasim.motion.reference import hold  # noqa: E402
+from scarasim.sim import kernel  # noqa: E402
+from scarasim.sim.linearize import controller, linearize, plant  # noqa: E402
+from scarasim.sim.loop_analysis import analyze_loop, margins  # noqa: E402
+
+POSE = [0.3, 0.5, 0.02]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_robot("paper")
+
+
+@pytest.fixture(scope="module")
+def pid(paper):
+    return paper.with_values({"controller.type": "pid", "controller.ki": [40.0, 60.0, 900.0]})
+
+
+def equilibrium(robot, q0, P):
+    """The loop's rest state with the reference held at q0: statics by hand (joints 1, 2 carry
+    no load; the quill's drive holds m3 g, a PD through a droop, a PID through its integral)."""
+    o = kernel.P_DRIVE + 2 * kernel.P_STRIDE
+    i3 = -P[kernel.P_G3] / P[o + kernel.D_KETAKT]
+    v3 = P[o + kernel.D_R] * i3 - P[o + kernel.D_VFF]
+    x = np.zeros(kernel.NX)
+    x[:3] = q0
+    x[8] = i3
+    if P[o + kernel.D_KI] > 0.0:
+        x[11] = v3 / P[o + kernel.D_KI]
+    else:
+        x[2] = q0[2] - v3 / P[o + kernel.D_KP]
+    return x
+
+
+def fd_jacobian(robot, q0):
+    P = kernel.pack(robot)
+    ref = hold(robot, list(q0) + [0.0], 1.0)
+    x0 = equilibrium(robot, np.asarray(q0), P)
+    dx = np.empty(kernel.NX)
+    n = 12 if np.any(P[[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_KI
+                        for j in range(3)]] > 0) else 9  # a PD integrates no z
+    kernel.rhs(0.5, x0, P, ref.breaks, ref.coefs, dx)
+    assert np.max(np.abs(dx[:n])) < 1e-9  # it is the equilibrium
+    J = np.empty((n, n))
+    for m in range(n):
+        h = 1e-6 * max(1.0, abs(x0[m]))
+        xp, xm = x0.copy(), x0.copy()
+        xp[m] += h
+        xm[m] -= h
+        fp, fm = np.empty(kernel.NX), np.empty(kernel.NX)
+        kernel.rhs(0.5, xp, P, ref.breaks, ref.coefs, fp)
+        kernel.rhs(0.5, xm, P, ref.breaks, ref.coefs, fm)
+        J[:, m] = (fp[:n] - fm[:n]) / (2 * h)
+    return J
+
+
+def _match(a, b):
+    a, b = np.sort_complex(a), np.sort_complex(b)
+    return np.max(np.abs(a - b) / np.abs(b))
+
+
+@pytest.mark.parametrize("which", ["pd", "pid"])
+@pytest.mark.parametrize("q0", [POSE, [-1.0, 2.0, 0.07]])
+def test_poles_are_the_eigenvalues_of_the_compiled_loops_jacobian(paper, pid, which, q0):
+    robot = paper if which == "pd" else pid
+    poles = linearize(robot, q0).poles()
+    eig = np.linalg.eigvals(fd_jacobian(robot, q0))
+    assert len(poles) == (9 if which == "pd" else 12)
+    assert _match(poles, eig) < 1e-6
+
+
+def test_poles_move_with_the_pose_through_the_mass_matrix(paper):
+    """theta2 changes M (c2 terms): the poles must follow; theta1 and d3 do not enter M."""
+    base = np.sort_complex(linearize(paper, [0.0, 0.0, 0.02]).poles())
+    same = np.sort_complex(linearize(paper, [1.0, 0.0, 0.06]).poles())
+    other = np.sort_complex(linearize(paper, [0.0, 2.0, 0.02]).poles())
+    assert np.allclose(base, same, rtol=1e-12)
+    assert np.max(np.abs(base - other)) > 1.0
+
+
+def test_unit_dc_gain_with_integral_action_and_droop_free_pd_in_the_linear_model(pid, paper):
+    """r -> q at s = 0: the linear model is the deviation from equilibrium, so each joint
+    follows its reference with gain 1 (PD: Kp e = R i with no load on the deviation)."""
+    for robot in (paper, pid):
+        G = linearize(robot, POSE).dcgain()
+        assert np.allclose(G, np.eye(3), atol=1e-9)
+
+
+def test_closed_loop_of_one_joint_equals_feedback_of_its_open_loop(paper):
+    """T = L/(1+L) with L = C P (the other joints closed) is the linearized loop's r_j -> q_j."""
+    sys = linearize(paper, POSE)
+    for j in range(3):
+        L = controller(paper, j + 1) * plant(paper, POSE, j + 1)
+        T = control.feedback(L, 1)
+        for f in (0.3, 5.0, 40.0, 300.0):
+            s = 2j * math.pi * f
+            direct = complex(control.ss2tf(sys[j, j])(s))
+            assert abs(complex(T(s)) - direct) < 1e-9 * max(1.0, abs(direct))
+
+
+def test_margins_of_a_known_transfer_function_against_python_control():
+    s = control.tf("s")
+    L0 = 10 / (s * (s + 1) * (s + 5))
+    f = lambda w: np.array([complex(L0(1j * x)) for x in np.atleast_1d(w)])  # noqa: E731
+    m = margins(f, np.logspace(-2, 3, 800))
+    gm, pm, wp, wc = control.margin(L0)
+    assert m.gain_margin_db == pytest.approx(20 * math.log10(gm), abs=1e-9)
+    assert m.gain_margin_db == pytest.approx(20 * math.log10(3.0), abs=1e-9)  # hand: 30/10
+    assert m.phase_margin_deg == pytest.approx(pm, abs=1e-8)
+    assert m.crossover == pytest.approx(wc, rel=1e-9)
+    assert m.phase_crossover == pytest.approx(math.sqrt(5.0), rel=1e-9)  # hand: w^2 = 5
+
+
+def test_margins_of_an_integrator_with_a_delay_by_hand():
+    """L = K e^{-s Td} / s: crossover at w = K, phase margin 90 - K Td (deg), phase crossover
+    at w Td = pi/2 with gain margin 20 log10(pi / (2 K Td))."""
+    K, Td = 50.0, 4e-3
+    f = lambda w: K * np.exp(-1j * np.atleast_1d(w) * Td) / (1j * np.atleast_1d(w))  # noqa
+    m = margins(f, np.logspace(-1, 4, 1000))
+    assert m.crossover == pytest.approx(K, rel=1e-9)
+    assert m.phase_margin_deg == pytest.approx(90.0 - math.degrees(K * Td), abs=1e-8)
+    assert m.phase_crossover == pytest.approx(math.pi / (2 * Td), rel=1e-9)
+    assert m.gain_margin_db == pytest.approx(20 * math.log10(math.pi / (2 * K * Td)), abs=1e-8)
+
+
+def test_paper_loops_against_python_control_and_the_delay_costs_w_td(paper):
+    for j in (1, 2, 3):
+        rep = analyze_loop(paper, j, POSE, delay_s=0.0)
+        L = controller(paper, j) * plant(paper, POSE, j)
+        _, pm, _, wc = control.margin(L)
+        assert rep.phase_margin_deg == pytest.approx(pm, abs=1e-6)
+        assert rep.crossover_hz == pytest.approx(wc / (2 * math.pi), rel=1e-8)
+        assert rep.bandwidth_hz == pytest.approx(
+            control.bandwidth(control.feedback(L, 1)) / (2 * math.pi), rel=1e-6)
+        late = analyze_loop(paper, j, POSE, delay_s=1e-3)
+        assert late.crossover_hz == pytest.approx(rep.crossover_hz, rel=1e-9)
+        assert late.phase_margin_deg == pytest.approx(
+            rep.phase_margin_deg - 360.0 * rep.crossover_hz * 1e-3, abs=1e-6)
+        assert math.isfinite(late.gain_margin_db) and late.gain_margin_db > 0
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(joint=4), "joint must be 1, 2 or 3"),
+    (dict(joint=True), "joint must be 1, 2 or 3"),
+    (dict(q0=[0.0, math.nan, 0.0]), "pose must be 3 or 4 finite"),
+    (dict(q0=[0.0, 0.0]), "pose must be 3 or 4 finite"),
+    (dict(delay_s=-1.0), "delay must be a finite number >= 0"),
+])
+def test_bad_inputs_name_what_is_allowed(paper, bad, match):
+    kw = dict(joint=1, q0=POSE) | bad
+    with pytest.raises(InputError, match=match):
+        analyze_loop(paper, kw.pop("joint"), kw.pop("q0"), **kw)
+
+
+def test_loop_command_json_and_figure(tmp_path, capsys):
+    from scarasim.cli.main import main
+
+    assert main(["loop", "--joint", "2", "--pose", "0.3", "0.5", "0.02", "--json",
+                 "--out", str(tmp_path / "o")]) == 0
+    data = json.loads(capsys.readouterr().out)
+    rep = analyze_loop(load_robot("paper"), 2, POSE)
+    assert data["phase_margin_deg"] == pytest.approx(rep.phase_margin_deg, abs=1e-9)
+    assert data["bandwidth_hz"] == pytest.approx(rep.bandwidth_hz, rel=1e-9)
+    assert "gain_margin_db" in data
+    assert (tmp_path / "o" / "bode.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "o" / "loop.json").read_text()) == data
+
+
+def test_loop_command_refuses_a_pose_outside_the_limits(capsys):
+    from scarasim.cli.main import main
+
+    assert main(["loop", "--joint", "1", "--pose", "9", "0", "0"]) == 2
+    assert "outside the joint limits" in capsys.readouterr().err
