@@ -186,3 +186,18 @@ def test_loop_command_refuses_a_pose_outside_the_limits(capsys):
 
     assert main(["loop", "--joint", "1", "--pose", "9", "0", "0"]) == 2
     assert "outside the joint limits" in capsys.readouterr().err
+
+
+def test_linearize_is_public_and_offers_currents_and_both_reference_inputs(paper):
+    import scarasim
+
+    sys = scarasim.linearize(paper, POSE, outputs=("position", "current"),
+                             reference="position+velocity")
+    assert sys.ninputs == 6 and sys.noutputs == 6
+    assert list(sys.output_labels) == ["q1", "q2", "q3", "i1", "i2", "i3"]
+    # a quill held still draws no extra current at DC: i3 follows the reference with gain 0
+    assert abs(control.dcgain(sys[5, 2])) < 1e-9
+    with pytest.raises(InputError, match="reference"):
+        scarasim.linearize(paper, POSE, reference="speed")
+    with pytest.raises(InputError, match="outputs"):
+        scarasim.linearize(paper, POSE, outputs=("torque",))

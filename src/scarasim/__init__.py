@@ -16,6 +16,7 @@ from .model.robot import Robot, load_robot, preset_names, robot_from_dict
 
 __all__ = [
     "Robot", "load_robot", "preset_names", "robot_from_dict", "simulate", "simulate_batch",
+    "linearize",
     "ScarasimError", "RobotFileError", "MissingDataError", "UnreachableError", "JointLimitError",
     "SingularityError", "InputError", "SimulationError",
 ]
@@ -31,4 +32,8 @@ def __getattr__(name: str):
         from .sim.batch import simulate_batch
 
         return simulate_batch
+    if name == "linearize":
+        from .sim.linearize import linearize
+
+        return linearize
     raise AttributeError(f"module 'scarasim' has no attribute {name!r}")
