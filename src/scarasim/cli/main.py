@@ -21,7 +21,7 @@ from ._common import _Parser
 COMMAND_MODULES: tuple[str, ...] = (
     "robot", "fk", "ik", "workspace", "drives", "simulate", "demo",
     "animate", "sweep", "sweep_plot", "tune", "gui", "drill", "plan", "export", "verify",
-    "loop",
+    "loop", "cycle",
     "examples",
     "schema")
 
