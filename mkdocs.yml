@@ -35,6 +35,7 @@ nav:
   - Drilling jobs: drilling-jobs.md
   - Studies and tuning: studies.md
   - Verification: verification.md
+  - Loop analysis and motion: loop-analysis.md
   - Tutorials:
       - tutorials/index.md
       - The paper's three cases: tutorials/01_paper_cases.md
@@ -49,6 +50,7 @@ nav:
       - Dynamics and drives: api/dynamics.md
       - Simulation: api/simulation.md
       - References and trajectories: api/motion.md
+      - Loop analysis: api/loop.md
       - Drilling jobs: api/drilling.md
       - Design studies: api/sweep.md
       - Export and verification: api/engines.md

@@ -73,8 +73,11 @@ def cmd_loop(args) -> int:
           f"{f', delay {report.delay_s:g} s' if report.delay_s else ''}")
     print(f"  phase margin   {na(data['phase_margin_deg'], '.2f')} deg at "
           f"{na(data['crossover_hz'], '.4g')} Hz")
-    print(f"  gain margin    {na(data['gain_margin_db'], '.2f')} dB"
-          + (f" at {data['phase_crossover_hz']:.4g} Hz" if data['phase_crossover_hz'] else ""))
+    if data["gain_margin_db"] is None:
+        print("  gain margin    infinite (the phase stays above -180 deg up to 10 kHz)")
+    else:
+        print(f"  gain margin    {data['gain_margin_db']:.2f} dB at "
+              f"{data['phase_crossover_hz']:.4g} Hz")
     print(f"  bandwidth      {na(data['bandwidth_hz'], '.4g')} Hz (closed loop, -3 dB)")
     if args.out:
         print(f"wrote {args.out}/bode.png, {args.out}/loop.json")
