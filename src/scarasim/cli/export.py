@@ -1,38 +1,81 @@
-"""`scarasim export urdf|mjcf`: the robot as a URDF or MuJoCo MJCF file."""
+"""`scarasim export urdf|mjcf|fmu`: the robot as a URDF, a MuJoCo MJCF or an FMI 2.0 FMU."""
 
 from __future__ import annotations
 
 from ._common import UserError, _emit, _robot_arg
 
+FMU_KINDS = ("model-exchange", "co-simulation", "both")
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "export", help="write the robot as URDF (Pinocchio, ROS) or MJCF (MuJoCo)",
+        "export", help="write the robot as URDF (Pinocchio, ROS 2), MJCF (MuJoCo) or an FMU",
         description="Write the robot's bodies, joints (axes, limits), inertias, rotor armature "
                     "(Jr k^2), motor friction (joint damping B k^2) and a 'tool' frame equal to "
                     "eq. 5's tool frame, as URDF or MuJoCo MJCF.  The MJCF has one actuator per "
-                    "drive.  Written to stdout, or atomically to --out.")
-    p.add_argument("format", choices=("urdf", "mjcf"), help="file format")
+                    "drive.  'fmu' writes an FMI 2.0 FMU of the closed loop (rigid body, drives, "
+                    "clamp, controller) with its C sources and a binary built by the system C "
+                    "compiler.  Written to stdout, or atomically to --out (required for fmu).")
+    p.add_argument("format", choices=("urdf", "mjcf", "fmu"), help="file format")
     _robot_arg(p)
     p.add_argument("--out", metavar="FILE", help="write to FILE (atomically) instead of stdout")
     p.add_argument("--actuators", choices=("dcmotor", "motor", "none"), default=None,
                    help="MJCF only: 'dcmotor' (MuJoCo >= 3.12 DC motor with the robot's PD "
                         "and voltage clamp; default), 'motor' (force actuators, any MuJoCo) or "
                         "'none'")
+    p.add_argument("--kind", choices=FMU_KINDS, default=None,
+                   help="FMU only: FMI 2.0 model exchange (default; the importing tool's "
+                        "solver integrates it), co-simulation (built-in fixed-step Runge-Kutta "
+                        "4, parameter cs_step) or both")
+    p.add_argument("--sources-only", action="store_true",
+                   help="FMU only: C sources and modelDescription.xml, no binary (no C "
+                        "compiler needed; the importing tool compiles it)")
+    p.add_argument("--case", choices=("paper-1", "paper-2", "paper-3"), default="paper-1",
+                   help="FMU only: the paper case whose start and end poses are the start "
+                        "values of the built-in quintic's parameters q0_*, q1_* (default "
+                        "paper-1)")
     p.set_defaults(func=cmd_export)
+
+
+def _refuse_options(args) -> None:
+    """Options that do not apply to the chosen format."""
+    fmu_only = [f"--{n.replace('_', '-')}" for n in ("kind", "sources_only")
+                if getattr(args, n) not in (None, False)]
+    if args.format != "fmu" and fmu_only:
+        raise UserError(f"{', '.join(fmu_only)} applies to fmu only")
+    if args.format != "mjcf" and args.actuators is not None:
+        raise UserError("--actuators applies to mjcf only (URDF has <transmission> "
+                        "elements for the drives; the FMU has the drives' equations)")
 
 
 def cmd_export(args) -> int:
     from ..engines import export
     from ..model.robot import load_robot
 
+    _refuse_options(args)
     robot = load_robot(args.robot)
+    if args.format == "fmu":
+        return _export_fmu(robot, args)
     if args.format == "urdf":
-        if args.actuators is not None:
-            raise UserError("--actuators applies to mjcf only (URDF has <transmission> "
-                            "elements for the drives)")
         text = export.urdf(robot)
     else:
         text = export.mjcf(robot, actuators=args.actuators or "dcmotor")
     _emit(text, args.out, f"{args.format.upper()}, robot '{robot.name}'")
+    return 0
+
+
+def _export_fmu(robot, args) -> int:
+    from ..engines import fmu
+
+    if args.out is None:
+        raise UserError("an FMU is a zip archive: give --out FILE.fmu")
+    kind = args.kind or "model-exchange"
+    try:
+        names = fmu.build_fmu(robot, args.out, kind=kind, sources_only=args.sources_only,
+                              case=args.case)
+    except OSError as exc:
+        raise UserError(f"cannot write {args.out}: {exc.strerror or exc}") from None
+    binary = [n for n in names if n.startswith("binaries/")]
+    print(f"wrote {args.out} (FMI 2.0 FMU, {kind}, robot '{robot.name}'; "
+          f"{binary[0] if binary else 'sources only'})")
     return 0
