@@ -13,6 +13,7 @@ import pytest
 from scarasim import load_robot, simulate
 from scarasim.cli.main import main
 from scarasim.engines import fmu
+from scarasim.engines.fmu_verify import sample_errors
 from scarasim.engines.fmu_vars import REF_INPUTS, REF_QUINTIC, REF_STEP
 from scarasim.motion import reference as refmod
 from scarasim.motion.scenarios import PAPER_CASES, paper_reference
@@ -194,16 +195,6 @@ def _start_values(case, mode):
     return sv
 
 
-def _worst(out, res):
-    """Largest differences (rad, m) between FMPy's and scarasim's samples (at res.t)."""
-    t, keep = np.unique(out["time"][::-1], return_index=True)  # after an event: the last row
-    keep = len(out["time"]) - 1 - keep
-    rad = max(np.max(np.abs(np.interp(res.t, t, out[n][keep]) - res[n])) for n in ("q1", "q2"))
-    m = max(np.max(np.abs(np.interp(res.t, t, out[n][keep]) - res[n]))
-            for n in ("q3", "x", "y", "z"))
-    return rad, m
-
-
 OUT = ["q1", "q2", "q3", "x", "y", "z", "i1", "v1"]
 
 
@@ -217,7 +208,7 @@ def test_fmpy_model_exchange_agrees_with_simulate(robot, fmus, case, mode):
     out = fmpy.simulate_fmu(str(fmus["model-exchange"]), solver="CVode",
                             relative_tolerance=1e-10, stop_time=2.5, output_interval=1e-3,
                             start_values=_start_values(case, mode), output=OUT)
-    rad, m = _worst(out, res)
+    rad, m = sample_errors(out, res)
     assert rad < 1e-6 and m < 1e-8, (rad, m)
     assert np.max(np.abs(out["v1"])) > 0  # the outputs are live
     assert np.max(np.abs(out["q1"] - PAPER_CASES[case].q_start[0])) > 0.1 or \
@@ -233,7 +224,7 @@ def test_fmpy_co_simulation_agrees_with_simulate(robot, fmus, case):
         res = simulate(robot, paper_reference(robot, case, mode=mode), dt_out=1e-3)
         out = fmpy.simulate_fmu(str(fmus["co-simulation"]), stop_time=2.5, output_interval=1e-3,
                                 start_values=_start_values(case, mode), output=OUT)
-        rad, m = _worst(out, res)
+        rad, m = sample_errors(out, res)
         assert rad < 1e-6 and m < 1e-8, (mode, rad, m)
 
 
@@ -252,7 +243,7 @@ def test_reference_inputs_drive_the_loop(robot, fmus):
                             relative_tolerance=1e-10, stop_time=2.5, output_interval=1e-3,
                             start_values=sv, input=signals, output=OUT)
     res = simulate(robot, paper_reference(robot, case, mode="step"), dt_out=1e-3)
-    rad, m = _worst(out, res)
+    rad, m = sample_errors(out, res)
     assert rad < 1e-6 and m < 1e-8, (rad, m)
 
 

@@ -23,6 +23,10 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the random configurations and states (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--fmu", action="store_true",
+                   help="also export the FMI 2.0 FMU and check it with FMPy (validation, its "
+                        "right-hand side, the paper cases; needs pip install 'scarasim[fmu]' "
+                        "and a C compiler, else the rows are skipped)")
     p.set_defaults(func=cmd_verify)
 
 
@@ -39,7 +43,8 @@ def cmd_verify(args) -> int:
     # a clock, not a count: run_checks reports no check as it finishes
     with Bar(None, "verify", enabled=not args.quiet) as bar:
         bar.note(f"robot {robot.name} against Pinocchio and MuJoCo")
-        rows = verify.run_checks(robot, seed=args.seed)
+        extra = {"groups": verify.GROUPS} if args.fmu else {}
+        rows = verify.run_checks(robot, seed=args.seed, **extra)
     ok = verify.all_passed(rows)
     if args.json:
         print(json.dumps({

@@ -14,7 +14,9 @@ comparison can reach (each justified where it is set: verify_rigid.py, verify_dr
   Python, stepped inside MuJoCo's RK4 around its rigid-body dynamics, against ``simulate``;
 * the drives against MuJoCo's own ``dcmotor`` actuator (resistance, inductance, motor constant,
   gear, on-board controller, voltage clamp): its equations at random states, and each paper case
-  driven by it, with eta = 1 and the coupling off in scarasim.
+  driven by it, with eta = 1 and the coupling off in scarasim;
+* group "fmu" (not run by default; needs FMPy and a C compiler): the exported FMU validated and
+  simulated by FMPy against ``simulate`` (fmu_verify.py), with the robot's own controller.
 
 Rotor coupling is off in scarasim throughout (``rotor_coupling=False``): the engines model a
 rotor as armature only.  Joint limits are disabled in MuJoCo (scarasim has no limit forces) and
@@ -34,9 +36,13 @@ import numpy as np
 from ..common.errors import ScarasimError
 from .verify_base import FAIL, PASS, SKIPPED, Check, _Models, engines  # noqa: F401 (the API)
 from .verify_drives import _closed_loop_rows, _dcmotor_rows
+from .fmu_verify import fmu_rows
 from .verify_rigid import _fk_rows, _forward_rows, _inverse_rows, _passive_row
 
-GROUPS = ("fk", "inverse", "forward", "passive", "closed-loop", "dcmotor")
+GROUPS = ("fk", "inverse", "forward", "passive", "closed-loop", "dcmotor", "fmu")
+#: Run when no groups are named: all but "fmu" (the exported FMU against FMPy, fmu_verify.py,
+#: which needs FMPy and a C compiler; `scarasim verify --fmu` adds it).
+DEFAULT_GROUPS = GROUPS[:-1]
 
 
 def run_checks(robot, *, seed: int = 0, tamper: Callable[[str, str], str] | None = None,
@@ -49,7 +55,7 @@ def run_checks(robot, *, seed: int = 0, tamper: Callable[[str, str], str] | None
     seed : seed of the random states (the checks draw no other random numbers)
     tamper : optional ``f(kind, text) -> text`` applied to the exported URDF ("urdf") and MJCF
         ("mjcf") before the engines load them
-    groups : subset of :data:`GROUPS` to run (default all)
+    groups : subset of :data:`GROUPS` to run (default :data:`DEFAULT_GROUPS`)
 
     Raises
     ------
@@ -57,20 +63,20 @@ def run_checks(robot, *, seed: int = 0, tamper: Callable[[str, str], str] | None
     dynamics or controller data.
     """
     robot.require_controller()
-    groups = tuple(GROUPS if groups is None else groups)
+    groups = tuple(DEFAULT_GROUPS if groups is None else groups)
     unknown = [g for g in groups if g not in GROUPS]
     if unknown:
         raise ScarasimError(f"unknown check group(s) {', '.join(unknown)}; "
                             f"allowed: {', '.join(GROUPS)}")
-    pin, mujoco = engines()
-    models = _Models(robot, tamper, pin, mujoco)
+    models = _Models(robot, tamper, *engines()) if set(groups) - {"fmu"} else None
     rng = np.random.default_rng(seed)
     rows: list[Check] = []
     steps = {"fk": lambda: _fk_rows(models, rng), "inverse": lambda: _inverse_rows(models, rng),
              "forward": lambda: _forward_rows(models, rng),
              "passive": lambda: [_passive_row(models, rng)],
              "closed-loop": lambda: _closed_loop_rows(models),
-             "dcmotor": lambda: _dcmotor_rows(models, rng)}
+             "dcmotor": lambda: _dcmotor_rows(models, rng),
+             "fmu": lambda: fmu_rows(robot, rng)}
     for g in GROUPS:
         if g in groups:
             rows.extend(steps[g]())
