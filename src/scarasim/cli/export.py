@@ -23,6 +23,17 @@ def register(subparsers) -> None:
                    help="MJCF only: 'dcmotor' (MuJoCo >= 3.12 DC motor with the robot's PD "
                         "and voltage clamp; default), 'motor' (force actuators, any MuJoCo) or "
                         "'none'")
+    p.add_argument("--ros2-control", action="store_true",
+                   help="URDF only: a <ros2_control> block (placeholder hardware plugin, a "
+                        "joint per drive with a command interface and position and velocity "
+                        "state interfaces) instead of the ROS 1 <transmission> elements; with "
+                        "--out, the YAML side file is written beside it as NAME.drives.yaml")
+    p.add_argument("--command-interface", choices=("position", "velocity", "effort"),
+                   default=None, help="URDF with --ros2-control: the joints' command "
+                                      "interface (default effort)")
+    p.add_argument("--side-file", metavar="FILE",
+                   help="URDF only: write the YAML side file (rotor inertias, gear ratios, "
+                        "motor constants, gains: what URDF cannot carry) to FILE")
     p.add_argument("--kind", choices=FMU_KINDS, default=None,
                    help="FMU only: FMI 2.0 model exchange (default; the importing tool's "
                         "solver integrates it), co-simulation (built-in fixed-step Runge-Kutta "
@@ -43,6 +54,13 @@ def _refuse_options(args) -> None:
                 if getattr(args, n) not in (None, False)]
     if args.format != "fmu" and fmu_only:
         raise UserError(f"{', '.join(fmu_only)} applies to fmu only")
+    urdf_only = [f"--{n.replace('_', '-')}" for n in ("ros2_control", "command_interface",
+                                                       "side_file")
+                 if getattr(args, n) not in (None, False)]
+    if args.format != "urdf" and urdf_only:
+        raise UserError(f"{', '.join(urdf_only)} applies to urdf only")
+    if args.command_interface is not None and not args.ros2_control:
+        raise UserError("--command-interface needs --ros2-control")
     if args.format != "mjcf" and args.actuators is not None:
         raise UserError("--actuators applies to mjcf only (URDF has <transmission> "
                         "elements for the drives; the FMU has the drives' equations)")
@@ -57,10 +75,29 @@ def cmd_export(args) -> int:
     if args.format == "fmu":
         return _export_fmu(robot, args)
     if args.format == "urdf":
-        text = export.urdf(robot)
+        return _export_urdf(robot, args)
+    text = export.mjcf(robot, actuators=args.actuators or "dcmotor")
+    _emit(text, args.out, f"MJCF, robot '{robot.name}'")
+    return 0
+
+
+def _export_urdf(robot, args) -> int:
+    from pathlib import Path
+
+    from ..engines import export, export_ros2
+
+    if args.ros2_control:
+        text = export_ros2.urdf_ros2(robot, args.command_interface or "effort")
     else:
-        text = export.mjcf(robot, actuators=args.actuators or "dcmotor")
-    _emit(text, args.out, f"{args.format.upper()}, robot '{robot.name}'")
+        text = export.urdf(robot)
+    side = args.side_file
+    if side is None and args.ros2_control and args.out is not None:
+        side = str(Path(args.out).with_suffix(".drives.yaml"))
+    side_text = export_ros2.side_file(robot) if side is not None else None
+    _emit(text, args.out, f"URDF, robot '{robot.name}'"
+          + (", ros2_control" if args.ros2_control else ""))
+    if side_text is not None:
+        _emit(side_text, side, "YAML side file: rotors, gear ratios, motor constants, gains")
     return 0
 
 

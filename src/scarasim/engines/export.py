@@ -143,11 +143,13 @@ def _header(robot, fmt: str) -> list[str]:
 # --------------------------------------------------------------------------- URDF
 
 
-def urdf(robot) -> str:
-    """The robot as URDF text (links, inertias, joints with axes and limits, a ``tool`` link).
+def urdf(robot, *, transmissions: bool = True) -> str:
+    """The robot as URDF text (links with inertias and, for RViz, visual and collision shapes
+    (:func:`link_shapes`), joints with axes and limits, a ``tool`` link).
 
     A robot without ``[links]``/``[drives]`` gives a kinematic URDF (no inertials, no
-    transmissions).
+    transmissions).  ``transmissions=False`` leaves out the ROS 1 ``<transmission>`` elements
+    (export_ros2.py puts a ``<ros2_control>`` block in their place).
 
     >>> from scarasim import load_robot
     >>> text = urdf(load_robot("paper"))
@@ -165,14 +167,17 @@ def urdf(robot) -> str:
         lines.append(_comment("kinematics only: the robot file has no [links]/[drives]"))
     lines.append(f"<robot name={quoteattr(robot.name)}>")
 
+    shapes = link_shapes(robot)
+
     def link(name):
-        if not dyn:
-            lines.append(f'  <link name="{name}"/>')
+        lines.append(f'  <link name="{name}">')
+        lines.extend(_shape_lines(*shapes[name]))
+        if not dyn or name == "base":  # the base has no inertial: it does not move
+            lines.append("  </link>")
             return
         b = bodies[name]
         ixx, iyy, izz = b["inertia"]
         lines.extend([
-            f'  <link name="{name}">',
             "    <inertial>",
             f'      <origin xyz="{_v(*b["com"])}" rpy="0 0 0"/>',
             f'      <mass value="{_f(b["mass"])}"/>',
@@ -213,7 +218,8 @@ def urdf(robot) -> str:
             lines.append(f'    <dynamics damping="{_f(drives[j]["damping"])}" friction="0"/>')
         lines.append("  </joint>")
 
-    lines.append('  <link name="base"/>')
+    lines.extend(_materials())
+    link("base")
     if dyn:
         link("motor1_stator")
         fixed("motor1_stator", "base", (0.0, 0.0, 0.0))
@@ -233,7 +239,7 @@ def urdf(robot) -> str:
     # Rx(pi) turns the tool z axis down (eq. 5); about the turned frame's -z (= base +z) theta4
     # adds to phi = theta1 + theta2 + theta4.
     moving(3, "revolute", "quill", "tool", (0.0, 0.0, -g.d4), (math.pi, 0.0, 0.0), (0, 0, -1))
-    if dyn:
+    if dyn and transmissions:
         for j in range(3):
             d = drives[j]
             unit = "rad/m (worm wheel, 2/D)" if j == 2 else "(gear ratio)"
@@ -254,6 +260,57 @@ def urdf(robot) -> str:
             ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+#: Visual materials of the URDF: (name, rgba).
+MATERIALS = (("scarasim_arm", "0.85 0.55 0.15 1"), ("scarasim_motor", "0.25 0.25 0.28 1"),
+             ("scarasim_steel", "0.75 0.75 0.78 1"))
+
+
+def link_shapes(robot) -> dict[str, tuple[str, tuple[float, float, float], str]]:
+    """(geometry element, origin xyz, material) of each link's visual and collision shape.
+
+    A robot file gives lengths (L1, L2, d1, d4), not widths: the arms are boxes of width
+    w = 0.12 max(L1, L2) spanning joint to joint (plus w / 2 beyond each), the pedestal a
+    cylinder up to the shoulder (at least w tall), the motors cylinders standing on the arms,
+    the quill a cylinder down to the tool point and the tool a short bit ending there.
+    """
+    g = robot.geometry
+    w = 0.12 * max(g.L1, g.L2)
+    t = w / 2.0  # arm thickness
+    pedestal = max(g.d1, w)
+    quill = g.d4 + w / 2.0
+
+    def box(x, y, z):
+        return f'<box size="{_v(x, y, z)}"/>'
+
+    def cyl(r, length):
+        return f'<cylinder radius="{_f(r)}" length="{_f(length)}"/>'
+
+    motor = cyl(w / 3.0, w)
+    on_arm = (0.0, 0.0, t / 2.0 + w / 2.0)
+    return {
+        "base": (cyl(w, pedestal), (0.0, 0.0, g.d1 - pedestal / 2.0), "scarasim_steel"),
+        "motor1_stator": (motor, (0.0, 0.0, g.d1 - pedestal - w / 2.0), "scarasim_motor"),
+        "main_arm": (box(g.L1 + w, w, t), (g.L1 / 2.0, 0.0, 0.0), "scarasim_arm"),
+        "motor2_stator": (motor, on_arm, "scarasim_motor"),
+        "fore_arm": (box(g.L2 + w, 0.8 * w, t), (g.L2 / 2.0, 0.0, 0.0), "scarasim_arm"),
+        "motor3_stator": (motor, on_arm, "scarasim_motor"),
+        "quill": (cyl(w / 5.0, quill), (0.0, 0.0, w / 2.0 - quill / 2.0), "scarasim_steel"),
+        # the tool frame's z points down: the bit reaches up from the tool point (-z)
+        "tool": (cyl(w / 10.0, w / 2.0), (0.0, 0.0, -w / 4.0), "scarasim_steel"),
+    }
+
+
+def _materials() -> list[str]:
+    return [f'  <material name="{n}"><color rgba="{rgba}"/></material>' for n, rgba in MATERIALS]
+
+
+def _shape_lines(geometry: str, xyz, material: str) -> list[str]:
+    origin = f'<origin xyz="{_v(*xyz)}" rpy="0 0 0"/>'
+    return [f"    <visual>{origin}<geometry>{geometry}</geometry>"
+            f'<material name="{material}"/></visual>',
+            f"    <collision>{origin}<geometry>{geometry}</geometry></collision>"]
 
 
 def urdf_armature(text: str) -> np.ndarray:
