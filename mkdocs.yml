@@ -35,6 +35,7 @@ nav:
   - Drilling jobs: drilling-jobs.md
   - Studies and tuning: studies.md
   - Verification: verification.md
+  - FMU and ROS 2: fmu.md
   - Tutorials:
       - tutorials/index.md
       - The paper's three cases: tutorials/01_paper_cases.md

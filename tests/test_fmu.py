@@ -4,8 +4,13 @@ simulating the paper's cases against scarasim.simulate."""
 
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +27,7 @@ from scarasim.sim import kernel
 fmpy = pytest.importorskip("fmpy")
 from fmpy.validation import validate_fmu  # noqa: E402
 
-needs_cc = pytest.mark.skipif(not any(__import__("shutil").which(c) for c in ("cc", "gcc")),
+needs_cc = pytest.mark.skipif(not any(shutil.which(c) for c in ("cc", "gcc")),
                               reason="no C compiler")
 
 
@@ -306,3 +311,23 @@ def test_bad_kind_and_case_raise_input_errors(robot, tmp_path):
         fmu.build_fmu(robot, tmp_path / "x.fmu", kind="me")
     with pytest.raises(fmu.InputError, match="allowed: paper-1"):
         fmu.build_fmu(robot, tmp_path / "x.fmu", case="paper-9", sources_only=True)
+
+
+def test_sources_only_fmu_builds_with_fmpys_cmake_and_agrees(robot, tmp_path):
+    """The sources alone are enough for another host: FMPy's own build (CMake, its own FMI
+    headers) compiles them, and the result simulates paper-1 like simulate."""
+    if not (shutil.which("cmake") or (Path(sys.executable).parent / "cmake").exists()):
+        pytest.skip("no cmake")
+    out = tmp_path / "src.fmu"
+    fmu.build_fmu(robot, out, sources_only=True)
+    env = dict(os.environ)
+    env["PATH"] = f"{Path(sys.executable).parent}:{env.get('PATH', '')}"
+    proc = subprocess.run([sys.executable, "-m", "fmpy", "compile", str(out)], env=env,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = simulate(robot, paper_reference(robot, "paper-1"), dt_out=1e-3)
+    result = fmpy.simulate_fmu(str(out), solver="CVode", relative_tolerance=1e-10,
+                               stop_time=2.5, output_interval=1e-3,
+                               start_values=_start_values("paper-1", "quintic"), output=OUT)
+    rad, m = sample_errors(result, res)
+    assert rad < 1e-6 and m < 1e-8, (rad, m)
