@@ -147,16 +147,23 @@ fmi2Status fmi2Reset(fmi2Component c)
     return fmi2OK;
 }
 
+/* 1 if every value reference is below `limit` */
+static int refs_ok(const fmi2ValueReference vr[], size_t n, fmi2ValueReference limit)
+{
+    size_t k;
+    for (k = 0; k < n; k++)
+        if (vr[k] >= limit) return 0;
+    return 1;
+}
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                        fmi2Real value[])
 {
     Instance *m = (Instance *)c;
     size_t k;
+    if (!refs_ok(vr, n, NR)) return fmi2Error;
     update(m);
-    for (k = 0; k < n; k++) {
-        if (vr[k] >= NR) return fmi2Error;
-        value[k] = m->r[vr[k]];
-    }
+    for (k = 0; k < n; k++) value[k] = m->r[vr[k]];
     return fmi2OK;
 }
 
@@ -165,23 +172,20 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 {
     Instance *m = (Instance *)c;
     size_t k;
-    for (k = 0; k < n; k++) {
-        if (vr[k] >= NR) return fmi2Error;
-        m->r[vr[k]] = value[k];
-    }
+    if (!refs_ok(vr, n, NR)) return fmi2Error;
+    for (k = 0; k < n; k++) m->r[vr[k]] = value[k];
     m->dirty = 1;
     return fmi2OK;
 }
 
+/* one Integer, `reference`, at value reference VI_REFERENCE = 0 */
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           fmi2Integer value[])
 {
     Instance *m = (Instance *)c;
     size_t k;
-    for (k = 0; k < n; k++) {
-        if (vr[k] != VI_REFERENCE) return fmi2Error;
-        value[k] = m->reference;
-    }
+    if (!refs_ok(vr, n, VI_REFERENCE + 1)) return fmi2Error;
+    for (k = 0; k < n; k++) value[k] = m->reference;
     return fmi2OK;
 }
 
@@ -190,10 +194,8 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     Instance *m = (Instance *)c;
     size_t k;
-    for (k = 0; k < n; k++) {
-        if (vr[k] != VI_REFERENCE) return fmi2Error;
-        m->reference = value[k];
-    }
+    if (!refs_ok(vr, n, VI_REFERENCE + 1)) return fmi2Error;
+    for (k = 0; k < n; k++) m->reference = value[k];
     m->dirty = 1;
     return fmi2OK;
 }
