@@ -41,7 +41,7 @@ def register(subparsers) -> None:
     p.add_argument("--sources-only", action="store_true",
                    help="FMU only: C sources and modelDescription.xml, no binary (no C "
                         "compiler needed; the importing tool compiles it)")
-    p.add_argument("--case", choices=("paper-1", "paper-2", "paper-3"), default="paper-1",
+    p.add_argument("--case", choices=("paper-1", "paper-2", "paper-3"), default=None,
                    help="FMU only: the paper case whose start and end poses are the start "
                         "values of the built-in quintic's parameters q0_*, q1_* (default "
                         "paper-1)")
@@ -50,7 +50,7 @@ def register(subparsers) -> None:
 
 def _refuse_options(args) -> None:
     """Options that do not apply to the chosen format."""
-    fmu_only = [f"--{n.replace('_', '-')}" for n in ("kind", "sources_only")
+    fmu_only = [f"--{n.replace('_', '-')}" for n in ("kind", "sources_only", "case")
                 if getattr(args, n) not in (None, False)]
     if args.format != "fmu" and fmu_only:
         raise UserError(f"{', '.join(fmu_only)} applies to fmu only")
@@ -109,7 +109,7 @@ def _export_fmu(robot, args) -> int:
     kind = args.kind or "model-exchange"
     try:
         names = fmu.build_fmu(robot, args.out, kind=kind, sources_only=args.sources_only,
-                              case=args.case)
+                              case=args.case or "paper-1")
     except OSError as exc:
         raise UserError(f"cannot write {args.out}: {exc.strerror or exc}") from None
     binary = [n for n in names if n.startswith("binaries/")]
