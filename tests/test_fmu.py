@@ -169,7 +169,8 @@ def test_parameters_are_pack_of_the_robot(robot, fmus):
     the kernel's own offset (value reference); each has a description and its unit is defined."""
     svs, root = _model_vars(fmus["model-exchange"])
     P = kernel.pack(robot)
-    by_vr = {int(sv.get("valueReference")): sv for sv in svs.values() if sv.find("Real") is not None}
+    by_vr = {int(sv.get("valueReference")): sv for sv in svs.values()
+             if sv.find("Real") is not None}
     units = {u.get("name") for u in root.iter("Unit")}
     for off in range(kernel.NP):
         sv = by_vr[off]
@@ -293,17 +294,13 @@ def test_cli_writes_the_fmu(tmp_path, capsys):
 ])
 def test_cli_refuses_bad_options(argv, text, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(SystemExit) if "bogus" in argv else _nothing():
+    if "bogus" in argv:  # argparse's own choice check exits
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+    else:
         assert main(argv) == 2
     assert text in capsys.readouterr().err
-
-
-class _nothing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 def test_bad_kind_and_case_raise_input_errors(robot, tmp_path):
@@ -331,3 +328,20 @@ def test_sources_only_fmu_builds_with_fmpys_cmake_and_agrees(robot, tmp_path):
                                start_values=_start_values("paper-1", "quintic"), output=OUT)
     rad, m = sample_errors(result, res)
     assert rad < 1e-6 and m < 1e-8, (rad, m)
+
+
+@needs_cc
+@pytest.mark.parametrize("start, text", [({"reference": 5}, "reference must be 0"),
+                                         ({"t_move": 0.0}, "t_move must be > 0")])
+def test_fmu_refuses_bad_parameters_at_initialization(fmus, start, text):
+    """The FMU itself rejects a bad reference mode or move time in fmi2ExitInitializationMode,
+    with a logged message."""
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode())
+
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+        fmpy.simulate_fmu(str(fmus["model-exchange"]), stop_time=0.1, start_values=start,
+                          logger=logger)
+    assert any(text in m for m in messages), messages

@@ -33,7 +33,8 @@ def test_fmu_rows_pass(robot):
 @needs_cc
 def test_a_wrong_c_model_fails_the_rows(tmp_path, monkeypatch):
     """The Coriolis term 2 h w1 w2 written as 2.2 h w1 w2 in the C: the right-hand side row and
-    most paper-case rows fail (those whose arms turn together); validation (the XML) still passes."""
+    most paper-case rows fail (those whose arms turn together); validation (the XML) still
+    passes."""
     wrong = tmp_path / "fmu_c"
     shutil.copytree(fmu.C_DIR, wrong)
     src = (wrong / "scara_loop.c").read_text()
