@@ -36,6 +36,7 @@ nav:
   - Studies and tuning: studies.md
   - Verification: verification.md
   - Loop analysis and motion: loop-analysis.md
+  - FMU and ROS 2: fmu.md
   - Tutorials:
       - tutorials/index.md
       - The paper's three cases: tutorials/01_paper_cases.md
