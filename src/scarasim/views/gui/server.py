@@ -12,9 +12,15 @@ Endpoints (JSON in, JSON out; SI units: rad, m, s, A, V):
 ``POST /api/ik``            ``{"target": [x, y, z, phi]}`` -> both elbow solutions with their
                             limit check, or ``reachable: false`` and the library's message
 ``POST /api/simulate``      ``{"case": "paper-3", "mode": "quintic"|"step", "t_move", "t_end",
-                            "dt_out"}`` or ``{"from": q, "to": q, ...}`` -> time series of the
-                            closed loop (joints, tool, currents, voltages, drawing points),
-                            the ideal path and the summary
+                            "dt_out", "values"}`` or ``{"from": q, "to": q, ...}`` -> time
+                            series of the closed loop (joints, tool, currents, voltages,
+                            tracking errors, path deviation, drawing points), the ideal path
+                            and the summary; ``values`` edits the robot (``{"controller.kp.1":
+                            800, ...}``, see /api/parameters), 422 with a message per key
+``GET  /api/parameters``    the editable robot values (gains, drive values) with units
+``GET  /api/jobs``          the shipped drilling jobs (name and TOML text)
+``POST /api/drill``         ``{"toml": job text, "name", "values"}`` -> the drilling cycle as a
+                            run (as /api/simulate) plus plate, per-hole errors, cycle time
 =========================  ======================================================================
 
 Every input is validated (types, ranges, joint limits, durations between 1 ms and 20 s,
@@ -38,6 +44,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ...common.errors import ScarasimError
+from . import workbench
 from .transport import (MAX_BODY_BYTES, MAX_CONNECTIONS, MAX_HANDLERS, READ_TIMEOUT_S,
                         REQUEST_DEADLINE_S, STATIC_DIR, BoundedServer, Handler)
 
@@ -61,10 +68,11 @@ LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1", "[::1]")
 class ApiError(Exception):
     """A request the API refuses: HTTP status and a message for the page."""
 
-    def __init__(self, status: int, message: str):
+    def __init__(self, status: int, message: str, fields: dict | None = None):
         super().__init__(message)
         self.status = int(status)
         self.message = message
+        self.fields = fields  # per input field, for a message beside each
 
 
 def _bad(message: str) -> ApiError:
@@ -192,6 +200,9 @@ class Api:
             ("POST", "/api/fk"): self.fk,
             ("POST", "/api/ik"): self.ik,
             ("POST", "/api/simulate"): self.simulate,
+            ("GET", "/api/parameters"): self.parameters,
+            ("GET", "/api/jobs"): self.jobs,
+            ("POST", "/api/drill"): self.drill,
         }
 
     # -- dispatch ------------------------------------------------------------------------------
@@ -212,7 +223,10 @@ class Api:
                 data = self._parse(body)
             return HTTPStatus.OK, _finite(route(data))
         except ApiError as exc:
-            return exc.status, {"error": exc.message}
+            return exc.status, {"error": exc.message, **({"fields": exc.fields}
+                                                          if exc.fields else {})}
+        except workbench.FieldErrors as exc:
+            return HTTPStatus.UNPROCESSABLE_ENTITY, {"error": str(exc), "fields": exc.fields}
         except ScarasimError as exc:  # the library's own message: limits, unreachable, ...
             return HTTPStatus.UNPROCESSABLE_ENTITY, {"error": str(exc)}
         except Exception as exc:  # a bug: say so, keep serving
@@ -311,6 +325,7 @@ class Api:
             runs.extend([j, int(a), int(b)] for a, b in zip(edges[::2], edges[1::2]))
         return {"r_min": w.r_min, "r_max": w.r_max, "z_min": w.z_min, "z_max": w.z_max,
                 "theta1_range": list(w.theta1_range),
+                "boundary": workbench.workspace_boundary(self.robot),
                 "grid": {"x0": -half, "y0": -half, "step": step, "n": n, "runs": runs,
                          "note": "each run [row, i0, i1] covers the cells i0 <= i < i1 of "
                                  "row j; cell (j, i) spans x0 + i step .. x0 + (i + 1) step"}}
@@ -373,8 +388,9 @@ class Api:
     def simulate(self, body: dict) -> dict:
         from ...motion import scenarios, trajectory
 
-        _only_keys(body, ("case", "from", "to", "mode", "t_move", "t_end", "dt_out"))
+        _only_keys(body, ("case", "from", "to", "mode", "t_move", "t_end", "dt_out", "values"))
         self.robot.require_controller()
+        robot = workbench.apply_values(self.robot, body.get("values"))
         mode = _choice(body, "mode", tuple(scenarios.MODES), "quintic")
         has_case = "case" in body
         if has_case == ("from" in body or "to" in body):
@@ -389,27 +405,54 @@ class Api:
             raise _bad(f"'t_move' = {t_move:g} s is longer than 't_end' = {t_end:g} s")
         if has_case:
             case = _choice(body, "case", tuple(scenarios.PAPER_CASES), "")
-            ref = scenarios.paper_reference(self.robot, case, mode=mode, t_move=t_move,
+            ref = scenarios.paper_reference(robot, case, mode=mode, t_move=t_move,
                                             t_end=t_end)
             title = f"{case} ({mode})"
         else:
             if "from" not in body or "to" not in body:
                 raise _bad("a motion needs both 'from' and 'to' (joint values)")
             q0, q1 = self._joints(body, "from"), self._joints(body, "to")
-            ref = (trajectory.step(self.robot, q0, q1, t_final=t_end) if mode == "step"
-                   else trajectory.quintic(self.robot, q0, q1, t_move, t_final=t_end))
+            ref = (trajectory.step(robot, q0, q1, t_final=t_end) if mode == "step"
+                   else trajectory.quintic(robot, q0, q1, t_move, t_final=t_end))
             title = f"motion ({mode})"
+        from ...sim.simulation import simulate
+
+        result = self._bounded(lambda: simulate(robot, ref, t_end=t_end, dt_out=dt_out))
+        return self._result_json(robot, result, ref, title)
+
+    def _bounded(self, run: Callable[[], Any]) -> Any:
+        """``run()`` in one of the ``max_simulations`` slots; 429 when all are taken."""
         if not self._sim_slots.acquire(blocking=False):
             raise ApiError(HTTPStatus.TOO_MANY_REQUESTS,
                            f"{self.max_simulations} simulations are running already; "
                            "try again when one has finished")
         try:
-            from ...sim.simulation import simulate
-
-            result = simulate(self.robot, ref, t_end=t_end, dt_out=dt_out)
+            return run()
         finally:
             self._sim_slots.release()
-        return self._result_json(result, ref, title)
+
+    def parameters(self, _: dict) -> dict:
+        return {"fields": workbench.editable_fields(self.robot),
+                "payload": "payload" in self.robot.to_dict()}
+
+    def jobs(self, _: dict) -> dict:
+        return {"jobs": workbench.example_jobs()}
+
+    def drill(self, body: dict) -> dict:
+        _only_keys(body, ("toml", "name", "values"))
+        self.robot.require_controller()
+        text = body.get("toml")
+        if not isinstance(text, str) or not text.strip():
+            raise _bad("'toml' is required: the job file's text (see GET /api/jobs)")
+        name = body.get("name", "uploaded job")
+        name = name[:80] if isinstance(name, str) and name.strip() else "uploaded job"
+        robot = workbench.apply_values(self.robot, body.get("values"))
+        res = self._bounded(lambda: workbench.drill(robot, text, name))
+        stride = -(-res.result.t.size // MAX_SAMPLES)  # at most MAX_SAMPLES to the page
+        out = self._result_json(res.job.robot, res.result, res.plan.reference,
+                                f"drilling {res.job.name}", stride)
+        out["drill"] = workbench.drill_json(res)
+        return out
 
     @staticmethod
     def _durations(body: dict, has_case: bool) -> tuple[float, float, float]:
@@ -425,23 +468,31 @@ class Api:
                            min(hi, t_end / 2), f"{lo:g} s to min({hi:g} s, t_end / 2)")
         return t_move, t_end, dt_out
 
-    def _result_json(self, result, ref, title: str) -> dict:
+    @staticmethod
+    def _result_json(robot, result, ref, title: str, stride: int = 1) -> dict:
         from ..skeleton import robot_skeleton
 
-        q = result.array(["q1", "q2", "q3", "q4"])
-        sk = robot_skeleton(self.robot, q)
-        ideal = self.robot.tool_pose(ref.ideal_path(n=501))
-        cols: dict[str, list] = {"t": _series(result.t, 6)}
+        errors = workbench.error_columns(robot, result, ref)
+
+        def col(name):  # every stride-th sample
+            return np.asarray(errors[name] if name in errors else result[name])[::stride]
+
+        q = result.array(["q1", "q2", "q3", "q4"])[::stride]
+        sk = robot_skeleton(robot, q)
+        ideal = robot.tool_pose(ref.ideal_path(n=501))
+        cols: dict[str, list] = {"t": _series(result.t[::stride], 6)}
         for j in range(1, 5):
             d = 7 if j == 3 else 6
-            cols[f"q{j}"] = _series(result[f"q{j}"], d)
-            cols[f"q{j}_ref"] = _series(result[f"q{j}_ref"], d)
+            cols[f"q{j}"] = _series(col(f"q{j}"), d)
+            cols[f"q{j}_ref"] = _series(col(f"q{j}_ref"), d)
         for j in range(1, 4):
-            cols[f"i{j}"] = _series(result[f"i{j}"], 5)
-            cols[f"v{j}"] = _series(result[f"v{j}"], 4)
+            cols[f"i{j}"] = _series(col(f"i{j}"), 5)
+            cols[f"v{j}"] = _series(col(f"v{j}"), 4)
+            cols[f"e{j}"] = _series(col(f"e{j}"), 9)
+        cols["path_dev"] = _series(col("path_dev"), 10)
         for n in ("x", "y", "z"):
-            cols[n] = _series(result[n], 7)
-        cols["phi"] = _series(result["phi"], 6)
+            cols[n] = _series(col(n), 7)
+        cols["phi"] = _series(col("phi"), 6)
         cols["elbow_x"] = _series(sk["elbow"][:, 0], 7)
         cols["elbow_y"] = _series(sk["elbow"][:, 1], 7)
         cols["flange_z"] = _series(sk["flange"][:, 2], 7)
@@ -452,7 +503,7 @@ class Api:
                 "reference": ref.kind, "n_samples": int(result.t.size), "columns": cols,
                 "ideal_path": {"x": _series(ideal[:, 0], 7), "y": _series(ideal[:, 1], 7)},
                 "summary": dict(result.summary),
-                "supply_voltage": [d.Vs for d in self.robot.drives]}
+                "supply_voltage": [d.Vs for d in robot.drives]}
 
 
 # --------------------------------------------------------------------------- the server

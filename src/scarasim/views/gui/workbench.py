@@ -1,0 +1,186 @@
+"""The workbench part of the browser tool's API: editable robot values, the workspace boundary
+as vector polygons, per-sample tracking error and path deviation, and drilling jobs.
+
+Kept apart from :mod:`.server` (dispatch and input checks) so each stays short; every number
+comes from the library (model, sim, jobs.drilling).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ...common.errors import ScarasimError
+
+#: The robot values the page may edit, per section: controller gains and drive values.
+#: (A [payload] section is not in the robot file yet: when ``Robot.to_dict`` has one, its
+#: numbers are offered too.)
+DRIVE_KEYS = (("Vs", "V"), ("R", "Ω"), ("L", "H"), ("KT", "N m/A"), ("gear_ratio", "-"),
+              ("worm_wheel_diameter", "m"))
+GAIN_UNITS = ("V/rad", "V/rad", "V/m")
+MAX_VALUES = 64
+MAX_JOB_TEXT = 60_000
+EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples"
+
+
+class FieldErrors(ScarasimError):
+    """Edited values the robot file validation refuses: one message per dotted key."""
+
+    def __init__(self, fields: dict[str, str]):
+        super().__init__("; ".join(f"{k}: {m}" for k, m in fields.items()))
+        self.fields = fields
+
+
+# --------------------------------------------------------------------------- editable values
+
+
+def editable_fields(robot) -> list[dict]:
+    """The values the page offers for editing: key (dotted, as ``Robot.with_values``), group,
+    label, unit and the robot's value."""
+    data = robot.to_dict()
+    out = []
+    ctrl = data.get("controller") or {}
+    for gain in ("kp", "kd", "ki"):
+        for j, v in enumerate(ctrl.get(gain) or [], start=1):
+            unit = GAIN_UNITS[j - 1] if gain == "kp" else GAIN_UNITS[j - 1] + (
+                " s" if gain == "kd" else "/s")
+            out.append({"key": f"controller.{gain}.{j}", "group": "gains",
+                        "label": f"{gain} {j}", "unit": unit, "value": float(v)})
+    for j, drive in sorted((data.get("drives") or {}).items()):
+        for name, unit in DRIVE_KEYS:
+            if name in drive:
+                out.append({"key": f"drives.{j}.{name}", "group": f"drive {j}",
+                            "label": name, "unit": unit, "value": float(drive[name])})
+    for name, v in (data.get("payload") or {}).items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            out.append({"key": f"payload.{name}", "group": "payload", "label": name,
+                        "unit": "", "value": float(v)})
+    return out
+
+
+def _short(message: str) -> str:
+    """The validation message without the file name in front (the page has no file)."""
+    head, sep, rest = message.partition(": [")
+    return "[" + rest if sep else message
+
+
+def apply_values(robot, values) -> object:
+    """``robot`` with the page's edited values (a dict of dotted key -> number), validated
+    like a robot file.  FieldErrors names each refused key with its own message."""
+    if values is None or values == {}:
+        return robot
+    if not isinstance(values, dict):
+        raise FieldErrors({"values": "must be an object of dotted key -> number"})
+    if len(values) > MAX_VALUES:
+        raise FieldErrors({"values": f"{len(values)} values; at most {MAX_VALUES}"})
+    allowed = {f["key"] for f in editable_fields(robot)}
+    errors = {}
+    for key, value in values.items():
+        if key not in allowed:
+            errors[str(key)[:60]] = "not an editable value (gains, drive values, payload)"
+        elif isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            errors[key] = f"must be a finite number; got {str(value)[:40]!r}"
+        else:
+            try:  # one key at a time: each message beside its own field
+                robot.with_values({key: value})
+            except ScarasimError as exc:
+                errors[key] = _short(str(exc))
+    if errors:
+        raise FieldErrors(errors)
+    return robot.with_values(values)
+
+
+# --------------------------------------------------------------------------- workspace
+
+
+def workspace_boundary(robot, n: int = 120) -> list[list[list[float]]]:
+    """The reachable x-y region as polygons (x, y in m), one per elbow sheet (theta2 >= 0 and
+    <= 0): the boundary of the joint-limit rectangle mapped by the kinematics, each sheet
+    one-to-one, all traversed counter-clockwise in joint space (fill with nonzero)."""
+    lo1, hi1 = robot.limits.theta1
+    lo2, hi2 = robot.limits.theta2
+    sheets = [(max(lo2, 0.0), hi2), (lo2, min(hi2, 0.0))]
+    out = []
+    for a, b in sheets:
+        if b - a <= 1e-12:
+            continue
+        s = np.linspace(0.0, 1.0, n)
+        t1 = np.concatenate([lo1 + (hi1 - lo1) * s, np.full(n, hi1),
+                             hi1 - (hi1 - lo1) * s, np.full(n, lo1)])
+        t2 = np.concatenate([np.full(n, a), a + (b - a) * s, np.full(n, b), b - (b - a) * s])
+        q = np.column_stack([t1, t2, np.full(t1.size, robot.limits.d3[0]), np.zeros(t1.size)])
+        xy = robot.tool_pose(q)[:, :2]
+        if a < 0 or b <= 0:  # the other sheet's orientation: reverse, so nonzero fills both
+            xy = xy[::-1]
+        out.append(np.round(xy, 7).tolist())
+    return out
+
+
+# --------------------------------------------------------------------------- run errors
+
+
+def error_columns(robot, result, ref) -> dict[str, np.ndarray]:
+    """Per sample: tracking errors q - q_ref of the three driven joints (rad, rad, m) and the
+    tool point's distance from the ideal x-y path (m), as summarize() measures it."""
+    from ...sim.metrics import path_deviation
+
+    out = {f"e{j}": np.asarray(result[f"q{j}"]) - np.asarray(result[f"q{j}_ref"])
+           for j in (1, 2, 3)}
+    path = robot.tool_pose(ref.ideal_path())[:, :2]
+    out["path_dev"] = path_deviation(path, np.column_stack([result["x"], result["y"]]))
+    return out
+
+
+# --------------------------------------------------------------------------- drilling
+
+
+def example_jobs() -> list[dict]:
+    """The shipped drilling jobs (examples/*.toml with [[holes]]): name and TOML text."""
+    from ...common.schema import tomllib
+
+    jobs = []
+    for path in sorted(EXAMPLES_DIR.glob("*.toml")):
+        text = path.read_text(encoding="utf-8")
+        try:
+            if "holes" in tomllib.loads(text):
+                jobs.append({"name": path.name, "text": text})
+        except tomllib.TOMLDecodeError:
+            continue
+    return jobs
+
+
+def drill(robot, text: str, source: str):
+    """Validate a job given as TOML text and simulate it on ``robot`` (the page's robot with
+    its edits; the job's [controller] keys on top, as ``scarasim drill`` does).  The job's
+    robot must be a preset name: the page reads no files.  Returns the JobResult."""
+    from ...common.schema import tomllib
+    from ...jobs.drilling.job_file import JobError, job_from_dict
+    from ...jobs.drilling.run import simulate_job
+    from ...model.robot import preset_names
+
+    if len(text) > MAX_JOB_TEXT:
+        raise JobError(f"{source}: {len(text)} characters; at most {MAX_JOB_TEXT}")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise JobError(f"{source}: not valid TOML: {exc}") from None
+    ref = data.get("robot", "paper")
+    if ref not in preset_names():
+        raise JobError(f"{source}: robot = {str(ref)[:60]!r}: the page runs a job on its own "
+                       f"robot; give a preset name ({', '.join(preset_names())}) or omit it")
+    job = job_from_dict(data, source=source)
+    return simulate_job(job, robot=robot)
+
+
+def drill_json(result) -> dict:
+    """The page's view of a drilling result: plate, holes with their errors, summary."""
+    from ...jobs.drilling.run import result_json
+
+    job = result.job
+    summary = result_json(result)
+    return {"holes": summary.pop("holes"), "summary": summary,
+            "plate": {"surface_z": job.surface_z, "safe_z": job.safe_z,
+                      "tol_xy_mm": job.tol_xy_mm, "tol_depth_mm": job.tol_depth_mm}}
