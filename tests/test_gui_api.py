@@ -354,6 +354,8 @@ def test_static_files_are_local(client):
         assert status == 200 and len(body) > 100, ref
     static = Path(gui_server.STATIC_DIR)
     for f in static.iterdir():
+        if not f.is_file():  # vendor/: tests/test_gui_workbench.py checks those
+            continue
         text = f.read_text(encoding="utf-8")
         # the only absolute URL allowed is the SVG namespace name, which is never fetched
         urls = set(re.findall(r"https?://[^\s\"'`)]+", text)) - {"http://www.w3.org/2000/svg"}

@@ -20,7 +20,8 @@ Endpoints (JSON in, JSON out; SI units: rad, m, s, A, V):
 ``GET  /api/parameters``    the editable robot values (gains, drive values) with units
 ``GET  /api/jobs``          the shipped drilling jobs (name and TOML text)
 ``POST /api/drill``         ``{"toml": job text, "name", "values"}`` -> the drilling cycle as a
-                            run (as /api/simulate) plus plate, per-hole errors, cycle time
+                            run (as /api/simulate) plus plate, per-hole errors, cycle time;
+                            with ``"plan_only": true`` the job checked, its holes and plate
 =========================  ======================================================================
 
 Every input is validated (types, ranges, joint limits, durations between 1 ms and 20 s,
@@ -439,15 +440,18 @@ class Api:
         return {"jobs": workbench.example_jobs()}
 
     def drill(self, body: dict) -> dict:
-        _only_keys(body, ("toml", "name", "values"))
+        _only_keys(body, ("toml", "name", "values", "plan_only"))
         self.robot.require_controller()
         text = body.get("toml")
         if not isinstance(text, str) or not text.strip():
             raise _bad("'toml' is required: the job file's text (see GET /api/jobs)")
         name = body.get("name", "uploaded job")
         name = name[:80] if isinstance(name, str) and name.strip() else "uploaded job"
+        job = workbench.load_job_text(text, name)
+        if body.get("plan_only", False) is True:  # checked and drawn, not run
+            return workbench.job_plan_json(job)
         robot = workbench.apply_values(self.robot, body.get("values"))
-        res = self._bounded(lambda: workbench.drill(robot, text, name))
+        res = self._bounded(lambda: workbench.drill(robot, job))
         stride = -(-res.result.t.size // MAX_SAMPLES)  # at most MAX_SAMPLES to the page
         out = self._result_json(res.job.robot, res.result, res.plan.reference,
                                 f"drilling {res.job.name}", stride)

@@ -152,13 +152,11 @@ def example_jobs() -> list[dict]:
     return jobs
 
 
-def drill(robot, text: str, source: str):
-    """Validate a job given as TOML text and simulate it on ``robot`` (the page's robot with
-    its edits; the job's [controller] keys on top, as ``scarasim drill`` does).  The job's
-    robot must be a preset name: the page reads no files.  Returns the JobResult."""
+def load_job_text(text: str, source: str):
+    """A job given as TOML text, validated (:func:`job_from_dict`).  Its robot must be a
+    preset name: the page reads no files (the job runs on the page's robot, see drill)."""
     from ...common.schema import tomllib
     from ...jobs.drilling.job_file import JobError, job_from_dict
-    from ...jobs.drilling.run import simulate_job
     from ...model.robot import preset_names
 
     if len(text) > MAX_JOB_TEXT:
@@ -171,7 +169,22 @@ def drill(robot, text: str, source: str):
     if ref not in preset_names():
         raise JobError(f"{source}: robot = {str(ref)[:60]!r}: the page runs a job on its own "
                        f"robot; give a preset name ({', '.join(preset_names())}) or omit it")
-    job = job_from_dict(data, source=source)
+    return job_from_dict(data, source=source)
+
+
+def job_plan_json(job) -> dict:
+    """A job before it runs: its holes and plate, for the page to draw."""
+    return {"holes": [{"number": h.number, "x": h.x, "y": h.y, "depth": h.depth}
+                      for h in job.holes],
+            "plate": {"surface_z": job.surface_z, "safe_z": job.safe_z,
+                      "tol_xy_mm": job.tol_xy_mm, "tol_depth_mm": job.tol_depth_mm}}
+
+
+def drill(robot, job):
+    """Simulate ``job`` on ``robot`` (the page's robot with its edits; the job's [controller]
+    keys on top, as ``scarasim drill`` does).  Returns the JobResult."""
+    from ...jobs.drilling.run import simulate_job
+
     return simulate_job(job, robot=robot)
 
 
@@ -179,8 +192,5 @@ def drill_json(result) -> dict:
     """The page's view of a drilling result: plate, holes with their errors, summary."""
     from ...jobs.drilling.run import result_json
 
-    job = result.job
     summary = result_json(result)
-    return {"holes": summary.pop("holes"), "summary": summary,
-            "plate": {"surface_z": job.surface_z, "safe_z": job.safe_z,
-                      "tol_xy_mm": job.tol_xy_mm, "tol_depth_mm": job.tol_depth_mm}}
+    return {**job_plan_json(result.job), "holes": summary.pop("holes"), "summary": summary}

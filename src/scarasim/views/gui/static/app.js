@@ -17,7 +17,9 @@ const state = {
   robot: null, workspace: null, unit: "deg", q: [0, 0, 0, 0], pose: null,
   fkSeq: 0, fkTimer: null, sim: null, frame: 0, playing: false, mode: "joints",
   ikAnswer: null, plots: {}, motion: { from: null, to: null },
+  runs: [], v3d: null, // runs: up to MAX_RUNS results, newest last (the one played back)
 };
+const MAX_RUNS = 4;
 
 // --------------------------------------------------------------------------- API
 
@@ -37,7 +39,11 @@ async function api(path, body) {
   try { data = await resp.json(); } catch (err) {
     throw new ApiFailure(`bad answer from the server (HTTP ${resp.status})`, resp.status);
   }
-  if (!resp.ok) throw new ApiFailure(data.error || `HTTP ${resp.status}`, resp.status);
+  if (!resp.ok) {
+    const failure = new ApiFailure(data.error || `HTTP ${resp.status}`, resp.status);
+    failure.fields = data.fields || null; // edited robot values the server refused, per key
+    throw failure;
+  }
   return data;
 }
 
@@ -93,12 +99,15 @@ function buildJointRows() {
     slider.value = toDisplay(j, state.q[j]);
     number.value = fmtJoint(j, state.q[j]);
     slider.addEventListener("input", () => {
+      leavePlayback();
       number.value = Number(slider.value).toFixed(jointDigits(j));
       state.q[j] = fromDisplay(j, Number(slider.value));
       scheduleFk(25);
     });
     slider.addEventListener("change", () => scheduleFk(0)); // released: answer at once
+    number.addEventListener("input", () => showError("joints-error", "")); // a stale message goes
     number.addEventListener("change", () => {
+      leavePlayback();
       const v = Number(number.value);
       if (number.value.trim() === "" || !isFinite(v)) {
         showError("joints-error", `${jt.label}: enter a number`);
@@ -129,11 +138,12 @@ function scheduleFk(delayMs) {
 
 /* Ask the server for the pose of q; only the answer to the latest request is shown. */
 async function requestFk(q) {
+  leavePlayback();
   const seq = ++state.fkSeq;
   $("pose-readout").dataset.state = "pending";
   try {
     const ans = await api("/api/fk", { q });
-    if (seq !== state.fkSeq) return; // a newer request is on its way
+    if (seq !== state.fkSeq) return; // a newer request is on its way, or playback took over
     state.q = ans.q.slice();
     state.pose = ans.pose;
     showError("joints-error", "");
@@ -150,6 +160,14 @@ async function requestFk(q) {
     syncJointInputs();
     $("pose-readout").dataset.state = "ok";
   }
+}
+
+/* Back to the joint sliders: playback stops and the next /api/fk answer draws the robot. */
+function leavePlayback() {
+  if (state.mode !== "playback") return;
+  pause();
+  state.mode = "joints";
+  updateViewMode();
 }
 
 function renderReadout(ans) {
@@ -243,14 +261,11 @@ function setupViews() {
   v.toolSide = svgEl("circle", { id: "side-tool", r: 0.011 * d.reach, class: "tool" }, sg);
   Object.assign(views, v);
 
-  // the reachable workspace, from /api/workspace: one rectangle per run of grid cells
-  const g = ws.grid;
-  const parts = [];
-  for (const [j, i0, i1] of g.runs) {
-    const x = g.x0 + i0 * g.step, y = g.y0 + j * g.step, w = (i1 - i0) * g.step;
-    parts.push(`M${x.toFixed(5)} ${y.toFixed(5)}h${w.toFixed(5)}v${(1.05 * g.step).toFixed(5)}h${(-w).toFixed(5)}z`);
-  }
-  wsPath.setAttribute("d", parts.join(""));
+  // the reachable workspace, from /api/workspace: its boundary polygons (nonzero fill)
+  wsPath.setAttribute("d", ws.boundary.map((poly) => "M" + poly.map(([x, y]) => `${x} ${y}`).join("L") + "Z").join(""));
+  wsPath.setAttribute("fill-rule", "nonzero");
+  views.holesTop = svgEl("g", { id: "holes-top", class: "holes" });
+  tg.insertBefore(views.holesTop, views.idealTop);
 }
 
 function setLine(el, a, b) {
@@ -277,6 +292,7 @@ function drawRobot(sk) {
   setLine(v.quillSide, xz(sk.quill_top), xz(sk.flange));
   setLine(v.toolBodySide, xz(sk.flange), xz(sk.tool));
   setCircle(v.toolSide, xz(sk.tool));
+  if (state.v3d) state.v3d.setPose(sk);
 }
 
 function updateViewMode() {
@@ -401,29 +417,53 @@ function simBody() {
 
 async function runSimulation(ev) {
   if (ev) ev.preventDefault();
-  const btn = $("sim-run"), status = $("sim-status");
-  btn.disabled = true;
-  showError("sim-error", "");
+  const body = simBody();
+  const values = editedValues();
+  if (Object.keys(values).length) body.values = values;
+  await runRequest({ button: $("sim-run"), status: $("sim-status"), error: "sim-error", what: "simulating",
+    path: "/api/simulate", body });
+}
+
+/* POST a run (a simulation or a drilling job): a ticking status line, the answer added to the
+ * runs, or the server's message (per edited field too, beside each field). */
+async function runRequest({ button, status, error, what, path, body, label }) {
+  button.disabled = true;
+  showError(error, "");
+  showFieldErrors({});
   const started = performance.now();
-  status.textContent = "simulating…";
-  const tick = setInterval(() => { status.textContent = `simulating… ${((performance.now() - started) / 1000).toFixed(1)} s`; }, 200);
+  status.textContent = `${what}…`;
+  status.dataset.state = "running";
+  const tick = setInterval(() => { status.textContent = `${what}… ${((performance.now() - started) / 1000).toFixed(1)} s`; }, 200);
   try {
-    const ans = await api("/api/simulate", simBody());
-    state.sim = ans;
+    const ans = await api(path, body);
     status.textContent = `${ans.title}: ${ans.n_samples} samples, ${ans.success ? "ok" : "FAILED: " + ans.message}` +
       ` (simulated in ${ans.summary.wall_time_s.toFixed(3)} s, answered in ${((performance.now() - started) / 1000).toFixed(2)} s)`;
     status.dataset.state = "done";
-    showResults();
+    addRun(ans, label || ans.title, body.values || {});
+    return ans;
   } catch (err) {
     status.textContent = "";
-    showError("sim-error", err.message);
+    status.dataset.state = "failed";
+    showError(error, err.message);
+    if (err.fields) showFieldErrors(err.fields);
+    return null;
   } finally {
     clearInterval(tick);
-    btn.disabled = false;
+    button.disabled = !state.robot.can_simulate;
   }
 }
 
 function fmtList(a, scale, digits) { return a.map((v) => (v * scale).toFixed(digits)).join(" / "); }
+
+/* A new result: the newest of at most MAX_RUNS runs, played back and overlaid on the plots. */
+function addRun(sim, title, values) {
+  const n = state.runs.length ? state.runs[state.runs.length - 1].number + 1 : 1;
+  const edits = Object.entries(values).map(([k, v]) => `${k.replace("controller.", "")} = ${v}`).join(", ");
+  state.runs.push({ number: n, sim, label: `run ${n}: ${title}${edits ? " [" + edits + "]" : ""}` });
+  while (state.runs.length > MAX_RUNS) state.runs.shift();
+  state.sim = sim;
+  showResults();
+}
 
 function showResults() {
   const sim = state.sim, c = sim.columns, s = sim.summary;
@@ -448,49 +488,87 @@ function showResults() {
     tr.appendChild(a); tr.appendChild(b); tbl.appendChild(tr);
   }
   $("summary").appendChild(tbl);
+  renderRuns();
   buildPlots();
   const toXY = (xs, ys) => xs.map((x, i) => `${x},${ys[i]}`).join(" ");
   views.pathTop.setAttribute("points", toXY(c.x, c.y));
   views.idealTop.setAttribute("points", toXY(sim.ideal_path.x, sim.ideal_path.y));
   views.pathSide.setAttribute("points", toXY(c.x, c.z));
+  if (state.v3d) state.v3d.setPath(c.x, c.y, c.z);
   const scrub = $("scrub");
   scrub.max = String(c.t.length - 1);
   pause();
   showFrame(0);
 }
 
+const RUN_DASH = ["none", "7 3", "2 2", "9 3 2 3"]; // older runs: the same colours, dashed
+const MM = (a) => a.map((v) => (v === null ? null : v * 1000));
+
+/* The series of one plot for every run: the played run first (the cursor follows it, solid),
+ * older runs after it, dashed and labelled with their run number. */
+function overlay(seriesOf) {
+  const played = state.runs.filter((r) => r.sim === state.sim);
+  const runs = played.concat(state.runs.filter((r) => r.sim !== state.sim).reverse());
+  const many = runs.length > 1;
+  return runs.flatMap((run, r) => seriesOf(run.sim, r === 0).map((ser) => Object.assign(ser, {
+    label: many ? `${ser.label} (run ${run.number})` : ser.label,
+    dash: r === 0 ? ser.dash : RUN_DASH[Math.min(r, RUN_DASH.length - 1)],
+    noCursor: ser.noCursor || r > 0, width: r === 0 ? ser.width : 1.2,
+  })));
+}
+
 function buildPlots() {
-  const sim = state.sim, c = sim.columns;
-  const ang = (a) => a.map(angleToDisplay), mm = (a) => a.map((v) => v * 1000);
+  const ang = (a) => a.map(angleToDisplay);
   const au = state.unit;
-  const t = c.t;
   const fmt3 = (v) => (v === null ? "-" : v.toFixed(3));
-  const mk = (id, opts) => (state.plots[id] = new LinePlot($(id), Object.assign({ xname: "t", format: fmt3 }, opts)));
-  mk("plot-joints", { title: "Joint angles", xlabel: "time [s]", ylabel: `angle [${au}]` }).setData([
-    { x: t, y: ang(c.q1), color: COLORS.m[0], label: "θ1" },
-    { x: t, y: ang(c.q2), color: COLORS.m[1], label: "θ2" },
-    { x: t, y: ang(c.q1_ref), color: "#000", dash: "5 3", width: 1, label: "θ1 ref", noCursor: true },
-    { x: t, y: ang(c.q2_ref), color: "#555", dash: "5 3", width: 1, label: "θ2 ref", noCursor: true },
-  ]);
-  mk("plot-quill", { title: "Quill stroke d3 (grows downward)", xlabel: "time [s]", ylabel: "d3 [mm]" }).setData([
-    { x: t, y: mm(c.q3), color: COLORS.m[2], label: "d3" },
-    { x: t, y: mm(c.q3_ref), color: "#000", dash: "5 3", width: 1, label: "d3 ref", noCursor: true },
-  ]);
-  mk("plot-xy-time", { title: "Tool X and Y against time", xlabel: "time [s]", ylabel: "position [mm]" }).setData([
-    { x: t, y: mm(c.x), color: COLORS.m[0], label: "X" },
-    { x: t, y: mm(c.y), color: "#ff7f0e", label: "Y" },
-  ]);
-  const n = c.x.length - 1;
+  const timePlots = [];
+  const linked = (x, from) => { for (const p of timePlots) if (p !== from) p.hoverAt(x); };
+  const mk = (id, opts) => {
+    const p = (state.plots[id] = new LinePlot($(id), Object.assign({ xname: "t", format: fmt3, onHover: linked }, opts)));
+    if (opts.sortedX !== false) timePlots.push(p);
+    return p;
+  };
+  const mrad = (a) => a.map((v) => (v === null ? null : v * 1000));
+  mk("plot-deviation", { title: "Path deviation (tool point from the ideal path)", xlabel: "time [s]", ylabel: "deviation [mm]" }).setData(overlay((sim) => [
+    { x: sim.columns.t, y: MM(sim.columns.path_dev), color: COLORS.path, label: "path deviation" },
+  ]));
+  mk("plot-errors", { title: "Tracking error (joint - reference)", xlabel: "time [s]", ylabel: "error [mrad] / d3 [mm]" }).setData(overlay((sim) => [
+    { x: sim.columns.t, y: mrad(sim.columns.e1), color: COLORS.m[0], label: "θ1 [mrad]" },
+    { x: sim.columns.t, y: mrad(sim.columns.e2), color: COLORS.m[1], label: "θ2 [mrad]" },
+    { x: sim.columns.t, y: MM(sim.columns.e3), color: COLORS.m[2], label: "d3 [mm]" },
+  ]));
+  mk("plot-joints", { title: "Joint angles", xlabel: "time [s]", ylabel: `angle [${au}]` }).setData(overlay((sim, cur) => {
+    const c = sim.columns, t = c.t;
+    return [
+      { x: t, y: ang(c.q1), color: COLORS.m[0], label: "θ1" },
+      { x: t, y: ang(c.q2), color: COLORS.m[1], label: "θ2" },
+      ...(cur ? [{ x: t, y: ang(c.q1_ref), color: "#000", dash: "5 3", width: 1, label: "θ1 ref", noCursor: true },
+        { x: t, y: ang(c.q2_ref), color: "#555", dash: "5 3", width: 1, label: "θ2 ref", noCursor: true }] : []),
+    ];
+  }));
+  mk("plot-quill", { title: "Quill stroke d3 (grows downward)", xlabel: "time [s]", ylabel: "d3 [mm]" }).setData(overlay((sim, cur) => [
+    { x: sim.columns.t, y: MM(sim.columns.q3), color: COLORS.m[2], label: "d3" },
+    ...(cur ? [{ x: sim.columns.t, y: MM(sim.columns.q3_ref), color: "#000", dash: "5 3", width: 1, label: "d3 ref", noCursor: true }] : []),
+  ]));
+  mk("plot-xy-time", { title: "Tool X and Y against time", xlabel: "time [s]", ylabel: "position [mm]" }).setData(overlay((sim) => [
+    { x: sim.columns.t, y: MM(sim.columns.x), color: COLORS.m[0], label: "X" },
+    { x: sim.columns.t, y: MM(sim.columns.y), color: "#ff7f0e", label: "Y" },
+  ]));
+  const played = state.sim.columns;
   mk("plot-path", { title: "Tool path Y against X", xlabel: "X [mm]", ylabel: "Y [mm]", equal: true,
-    sortedX: false, xname: "X", tOf: (i) => c.t[i] }).setData([
-    { x: mm(c.x), y: mm(c.y), color: COLORS.path, label: "closed loop", markers: [{ i: 0, color: "#2a2" }, { i: n, color: "#22a" }] },
-    { x: mm(sim.ideal_path.x), y: mm(sim.ideal_path.y), color: "#000", dash: "5 3", width: 1, label: "ideal path", noCursor: true, noHover: true },
-  ]);
+    sortedX: false, xname: "X", tOf: (i) => played.t[i] }).setData(overlay((sim, cur) => {
+    const c = sim.columns, n = c.x.length - 1;
+    return [
+      { x: MM(c.x), y: MM(c.y), color: COLORS.path, label: "closed loop",
+        markers: cur ? [{ i: 0, color: "#2a2", r: 5.5, fill: "none", cls: "start-marker" }, { i: n, color: "#22a", cls: "end-marker" }] : undefined },
+      ...(cur ? [{ x: MM(sim.ideal_path.x), y: MM(sim.ideal_path.y), color: "#000", dash: "5 3", width: 1, label: "ideal path", noCursor: true, noHover: true }] : []),
+    ];
+  }));
   mk("plot-currents", { title: "Motor currents", xlabel: "time [s]", ylabel: "current [A]" }).setData(
-    [1, 2, 3].map((j) => ({ x: t, y: c[`i${j}`], color: COLORS.m[j - 1], label: `motor ${j}` })));
-  const vs = Math.max(...sim.supply_voltage);
+    overlay((sim) => [1, 2, 3].map((j) => ({ x: sim.columns.t, y: sim.columns[`i${j}`], color: COLORS.m[j - 1], label: `motor ${j}` }))));
+  const vs = Math.max(...state.sim.supply_voltage);
   mk("plot-voltages", { title: "Armature voltages", xlabel: "time [s]", ylabel: "voltage [V]" }).setData(
-    [1, 2, 3].map((j) => ({ x: t, y: c[`v${j}`], color: COLORS.m[j - 1], label: `motor ${j}` })),
+    overlay((sim) => [1, 2, 3].map((j) => ({ x: sim.columns.t, y: sim.columns[`v${j}`], color: COLORS.m[j - 1], label: `motor ${j}` }))),
     [{ y: vs, color: "#c00", label: `supply ±${vs} V` }, { y: -vs, color: "#c00" }]);
 }
 
@@ -503,12 +581,21 @@ function frameSkeleton(k) {
   };
 }
 
+/* The one place that shows sample k: robot views (top, side, 3-D), plot cursors, scrub bar,
+ * time, the joint sliders and boxes, and the pose readout all show the same instant. */
 function showFrame(k) {
   const c = state.sim.columns;
   k = Math.max(0, Math.min(c.t.length - 1, k));
   state.frame = k;
   state.mode = "playback";
+  state.fkSeq++; // an /api/fk answer still on its way is for the sliders' old pose: not drawn
+  clearTimeout(state.fkTimer);
   drawRobot(frameSkeleton(k));
+  if (state.v3d) state.v3d.traceTo(k);
+  state.q = [c.q1[k], c.q2[k], c.q3[k], c.q4[k]];
+  state.pose = { x: c.x[k], y: c.y[k], z: c.z[k], phi: c.phi[k] };
+  syncJointInputs();
+  renderReadout({ q: state.q, pose: state.pose });
   for (const p of Object.values(state.plots)) p.setCursor(k);
   $("scrub").value = String(k);
   $("play-time").textContent = `t = ${c.t[k].toFixed(3)} s / ${c.t[c.t.length - 1].toFixed(3)} s`;
@@ -595,6 +682,7 @@ async function start() {
       $("sim-status").textContent = `robot '${robot.name}' has no dynamics or controller data: kinematics only`;
     }
     setupViews();
+    start3d();
     buildJointRows();
     buildMotionInputs();
     $("from-current").addEventListener("click", () => { state.motion.from = state.q.slice(); buildMotionInputs(); });
@@ -607,10 +695,11 @@ async function start() {
     document.querySelectorAll("input[name=unit]").forEach((r) => r.addEventListener("change", () => setUnit(r.value)));
     await requestFk(state.q.slice());
     ikFromPose(); // a reachable target to start from
+    await startBench();
     document.body.dataset.ready = "true";
   } catch (err) {
     showError("error", err.message);
   }
 }
 
-start();
+window.addEventListener("DOMContentLoaded", start); // after bench.js and the 3-D module

@@ -1,5 +1,7 @@
 /* Small interactive SVG line plots: axes with ticks, legend, hover readout, drag-to-zoom
- * (double-click resets), a movable cursor (playback time), optional equal aspect.
+ * (double-click resets), a movable cursor (playback time), optional equal aspect, hover
+ * linked across plots (opts.onHover), min/max decimation to the pixel columns (20,000
+ * samples draw as about 2 points per column, peaks kept), export as SVG or PNG.
  * Only drawing here: every number plotted comes from the server's API.
  */
 "use strict";
@@ -36,7 +38,7 @@ function fmtTick(v) {
 class LinePlot {
   /* opts: {title, xlabel, ylabel, equal, sortedX (default true), height} */
   constructor(container, opts) {
-    this.opts = Object.assign({ sortedX: true, equal: false, height: 230 }, opts || {});
+    this.opts = Object.assign({ sortedX: true, equal: false, height: 300 }, opts || {});
     this.container = container;
     container.classList.add("plot");
     container.innerHTML = "";
@@ -44,7 +46,8 @@ class LinePlot {
     title.className = "plot-title";
     title.textContent = this.opts.title || "";
     container.appendChild(title);
-    this.width = 440;
+    this._exportButtons(title);
+    this.width = 560;
     this.height = this.opts.height;
     this.margin = { l: 54, r: 10, t: 8, b: 36 };
     this.svg = svgEl("svg", { viewBox: `0 0 ${this.width} ${this.height}`, class: "plot-svg" },
@@ -149,17 +152,14 @@ class LinePlot {
         "stroke-dasharray": "4 3", "stroke-width": 1 }, data);
     }
     for (const ser of this.series) {
-      const pts = [];
-      for (let i = 0; i < ser.x.length; i++) {
-        if (ser.x[i] === null || ser.y[i] === null) continue;
-        pts.push(s.sx(ser.x[i]).toFixed(1) + "," + s.sy(ser.y[i]).toFixed(1));
-      }
+      const pts = this.opts.sortedX ? decimateColumns(ser, s) : thinPixels(ser, s);
       svgEl("polyline", { points: pts.join(" "), fill: "none", stroke: ser.color || "#333",
         "stroke-width": ser.width || 1.6, "stroke-dasharray": ser.dash || "none",
         class: "plot-line" }, data);
       if (ser.markers) {
         for (const mk of ser.markers) {
-          svgEl("circle", { cx: s.sx(ser.x[mk.i]), cy: s.sy(ser.y[mk.i]), r: 3.5, fill: mk.color }, data);
+          svgEl("circle", { cx: s.sx(ser.x[mk.i]), cy: s.sy(ser.y[mk.i]), r: mk.r || 3.5, fill: mk.fill || mk.color,
+            stroke: mk.color, "stroke-width": 1.5, class: mk.cls || "" }, data);
         }
       }
     }
@@ -219,12 +219,7 @@ class LinePlot {
     const s = this._s;
     const ref = this.series[0];
     if (!ref) return null;
-    if (this.opts.sortedX) { // binary search on x
-      const x = s.ix(px);
-      let lo = 0, hi = ref.x.length - 1;
-      while (hi - lo > 1) { const mid = (lo + hi) >> 1; if (ref.x[mid] < x) lo = mid; else hi = mid; }
-      return Math.abs(ref.x[lo] - x) <= Math.abs(ref.x[hi] - x) ? lo : hi;
-    }
+    if (this.opts.sortedX) return nearestIndex(ref.x, s.ix(px));
     let best = null, bd = Infinity;
     for (let i = 0; i < ref.x.length; i++) {
       const dx = s.sx(ref.x[i]) - px, dy = s.sy(ref.y[i]) - py, d = dx * dx + dy * dy;
@@ -292,16 +287,160 @@ class LinePlot {
       parts.push(`t = ${this.opts.tOf(i).toFixed(3)} s`);
       parts.push(`${this.opts.xname || "x"} = ${fmt(this.series[0].x[i])}`);
     }
+    const x0 = this.series[0].x[i];
     for (const ser of this.series) {
-      if (ser.noHover || i >= ser.y.length) continue;
-      svgEl("circle", { cx: s.sx(ser.x[i]), cy: s.sy(ser.y[i]), r: 3, fill: "none", stroke: ser.color, "stroke-width": 1.5 }, g);
-      parts.push(`${ser.label || "y"}: ${fmt(ser.y[i])}`);
+      const k = this.opts.sortedX ? nearestIndex(ser.x, x0) : i; // overlaid runs: their own sample at that time
+      if (ser.noHover || k >= ser.y.length || ser.y[k] === null) continue;
+      svgEl("circle", { cx: s.sx(ser.x[k]), cy: s.sy(ser.y[k]), r: 3, fill: "none", stroke: ser.color, "stroke-width": 1.5 }, g);
+      parts.push(`${ser.label || "y"}: ${fmt(ser.y[k])}`);
     }
     this.readout.textContent = parts.join("   ");
+    if (this.opts.onHover && this.opts.sortedX && !this._linked) this.opts.onHover(this.series[0].x[i], this);
+  }
+
+  /* Show the hover line at x (a time) because another plot is hovered there. */
+  hoverAt(x) {
+    if (!this._s || !this.opts.sortedX || !this.series.length) return;
+    this._linked = true;
+    this._hover(this._s.sx(Math.min(Math.max(x, this._s.r.x0), this._s.r.x1)), 0);
+    this._linked = false;
+  }
+
+  _exportButtons(title) {
+    const box = document.createElement("span");
+    box.className = "plot-export";
+    for (const fmt of ["svg", "png"]) {
+      const b = document.createElement("button");
+      b.type = "button";
+      b.textContent = fmt.toUpperCase();
+      b.title = `download this plot as ${fmt.toUpperCase()}`;
+      b.className = `export-${fmt}`;
+      b.addEventListener("click", () => this.download(fmt));
+      box.appendChild(b);
+    }
+    title.appendChild(box);
+  }
+
+  /* The plot as a standalone SVG document: styles inlined, title and legend drawn in. */
+  svgText() {
+    const legend = [...this.series.filter((s) => s.label), ...this.hlines.filter((h) => h.label)];
+    const rows = Math.ceil(legend.length / 3), extraTop = 20, extraBottom = 16 * rows + 6;
+    const out = this.svg.cloneNode(true);
+    inlineStyles(this.svg, out);
+    out.querySelectorAll(".plot-overlay, .plot-zoom, .plot-hover").forEach((el) => el.remove());
+    out.setAttribute("xmlns", SVG_NS);
+    const h = this.height + extraTop + extraBottom;
+    out.setAttribute("viewBox", `0 ${-extraTop} ${this.width} ${h}`);
+    out.setAttribute("width", this.width * 2);
+    out.setAttribute("height", h * 2);
+    out.removeAttribute("class");
+    out.insertBefore(svgEl("rect", { x: 0, y: -extraTop, width: this.width, height: h, fill: "#fff" }), out.firstChild);
+    const font = "font-family:DejaVu Sans,sans-serif;";
+    svgEl("text", { x: this.margin.l, y: -6, style: font + "font-size:13px;font-weight:600;fill:#1d2430" }, out)
+      .textContent = this.opts.title || "";
+    legend.forEach((ser, k) => {
+      const x = this.margin.l + (k % 3) * 165, y = this.height + 12 + 16 * Math.floor(k / 3);
+      svgEl("line", { x1: x, x2: x + 18, y1: y - 4, y2: y - 4, stroke: ser.color || "#c00", "stroke-width": 2.5,
+        "stroke-dasharray": ser.dash || (ser.x ? "none" : "4 3") }, out);
+      svgEl("text", { x: x + 24, y, style: font + "font-size:11px;fill:#333" }, out).textContent = ser.label;
+    });
+    return new XMLSerializer().serializeToString(out);
+  }
+
+  async download(fmt) {
+    const name = (this.opts.title || "plot").replace(/[^A-Za-z0-9]+/g, "_").replace(/^_|_$/g, "");
+    const svgBlob = new Blob([this.svgText()], { type: "image/svg+xml" });
+    if (fmt === "svg") return saveBlob(svgBlob, `${name}.svg`);
+    const url = URL.createObjectURL(svgBlob);
+    try {
+      const img = new Image();
+      await new Promise((ok, fail) => { img.onload = ok; img.onerror = () => fail(new Error("the plot could not be drawn")); img.src = url; });
+      const canvas = document.createElement("canvas");
+      canvas.width = img.naturalWidth; canvas.height = img.naturalHeight;
+      canvas.getContext("2d").drawImage(img, 0, 0);
+      const png = await new Promise((ok) => canvas.toBlob(ok, "image/png"));
+      saveBlob(png, `${name}.png`);
+    } finally { URL.revokeObjectURL(url); }
   }
 }
 
+/* The index of the sample of the sorted array xs nearest to x (binary search). */
+function nearestIndex(xs, x) {
+  let lo = 0, hi = xs.length - 1;
+  while (hi - lo > 1) { const mid = (lo + hi) >> 1; if (xs[mid] < x) lo = mid; else hi = mid; }
+  return Math.abs(xs[lo] - x) <= Math.abs(xs[hi] - x) ? lo : hi;
+}
+
+/* Points of a series sorted in x: at most the first, min, max and last y of each pixel column
+ * (2 to 4 points per column), so a 20,000-sample series keeps its peaks at a few hundred points. */
+function decimateColumns(ser, s) {
+  const pts = [];
+  const n = ser.x.length;
+  if (n <= 4 * s.pw) { // few enough: every sample
+    for (let i = 0; i < n; i++) if (ser.x[i] !== null && ser.y[i] !== null) pts.push(s.sx(ser.x[i]).toFixed(2) + "," + s.sy(ser.y[i]).toFixed(2));
+    return pts;
+  }
+  let col = null, first, last, lo, hi;
+  const flush = () => {
+    if (col === null) return;
+    const seen = new Set();
+    for (const i of [first, lo, hi, last].sort((a, b) => a - b)) {
+      if (seen.has(i)) continue;
+      seen.add(i);
+      pts.push(s.sx(ser.x[i]).toFixed(2) + "," + s.sy(ser.y[i]).toFixed(2));
+    }
+  };
+  for (let i = 0; i < n; i++) {
+    if (ser.x[i] === null || ser.y[i] === null) continue;
+    const c = Math.floor(s.sx(ser.x[i]));
+    if (c !== col) { flush(); col = c; first = lo = hi = i; }
+    if (ser.y[i] < ser.y[lo]) lo = i;
+    if (ser.y[i] > ser.y[hi]) hi = i;
+    last = i;
+  }
+  flush();
+  return pts;
+}
+
+/* Points of a curve in the plane (not sorted in x): those 0.5 px or more from the last kept. */
+function thinPixels(ser, s) {
+  const pts = [];
+  let px = null, py = null;
+  for (let i = 0; i < ser.x.length; i++) {
+    if (ser.x[i] === null || ser.y[i] === null) continue;
+    const x = s.sx(ser.x[i]), y = s.sy(ser.y[i]);
+    if (px !== null && Math.abs(x - px) < 0.5 && Math.abs(y - py) < 0.5 && i !== ser.x.length - 1) continue;
+    pts.push(x.toFixed(2) + "," + y.toFixed(2));
+    px = x; py = y;
+  }
+  return pts;
+}
+
+const INLINE_PROPS = ["fill", "fill-opacity", "stroke", "stroke-width", "stroke-dasharray", "stroke-opacity",
+  "font-size", "font-family", "font-weight", "visibility", "opacity"];
+
+/* Copy the computed style of each element of `from` onto its twin in `to` (CSS classes do not
+ * travel with an exported SVG). */
+function inlineStyles(from, to) {
+  const a = [from, ...from.querySelectorAll("*")], b = [to, ...to.querySelectorAll("*")];
+  a.forEach((el, k) => {
+    const cs = getComputedStyle(el);
+    b[k].setAttribute("style", INLINE_PROPS.map((p) => `${p}:${cs.getPropertyValue(p)}`).join(";"));
+  });
+}
+
+function saveBlob(blob, name) {
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  document.body.appendChild(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+}
+
 window.LinePlot = LinePlot;
+window.saveBlob = saveBlob;
 window.svgEl = svgEl;
 window.niceTicks = niceTicks;
 window.fmtTick = fmtTick;
