@@ -96,7 +96,7 @@ def apply_values(robot, values) -> object:
 # --------------------------------------------------------------------------- workspace
 
 
-def workspace_boundary(robot, n: int = 120) -> list[list[list[float]]]:
+def workspace_boundary(robot, n: int = 240) -> list[list[list[float]]]:
     """The reachable x-y region as polygons (x, y in m), one per elbow sheet (theta2 >= 0 and
     <= 0): the boundary of the joint-limit rectangle mapped by the kinematics, each sheet
     one-to-one, all traversed counter-clockwise in joint space (fill with nonzero)."""

@@ -410,6 +410,8 @@ function readMotion(which) {
 function simBody() {
   const num = (id) => { const s = $(id).value.trim(); const v = Number(s); return s === "" || !isFinite(v) ? s : v; };
   const body = { mode: $("sim-mode").value, t_move: num("sim-t-move"), t_end: num("sim-t-end") };
+  const dt = num("sim-dt");
+  body.dt_out = typeof dt === "number" ? dt / 1000 : dt; // ms on the page, s for the API
   const c = $("sim-case").value;
   if (c === "motion") { body.from = readMotion("from"); body.to = readMotion("to"); } else body.case = c;
   return body;

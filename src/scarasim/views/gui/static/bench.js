@@ -223,7 +223,7 @@ async function startBench() {
   $("drill-run").addEventListener("click", runJob);
   $("drill-run").disabled = !state.robot.can_simulate;
   // a stale message goes when its input changes
-  for (const id of ["sim-case", "sim-mode", "sim-t-move", "sim-t-end"]) $(id).addEventListener("input", () => showError("sim-error", ""));
+  for (const id of ["sim-case", "sim-mode", "sim-t-move", "sim-t-end", "sim-dt"]) $(id).addEventListener("input", () => showError("sim-error", ""));
   $("motion-rows").addEventListener("input", () => showError("sim-error", ""));
   for (const id of ["ik-x", "ik-y", "ik-z", "ik-phi"]) {
     $(id).addEventListener("input", () => { if ($("ik-message").classList.contains("error")) { $("ik-message").textContent = ""; $("ik-message").className = "ik-message"; } });
