@@ -28,9 +28,6 @@ from scarasim.sim.simulation import simulate
 from scarasim.views.gui import server as gui_server
 from scarasim.views.gui import workbench
 
-CHROMIUM = "/usr/bin/chromium"
-LAUNCH_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-               "--disable-background-networking"]
 DEG = math.pi / 180
 JOB_FILE = workbench.EXAMPLES_DIR / "drill_job.toml"
 WIDE, PHONE = (1400, 900), (390, 844)
@@ -192,33 +189,8 @@ def test_vendored_files_are_whole_and_local():
 # --------------------------------------------------------------------------- in Chromium
 
 
-def _unavailable(why: str):
-    if os.environ.get("CI") == "true":
-        pytest.fail(f"browser tests cannot run under CI: {why}")
-    pytest.skip(why)
-
-
-@pytest.fixture(scope="module")
-def browser():
-    if not Path(CHROMIUM).is_file():
-        _unavailable(f"{CHROMIUM} is missing (apt-get install chromium)")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _unavailable("playwright is not installed (pip install -e '.[test]')")
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=LAUNCH_ARGS)
-        yield b
-        b.close()
-
-
-@pytest.fixture(scope="module")
-def server(paper):
-    srv = gui_server.make_server(paper, port=0)
-    gui_server.serve_in_thread(srv)
-    yield srv
-    srv.shutdown()
-    srv.server_close()
+# the same Chromium and server as the first browser tests (module-scoped here too)
+from test_gui_browser import browser, server  # noqa: E402,F401  (pytest fixtures)
 
 
 @pytest.fixture(scope="module")

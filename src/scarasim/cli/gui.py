@@ -51,11 +51,14 @@ def cmd_gui(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "gui", help="interactive browser tool: joints, IK, workspace, simulation playback",
+        "gui", help="interactive browser tool: 3-D view, joints, IK, simulations, compare, drilling",
         description="Serve the browser tool on a local web server and open it: the robot "
-        "drawn to scale from above and from the side, joint sliders with the tool pose, "
-        "inverse kinematics, the reachable workspace, and closed-loop simulations of the "
-        "paper's cases or of a motion between two poses, with plots and playback.  Every "
+        "drawn to scale in 3-D, from above and from the side, joint sliders with the tool "
+        "pose, inverse kinematics, the reachable workspace, closed-loop simulations of the "
+        "paper's cases or of a motion between two poses with plots (path deviation, tracking "
+        "error, joints, currents, voltages; SVG/PNG/CSV export) and playback, gains and drive "
+        "values to edit and up to four runs to compare, and drilling jobs with per-hole "
+        "errors and the cycle time.  Every "
         "number comes from the library through the server's JSON API; the page needs no "
         "internet.  A bad request gets a 4xx JSON error; a connection silent for 10 s is "
         "closed, and a request must arrive whole within 30 s; 64 requests are answered at "

@@ -504,7 +504,7 @@ class Api:
         cols["axis_x"] = _series(sk["tool_axis"][:, 0], 5)
         cols["axis_y"] = _series(sk["tool_axis"][:, 1], 5)
         return {"title": title, "success": bool(result.success), "message": result.message,
-                "reference": ref.kind, "n_samples": int(result.t.size), "columns": cols,
+                "reference": ref.kind, "n_samples": len(cols["t"]), "columns": cols,
                 "ideal_path": {"x": _series(ideal[:, 0], 7), "y": _series(ideal[:, 1], 7)},
                 "summary": dict(result.summary),
                 "supply_voltage": [d.Vs for d in robot.drives]}

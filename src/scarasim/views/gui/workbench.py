@@ -17,8 +17,8 @@ from ...common.errors import ScarasimError
 #: The robot values the page may edit, per section: controller gains and drive values.
 #: (A [payload] section is not in the robot file yet: when ``Robot.to_dict`` has one, its
 #: numbers are offered too.)
-DRIVE_KEYS = (("Vs", "V"), ("R", "Ω"), ("L", "H"), ("KT", "N m/A"), ("gear_ratio", "-"),
-              ("worm_wheel_diameter", "m"))
+DRIVE_KEYS = (("Vs", "V", "Vs"), ("R", "Ω", "R"), ("L", "H", "L"), ("KT", "N m/A", "KT"),
+              ("gear_ratio", "-", "gear"), ("worm_wheel_diameter", "m", "worm Ø"))
 GAIN_UNITS = ("V/rad", "V/rad", "V/m")
 MAX_VALUES = 64
 MAX_JOB_TEXT = 60_000
@@ -49,10 +49,10 @@ def editable_fields(robot) -> list[dict]:
             out.append({"key": f"controller.{gain}.{j}", "group": "gains",
                         "label": f"{gain} {j}", "unit": unit, "value": float(v)})
     for j, drive in sorted((data.get("drives") or {}).items()):
-        for name, unit in DRIVE_KEYS:
+        for name, unit, label in DRIVE_KEYS:
             if name in drive:
                 out.append({"key": f"drives.{j}.{name}", "group": f"drive {j}",
-                            "label": name, "unit": unit, "value": float(drive[name])})
+                            "label": label, "unit": unit, "value": float(drive[name])})
     for name, v in (data.get("payload") or {}).items():
         if isinstance(v, (int, float)) and not isinstance(v, bool):
             out.append({"key": f"payload.{name}", "group": "payload", "label": name,

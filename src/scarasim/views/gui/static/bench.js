@@ -23,6 +23,7 @@ function buildEditFields(answer) {
     for (const f of fields) {
       const row = document.createElement("div");
       row.className = "edit-row";
+      row.title = f.key; // the robot file's name of the value
       row.innerHTML = `<label for="${fieldId(f.key)}">${f.label}</label>` +
         `<input type="number" step="any" id="${fieldId(f.key)}" data-key="${f.key}" value="${f.value}">` +
         `<span class="unit">${f.unit}</span><div class="field-error" id="${fieldId(f.key)}-error" role="alert"></div>`;
