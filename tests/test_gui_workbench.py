@@ -146,6 +146,17 @@ def test_bad_jobs_are_refused_in_one_line(api, text, words):
     assert status in (400, 422) and words in ans["error"] and "\n" not in ans["error"]
 
 
+def test_drill_asks_no_more_of_the_server_than_a_page_may(api):
+    text = JOB_FILE.read_text(encoding="utf-8")
+    many = text + "".join(f"[[holes]]\nx = {0.2 + 0.001 * k}\ny = 0.1\ndepth = 0.005\n"
+                          for k in range(91))
+    status, ans = _call(api, "POST", "/api/drill", {"toml": many, "plan_only": True})
+    assert status == 422 and "101 holes; the page runs at most 100" in ans["error"]
+    fine = text + "[output]\ndt = 1e-5\n"  # 23.6 s in 2.4 million samples
+    status, ans = _call(api, "POST", "/api/drill", {"toml": fine})
+    assert status == 422 and "at most 120 s and 500000 samples" in ans["error"]
+
+
 def test_drill_is_bounded_like_simulations(paper):
     api = gui_server.Api(paper, max_simulations=1)
     api._sim_slots.acquire()  # one drilling job or simulation running
@@ -494,4 +505,11 @@ def test_wide_layout_shows_plots_above_the_fold(page, shots):
     assert box["width"] >= 440 and box["height"] >= 230  # today's were about 280 x 150
     assert box["y"] < WIDE[1]  # begins above the fold at 1400 x 900
     assert page.evaluate("document.documentElement.scrollWidth <= innerWidth")
+    # linked cursors: hovering one time plot shows the same time on the others
+    page.mouse.move(box["x"] + 0.6 * box["width"], box["y"] + 0.5 * box["height"])
+    t_hover = float(page.text_content("#plot-deviation .plot-readout").split()[2])
+    for pid in ("plot-xy-time", "plot-errors", "plot-currents"):
+        readout = page.text_content(f"#{pid} .plot-readout")
+        assert readout.startswith(f"t = {t_hover:.3f}"), (pid, readout)
+        assert page.locator(f"#{pid} .hover-line").count() == 1
     page.screenshot(path=str(shots / "wide_6_layout.png"))

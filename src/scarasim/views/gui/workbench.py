@@ -22,6 +22,10 @@ DRIVE_KEYS = (("Vs", "V", "Vs"), ("R", "Ω", "R"), ("L", "H", "L"), ("KT", "N m/
 GAIN_UNITS = ("V/rad", "V/rad", "V/m")
 MAX_VALUES = 64
 MAX_JOB_TEXT = 60_000
+#: What one page's job may ask of the server (a simulation slot is held while it runs).
+MAX_JOB_HOLES = 100
+MAX_CYCLE_S = 120.0
+MAX_CYCLE_SAMPLES = 500_000
 EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples"
 
 
@@ -169,7 +173,11 @@ def load_job_text(text: str, source: str):
     if ref not in preset_names():
         raise JobError(f"{source}: robot = {str(ref)[:60]!r}: the page runs a job on its own "
                        f"robot; give a preset name ({', '.join(preset_names())}) or omit it")
-    return job_from_dict(data, source=source)
+    job = job_from_dict(data, source=source)
+    if len(job.holes) > MAX_JOB_HOLES:
+        raise JobError(f"{source}: {len(job.holes)} holes; the page runs at most "
+                       f"{MAX_JOB_HOLES} (use `scarasim drill` for more)")
+    return job
 
 
 def job_plan_json(job) -> dict:
@@ -183,8 +191,15 @@ def job_plan_json(job) -> dict:
 def drill(robot, job):
     """Simulate ``job`` on ``robot`` (the page's robot with its edits; the job's [controller]
     keys on top, as ``scarasim drill`` does).  Returns the JobResult."""
+    from ...jobs.drilling.job_file import JobError
+    from ...jobs.drilling.plan import plan_cycle
     from ...jobs.drilling.run import simulate_job
 
+    cycle = max(h.t_end for h in plan_cycle(job).holes)
+    if cycle > MAX_CYCLE_S or cycle / job.dt_out > MAX_CYCLE_SAMPLES:
+        raise JobError(f"{job.source}: a cycle of {cycle:.1f} s at [output] dt = "
+                       f"{job.dt_out:g} s; the page runs at most {MAX_CYCLE_S:g} s and "
+                       f"{MAX_CYCLE_SAMPLES} samples (use `scarasim drill` for more)")
     return simulate_job(job, robot=robot)
 
 

@@ -152,7 +152,8 @@ class LinePlot {
         "stroke-dasharray": "4 3", "stroke-width": 1 }, data);
     }
     for (const ser of this.series) {
-      const pts = this.opts.sortedX ? decimateColumns(ser, s) : thinPixels(ser, s);
+      const pts = !this.opts.sortedX ? thinPixels(ser, s)
+        : this.opts.decimate === false ? everyPoint(ser, s) : decimateColumns(ser, s);
       svgEl("polyline", { points: pts.join(" "), fill: "none", stroke: ser.color || "#333",
         "stroke-width": ser.width || 1.6, "stroke-dasharray": ser.dash || "none",
         class: "plot-line" }, data);
@@ -376,10 +377,7 @@ function nearestIndex(xs, x) {
 function decimateColumns(ser, s) {
   const pts = [];
   const n = ser.x.length;
-  if (n <= 4 * s.pw) { // few enough: every sample
-    for (let i = 0; i < n; i++) if (ser.x[i] !== null && ser.y[i] !== null) pts.push(s.sx(ser.x[i]).toFixed(2) + "," + s.sy(ser.y[i]).toFixed(2));
-    return pts;
-  }
+  if (n <= 4 * s.pw) return everyPoint(ser, s); // few enough: every sample
   let col = null, first, last, lo, hi;
   const flush = () => {
     if (col === null) return;
@@ -399,6 +397,15 @@ function decimateColumns(ser, s) {
     last = i;
   }
   flush();
+  return pts;
+}
+
+/* Every sample as a point (no decimation; the benchmark's peer). */
+function everyPoint(ser, s) {
+  const pts = [];
+  for (let i = 0; i < ser.x.length; i++) {
+    if (ser.x[i] !== null && ser.y[i] !== null) pts.push(s.sx(ser.x[i]).toFixed(2) + "," + s.sy(ser.y[i]).toFixed(2));
+  }
   return pts;
 }
 
