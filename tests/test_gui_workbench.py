@@ -352,6 +352,8 @@ def test_edit_values_compare_runs(page, paper, shots):
     page.wait_for_function("document.getElementById('sim-error').textContent.length > 0")
     assert "kp" in page.text_content("#edit-controller-kp-1-error")
     assert "must be a finite number" in page.text_content("#edit-drives-2-gear_ratio-error")
+    assert page.text_content("#sim-error") == \
+        "refused robot values: controller.kp.1, drives.2.gear_ratio (see the messages beside them)"
     page.screenshot(path=str(shots / "wide_3_field_errors.png"), full_page=True)
     page.fill("#edit-controller-kp-1", "300")  # typing clears that field's stale message
     assert page.text_content("#edit-controller-kp-1-error") == ""

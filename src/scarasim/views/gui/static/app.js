@@ -446,8 +446,9 @@ async function runRequest({ button, status, error, what, path, body, label }) {
   } catch (err) {
     status.textContent = "";
     status.dataset.state = "failed";
-    showError(error, err.message);
-    if (err.fields) showFieldErrors(err.fields);
+    if (err.fields && showFieldErrors(err.fields)) { // each message beside its field
+      showError(error, `refused robot values: ${Object.keys(err.fields).join(", ")} (see the messages beside them)`);
+    } else showError(error, err.message);
     return null;
   } finally {
     clearInterval(tick);

@@ -53,12 +53,15 @@ function editedValues() {
   return out;
 }
 
+/* Each field's message beside it; true when every refused key has a field to show it. */
 function showFieldErrors(fields) {
   for (const f of bench.fields) {
     const msg = fields[f.key] || "";
     $(`${fieldId(f.key)}-error`).textContent = msg;
     $(fieldId(f.key)).classList.toggle("invalid", Boolean(msg));
   }
+  const shown = new Set(bench.fields.map((f) => f.key));
+  return Object.keys(fields).length > 0 && Object.keys(fields).every((k) => shown.has(k));
 }
 
 function resetEdits() {
