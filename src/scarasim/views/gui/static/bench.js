@@ -196,7 +196,9 @@ function showDrill(d) {
     ["result", s.success ? "ok" : s.message]];
   for (const [k, v] of rows) {
     const tr = tbl.insertRow();
-    tr.insertCell().textContent = k;
+    const th = document.createElement("th"); // styled as the run summary's keys
+    th.textContent = k;
+    tr.appendChild(th);
     tr.insertCell().textContent = v;
   }
   $("drill-summary").appendChild(tbl);
