@@ -1,0 +1,83 @@
+"""What a CAM hole program gives the job: the holes in the board's frame, their tools, and
+whatever the program says of each plunge (depth, feed start, dwell, peck).
+
+Readers: :mod:`.excellon` (``.drl``, ``.xln``, ``.exc``) and :mod:`.gcode` (``.nc``, ``.ngc``,
+``.gcode``, ``.tap``); :func:`read_program` picks one by the file's suffix.  Every error names
+``FILE:LINE`` and what is wrong.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ...common.errors import InputError
+
+INCH = 0.0254  # m
+MM = 1e-3  # m
+
+
+class ProgramError(InputError):
+    """A hole program that cannot be read: an unknown code, a coordinate before a tool ..."""
+
+
+@dataclass(frozen=True)
+class ProgramHole:
+    """One hole of a program, in the board's frame (m).  ``depth``, ``approach``, ``dwell``
+    and ``peck`` are None where the program does not say (Excellon): the job's values apply."""
+
+    line: int  # 1-based line of the program that made the hole
+    x: float
+    y: float
+    tool: int
+    depth: float | None = None  # m below the plate surface
+    approach: float | None = None  # m above the surface where the plunge at the feed starts
+    dwell: float | None = None  # s at the bottom
+    peck: float | None = None  # m per peck (G83)
+
+
+@dataclass(frozen=True)
+class Program:
+    """A read hole program: its holes in program order and its tool table."""
+
+    source: str
+    format: str  # "excellon" or "gcode"
+    holes: tuple[ProgramHole, ...]
+    tools: dict[int, float] = field(default_factory=dict)  # tool -> diameter, m (if given)
+    units: str = "mm"  # as the program was written: "mm" or "inch"
+
+
+class LineReader:
+    """Errors of one program file, each as ``FILE:LINE: what``."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.line = 0
+
+    def error(self, what: str) -> ProgramError:
+        return ProgramError(f"{self.source}:{self.line}: {what}")
+
+
+EXCELLON_SUFFIXES = (".drl", ".xln", ".exc", ".txt")
+GCODE_SUFFIXES = (".nc", ".ngc", ".gcode", ".tap", ".cnc")
+
+
+def read_program(path, *, initial_z: float | None = None) -> Program:
+    """Read an Excellon or G-code hole program, chosen by the file's suffix.
+
+    ``initial_z`` (m, program frame: 0 at the plate surface) is the height canned cycles start
+    from, needed by incremental (G91) R words."""
+    from . import excellon, gcode
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise ProgramError(f"hole program '{path}': {exc.strerror or exc}") from None
+    suffix = path.suffix.lower()
+    if suffix in EXCELLON_SUFFIXES:
+        return excellon.parse(text, source=str(path))
+    if suffix in GCODE_SUFFIXES:
+        return gcode.parse(text, source=str(path), initial_z=initial_z)
+    raise ProgramError(f"hole program '{path}': unknown suffix {suffix!r}; allowed: Excellon "
+                       f"{', '.join(EXCELLON_SUFFIXES)} or G-code {', '.join(GCODE_SUFFIXES)}")
