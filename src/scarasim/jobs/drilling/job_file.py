@@ -21,8 +21,8 @@ import numpy as np
 
 from ...motion import trajectory
 from ...common.errors import InputError, JointLimitError, ScarasimError, UnreachableError
-from ...common.schema import (Boolean, Number, Reader, String, Table, TableList, Vector,
-                              read_toml)
+from ...common.schema import (Boolean, Integer, Number, Reader, String, Table, TableList,
+                              Vector, read_toml)
 from ...model.drives import drive_constants
 from ...model.robot_file import CONTROLLER
 
@@ -41,10 +41,27 @@ class JobError(InputError):
 class Hole:
     """A hole of the job: position of its centre on the plate and its depth (m)."""
 
-    number: int  # 1-based, as listed in the job file
+    number: int  # 1-based, as listed in the job file or the program
     x: float
     y: float
     depth: float
+    tool: int = 0  # 0: the job's one tool ([[holes]])
+    line: int = 0  # the program's line (0: a [[holes]] table)
+    approach: float | None = None  # m, the program's R plane (None: the job's approach)
+    dwell: float | None = None  # s, the program's G82 P (None: the job's dwell)
+    peck: float | None = None  # m per peck, G83 Q (None: one plunge)
+
+
+@dataclass(frozen=True)
+class Tool:
+    """A drill of the job: its diameter (m, from the program's tool table, or None) and the
+    thrust on the quill while it cuts, -(force + per_feed d3') N."""
+
+    number: int
+    diameter: float | None
+    depth: float | None  # m, the job's depth for this tool's holes (Excellon)
+    force: float
+    per_feed: float
 
 
 @dataclass(frozen=True)
@@ -80,6 +97,29 @@ class Job:
     #: the job's [controller] keys as (key, value) pairs, lists as tuples: immutable and
     #: picklable (sweeps send jobs to worker processes)
     controller: tuple[tuple[str, Any], ...] = ()
+    program: str | None = None  # the hole program's file, if the holes come from one
+    tools: tuple[Tool, ...] = ()  # the program's tools (empty for [[holes]])
+    placement: Any = None  # placement.Placement of the board (None: [[holes]] in the base frame)
+    tool_change_time: float = 0.0  # s per tool change
+    simulation: str = "whole"  # "whole": one run of the cycle; "per-hole": a run per hole
+
+    def tool(self, number: int) -> Tool | None:
+        for t in self.tools:
+            if t.number == number:
+                return t
+        return None
+
+    def thrust_of(self, hole: Hole) -> tuple[float, float]:
+        """(F0, C) of the hole's tool: the tool's, else the job's [thrust]."""
+        t = self.tool(hole.tool)
+        return (t.force, t.per_feed) if t is not None else (self.thrust_force,
+                                                             self.thrust_per_feed)
+
+    def where(self, hole: Hole) -> str:
+        """``FILE:LINE: hole N`` of a program's hole, ``FILE: hole N`` of a [[holes]] table."""
+        if hole.line:
+            return f"{self.program}:{hole.line}: hole {hole.number}"
+        return f"{self.source}: hole {hole.number}"
 
     @property
     def controller_overrides(self) -> dict[str, Any]:
@@ -126,6 +166,8 @@ DRILLING = Table({
                     maximum=MAX_WAIT_S),
     "retract_speed": Number("m/s", "retract speed (default: the rapid limit of d3)",
                             default=None, positive=True, minimum=MIN_SPEED, maximum=10.0),
+    "depth": Number("m", "depth of a program's holes that neither the program nor [[tools]] "
+                    "gives", default=None, positive=True, minimum=1e-6, maximum=1.0),
 }, "the plunge")
 RAPID = Table({
     "profile": String("profile of the moves between holes", default="trapezoidal",
@@ -148,6 +190,10 @@ THRUST = Table({
                     minimum=0.0, maximum=1e4),
     "per_feed": Number("N s/m", "part C proportional to the plunge speed", default=0.0,
                        minimum=0.0, maximum=1e6),
+    "reference_diameter": Number("m", "drill diameter of force and per_feed: a program's "
+                                 "tool without its own thrust gets them scaled by its "
+                                 "diameter / reference_diameter (default: not scaled)",
+                                 default=None, positive=True, minimum=1e-5, maximum=0.1),
 }, "the drill's thrust while below the surface: -(F0 + C d3')", required=False)
 TOLERANCE = Table({
     "xy_mm": Number("mm", "largest x-y error of a hole", default=0.05, positive=True,
@@ -167,6 +213,29 @@ HOLE = Table({
     "depth": Number("m", "depth below the plate surface", positive=True, minimum=1e-6,
                     maximum=1.0),
 }, "one hole")
+TOOL = Table({
+    "tool": Integer("the program's tool number (T01: 1)", minimum=1),
+    "depth": Number("m", "depth of this tool's holes below the surface (Excellon; G-code "
+                    "takes the program's Z)", default=None, positive=True, minimum=1e-6,
+                    maximum=1.0),
+    "force": Number("N", "thrust F0 of this drill (default: the [thrust] rule)", default=None,
+                    minimum=0.0, maximum=1e4),
+    "per_feed": Number("N s/m", "thrust C of this drill (default: the [thrust] rule)",
+                       default=None, minimum=0.0, maximum=1e6),
+}, "one drill of the program")
+BOARD = Table({
+    "origin": Vector(2, "x, y in m", "where the program's (0, 0) lies in the base frame",
+                     default=None, minimum=-HEIGHT_M, maximum=HEIGHT_M),
+    "rotation_deg": Number("deg", "angle of the board's x axis from the base x axis",
+                           default=None, minimum=-360.0, maximum=360.0),
+}, "where the program's board lies (or fit it to [[fiducials]])", required=False)
+FIDUCIAL = Table({
+    "nominal": Vector(2, "x, y in m", "the mark in the board's frame (program units "
+                      "converted: m)", minimum=-HEIGHT_M, maximum=HEIGHT_M),
+    "measured": Vector(2, "x, y in m", "the mark as measured in the base frame",
+                       minimum=-HEIGHT_M, maximum=HEIGHT_M),
+}, "a fiducial mark")
+SIMULATIONS = ("whole", "per-hole")
 JOB_FILE = Table({
     "name": String("job name (default: the file name)", default=None),
     "robot": String("robot preset or robot file, relative to the job file", default="paper"),
@@ -186,7 +255,20 @@ JOB_FILE = Table({
                                         "robot's for this job"),
     "tolerance": TOLERANCE,
     "output": OUTPUT,
-    "holes": TableList(HOLE, "the holes, drilled in this order unless order = shortest"),
+    "program": String("hole program, Excellon (.drl) or G-code (.nc), relative to the job "
+                      "file (instead of [[holes]])", default=None),
+    "tool_change_time": Number("s", "time of each tool change", default=0.0, minimum=0.0,
+                               maximum=3600.0),
+    "simulation": String("one closed-loop run of the whole cycle, or one per hole (in "
+                         "parallel; default: per-hole for a program, else whole)",
+                         default=None, choices=SIMULATIONS),
+    "board": BOARD,
+    "tools": TableList(TOOL, "per-tool depth and thrust of a program's drills",
+                       required=False),
+    "fiducials": TableList(FIDUCIAL, "2 or 3 marks to fit the board's placement",
+                           required=False),
+    "holes": TableList(HOLE, "the holes, drilled in this order unless order = shortest "
+                       "(or give a program)", required=False),
 }, "a scarasim drilling job")
 
 
@@ -256,8 +338,11 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
     tol = rd.read(rd.table(data, "", "tolerance", required=False), "[tolerance]", TOLERANCE)
     out = rd.read(rd.table(data, "", "output", required=False), "[output]", OUTPUT)
 
+    program = _program_or_holes(rd, data, base_dir, safe_z - surface_z, th, dr["depth"])
+    simulation = top["simulation"] or ("per-hole" if program["program"] else "whole")
     job = Job(name=Path(source).stem if top["name"] is None else top["name"], source=source,
-              robot=robot, holes=_holes(rd, data), elbow=top["elbow"], order=top["order"],
+              robot=robot, elbow=top["elbow"], order=top["order"], **program,
+              tool_change_time=top["tool_change_time"], simulation=simulation,
               surface_z=surface_z, safe_z=safe_z, approach=approach, feed=dr["feed"],
               dwell=dr["dwell"], retract_speed=dr["retract_speed"],
               rapid_profile=rp["profile"],
@@ -271,6 +356,24 @@ def job_from_dict(data: Mapping[str, Any], *, source: str = "<job>",
                                for k, v in ctl.items()))
     check_job(job)
     return job
+
+
+def _program_or_holes(rd: Reader, data: Mapping, base_dir, initial_z, thrust,
+                      default_depth) -> dict[str, Any]:
+    """The Job fields of the holes: from the program, or from the [[holes]] tables."""
+    if data.get("program") is None:
+        for key in ("tools", "fiducials", "board"):
+            if key in data:
+                raise rd.problem(key, "needs a hole program (program = \"board.drl\")")
+        return {"holes": _holes(rd, data), "program": None}
+    if "holes" in data:
+        raise rd.problem("[[holes]]", "give either program or [[holes]], not both")
+    from .from_program import read_job_program
+
+    holes, tools, placement, path = read_job_program(
+        rd, data, base_dir=base_dir, initial_z=initial_z, thrust=thrust,
+        default_depth=default_depth, error=JobError)
+    return {"holes": holes, "program": path, "tools": tools, "placement": placement}
 
 
 def _holes(rd: Reader, data: Mapping) -> tuple[Hole, ...]:
@@ -345,42 +448,58 @@ def check_job(job: Job) -> None:
     for hole in job.holes:
         d3_bottom = job.d3_at(job.surface_z - hole.depth)
         if d3_bottom > hi + 1e-12:
-            raise JobError(f"{job.source}: hole {hole.number} (x = {hole.x:g}, y = {hole.y:g} m): "
+            raise JobError(f"{job.where(hole)} (x = {hole.x:g}, y = {hole.y:g} m): "
                            f"depth = {hole.depth:g} m puts the tool at z = "
                            f"{job.surface_z - hole.depth:.6g} m, d3 = {d3_bottom:.6g} m, beyond "
                            f"the quill stroke [{lo:g}, {hi:g}] m (deepest: "
                            f"{hi - job.d3_surface:.6g} m below this plate)")
-        hole_xy_configuration(job, hole.x, hole.y, what=f"hole {hole.number}")
+        if hole.approach is not None and hole.approach > job.safe_z - job.surface_z:
+            raise JobError(f"{job.where(hole)}: the R plane {hole.approach:g} m above the "
+                           f"surface is above the safe height ({job.safe_z - job.surface_z:g} m "
+                           "above it)")
+        hole_xy_configuration(job, hole.x, hole.y, what=f"hole {hole.number}",
+                              prefix=job.where(hole).rsplit(": hole", 1)[0])
     if job.home is not None:
         hole_xy_configuration(job, job.home[0], job.home[1], what="home")
+    thrusts = [("[thrust]", job.thrust_force, job.thrust_per_feed)] + \
+        [(f"tool T{t.number:02d}", t.force, t.per_feed) for t in job.tools]
+    for what, force, per_feed in thrusts:
+        _check_thrust(job, what, force, per_feed)
+
+
+def _check_thrust(job: Job, what: str, force: float, per_feed: float) -> None:
+    robot = job.robot
     g = robot.gravity * robot.links.quill.mass
-    thrust = job.thrust_force + job.thrust_per_feed * job.feed
+    thrust = force + per_feed * job.feed
     available = quill_force_available(robot, job.feed)
     if thrust - g > available:
         raise JobError(
-            f"{job.source}: [thrust] force = {job.thrust_force:g} N + per_feed = "
-            f"{job.thrust_per_feed:g} N s/m x feed {job.feed:g} m/s = {thrust:.4g} N is more than "
+            f"{job.source}: {what} force = {force:g} N + per_feed = "
+            f"{per_feed:g} N s/m x feed {job.feed:g} m/s = {thrust:.4g} N is more than "
             f"the quill drive can push: at most {available:.4g} N at that feed (stall force "
             f"{quill_force_available(robot, 0.0):.4g} N at {robot.drives[2].Vs:g} V) plus the "
             f"quill's weight {g:.4g} N")
 
 
-def hole_xy_configuration(job: Job, x: float, y: float, *, what: str) -> np.ndarray:
-    """(theta1, theta2) of the tool over (x, y) on the job's elbow branch, within the limits."""
+def hole_xy_configuration(job: Job, x: float, y: float, *, what: str,
+                          prefix: str | None = None) -> np.ndarray:
+    """(theta1, theta2) of the tool over (x, y) on the job's elbow branch, within the limits.
+    ``prefix`` names the place in errors (default: the job file)."""
     robot = job.robot
+    source = job.source if prefix is None else prefix
     z = job.safe_z
     try:
         sols = robot.ik([x, y, z, 0.0], elbow=job.elbow)
     except (UnreachableError, JointLimitError) as exc:
-        raise JobError(f"{job.source}: {what} (x = {x:g}, y = {y:g} m) is outside the workspace "
+        raise JobError(f"{source}: {what} (x = {x:g}, y = {y:g} m) is outside the workspace "
                        f"on elbow '{job.elbow}': {exc}") from None
     sol = sols[0]
     if not sol.within_limits:
-        raise JobError(f"{job.source}: {what} (x = {x:g}, y = {y:g} m) is outside the workspace "
+        raise JobError(f"{source}: {what} (x = {x:g}, y = {y:g} m) is outside the workspace "
                        f"on elbow '{job.elbow}': {', '.join(sol.violations)}")
     from ...model.kinematics import SINGULAR_SIN_TOL
 
     if abs(math.sin(sol.q[1])) < 1e3 * SINGULAR_SIN_TOL:
-        raise JobError(f"{job.source}: {what} (x = {x:g}, y = {y:g} m) sits at a singular "
+        raise JobError(f"{source}: {what} (x = {x:g}, y = {y:g} m) sits at a singular "
                        f"configuration (theta2 = {sol.q[1]:.4g} rad: arm stretched or folded)")
     return np.array(sol.q[:2])

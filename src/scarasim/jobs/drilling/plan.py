@@ -9,32 +9,21 @@ rapid-move times).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ...motion import trajectory
+from . import ordering
 from .job_file import ORDERS, Hole, Job, JobError, hole_xy_configuration
 
 # --------------------------------------------------------------------------- hole order
 
 
 def _rapid_time_matrix(job: Job, xy_q: np.ndarray) -> np.ndarray:
-    """Rapid-move times (s) between all pairs of (theta1, theta2) configurations, (n, n):
-    the closed forms of trajectory.point_to_point with the job's profile and limits."""
-    v = np.asarray(job.rapid_velocity[:2])
-    a = np.asarray(job.rapid_acceleration[:2])
-    d = np.abs(xy_q[:, None, :] - xy_q[None, :, :])  # (n, n, 2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if job.rapid_profile == "quintic":
-            t = np.maximum(trajectory.QUINTIC_PEAK_VELOCITY * d / v,
-                           np.sqrt(trajectory.QUINTIC_PEAK_ACCELERATION * d / a))
-            return np.max(t, axis=-1)
-        v_s = np.min(np.where(d > 0, v / d, np.inf), axis=-1)
-        a_s = np.min(np.where(d > 0, a / d, np.inf), axis=-1)
-        tri = v_s * v_s / a_s >= 1.0
-        t = np.where(tri, 2.0 / np.sqrt(a_s), 1.0 / v_s + v_s / a_s)
-    return np.where(np.isfinite(t), t, 0.0)
+    """Rapid-move times (s) between all pairs of (theta1, theta2) configurations, (n, n)."""
+    return ordering.rapid_time_matrix(xy_q, job.rapid_velocity, job.rapid_acceleration,
+                                      job.rapid_profile)
 
 
 def route_cost(cost: np.ndarray, order, *, start: int, end: int | None = None) -> float:
@@ -99,94 +88,204 @@ class HolePlan:
 
 
 @dataclass(frozen=True)
+class Segment:
+    """A stretch of the cycle from the end of one hole's dwell (or from home) to the end of
+    the next hole's dwell: a per-hole run simulates it alone, from rest."""
+
+    pieces: tuple  # the references played one after another
+    t0: float  # start in the cycle, s
+    t1: float
+    hole_index: int | None  # index into CyclePlan.holes of the hole it ends in (None: last)
+    thrust: tuple[float, float]  # (F0, C) of its drill
+    start_thrust: tuple[float, float] | None  # the drill it starts in (None: at home)
+
+
+@dataclass(frozen=True)
 class CyclePlan:
     reference: trajectory.Reference
     holes: tuple[HolePlan, ...]
     order: tuple[int, ...]  # hole numbers in drilling order
     rapid_time_s: float  # total of the rapid moves between holes (the part the order changes)
     route_length_mm: float  # x-y length of the straight lines between the visited points
+    time_split_s: dict = field(default_factory=dict)  # rapid, settle, plunge, dwell, ...
+    segments: tuple[Segment, ...] = ()
+    given_rapid_time_s: float = 0.0  # the rapid moves in the given order
+    n_tool_changes: int = 0
+
+
+PHASES = ("rapid", "settle", "plunge", "dwell", "retract", "tool_change")
+
+
+def _visit_order(job: Job, cost: np.ndarray, order: str, end: int | None) -> list[int]:
+    """Nodes (1..n) in drilling order.  "shortest": tool by tool in the order the tools
+    first appear, each tool's holes routed from where the previous tool ended."""
+    given = list(range(1, len(cost)))
+    if order != "shortest":
+        return given
+    groups: dict[int, list[int]] = {}
+    for node in given:
+        groups.setdefault(job.holes[node - 1].tool, []).append(node)
+    visit: list[int] = []
+    here = 0
+    for n, nodes in enumerate(groups.values()):
+        last = n == len(groups) - 1
+        sub = [here] + nodes + ([end] if last and end is not None else [])
+        local = ordering.order_route(cost[np.ix_(sub, sub)], 0,
+                                     len(sub) - 1 if last and end is not None else None)
+        visit += [sub[k] for k in local]
+        here = visit[-1]
+    route = [0] + visit + ([end] if end is not None else [])
+    if ordering.path_cost(cost, route) > ordering.path_cost(
+            cost, [0] + given + ([end] if end is not None else [])):
+        return given  # never worse than the given order
+    return visit
+
+
+class _Builder:
+    """The cycle's references, piece by piece, with the time of each phase."""
+
+    def __init__(self, job: Job):
+        self.job = job
+        self.v = np.asarray(job.rapid_velocity)
+        self.a = np.asarray(job.rapid_acceleration)
+        self.pieces: list = []
+        self.t = 0.0
+        self.split = dict.fromkeys(PHASES, 0.0)
+        self.cuts: list[tuple[int, float]] = [(0, 0.0)]  # (piece index, time) of segments
+
+    def add(self, ref, phase: str) -> float:
+        self.pieces.append(ref)
+        dt = float(ref.breaks[-1] - ref.breaks[0])
+        self.t += dt
+        self.split[phase] += dt
+        return float(ref.breaks[-1])
+
+    def move(self, q0, q1, phase: str, vel=None) -> float:
+        return self.add(trajectory.point_to_point(self.job.robot, q0, q1, profile=self.job.rapid_profile,
+                                           velocity=self.v if vel is None else vel,
+                                           acceleration=self.a), phase)
+
+    def feed(self, q0, q1) -> None:
+        feed_v = self.v.copy()
+        feed_v[2] = self.job.feed
+        self.add(trajectory.point_to_point(self.job.robot, q0, q1, profile="trapezoidal",
+                                           velocity=feed_v, acceleration=self.a), "plunge")
+
+    def hold(self, q, duration: float, phase: str) -> None:
+        if duration > 0:
+            self.add(trajectory.hold(self.job.robot, q, duration), phase)
+
+    def cut(self) -> None:
+        self.cuts.append((len(self.pieces), self.t))
+
+
+def _plunge(b: _Builder, hole: Hole, q_app: np.ndarray, q_bot: np.ndarray) -> None:
+    """Feed down to the bottom: at once, or peck by peck (G83: feed a peck of Q from the last
+    depth, back up to the R plane, return at rapid speed to the last depth, feed the next)."""
+    if hole.peck is None:
+        b.feed(q_app, q_bot)
+        return
+    ret_v = b.v.copy()
+    if b.job.retract_speed is not None:
+        ret_v[2] = b.job.retract_speed
+
+    def at(d3: float) -> np.ndarray:
+        q = q_app.copy()
+        q[2] = d3
+        return q
+
+    reached = q_app[2]
+    while True:
+        nxt = min(reached + hole.peck, q_bot[2])
+        b.feed(at(reached), at(nxt))
+        if nxt >= q_bot[2]:
+            return
+        b.move(at(nxt), q_app, "retract", vel=ret_v)
+        b.move(q_app, at(nxt), "plunge")
+        reached = nxt
 
 
 def plan_cycle(job: Job, *, order: str | None = None) -> CyclePlan:
-    """The joint reference of the whole cycle and the time of each hole's phases."""
+    """The joint reference of the whole cycle, its per-hole segments, and the time of each
+    hole's phases."""
     order = job.order if order is None else order
     if order not in ORDERS:
         raise JobError(f"order must be one of {', '.join(ORDERS)}; got {order!r}")
-    robot = job.robot
     q12 = np.array([hole_xy_configuration(job, h.x, h.y, what=f"hole {h.number}")
                     for h in job.holes])
     home_xy = (job.home if job.home is not None else (job.holes[0].x, job.holes[0].y))
     q_home = hole_xy_configuration(job, *home_xy, what="home")
     nodes = np.vstack([q_home[None, :], q12])  # node 0 is home
-    cost = _rapid_time_matrix(job, nodes)
+    cost = ordering.rapid_time_matrix(nodes, job.rapid_velocity, job.rapid_acceleration,
+                                      job.rapid_profile)
     end = 0 if job.return_home else None
-    if order == "shortest":
-        visit = shortest_order(cost, start=0, end=end)
-    else:
-        visit = list(range(1, len(nodes)))
-    v = np.asarray(job.rapid_velocity)
-    a = np.asarray(job.rapid_acceleration)
-    d3_safe, d3_approach = job.d3_at(job.safe_z), job.d3_at(job.surface_z + job.approach)
+    visit = _visit_order(job, cost, order, end)
+    given = ordering.path_cost(cost, [0, *range(1, len(nodes))] + ([0] if end == 0 else []))
+    d3_safe = job.d3_at(job.safe_z)
 
     def q_at(node: int, d3: float) -> np.ndarray:
         return np.array([nodes[node][0], nodes[node][1], d3, job.theta4])
 
-    def move(q0, q1, vel=v, acc=a):
-        return trajectory.point_to_point(robot, q0, q1, profile=job.rapid_profile,
-                                         velocity=vel, acceleration=acc)
-
-    pieces = []
-    t = 0.0
+    b = _Builder(job)
     here = q_at(0, d3_safe)
     hole_plans = []
     rapid_total = 0.0
     xy_prev = np.array(home_xy, dtype=float)
     route = 0.0
-
-    def add(ref):
-        nonlocal t
-        pieces.append(ref)
-        t += float(ref.breaks[-1] - ref.breaks[0])
-
+    tool_changes = 0
     for node in visit:
         hole = job.holes[node - 1]
-        t_start = t
+        if hole_plans and hole.tool != hole_plans[-1].hole.tool:
+            b.hold(here, job.tool_change_time, "tool_change")
+            tool_changes += 1
+        t_start = b.t
         q_safe = q_at(node, d3_safe)
         if np.any(q_safe != here):
-            ref = move(here, q_safe)
-            rapid_total += float(ref.breaks[-1])
-            add(ref)
-        if job.settle > 0:
-            add(trajectory.hold(robot, q_safe, job.settle))
+            rapid_total += b.move(here, q_safe, "rapid")
+        b.hold(q_safe, job.settle, "settle")
+        approach = job.approach if hole.approach is None else hole.approach
+        d3_approach = job.d3_at(job.surface_z + approach)
         q_app = q_at(node, d3_approach)
         if d3_approach != d3_safe:
-            add(move(q_safe, q_app))
-        t_plunge = t
+            b.move(q_safe, q_app, "plunge")
+        t_plunge = b.t
         q_bot = q_at(node, job.d3_at(job.surface_z - hole.depth))
-        feed_v = v.copy()
-        feed_v[2] = job.feed
-        add(trajectory.point_to_point(robot, q_app, q_bot, profile="trapezoidal",
-                                      velocity=feed_v, acceleration=a))
-        if job.dwell > 0:
-            add(trajectory.hold(robot, q_bot, job.dwell))
-        t_dwell_end = t
-        ret_v = v.copy()
+        _plunge(b, hole, q_app, q_bot)
+        b.hold(q_bot, job.dwell if hole.dwell is None else hole.dwell, "dwell")
+        t_dwell_end = b.t
+        b.cut()
+        ret_v = b.v.copy()
         if job.retract_speed is not None:
             ret_v[2] = job.retract_speed
-        add(move(q_bot, q_safe, vel=ret_v))
+        b.move(q_bot, q_safe, "retract", vel=ret_v)
         here = q_safe
         hole_plans.append(HolePlan(hole=hole, q_safe=q_safe, q_bottom=q_bot, t_start=t_start,
-                                   t_plunge=t_plunge, t_dwell_end=t_dwell_end, t_end=t))
+                                   t_plunge=t_plunge, t_dwell_end=t_dwell_end, t_end=b.t))
         route += float(np.hypot(hole.x - xy_prev[0], hole.y - xy_prev[1]))
         xy_prev = np.array([hole.x, hole.y])
     if job.return_home:
         q_end = q_at(0, d3_safe)
         if np.any(q_end != here):
-            ref = move(here, q_end)
-            rapid_total += float(ref.breaks[-1])
-            add(ref)
+            rapid_total += b.move(here, q_end, "rapid")
         route += float(np.hypot(home_xy[0] - xy_prev[0], home_xy[1] - xy_prev[1]))
-    reference = trajectory.concatenate(pieces, kind="drilling-cycle")
+    b.cuts.append((len(b.pieces), b.t))
+    reference = trajectory.concatenate(b.pieces, kind="drilling-cycle")
+    segments = _segments(job, b, hole_plans)
     return CyclePlan(reference=reference, holes=tuple(hole_plans),
                      order=tuple(job.holes[k - 1].number for k in visit),
-                     rapid_time_s=rapid_total, route_length_mm=route * 1e3)
+                     rapid_time_s=rapid_total, route_length_mm=route * 1e3,
+                     time_split_s=dict(b.split), segments=segments,
+                     given_rapid_time_s=given, n_tool_changes=tool_changes)
+
+
+def _segments(job: Job, b: _Builder, hole_plans) -> tuple[Segment, ...]:
+    out = []
+    thrusts = [job.thrust_of(hp.hole) for hp in hole_plans]
+    for k, ((p0, t0), (p1, t1)) in enumerate(zip(b.cuts[:-1], b.cuts[1:])):
+        if p1 == p0:
+            continue  # nothing left after the last dwell
+        index = k if k < len(hole_plans) else None
+        out.append(Segment(pieces=tuple(b.pieces[p0:p1]), t0=t0, t1=t1, hole_index=index,
+                           thrust=thrusts[k] if index is not None else thrusts[-1],
+                           start_thrust=thrusts[k - 1] if k > 0 else None))
+    return tuple(out)

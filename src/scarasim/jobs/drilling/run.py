@@ -160,31 +160,41 @@ def _simulate_job(job: Job, robot, order, controller, rtol, atol_scale) -> JobRe
             new = _with_controller(job.robot, dict(controller), job.source)
         job = replace(job, robot=new)
     plan = plan_cycle(job, order=order)
+    if job.simulation == "per-hole":
+        from .per_hole import JOIN_TOL_FRACTION, simulate_segments
+
+        samples, sim_summary, res = simulate_segments(job, plan, rtol=rtol,
+                                                      atol_scale=atol_scale)
+        out = _measure(job, plan, res, samples, sim_summary)
+        if sim_summary["max_join_error_mm"] > JOIN_TOL_FRACTION * job.tol_xy_mm:
+            out.summary["failures"].append(
+                f"per-hole joins not at rest: {sim_summary['max_join_error_mm']:.3g} mm at a "
+                "segment's end (use simulation = 'whole' or a longer [rapid] settle)")
+            out.summary.update(success=False, message="; ".join(out.summary["failures"]))
+        return out
     ref = plan.reference
     from ...sim.simulation import DEFAULT_ATOL
 
     res = simulate(job.robot, ref, dt_out=job.dt_out,
                    thrust=(job.d3_surface, job.thrust_force, job.thrust_per_feed),
                    rtol=rtol, atol=DEFAULT_ATOL * atol_scale)
-    return _measure(job, plan, res)
+    return _measure(job, plan, res, _samples(job, plan, res), res.summary)
 
 
-def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
-    robot = job.robot
+def _samples(job: Job, plan: CyclePlan, res) -> dict[int, tuple]:
+    """Per hole (index in plan.holes): tool point at the end of its dwell, peak currents and
+    time at the supply voltage from the start of its rapid move to the end of its retract."""
     t = res.t
     dt = np.diff(t)
-    vs = np.array([d.Vs for d in robot.drives])
+    vs = np.array([d.Vs for d in job.robot.drives])
     sat_on = np.stack([np.abs(res[f"v{j}"]) >= vs[j - 1] * (1 - 1e-12) for j in (1, 2, 3)],
                       axis=1).astype(float)
-    holes = []
-    failures = []
-    for hp in plan.holes:
-        h = hp.hole
+    out = {}
+    for n, hp in enumerate(plan.holes):
         k = int(np.clip(np.searchsorted(t, hp.t_dwell_end - 0.5 * job.dt_out), 0, len(t) - 1))
         if t[-1] < hp.t_dwell_end - job.dt_out:  # the run stopped early
             break
-        x, y, z = float(res["x"][k]), float(res["y"][k]), float(res["z"][k])
-        z_want = job.surface_z - h.depth
+        xyz = (res["x"][k], res["y"][k], res["z"][k])
         win = (t >= hp.t_start - 1e-12) & (t <= hp.t_end + 1e-12)
         wi = np.flatnonzero(win)
         peak = tuple(float(np.max(np.abs(res[f"i{j}"][win]))) for j in (1, 2, 3))
@@ -194,6 +204,23 @@ def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
                         for j in range(3))
         else:
             sat = (0.0, 0.0, 0.0)
+        out[n] = (xyz, peak, sat)
+    return out
+
+
+def _measure(job: Job, plan: CyclePlan, res, samples: dict[int, tuple], s) -> JobResult:
+    robot = job.robot
+    holes = []
+    failures = []
+    for n, hp in enumerate(plan.holes):
+        h = hp.hole
+        if n not in samples:  # the run stopped early
+            break
+        xyz, peak, sat = samples[n]
+        x, y, z = (float(v) for v in xyz)
+        peak = tuple(float(v) for v in peak)
+        sat = tuple(float(v) for v in sat)
+        z_want = job.surface_z - h.depth
         rec = HoleResult(number=h.number, x=h.x, y=h.y, depth=h.depth, x_reached=x,
                          y_reached=y, z_reached=z,
                          xy_error_mm=float(math.hypot(x - h.x, y - h.y) * 1e3),
@@ -211,7 +238,6 @@ def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
             failures.append(f"hole {h.number}: depth error {rec.depth_error_mm:+.4g} mm beyond "
                             f"+-{job.tol_depth_mm:g} mm ({why})")
     cycle = float(plan.reference.breaks[-1])
-    s = res.summary
     sat_total = [float(v) for v in s["saturated_time_s"]]
     frac = [v / cycle for v in sat_total]
     for j, f in enumerate(frac, start=1):
@@ -227,9 +253,9 @@ def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
         failures.append(f"a PD quill settles {pd_droop * 1e3:.4g} mm short under the "
                         f"{job.thrust_force:g} N thrust (R3 (F0 - m3 g) / (k3 eta3 KT3 Kp3)): "
                         "use type = 'pid' or force_feedforward in the job's [controller]")
-    if not res.success:
-        failures.insert(0, f"simulation failed: {res.message}")
-    if len(holes) < len(plan.holes) and res.success:  # pragma: no cover - a guard
+    if not s["success"]:
+        failures.insert(0, f"simulation failed: {s['message']}")
+    if len(holes) < len(plan.holes) and s["success"]:  # pragma: no cover - a guard
         failures.append("the simulation ended before every hole was drilled")
     xy_err = [h.xy_error_mm for h in holes]
     dep_err = [abs(h.depth_error_mm) for h in holes]
@@ -258,11 +284,33 @@ def _measure(job: Job, plan: CyclePlan, res) -> JobResult:
         "tolerance": {"xy_mm": job.tol_xy_mm, "depth_mm": job.tol_depth_mm,
                       "saturation_fraction": job.max_saturation_fraction},
         "wall_time_s": float(s["wall_time_s"]),
+        **_cam_summary(job, plan, s),
         "success": not failures,
         "failures": failures,
         "message": "ok" if not failures else "; ".join(failures),
     }
     return JobResult(job=job, plan=plan, holes=tuple(holes), summary=summary, result=res)
+
+
+def _cam_summary(job: Job, plan: CyclePlan, s) -> dict[str, Any]:
+    """The summary's parts for program jobs and per-hole runs (none for a [[holes]] job
+    simulated whole: its summary stays as it was)."""
+    if job.program is None and job.simulation == "whole":
+        return {}
+    out = {"simulation": job.simulation, "program": job.program,
+           "time_split_s": dict(plan.time_split_s), "n_tool_changes": plan.n_tool_changes,
+           "given_order_rapid_time_s": plan.given_rapid_time_s,
+           "order_gain_s": plan.given_rapid_time_s - plan.rapid_time_s,
+           "tools": [{"tool": t.number, "diameter_mm": None if t.diameter is None
+                      else 1e3 * t.diameter, "thrust_n": [t.force, t.per_feed]}
+                     for t in job.tools]}
+    if job.placement is not None:
+        out["placement"] = job.placement.as_dict()
+    for key in ("max_join_error_mm", "max_join_current_a", "n_segments", "series_stride",
+                "workers", "n_steps", "n_rejected"):
+        if key in s:
+            out[key] = s[key]
+    return out
 
 
 # --------------------------------------------------------------------------- outputs
