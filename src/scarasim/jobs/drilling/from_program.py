@@ -13,9 +13,53 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
-from ...common.schema import Reader
+from ...common.schema import Integer, Number, Reader, Table, Vector
+from . import excellon, gcode
 from .placement import Placement, fit_fiducials
-from .program import ProgramError, read_program
+from .program import EXCELLON_SUFFIXES, GCODE_SUFFIXES, Program, ProgramError
+from .records import HEIGHT_M, Hole, Tool
+
+TOOL = Table({
+    "tool": Integer("the program's tool number (T01: 1)", minimum=1),
+    "depth": Number("m", "depth of this tool's holes below the surface (Excellon; G-code "
+                    "takes the program's Z)", default=None, positive=True, minimum=1e-6,
+                    maximum=1.0),
+    "force": Number("N", "thrust F0 of this drill (default: the [thrust] rule)", default=None,
+                    minimum=0.0, maximum=1e4),
+    "per_feed": Number("N s/m", "thrust C of this drill (default: the [thrust] rule)",
+                       default=None, minimum=0.0, maximum=1e6),
+}, "one drill of the program")
+BOARD = Table({
+    "origin": Vector(2, "x, y in m", "where the program's (0, 0) lies in the base frame",
+                     default=None, minimum=-HEIGHT_M, maximum=HEIGHT_M),
+    "rotation_deg": Number("deg", "angle of the board's x axis from the base x axis",
+                           default=None, minimum=-360.0, maximum=360.0),
+}, "where the program's board lies (or fit it to [[fiducials]])", required=False)
+FIDUCIAL = Table({
+    "nominal": Vector(2, "x, y in m", "the mark in the board's frame (program units "
+                      "converted: m)", minimum=-HEIGHT_M, maximum=HEIGHT_M),
+    "measured": Vector(2, "x, y in m", "the mark as measured in the base frame",
+                       minimum=-HEIGHT_M, maximum=HEIGHT_M),
+}, "a fiducial mark")
+
+
+def read_program(path, *, initial_z: float | None = None) -> Program:
+    """Read an Excellon or G-code hole program, chosen by the file's suffix.
+
+    ``initial_z`` (m, program frame: 0 at the plate surface) is the height canned cycles start
+    from, needed by incremental (G91) R words."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise ProgramError(f"hole program '{path}': {exc.strerror or exc}") from None
+    suffix = path.suffix.lower()
+    if suffix in EXCELLON_SUFFIXES:
+        return excellon.parse(text, source=str(path))
+    if suffix in GCODE_SUFFIXES:
+        return gcode.parse(text, source=str(path), initial_z=initial_z)
+    raise ProgramError(f"hole program '{path}': unknown suffix {suffix!r}; allowed: Excellon "
+                       f"{', '.join(EXCELLON_SUFFIXES)} or G-code {', '.join(GCODE_SUFFIXES)}")
 
 
 def resolve(base_dir: Path | None, name: str) -> Path:
@@ -27,14 +71,12 @@ def read_job_program(rd: Reader, data: Mapping[str, Any], *, base_dir: Path | No
                      initial_z: float, thrust: Mapping[str, Any], default_depth,
                      error: type):
     """(holes, tools, placement, program path) of a job with ``program = FILE``."""
-    from .job_file import BOARD, FIDUCIAL, TOOL, Hole, Tool
-
     path = resolve(base_dir, data["program"])
     try:
         program = read_program(path, initial_z=initial_z)
     except ProgramError as exc:
         raise error(str(exc)) from None
-    placement = _placement(rd, data, BOARD, FIDUCIAL)
+    placement = _placement(rd, data)
     specs = {}
     for n, t in enumerate(data.get("tools", []) or [], start=1):
         where = f"[[tools]] {n}"
@@ -65,8 +107,6 @@ def read_job_program(rd: Reader, data: Mapping[str, Any], *, base_dir: Path | No
 
 
 def _tool(number: int, diameter, spec: Mapping[str, Any], thrust: Mapping[str, Any]):
-    from .job_file import Tool
-
     scale = 1.0
     if thrust.get("reference_diameter") is not None and diameter is not None:
         scale = diameter / thrust["reference_diameter"]
@@ -77,10 +117,10 @@ def _tool(number: int, diameter, spec: Mapping[str, Any], thrust: Mapping[str, A
                 per_feed=thrust["per_feed"] * scale if per_feed is None else per_feed)
 
 
-def _placement(rd: Reader, data: Mapping[str, Any], board_spec, fiducial_spec) -> Placement:
+def _placement(rd: Reader, data: Mapping[str, Any]) -> Placement:
     import math
 
-    board = rd.read(rd.table(data, "", "board", required=False), "[board]", board_spec)
+    board = rd.read(rd.table(data, "", "board", required=False), "[board]", BOARD)
     fiducials = data.get("fiducials") or []
     if fiducials:
         if board["origin"] is not None or board["rotation_deg"] is not None:
@@ -93,7 +133,7 @@ def _placement(rd: Reader, data: Mapping[str, Any], board_spec, fiducial_spec) -
         for n, f in enumerate(fiducials, start=1):
             if not isinstance(f, dict):
                 raise rd.fail(f"[[fiducials]] {n}", "", f, "must be a table")
-            pairs.append(rd.read(f, f"[[fiducials]] {n}", fiducial_spec))
+            pairs.append(rd.read(f, f"[[fiducials]] {n}", FIDUCIAL))
         nominal = [p["nominal"] for p in pairs]
         if max(math.dist(a, b) for a in nominal for b in nominal) < 1e-3:
             raise rd.problem("[[fiducials]]", "the nominal marks must lie at least 1 mm apart")

@@ -21,10 +21,13 @@ import numpy as np
 
 from ...motion import trajectory
 from ...common.errors import InputError, JointLimitError, ScarasimError, UnreachableError
-from ...common.schema import (Boolean, Integer, Number, Reader, String, Table, TableList,
+from ...common.schema import (Boolean, Number, Reader, String, Table, TableList,
                               Vector, read_toml)
 from ...model.drives import drive_constants
 from ...model.robot_file import CONTROLLER
+
+from .records import HEIGHT_M, Hole, Tool  # noqa: F401 - part of this module's API
+from .from_program import BOARD, FIDUCIAL, TOOL
 
 ORDERS = ("given", "shortest")
 #: Integral gains used by ``controller="pid"`` when neither the job nor the robot gives ki:
@@ -35,33 +38,6 @@ DEFAULT_PID_KI = (0.0, 0.0, 60000.0)
 
 class JobError(InputError):
     """A drilling job that cannot run: a bad key, an unreachable hole, too much thrust ..."""
-
-
-@dataclass(frozen=True)
-class Hole:
-    """A hole of the job: position of its centre on the plate and its depth (m)."""
-
-    number: int  # 1-based, as listed in the job file or the program
-    x: float
-    y: float
-    depth: float
-    tool: int = 0  # 0: the job's one tool ([[holes]])
-    line: int = 0  # the program's line (0: a [[holes]] table)
-    approach: float | None = None  # m, the program's R plane (None: the job's approach)
-    dwell: float | None = None  # s, the program's G82 P (None: the job's dwell)
-    peck: float | None = None  # m per peck, G83 Q (None: one plunge)
-
-
-@dataclass(frozen=True)
-class Tool:
-    """A drill of the job: its diameter (m, from the program's tool table, or None) and the
-    thrust on the quill while it cuts, -(force + per_feed d3') N."""
-
-    number: int
-    diameter: float | None
-    depth: float | None  # m, the job's depth for this tool's holes (Excellon)
-    force: float
-    per_feed: float
 
 
 @dataclass(frozen=True)
@@ -147,7 +123,6 @@ def _optional(table: Table, doc: str) -> Table:
 
 # Plausible ranges: a value outside them is a typing error (feed = 1e-308), not a job; inside
 # them every time, speed and height of the cycle stays far from overflow.
-HEIGHT_M = 10.0  # |z| of the plate, |x|, |y| of a hole
 MIN_SPEED = 1e-5  # m/s, feed and retract: 1 m in a day
 MAX_WAIT_S = 60.0  # dwell, settle
 MAX_RAPID = {"velocity": 100.0, "acceleration": 1e4}  # rad/s, m/s; rad/s^2, m/s^2
@@ -213,28 +188,6 @@ HOLE = Table({
     "depth": Number("m", "depth below the plate surface", positive=True, minimum=1e-6,
                     maximum=1.0),
 }, "one hole")
-TOOL = Table({
-    "tool": Integer("the program's tool number (T01: 1)", minimum=1),
-    "depth": Number("m", "depth of this tool's holes below the surface (Excellon; G-code "
-                    "takes the program's Z)", default=None, positive=True, minimum=1e-6,
-                    maximum=1.0),
-    "force": Number("N", "thrust F0 of this drill (default: the [thrust] rule)", default=None,
-                    minimum=0.0, maximum=1e4),
-    "per_feed": Number("N s/m", "thrust C of this drill (default: the [thrust] rule)",
-                       default=None, minimum=0.0, maximum=1e6),
-}, "one drill of the program")
-BOARD = Table({
-    "origin": Vector(2, "x, y in m", "where the program's (0, 0) lies in the base frame",
-                     default=None, minimum=-HEIGHT_M, maximum=HEIGHT_M),
-    "rotation_deg": Number("deg", "angle of the board's x axis from the base x axis",
-                           default=None, minimum=-360.0, maximum=360.0),
-}, "where the program's board lies (or fit it to [[fiducials]])", required=False)
-FIDUCIAL = Table({
-    "nominal": Vector(2, "x, y in m", "the mark in the board's frame (program units "
-                      "converted: m)", minimum=-HEIGHT_M, maximum=HEIGHT_M),
-    "measured": Vector(2, "x, y in m", "the mark as measured in the base frame",
-                       minimum=-HEIGHT_M, maximum=HEIGHT_M),
-}, "a fiducial mark")
 SIMULATIONS = ("whole", "per-hole")
 JOB_FILE = Table({
     "name": String("job name (default: the file name)", default=None),

@@ -10,9 +10,9 @@ thrust F0, zero elsewhere) comes from a hold simulated to a standstill, one per 
 
 The joins are checked, not assumed: at the end of each segment (the next hole's dwell end) the
 simulated state is compared with the rest state the next segment starts from; the largest
-tool-point offset and current offset go into the summary (``max_join_error_mm``,
-``max_join_current_a``), and a join beyond ``JOIN_TOL_FRACTION`` of the x-y tolerance fails
-the job (use ``simulation = "whole"``).  tests/test_cam_per_hole.py compares the per-hole
+x-y and z offsets of the tool point and current offset go into the summary
+(``max_join_error_mm``, ``max_join_depth_error_mm``, ``max_join_current_a``), and a join
+beyond ``JOIN_TOL_FRACTION`` of the x-y or depth tolerance fails the job (use ``simulation = "whole"``).  tests/test_cam_per_hole.py compares the per-hole
 errors with a run of the whole cycle.  One approximation: a segment runs with the thrust of
 the hole it ends in, also while it retracts from the hole before (which matters only after a
 tool change, above the plate the thrust is off either way).
@@ -38,7 +38,7 @@ from ...sim.simulation import (DEFAULT_ATOL, SETTLE_TOL_MM, STATE_BOUND, Result,
                                _closed_loop_columns, _frozen)
 
 JOIN_TOL_FRACTION = 0.1  # of the x-y tolerance
-MAX_SERIES_ROWS = 200_000
+MAX_SERIES_ROWS = 20_000
 REST_HOLD_S = 3.0  # s of hold to reach the rest state (the PID's integral settles in ~0.25 s)
 
 
@@ -105,7 +105,6 @@ class _Run:
         m = run_metrics(run.t, Y[None], qr, V[None], self.geom, self.vs, SETTLE_TOL_MM * 1e-3)
         sample = None
         if seg.hole_index is not None:
-            hp = self.plan.holes[seg.hole_index]
             sample = np.append(Y[-1, :3], qr[-1, 3])  # the segment ends at the dwell's end
         keep = slice(0, None, self.stride)
         cols = _closed_loop_columns(self.job.robot, ref, run.t[keep].copy(), Y[keep].copy(), P)
@@ -144,12 +143,12 @@ def simulate_segments(job, plan, *, rtol: float, atol_scale: float, workers: int
                                          out["end"], out["q_end"]))
             parts.append(out["cols"])
     cols = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    join_mm = max((j[0] for j in joins), default=0.0)
-    join_a = max((j[1] for j in joins), default=0.0)
+    join_mm, join_z, join_a = (max((j[k] for j in joins), default=0.0) for k in range(3))
     summary = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in totals.items()}
     summary.update(wall_time_s=time.perf_counter() - start, success=ok,
                    message="ok" if ok else "a segment's simulation failed",
-                   max_join_error_mm=join_mm, max_join_current_a=join_a,
+                   max_join_error_mm=join_mm, max_join_depth_error_mm=join_z,
+                   max_join_current_a=join_a,
                    n_segments=len(segs), series_stride=shared.stride, workers=workers)
     result = Result(columns=_frozen(cols), summary=summary, success=ok,
                     message=summary["message"], kind="closed-loop")
@@ -168,12 +167,12 @@ def _accumulate(totals: dict, m, steps) -> None:
 
 
 def _join_error(job, rest: np.ndarray, end: np.ndarray, q_ref_end: np.ndarray):
-    """(tool-point offset in mm, largest current offset in A) of a segment's end state from
-    the rest state over the next hole."""
+    """(x-y and z tool-point offsets in mm, largest current offset in A) of a segment's end
+    state from the rest state the next segment starts from."""
     from ...model.kinematics import tool_pose
 
     want = _start(rest, q_ref_end)
     q = np.array([end[:3].tolist() + [q_ref_end[3]], want[:3].tolist() + [q_ref_end[3]]])
     p = tool_pose(job.robot, q)
-    return (float(np.linalg.norm(p[0, :3] - p[1, :3])) * 1e3,
+    return (float(np.hypot(*(p[0, :2] - p[1, :2]))) * 1e3, abs(float(p[0, 2] - p[1, 2])) * 1e3,
             float(np.max(np.abs(end[6:9] - want[6:9]))))

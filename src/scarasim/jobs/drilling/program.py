@@ -2,14 +2,13 @@
 whatever the program says of each plunge (depth, feed start, dwell, peck).
 
 Readers: :mod:`.excellon` (``.drl``, ``.xln``, ``.exc``) and :mod:`.gcode` (``.nc``, ``.ngc``,
-``.gcode``, ``.tap``); :func:`read_program` picks one by the file's suffix.  Every error names
+``.gcode``, ``.tap``); :func:`.from_program.read_program` picks one by the file's suffix.  Every error names
 ``FILE:LINE`` and what is wrong.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from ...common.errors import InputError
 
@@ -60,24 +59,3 @@ class LineReader:
 
 EXCELLON_SUFFIXES = (".drl", ".xln", ".exc", ".txt")
 GCODE_SUFFIXES = (".nc", ".ngc", ".gcode", ".tap", ".cnc")
-
-
-def read_program(path, *, initial_z: float | None = None) -> Program:
-    """Read an Excellon or G-code hole program, chosen by the file's suffix.
-
-    ``initial_z`` (m, program frame: 0 at the plate surface) is the height canned cycles start
-    from, needed by incremental (G91) R words."""
-    from . import excellon, gcode
-
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise ProgramError(f"hole program '{path}': {exc.strerror or exc}") from None
-    suffix = path.suffix.lower()
-    if suffix in EXCELLON_SUFFIXES:
-        return excellon.parse(text, source=str(path))
-    if suffix in GCODE_SUFFIXES:
-        return gcode.parse(text, source=str(path), initial_z=initial_z)
-    raise ProgramError(f"hole program '{path}': unknown suffix {suffix!r}; allowed: Excellon "
-                       f"{', '.join(EXCELLON_SUFFIXES)} or G-code {', '.join(GCODE_SUFFIXES)}")

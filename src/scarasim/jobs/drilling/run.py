@@ -166,10 +166,12 @@ def _simulate_job(job: Job, robot, order, controller, rtol, atol_scale) -> JobRe
         samples, sim_summary, res = simulate_segments(job, plan, rtol=rtol,
                                                       atol_scale=atol_scale)
         out = _measure(job, plan, res, samples, sim_summary)
-        if sim_summary["max_join_error_mm"] > JOIN_TOL_FRACTION * job.tol_xy_mm:
+        if sim_summary["max_join_error_mm"] > JOIN_TOL_FRACTION * job.tol_xy_mm or \
+                sim_summary["max_join_depth_error_mm"] > JOIN_TOL_FRACTION * job.tol_depth_mm:
             out.summary["failures"].append(
-                f"per-hole joins not at rest: {sim_summary['max_join_error_mm']:.3g} mm at a "
-                "segment's end (use simulation = 'whole' or a longer [rapid] settle)")
+                f"per-hole joins not at rest: {sim_summary['max_join_error_mm']:.3g} mm x-y, "
+                f"{sim_summary['max_join_depth_error_mm']:.3g} mm z at a segment's end (more "
+                f"than {JOIN_TOL_FRACTION:g} of the tolerance; use simulation = 'whole')")
             out.summary.update(success=False, message="; ".join(out.summary["failures"]))
         return out
     ref = plan.reference
@@ -257,6 +259,7 @@ def _measure(job: Job, plan: CyclePlan, res, samples: dict[int, tuple], s) -> Jo
         failures.insert(0, f"simulation failed: {s['message']}")
     if len(holes) < len(plan.holes) and s["success"]:  # pragma: no cover - a guard
         failures.append("the simulation ended before every hole was drilled")
+    failures = _shortened(failures)
     xy_err = [h.xy_error_mm for h in holes]
     dep_err = [abs(h.depth_error_mm) for h in holes]
     ok_holes = sum(1 for h in holes if h.xy_error_mm <= job.tol_xy_mm
@@ -292,6 +295,20 @@ def _measure(job: Job, plan: CyclePlan, res, samples: dict[int, tuple], s) -> Jo
     return JobResult(job=job, plan=plan, holes=tuple(holes), summary=summary, result=res)
 
 
+MAX_HOLE_FAILURES = 10  # listed one by one; more are counted
+
+
+def _shortened(failures: list[str]) -> list[str]:
+    """The first MAX_HOLE_FAILURES hole failures, then a count of the others."""
+    holes = [f for f in failures if f.startswith("hole ")]
+    if len(holes) <= MAX_HOLE_FAILURES:
+        return failures
+    drop = set(holes[MAX_HOLE_FAILURES:])
+    kept = [f for f in failures if f not in drop]
+    kept.insert(MAX_HOLE_FAILURES, f"... and {len(drop)} more hole failures (holes.csv)")
+    return kept
+
+
 def _cam_summary(job: Job, plan: CyclePlan, s) -> dict[str, Any]:
     """The summary's parts for program jobs and per-hole runs (none for a [[holes]] job
     simulated whole: its summary stays as it was)."""
@@ -306,7 +323,7 @@ def _cam_summary(job: Job, plan: CyclePlan, s) -> dict[str, Any]:
                      for t in job.tools]}
     if job.placement is not None:
         out["placement"] = job.placement.as_dict()
-    for key in ("max_join_error_mm", "max_join_current_a", "n_segments", "series_stride",
+    for key in ("max_join_error_mm", "max_join_depth_error_mm", "max_join_current_a", "n_segments", "series_stride",
                 "workers", "n_steps", "n_rejected"):
         if key in s:
             out[key] = s[key]
