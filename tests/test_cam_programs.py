@@ -307,3 +307,17 @@ def test_per_hole_run_agrees_with_the_whole_cycle():
                                                           rel=1e-2)
     assert per.summary["supply_energy_j"] == pytest.approx(whole.summary["supply_energy_j"],
                                                            rel=1e-3)
+
+
+def test_the_fast_join_is_concatenate_bit_for_bit():
+    from scarasim.jobs.drilling.plan import join
+    from scarasim.motion.reference import concatenate
+
+    plan = drilling.plan_cycle(drilling.load_job(EXAMPLES / "drill_job.toml"))
+    pieces = [p for s in plan.segments for p in s.pieces]
+    for got, want in ((plan.reference, concatenate(pieces)),
+                      (join(plan.segments[3].pieces, kind="x"),
+                       concatenate(plan.segments[3].pieces))):
+        np.testing.assert_array_equal(got.breaks, want.breaks)
+        np.testing.assert_array_equal(got.coefs, want.coefs)
+        assert got.t_final == want.t_final

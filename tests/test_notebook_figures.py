@@ -101,7 +101,7 @@ def test_plate_figure_has_the_plate_and_both_error_axes():
     fig = drill_plotting.plate_figure(result)
     plate, ax_xy, ax_depth = fig.axes
     assert plate.get_xlabel() == "x [mm]" and job.name in plate.get_title()
-    assert ax_xy.get_ylabel() == "x-y error [um]"
+    assert ax_xy.get_ylabel() == "x-y error [µm]"
     assert [p.get_height() for p in ax_xy.patches] == pytest.approx(
         [max(h.xy_error_mm * 1e3, 1e-6) for h in result.holes])
     assert ax_depth.get_xlabel() == "hole (drilling order)"

@@ -12,7 +12,7 @@ from ..jobs.drilling import JobResult, holes_csv_text, result_json
 
 def write_outputs(result: JobResult, out_dir, *, figures: bool = True) -> list[str]:
     """Write DIR/holes.csv, DIR/summary.json, DIR/timeseries.csv, DIR/kinematic.csv and the
-    figures (DIR/plate.png and the closed-loop set), each atomically.  Returns the names."""
+    figures (DIR/plate.png, DIR/workspace.png and the closed-loop set), each atomically.  Returns the names."""
     from ..sim.simulation import kinematic_run
 
     out = Path(out_dir)
@@ -32,6 +32,7 @@ def write_outputs(result: JobResult, out_dir, *, figures: bool = True) -> list[s
         from . import drill_plotting, plotting
 
         written.append(drill_plotting.save_plate_figure(result, out / "plate.png"))
+        written.append(drill_plotting.save_workspace_figure(result.job, out / "workspace.png"))
         written += plotting.save_case_figures(result.result, kin, result.job.robot, out,
                                               f"{result.job.name}: drilling cycle "
                                               f"({result.summary['controller']})")

@@ -34,6 +34,7 @@ import numpy as np
 from ...motion import trajectory
 from ...sim import checks, kernel
 from ...sim.metrics import run_metrics
+from .plan import join
 from ...sim.simulation import (DEFAULT_ATOL, SETTLE_TOL_MM, STATE_BOUND, Result,
                                _closed_loop_columns, _frozen)
 
@@ -89,7 +90,7 @@ class _Run:
     def segment(self, seg):
         """Simulate one segment: (its run's metrics, the hole's sample, the kept rows, the
         end state, success)."""
-        ref = trajectory.concatenate(seg.pieces, kind="drilling-segment")
+        ref = join(seg.pieces, kind="drilling-segment")
         P = self.P[seg.thrust]
         run = checks.settings(ref, t_end=None, dt_out=self.job.dt_out, rtol=self.rtol,
                               atol=self.atol, default_atol=DEFAULT_ATOL, h_max=None,

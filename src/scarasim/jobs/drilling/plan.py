@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...motion import trajectory
+from ...motion.reference import Reference
 from . import ordering
 from .job_file import ORDERS, Hole, Job, JobError, hole_xy_configuration
 
@@ -269,13 +270,28 @@ def plan_cycle(job: Job, *, order: str | None = None) -> CyclePlan:
             rapid_total += b.move(here, q_end, "rapid")
         route += float(np.hypot(home_xy[0] - xy_prev[0], home_xy[1] - xy_prev[1]))
     b.cuts.append((len(b.pieces), b.t))
-    reference = trajectory.concatenate(b.pieces, kind="drilling-cycle")
+    reference = join(b.pieces, kind="drilling-cycle")
     segments = _segments(job, b, hole_plans)
     return CyclePlan(reference=reference, holes=tuple(hole_plans),
                      order=tuple(job.holes[k - 1].number for k in visit),
                      rapid_time_s=rapid_total, route_length_mm=route * 1e3,
                      time_split_s=dict(b.split), segments=segments,
                      given_rapid_time_s=given, n_tool_changes=tool_changes)
+
+
+def join(pieces, *, kind: str) -> Reference:
+    """The pieces played one after another: trajectory.concatenate's result (the same
+    arithmetic, so the same bits) without its continuity checks, which cost 1 ms a piece
+    (the builder makes every piece start where the one before ends)."""
+    starts = [np.asarray(p.breaks) - p.breaks[0] for p in pieces]
+    parts = [starts[0]]
+    t = float(starts[0][-1])
+    for b in starts[1:]:
+        parts.append(b[1:] + t)
+        t += float(b[-1])
+    return Reference(breaks=np.concatenate(parts),
+                     coefs=np.concatenate([np.asarray(p.coefs) for p in pieces]),
+                     q_start=pieces[0].q_start, kind=kind, t_final=t)
 
 
 def _segments(job: Job, b: _Builder, hole_plans) -> tuple[Segment, ...]:
