@@ -19,7 +19,8 @@ def cmd_drill(args) -> int:
         result = drilling.simulate_job(job, order=args.order, controller=args.controller)
         bar.advance()
         bar.note("writing the outputs")
-        written = drill_report.write_outputs(result, args.out, figures=not args.no_figures)
+        written = drill_report.write_outputs(result, args.out,
+                                             figures=args.figures and not args.no_figures)
         bar.advance()
     if args.json:
         print(json.dumps(drilling.result_json(result)))
@@ -57,21 +58,28 @@ def _print_table(result) -> None:
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "drill", help="simulate a drilling job: holes, plunge against the thrust, accuracy",
-        description="Plan the drilling cycle of a job file (rapid move at safe height, "
-        "approach, plunge at the feed rate against the thrust, dwell, retract, per hole), "
-        "simulate it in closed loop and measure every hole at the end of its dwell.  Writes "
-        "DIR/holes.csv, DIR/summary.json, DIR/timeseries.csv, DIR/kinematic.csv and figures "
-        "(DIR/plate.png and the closed-loop set).  Exit status 0 when every target is met, "
-        "1 when one is missed (the causes are printed), 2 for a bad job.")
+        description="Plan the drilling cycle of a job file (its [[holes]], or an Excellon or "
+        "G-code program placed on the table; per hole: rapid move at safe height, approach, "
+        "plunge at the feed rate against the thrust, dwell, retract; tool changes between "
+        "drills), simulate it in closed loop (whole, or per hole on all cores) and measure "
+        "every hole at the end of its dwell.  Writes DIR/holes.csv, DIR/summary.json (cycle "
+        "time and its split), DIR/timeseries.csv, DIR/kinematic.csv and, with --figures, "
+        "DIR/plate.png, DIR/workspace.png and the closed-loop set.  Exit status 0 when every "
+        "target is met, 1 when one is missed (the causes are printed), 2 for a bad job or "
+        "program (FILE:LINE).")
     p.add_argument("job", metavar="JOB.toml", help="drilling job file (see examples/drill_job.toml)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--order", choices=("given", "shortest"), default=None,
-                   help="hole order: as listed, or nearest neighbour + 2-opt on the rapid-move "
-                        "times (default: the job's 'order', else given)")
+                   help="hole order: as listed, or nearest neighbour + 2-opt + Or-opt on the "
+                        "rapid-move times, drill by drill (default: the job's 'order', else "
+                        "given)")
     p.add_argument("--controller", choices=("pd", "pid"), default=None,
                    help="replace the controller type of the job (pid without ki anywhere uses "
                         "ki = [0, 0, 60000]; feed-forward flags stay as the job sets them)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--figures", action="store_true",
+                   help="also write the PNG figures (plate, workspace, closed-loop set)")
+    p.add_argument("--no-figures", action="store_true",
+                   help="no figures (the default; kept for scripts that pass it)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true",
                    help='print {"holes": [{"x", "y", "xy_error_mm", "depth_error_mm", '

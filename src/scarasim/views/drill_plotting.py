@@ -1,7 +1,7 @@
 """Figures of a drilling cycle (matplotlib; imported only by the commands that draw).
 
-``plot_plate`` draws the plate from above at true scale: the holes coloured by their x-y error
-against the tolerance, the worst holes labelled, each hole's error as a vector at the fixed
+``plot_plate`` draws the plate from above at true scale: the holes coloured by their worst
+error (x-y or depth) against its tolerance, the worst holes labelled, each hole's error as a vector at the fixed
 scale :data:`ERROR_SCALE` (the same for every run, stated in the legend), and for up to
 :data:`PATH_UP_TO` holes the planned and simulated tool paths.  ``plot_hole_errors`` shows
 each hole's x-y and depth error in µm against the tolerances, failing bars in red.
@@ -29,7 +29,7 @@ PATH_UP_TO = 200  # holes: beyond, the tool paths hide the holes
 LABEL_ALL_UP_TO = 30  # holes: beyond, only the worst are labelled
 N_WORST = 5
 FAIL_COLOR = "#d62728"
-#: colour classes of a hole's x-y error as a fraction of the tolerance (upper bounds)
+#: colour classes of a hole's worst error (x-y or depth) as a fraction of its tolerance
 ERROR_CLASSES = ((0.01, "#1a9850", "< 1 % of tolerance"), (0.1, "#91cf60", "1-10 %"),
                  (0.5, "#fee08b", "10-50 %"), (1.0, "#fc8d59", "50-100 %"),
                  (math.inf, FAIL_COLOR, "beyond the tolerance"))
@@ -74,7 +74,8 @@ def controller_title(robot) -> str:
 
 
 def plot_plate(result, ax=None):
-    """Top view of the plate (mm, true scale): holes coloured by x-y error, worst labelled,
+    """Top view of the plate (mm, true scale): holes coloured by their worst error (x-y or
+    depth, as a fraction of its tolerance), worst labelled,
     error vectors at ERROR_SCALE, tool paths for up to PATH_UP_TO holes."""
     if ax is None:
         _, ax = new_figure((7, 6))
@@ -121,8 +122,8 @@ def _tool_paths(result, ax) -> list:
 
 def _holes_by_error(result, ax, xs, ys, done, ms: float) -> list:
     job = result.job
-    frac = np.array([done[h.number].xy_error_mm / job.tol_xy_mm if h.number in done
-                     else np.nan for h in job.holes])
+    frac = np.array([_badness(job, done[h.number]) if h.number in done else np.nan
+                     for h in job.holes])
     handles = []
     lower = 0.0
     for upper, color, label in ERROR_CLASSES:
@@ -131,7 +132,7 @@ def _holes_by_error(result, ax, xs, ys, done, ms: float) -> list:
         if np.any(sel):
             ax.plot(xs[sel], ys[sel], "o", color=color, mec="0.25", mew=0.4, ms=ms)
             handles.append(Line2D([], [], marker="o", ls="", color=color, mec="0.25",
-                                  label=f"x-y error {label}"))
+                                  label=f"error {label}"))
     if np.any(np.isnan(frac)):
         ax.plot(xs[np.isnan(frac)], ys[np.isnan(frac)], "o", mfc="none", mec="0.4", ms=ms)
         handles.append(Line2D([], [], marker="o", ls="", mfc="none", mec="0.4",
