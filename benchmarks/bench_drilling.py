@@ -19,7 +19,7 @@ import numpy as np
 from scarasim.jobs import drilling
 from scarasim.jobs.drilling import ordering
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "board_job.toml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "pcb_board_job.toml"
 
 
 def cpu_name() -> str:
@@ -83,7 +83,7 @@ def bench_job(n: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "big.drl").write_text(big_program(n))
-        text = EXAMPLE.read_text().replace('program = "board.drl"', 'program = "big.drl"')
+        text = EXAMPLE.read_text().replace('program = "pcb_board.drl"', 'program = "big.drl"')
         text = text.replace("tool = 3\ndepth", "tool = 1\ndepth").split("[[tools]]")[0]
         (tmp / "job.toml").write_text(text + "[[tools]]\ntool = 1\ndepth = 0.0018\n"
                                       "[[tools]]\ntool = 2\ndepth = 0.0018\n"

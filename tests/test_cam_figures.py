@@ -69,7 +69,7 @@ def test_failing_bars_are_red_and_the_worst_listed(example):
 
 
 def test_workspace_figure_draws_every_hole():
-    job = drilling.load_job(EXAMPLES / "board_job.toml")
+    job = drilling.load_job(EXAMPLES / "pcb_board_job.toml")
     fig = drill_plotting.workspace_figure(job)
     line = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "256 holes"][0]
     np.testing.assert_allclose(line.get_xdata(), [h.x for h in job.holes])
@@ -77,7 +77,7 @@ def test_workspace_figure_draws_every_hole():
 
 def test_cli_program_error_is_one_line(tmp_path, capsys):
     (tmp_path / "p.nc").write_text("G21\nT1 M06\nG81 X0 Y0 R2 Z-3\nG76\n")
-    text = (EXAMPLES / "bracket_job.toml").read_text().replace('"bracket.nc"', '"p.nc"')
+    text = (EXAMPLES / "part_bracket_job.toml").read_text().replace('"part_bracket.nc"', '"p.nc"')
     (tmp_path / "job.toml").write_text(text)
     rc = main(["drill", str(tmp_path / "job.toml"), "--out", str(tmp_path / "o"), "--quiet"])
     err = capsys.readouterr().err
@@ -87,7 +87,7 @@ def test_cli_program_error_is_one_line(tmp_path, capsys):
 
 def test_cli_program_job_runs_and_splits_the_cycle(tmp_path, capsys):
     (tmp_path / "b.drl").write_text("M48\nINCH,TZ\nT01C0.0315\n%\nT01\nX0Y0\nX0.6\nM30\n")
-    text = (EXAMPLES / "board_job.toml").read_text().replace('"board.drl"', '"b.drl"')
+    text = (EXAMPLES / "pcb_board_job.toml").read_text().replace('"pcb_board.drl"', '"b.drl"')
     text = text.split("[[tools]]")[0] + "[[tools]]\ntool = 1\ndepth = 0.0018\n[controller]\n" \
         'type = "pid"\n'
     (tmp_path / "job.toml").write_text(text)

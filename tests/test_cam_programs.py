@@ -281,9 +281,9 @@ def test_bad_program_jobs_are_refused_before_simulating(tmp_path, program_name, 
 
 
 def test_examples_load_with_their_holes():
-    board = drilling.load_job(EXAMPLES / "board_job.toml")
+    board = drilling.load_job(EXAMPLES / "pcb_board_job.toml")
     assert len(board.holes) == 256 and [t.number for t in board.tools] == [1, 2, 3, 4]
-    bracket = drilling.load_job(EXAMPLES / "bracket_job.toml")
+    bracket = drilling.load_job(EXAMPLES / "part_bracket_job.toml")
     assert len(bracket.holes) == 71 + 1 + 4 + 3 and bracket.placement.residuals_m
     assert max(bracket.placement.residuals_m) < 1e-4  # the two marks fit within 0.1 mm
 

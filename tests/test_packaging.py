@@ -21,7 +21,8 @@ from scarasim import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-SHIPPED = ("drill_job.toml", "my_path.csv", "my_robot.toml", "study.toml",
+SHIPPED = ("drill_job.toml", "my_path.csv", "my_robot.toml", "part_bracket.nc",
+           "part_bracket_job.toml", "pcb_board.drl", "pcb_board_job.toml", "study.toml",
            "study_gear_vs_gain.toml")
 
 
