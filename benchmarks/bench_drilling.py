@@ -12,6 +12,7 @@ import os
 import platform
 import tempfile
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
@@ -33,12 +34,8 @@ def cpu_name() -> str:
 
 
 def best_of(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    """The quickest of ``repeats`` single calls, s."""
+    return min(timeit.repeat(fn, number=1, repeat=repeats))
 
 
 def bench_ordering(sizes, repeats: int, old_up_to: int) -> None:

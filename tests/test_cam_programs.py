@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +59,7 @@ def test_excellon_fmat1_units_codes():
     assert xy(p) == [(1.0, 1.0), (25.4, 25.4)]
 
 
-@pytest.mark.parametrize("text, line, what", [
+EXCELLON_ERRORS = [
     ("M48\nMETRIC\nT01C0.8\n%\nX1Y1\n", 5, "before a tool is selected"),
     ("M48\nMETRIC\nT01C0.8\n%\nT01\nG85X1Y1\n", 6, "routing and slots"),
     ("M48\nMETRIC\nT01C0.8\n%\nT01\nM99\n", 6, "M99: unknown code"),
@@ -69,10 +70,7 @@ def test_excellon_fmat1_units_codes():
     ("M48\nMETRIC,LZ\nT01C0.8\n%\nT01\nX1234567Y1\n", 6, "more digits than the format"),
     ("T01\nX1Y1\n", 1, "must start with M48"),
     ("M48\nMETRIC\nT01C0.8\n", 3, "never ends"),
-])
-def test_excellon_errors_name_the_line(text, line, what):
-    with pytest.raises(ProgramError, match=rf"^b\.drl:{line}: .*{what}"):
-        excellon.parse(text, source="b.drl")
+]
 
 
 # --------------------------------------------------------------------------- G-code
@@ -102,7 +100,7 @@ def test_gcode_inch_and_incremental():
     assert p.units == "inch"
 
 
-@pytest.mark.parametrize("text, line, what", [
+GCODE_ERRORS = [
     ("G21\nG81 X1 Y1 R1 Z-1\n", 2, "before a tool is selected"),
     ("T1 M06\nG81 X1 Y1 Z-1\n", 2, "no R word yet"),
     ("T1 M06\nG81 X1 Y1 R1 Z1\n", 2, "not below the plate surface"),
@@ -116,10 +114,16 @@ def test_gcode_inch_and_incremental():
     ("T1 M06\nG81 X1 Y1 R1 Z-1 L3\n", 2, "repeat counts"),
     ("T1 M06\n(open comment\n", 2, "unbalanced parenthesis"),
     ("T1 M06\nG91\nG81 X1 Y1 R-1 Z-1\n", 3, "needs the initial height"),
-])
-def test_gcode_errors_name_the_line(text, line, what):
-    with pytest.raises(ProgramError, match=rf"^p\.nc:{line}: .*{what}"):
-        gcode.parse(text, source="p.nc")
+]
+
+
+@pytest.mark.parametrize("source, text, line, what",
+                         [("b.drl", *e) for e in EXCELLON_ERRORS]
+                         + [("p.nc", *e) for e in GCODE_ERRORS])
+def test_program_errors_name_the_line(source, text, line, what):
+    parse = excellon.parse if source.endswith(".drl") else gcode.parse
+    with pytest.raises(ProgramError, match=rf"^{re.escape(source)}:{line}: .*{what}"):
+        parse(text, source=source)
 
 
 # --------------------------------------------------------------------------- placement
