@@ -12,7 +12,7 @@ from ..jobs.drilling import JobResult, holes_csv_text, result_json
 
 def write_outputs(result: JobResult, out_dir, *, figures: bool = True) -> list[str]:
     """Write DIR/holes.csv, DIR/summary.json, DIR/timeseries.csv, DIR/kinematic.csv and the
-    figures (DIR/plate.png and the closed-loop set), each atomically.  Returns the names."""
+    figures (DIR/plate.png, DIR/workspace.png and the closed-loop set), each atomically.  Returns the names."""
     from ..sim.simulation import kinematic_run
 
     out = Path(out_dir)
@@ -22,14 +22,17 @@ def write_outputs(result: JobResult, out_dir, *, figures: bool = True) -> list[s
     written.append("holes.csv")
     write_text(out / "timeseries.csv", result.result.to_csv_text())
     written.append("timeseries.csv")
+    # a per-hole run keeps every stride-th sample: the kinematic series likewise
+    stride = result.result.summary.get("series_stride", 1)
     kin = kinematic_run(result.job.robot, result.plan.reference, t_end=result.result.t[-1],
-                        dt_out=result.job.dt_out)
+                        dt_out=result.job.dt_out * stride)
     write_text(out / "kinematic.csv", kin.to_csv_text())
     written.append("kinematic.csv")
     if figures:
         from . import drill_plotting, plotting
 
         written.append(drill_plotting.save_plate_figure(result, out / "plate.png"))
+        written.append(drill_plotting.save_workspace_figure(result.job, out / "workspace.png"))
         written += plotting.save_case_figures(result.result, kin, result.job.robot, out,
                                               f"{result.job.name}: drilling cycle "
                                               f"({result.summary['controller']})")
