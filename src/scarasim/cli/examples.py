@@ -13,6 +13,12 @@ ABOUT = {
     "study.toml": "a 9-run design study: scarasim sweep study.toml --out out/s",
     "study_gear_vs_gain.toml": "a 35-run study, gear ratio against gain: scarasim sweep ...",
     "drill_job.toml": "a 10-hole drilling job: scarasim drill drill_job.toml --out out/drill",
+    "pcb_board.drl": "an Excellon drill program (256 holes, 4 drills) for pcb_board_job.toml",
+    "pcb_board_job.toml": "a board drilled from its Excellon program: scarasim drill "
+                          "pcb_board_job.toml",
+    "part_bracket.nc": "a G-code program (G81/G82/G83, inch) for part_bracket_job.toml",
+    "part_bracket_job.toml": "a part drilled from G-code, placed by fiducials: scarasim drill "
+                             "part_bracket_job.toml",
 }
 
 
