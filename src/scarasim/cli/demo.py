@@ -56,7 +56,7 @@ def cmd_demo(args) -> int:
                 bar.note(name)
                 ref = scenarios.paper_reference(robot, case, mode=mode)
                 closed = _run_case(robot, ref, _run_dir(out, case, mode),
-                                   f"{robot.name}: {name}", 1e-3)
+                                   report.run_title(robot.name, case, mode), 1e-3)
                 summaries[name] = dict(closed.summary)
                 rows.append(report.table_row(name, closed.summary))
                 bar.advance()

@@ -129,7 +129,7 @@ class SimulationFailed(ScarasimError):
 def cmd_simulate(args) -> int:
     from ..model.robot import load_robot
 
-    from ..views.report import check_run_target
+    from ..views.report import check_run_target, run_title
 
     _positive(args.dt_out, "--dt-out")
     _check_out_dir(args.out)
@@ -137,8 +137,7 @@ def cmd_simulate(args) -> int:
     robot = load_robot(args.robot)
     robot.require_controller()
     ref, name = _reference_from_args(args, robot)
-    mode = ref.kind
-    closed = _run_case(robot, ref, args.out, f"{robot.name}: {name} ({mode})", args.dt_out,
+    closed = _run_case(robot, ref, args.out, run_title(robot.name, name, ref.kind), args.dt_out,
                        figures=not args.no_figures, max_steps=args.max_steps,
                        mat=args.format == "mat")
     if args.json:

@@ -54,38 +54,69 @@ def workspace_figure(robot):
     return fig
 
 
-def save_workspace_plot(robot, path) -> None:
-    save_figure(workspace_figure(robot), path, dpi=120)
+def save_workspace_plot(robot, path, *, dpi: int | None = None) -> None:
+    """The workspace figure written atomically (the format follows the suffix)."""
+    save(workspace_figure(robot), path, dpi or 120)
 
 
 # --------------------------------------------------------------------------- simulation figures
 
-_CL = dict(color="#d62728", lw=1.6, label="closed loop (Simulink model)")
-_KIN = dict(color="k", lw=1.2, ls="--", label="kinematic (solid model)")
+KIN_LABEL = "kinematic (reference)"  # the dashed line in every panel
+CL_LABEL = "closed loop"
+_KIN = dict(color="k", ls="--", lw=1.2)
+_CL_COLOR = "#d62728"
+_JOINT_COLORS = ("#1f77b4", "#2ca02c", "#9467bd")
+#: default resolution of the case figures, dots per inch
+CASE_DPI = 110
+#: the figures of one run, in the order they are drawn (file names before the format's suffix)
+CASE_FIGURES = ("joint_angles", "tool_path", "tool_xy_time", "drives", "tracking_error")
+FIGURE_FORMATS = ("png", "svg", "pdf")
+#: PNG written with zlib level 1: about 4x faster to write than the default 6, 10-30 % larger
+PNG_OPTIONS = dict(pil_kwargs={"compress_level": 1})
 
 
-def _finish(ax, xlabel: str, ylabel: str):
+class Columns(dict):
+    """A run's columns by name with ``.t`` and ``.summary`` as a Result has them; plain data,
+    so a figure can be drawn in another process without the simulation modules."""
+
+    def __init__(self, columns, summary=None):
+        super().__init__(columns)
+        self.summary = dict(summary or {})
+
+    @property
+    def t(self):
+        return self["t"]
+
+
+def _legend_above(ax, ncol: int = 4):
+    """The legend in one row above the axes: it never hides a curve (and costs no search for
+    the emptiest corner, as loc="best" does)."""
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=ncol, fontsize=8,
+              frameon=False, borderaxespad=0.2, handlelength=2.2, columnspacing=1.2)
+
+
+def _finish(ax, xlabel: str, ylabel: str, ncol: int = 4):
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, lw=0.3)
-    ax.legend(fontsize=8)
+    _legend_above(ax, ncol)
     return ax
 
 
 def _overlay(ax, closed, kinematic, series, scale: float = 1.0):
     """Each (column, colour, label) of the closed loop over its kinematic run (dashed)."""
     for name, color, label in series:
-        ax.plot(kinematic.t, scale * kinematic[name], color="k", ls="--", lw=1.2)
+        ax.plot(kinematic.t, scale * kinematic[name], **_KIN)
         ax.plot(closed.t, scale * closed[name], color=color, lw=1.6, label=label)
-    ax.plot([], [], color="k", ls="--", lw=1.2, label="kinematic (reference)")
+    ax.plot([], [], **_KIN, label=KIN_LABEL)
 
 
 def plot_joint_angles(closed, kinematic, ax=None):
     """Input angles theta1, theta2 against time (Figs. 6a/7a/8a), closed loop over kinematic."""
     if ax is None:
         _, ax = new_figure((7, 4))
-    _overlay(ax, closed, kinematic, [("q1", "#1f77b4", "theta1 closed loop"),
-                                     ("q2", "#2ca02c", "theta2 closed loop")])
+    _overlay(ax, closed, kinematic, [("q1", _JOINT_COLORS[0], "theta1 closed loop"),
+                                     ("q2", _JOINT_COLORS[1], "theta2 closed loop")])
     return _finish(ax, "time [s]", "joint angle [rad]")
 
 
@@ -93,24 +124,46 @@ def plot_quill(closed, kinematic, ax=None):
     """Quill stroke d3 against time, in mm (grows downward)."""
     if ax is None:
         _, ax = new_figure((7, 2.5))
-    ax.plot(kinematic.t, 1e3 * kinematic["q3"], **_KIN)
-    ax.plot(closed.t, 1e3 * closed["q3"], **{**_CL, "color": "#9467bd"})
+    _overlay(ax, closed, kinematic, [("q3", _JOINT_COLORS[2], "d3 closed loop")], scale=1e3)
     return _finish(ax, "time [s]", "d3 [mm]")
 
 
-def plot_tool_path(closed, kinematic, ax=None):
-    """End-effector path Y against X (Figs. 6b/7b/8b), in mm."""
+def reference_path(robot, reference) -> tuple[np.ndarray, str]:
+    """((M, 2) x-y of the path the path deviation is measured from, m; its legend label)."""
+    from ..model.kinematics import tool_pose
+
+    xy = tool_pose(robot, reference.ideal_path())[:, :2]
+    if reference.kind == "step":
+        return xy, "reference path: straight joint-space line, start to set point"
+    return xy, "reference path: the kinematic run's tool path"
+
+
+def plot_tool_path(closed, kinematic, ax=None, *, path=None, path_label: str | None = None):
+    """End-effector path Y against X (Figs. 6b/7b/8b), in mm, over ``path`` ((M, 2) m, the
+    path the deviation is measured from; default the kinematic run's tool path)."""
     if ax is None:
         _, ax = new_figure((5.5, 5.5))
-    ax.plot(1e3 * kinematic["x"], 1e3 * kinematic["y"], **_KIN)
-    ax.plot(1e3 * closed["x"], 1e3 * closed["y"], **_CL)
-    ax.plot(1e3 * kinematic["x"][0], 1e3 * kinematic["y"][0], "o", color="g", label="start")
-    ax.plot(1e3 * kinematic["x"][-1], 1e3 * kinematic["y"][-1], "s", color="b", label="end")
+    if path is None:
+        path = np.column_stack([kinematic["x"], kinematic["y"]])
+    label = path_label or "reference path: the kinematic run's tool path"
+    # the reference dashed over the closed loop: both show where they lie on each other
+    ax.plot(1e3 * path[:, 0], 1e3 * path[:, 1], **_KIN, label=label, zorder=3)
+    ax.plot(1e3 * closed["x"], 1e3 * closed["y"], color=_CL_COLOR, lw=1.6, label=CL_LABEL)
+    # the end first, the start on top as a ring: both show where they coincide
+    ax.plot(1e3 * path[-1, 0], 1e3 * path[-1, 1], "s", color="b", ms=7, label="end")
+    ax.plot(1e3 * path[0, 0], 1e3 * path[0, 1], "o", mfc="none", mec="g", mew=2, ms=11,
+            label="start")
     dev = closed.summary.get("max_path_deviation_mm") if closed.summary else None
     if dev is not None:  # in the title: a box inside the axes could hide the path's ends
-        ax.set_title(f"largest distance from the kinematic path: {dev:.3g} mm", fontsize=9)
+        ax.set_title(f"largest distance of the closed loop from the reference path: "
+                     f"{dev:.3g} mm", fontsize=9)
     ax.set_aspect("equal", adjustable="datalim")
-    return _finish(ax, "X [mm]", "Y [mm]")
+    ax.set_xlabel("X [mm]")
+    ax.set_ylabel("Y [mm]")
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=8,
+              frameon=False)
+    return ax
 
 
 def plot_xy_time(closed, kinematic, ax=None):
@@ -124,13 +177,16 @@ def plot_xy_time(closed, kinematic, ax=None):
 
 def plot_drives(closed, robot, axes=None):
     """Motor currents and armature voltages, with the supply limits +-Vs drawn."""
+    return _plot_drives(closed, max(d.Vs for d in robot.drives), axes)
+
+
+def _plot_drives(closed, vs: float, axes=None):
     if axes is None:
         _, axes = new_figure((7, 5.5), 2, 1, sharex=True)
-    colors = ("#1f77b4", "#2ca02c", "#9467bd")
     for j in range(3):
-        axes[0].plot(closed.t, closed[f"i{j + 1}"], color=colors[j], lw=1.3, label=f"motor {j + 1}")
-        axes[1].plot(closed.t, closed[f"v{j + 1}"], color=colors[j], lw=1.3, label=f"motor {j + 1}")
-    vs = max(d.Vs for d in robot.drives)
+        for ax, name in zip(axes, "iv"):
+            ax.plot(closed.t, closed[f"{name}{j + 1}"], color=_JOINT_COLORS[j], lw=1.3,
+                    label=f"motor {j + 1}")
     for s in (1, -1):
         axes[1].axhline(s * vs, color="r", ls=":", lw=1.2,
                         label=f"supply limit +-{vs:g} V" if s == 1 else None)
@@ -139,36 +195,143 @@ def plot_drives(closed, robot, axes=None):
     axes[1].set_xlabel("time [s]")
     for ax in axes:
         ax.grid(True, lw=0.3)
-        ax.legend(fontsize=8, ncol=2)
+        _legend_above(ax)
     return axes
 
 
-def case_figures(closed, kinematic, robot, title: str) -> dict:
-    """The paper's figure set for one run: {file name: Figure}, each titled ``title``."""
+def _length_scale(largest_m: float) -> tuple[float, str]:
+    """(factor from m, unit) that shows lengths up to ``largest_m`` with readable numbers."""
+    return (1e6, "µm") if largest_m < 1e-4 else (1e3, "mm")
+
+
+def plot_tracking_error(closed, deviation, axes=None):
+    """Against time: the joint tracking errors q - q_ref (theta1, theta2 in mrad), the tool
+    point's distance from the reference path (``deviation``, (N,) m) and the quill's error
+    d3 - d3_ref, each on its own scale: errors the joint-angle figure cannot show."""
+    if axes is None:
+        _, axes = new_figure((7, 7.5), 3, 1, sharex=True)
+    t = closed.t
+    for j, name in enumerate(("theta1", "theta2")):
+        err = 1e3 * (closed[f"q{j + 1}"] - closed[f"q{j + 1}_ref"])
+        axes[0].plot(t, err, color=_JOINT_COLORS[j], lw=1.3, label=f"{name} - {name}_ref")
+    axes[0].set_ylabel("joint error [mrad]")
+    for ax, values, color, label, what in (
+            (axes[1], deviation, _CL_COLOR, "tool point's distance from the reference path "
+             "(x-y)", "path deviation"),
+            (axes[2], closed["q3"] - closed["q3_ref"], _JOINT_COLORS[2], "d3 - d3_ref (quill)",
+             "quill error")):
+        scale, unit = _length_scale(float(np.nanmax(np.abs(values), initial=0.0)))
+        ax.plot(t, scale * values, color=color, lw=1.4, label=label)
+        ax.set_ylabel(f"{what} [{unit}]")
+    axes[-1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(True, lw=0.3)
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        _legend_above(ax, ncol=2)
+    return axes
+
+
+def case_data(closed, kinematic, robot, reference=None) -> dict:
+    """What the figures of one run draw, as plain arrays (picklable: another process can draw
+    them without importing the simulation): the columns, the supply voltage, the reference
+    path and the closed loop's distance from it at every sample."""
+    from ..sim.metrics import path_deviation
+
+    if reference is not None:
+        path, label = reference_path(robot, reference)
+    else:
+        path = np.column_stack([kinematic["x"], kinematic["y"]])
+        label = "reference path: the kinematic run's tool path"
+    closed_cols = Columns({k: np.asarray(closed[k]) for k in _CLOSED_COLUMNS}, closed.summary)
+    return {"closed": closed_cols,
+            "kinematic": Columns({k: np.asarray(kinematic[k]) for k in _KIN_COLUMNS}),
+            "vs": float(max(d.Vs for d in robot.drives)), "path": path, "path_label": label,
+            "deviation": path_deviation(path, np.column_stack([closed["x"], closed["y"]]))}
+
+
+_CLOSED_COLUMNS = ("t", "q1", "q2", "q3", "q1_ref", "q2_ref", "q3_ref", "x", "y",
+                   "i1", "i2", "i3", "v1", "v2", "v3")
+_KIN_COLUMNS = ("t", "q1", "q2", "q3", "x", "y")
+
+
+def _layout(fig, top_in: float, bottom_in: float = 0.55, hspace: float | None = None):
+    """Fixed margins in inches (no tight_layout: it lays the figure out twice)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=0.8 / w, right=1 - 0.25 / w, top=1 - top_in / h,
+                        bottom=bottom_in / h, hspace=hspace)
+
+
+def draw_case(data: dict, title: str, names=CASE_FIGURES) -> dict:
+    """The figures ``names`` of one run's :func:`case_data`: {name: Figure}, each titled."""
+    closed, kin = data["closed"], data["kinematic"]
     figs = {}
-    fig, axes = new_figure((7, 6), 2, 1, gridspec_kw=dict(height_ratios=[2, 1]), sharex=True)
-    plot_joint_angles(closed, kinematic, axes[0])
-    axes[0].set_xlabel("")
-    plot_quill(closed, kinematic, axes[1])
-    figs["joint_angles.png"] = fig
-    fig, ax = new_figure((6, 6))
-    plot_tool_path(closed, kinematic, ax)
-    figs["tool_path.png"] = fig
-    fig, ax = new_figure((7, 4))
-    plot_xy_time(closed, kinematic, ax)
-    figs["tool_xy_time.png"] = fig
-    fig, axes = new_figure((7, 5.5), 2, 1, sharex=True)
-    plot_drives(closed, robot, axes)
-    figs["drives.png"] = fig
-    for fig in figs.values():
-        fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
+    for name in names:
+        if name == "joint_angles":
+            fig, axes = new_figure((7, 6.4), 2, 1, gridspec_kw=dict(height_ratios=[2, 1]),
+                                   sharex=True)
+            plot_joint_angles(closed, kin, axes[0])
+            axes[0].set_xlabel("")
+            plot_quill(closed, kin, axes[1])
+            _layout(fig, 0.75, hspace=0.3)
+        elif name == "tool_path":
+            fig, ax = new_figure((6, 6.6))
+            plot_tool_path(closed, kin, ax, path=data["path"], path_label=data["path_label"])
+            _layout(fig, 0.75, bottom_in=1.25)
+        elif name == "tool_xy_time":
+            fig, ax = new_figure((7, 4.2))
+            plot_xy_time(closed, kin, ax)
+            _layout(fig, 0.75)
+        elif name == "drives":
+            fig, axes = new_figure((7, 6), 2, 1, sharex=True)
+            _plot_drives(closed, data["vs"], axes)
+            _layout(fig, 0.75, hspace=0.3)
+        else:
+            fig, axes = new_figure((7, 7.8), 3, 1, sharex=True)
+            plot_tracking_error(closed, data["deviation"], axes)
+            _layout(fig, 0.75, hspace=0.35)
+        fig.suptitle(title, fontsize=10, y=1 - 0.12 / fig.get_size_inches()[1], va="top")
+        figs[f"{name}.png"] = fig
     return figs
 
 
-def save_case_figures(closed, kinematic, robot, out_dir, title: str) -> list[str]:
-    """Write the paper's figure set for one run into out_dir; returns the file names."""
-    figs = case_figures(closed, kinematic, robot, title)
-    for name, fig in figs.items():
-        save_figure(fig, Path(out_dir) / name, dpi=110)
-    return list(figs)
+def case_figures(closed, kinematic, robot, title: str, *, reference=None) -> dict:
+    """The paper's figure set for one run: {file name: Figure}, each titled ``title``
+    (:func:`tracking_error_figure` draws the errors beside them)."""
+    return draw_case(case_data(closed, kinematic, robot, reference), title, CASE_FIGURES[:4])
+
+
+def tracking_error_figure(closed, kinematic, robot, title: str = "", *, reference=None):
+    """Joint tracking errors and the path deviation against time, as a Figure."""
+    data = case_data(closed, kinematic, robot, reference)
+    return draw_case(data, title, ("tracking_error",))["tracking_error.png"]
+
+
+def figure_file(name: str, fmt: str) -> str:
+    """``name`` (e.g. "drives.png") with the suffix of ``fmt``."""
+    if fmt not in FIGURE_FORMATS:
+        raise ValueError(f"figure format must be one of {', '.join(FIGURE_FORMATS)}; got {fmt!r}")
+    return str(Path(name).with_suffix("." + fmt))
+
+
+def save(fig, path, dpi: int) -> None:
+    """``fig`` written atomically; PNG with a fast compression level."""
+    save_figure(fig, path, dpi=dpi, **(PNG_OPTIONS if str(path).endswith(".png") else {}))
+
+
+def render_case(data: dict, out_dir, title: str, fmt: str = "png", dpi: int | None = None,
+                names=CASE_FIGURES) -> list[str]:
+    """Draw and write the figures ``names`` of :func:`case_data` into out_dir; their file
+    names.  Runs in a figure worker too (plain arguments, no simulation modules)."""
+    written = []
+    for name, fig in draw_case(data, title, names).items():
+        written.append(figure_file(name, fmt))
+        save(fig, Path(out_dir) / written[-1], dpi or CASE_DPI)
+    return written
+
+
+def save_case_figures(closed, kinematic, robot, out_dir, title: str, *, reference=None,
+                      fmt: str = "png", dpi: int | None = None) -> list[str]:
+    """Write the figure set of one run (the paper's four and the tracking errors) into
+    out_dir as ``fmt`` (png, svg or pdf); returns the file names."""
+    return render_case(case_data(closed, kinematic, robot, reference), out_dir, title, fmt,
+                       dpi)

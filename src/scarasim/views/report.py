@@ -18,18 +18,30 @@ from pathlib import Path
 from ..common.errors import InputError
 from ..common.fileio import _umask, write_text
 
+#: The figures of a run (plotting.CASE_FIGURES), by name, without the format's suffix.
+FIGURE_NAMES = ("joint_angles", "tool_path", "tool_xy_time", "drives", "tracking_error")
 #: The files of a run folder: the data, and the figures plotting.save_case_figures writes.
-RUN_FILES = ("timeseries.csv", "kinematic.csv", "summary.json", "joint_angles.png",
-             "tool_path.png", "tool_xy_time.png", "drives.png")
-#: ... and the MATLAB files of a run written with mat=True.
+RUN_FILES = ("timeseries.csv", "kinematic.csv", "summary.json",
+             *(f"{n}.png" for n in FIGURE_NAMES))
+#: ... the MATLAB files of a run written with mat=True, the figures as SVG or PDF.
 MAT_FILES = ("timeseries.mat", "kinematic.mat")
+OTHER_FIGURE_FILES = tuple(f"{n}.{fmt}" for fmt in ("svg", "pdf") for n in FIGURE_NAMES)
+#: How each kind of reference reads in a figure's title.
+_KIND_TEXT = {"quintic": "quintic move", "step": "set-point step", "samples": "sampled reference"}
+
+
+def run_title(robot_name: str, what: str, kind: str) -> str:
+    """A run's figure title, e.g. "paper-1, quintic move (robot paper)"."""
+    return f"{what}, {_KIND_TEXT.get(kind, kind)} (robot {robot_name})"
 
 
 def write_run(out_dir, robot, reference, closed, kinematic, *, title: str,
-              figures: bool = True, mat: bool = False) -> dict:
+              figures: bool = True, mat: bool = False, fmt: str = "png",
+              dpi: int | None = None) -> dict:
     """Write DIR/timeseries.csv (closed loop), DIR/kinematic.csv, DIR/summary.json and the
-    figures, with ``mat`` also DIR/timeseries.mat and DIR/kinematic.mat (MATLAB), replacing
-    an older run in DIR whole.  Returns the summary written."""
+    figures (as ``fmt``: png, svg or pdf, at ``dpi``), with ``mat`` also DIR/timeseries.mat
+    and DIR/kinematic.mat (MATLAB), replacing an older run in DIR whole.  Returns the
+    summary written."""
     summary = {"title": title, "robot": robot.name, "reference": reference.kind,
                "closed_loop": dict(closed.summary)}
     with staged_folder(out_dir) as stage:
@@ -41,8 +53,8 @@ def write_run(out_dir, robot, reference, closed, kinematic, *, title: str,
         if figures:
             from . import plotting
 
-            summary["figures"] = plotting.save_case_figures(closed, kinematic, robot, stage,
-                                                            title)
+            summary["figures"] = plotting.save_case_figures(
+                closed, kinematic, robot, stage, title, reference=reference, fmt=fmt, dpi=dpi)
         write_text(stage / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -71,7 +83,8 @@ def check_run_target(out_dir, *, option: str = "--out") -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"{option} {out}: exists and is not a folder")
     if out.is_dir():
-        other = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES + MAT_FILES)
+        known = RUN_FILES + MAT_FILES + OTHER_FIGURE_FILES
+        other = sorted(p.name for p in out.iterdir() if p.name not in known)
         if other:
             raise InputError(f"{option} {out}: holds {other[0]}, which no run writes; a run "
                              "replaces its folder whole: give a new or empty folder, or one "
