@@ -156,7 +156,7 @@ def test_dpi_sets_the_pixel_size(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, match", [
     (["--figure-format", "jpg"], "invalid choice: 'jpg'"),
-    (["--dpi", "5"], "--dpi 5: allowed 20 to 1200"),
+    (["--dpi", "5"], "--dpi: allowed 20 to 1200; got 5"),
     (["--dpi", "x"], "not a whole number"),
 ])
 def test_bad_figure_options_exit_2_with_one_line(tmp_path, capsys, args, match):
@@ -166,3 +166,27 @@ def test_bad_figure_options_exit_2_with_one_line(tmp_path, capsys, args, match):
     err = capsys.readouterr().err.strip()
     assert match in err and "\n" not in err
     assert not (tmp_path / "r").exists()
+
+
+def test_the_parser_default_dpi_is_the_figures_default():
+    from scarasim.cli import simulate
+    from scarasim.views import plotting, report
+
+    assert simulate.CASE_DPI == plotting.CASE_DPI
+    assert report.FIGURE_NAMES == plotting.CASE_FIGURES
+
+
+def test_workspace_figure_format_must_agree_with_the_suffix(tmp_path, capsys):
+    target = tmp_path / "ws.png"
+    assert cli.main(["workspace", "paper", "--plot", str(target), "--figure-format", "svg"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"scarasim workspace: error: --plot {target}: must end in .svg "
+                   "(--figure-format svg)\n")
+    assert list(tmp_path.iterdir()) == []
+    assert cli.main(["workspace", "paper", "--plot", str(tmp_path / "ws.svg"),
+                     "--figure-format", "svg"]) == 0
+    assert cli.main(["workspace", "paper", "--plot", str(target), "--dpi", "40"]) == 0
+    from PIL import Image
+
+    with Image.open(target) as im:
+        assert im.size == (260, 260)  # 6.5 x 6.5 in at 40 dpi

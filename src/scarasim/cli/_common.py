@@ -94,3 +94,40 @@ def _emit(text: str, out: str | None, what: str) -> None:
     except OSError as exc:
         raise UserError(f"cannot write {out}: {exc.strerror or exc}") from None
     print(f"wrote {out} ({what})")
+
+
+FIGURE_FORMATS = ("png", "svg", "pdf")
+MIN_DPI, MAX_DPI = 20, 1200
+
+
+def _dpi(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number of dots per "
+                                         "inch") from None
+    if not MIN_DPI <= value <= MAX_DPI:
+        raise argparse.ArgumentTypeError(f"allowed {MIN_DPI} to {MAX_DPI}; got {value}")
+    return value
+
+
+def _figure_args(p: argparse.ArgumentParser, default_dpi: int, *, default_format="png",
+                 format_help: str = "") -> None:
+    """--figure-format png|svg|pdf and --dpi N, for every command that writes figures
+    (read them back as args.figure_format and args.dpi)."""
+    p.add_argument("--figure-format", choices=FIGURE_FORMATS, default=default_format,
+                   help=format_help or "file format of the figures (default png)")
+    p.add_argument("--dpi", type=_dpi, default=default_dpi, metavar="N",
+                   help=f"resolution of the figures in dots per inch, {MIN_DPI} to {MAX_DPI} "
+                   f"(default {default_dpi}; SVG and PDF stay vector drawings)")
+
+
+def _figure_file(path: str, fmt: str | None, option: str) -> str:
+    """A figure file's name checked against --figure-format (None: any of the formats; the
+    suffix names the format)."""
+    allowed = (fmt,) if fmt else FIGURE_FORMATS
+    if Path(path).suffix.lower().lstrip(".") not in allowed:
+        ends = f".{fmt}" if fmt else ".png, .pdf or .svg"
+        why = f"--figure-format {fmt}" if fmt else "the figure's format follows the suffix"
+        raise UserError(f"{option} {path}: must end in {ends} ({why})")
+    return path

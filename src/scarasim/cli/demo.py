@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from ._common import _check_out_dir, _robot_arg
-from .simulate import _run_case
+from ._common import _check_out_dir, _figure_args, _robot_arg
+from .simulate import CASE_DPI, _run_case
 
 
 def register(subparsers) -> None:
@@ -17,6 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--modes", nargs="+", choices=("quintic", "step"), default=["quintic", "step"],
                    help="reference modes to run (default: both)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    _figure_args(p, CASE_DPI)
     p.set_defaults(func=cmd_demo)
 
 
@@ -56,7 +57,8 @@ def cmd_demo(args) -> int:
                 bar.note(name)
                 ref = scenarios.paper_reference(robot, case, mode=mode)
                 closed = _run_case(robot, ref, _run_dir(out, case, mode),
-                                   report.run_title(robot.name, case, mode), 1e-3)
+                                   report.run_title(robot.name, case, mode), 1e-3,
+                                   figure_format=args.figure_format, dpi=args.dpi)
                 summaries[name] = dict(closed.summary)
                 rows.append(report.table_row(name, closed.summary))
                 bar.advance()

@@ -6,12 +6,13 @@ import json
 import math
 
 from ..common.errors import ScarasimError
-from ._common import (UserError, _check_out_dir, _joint_values, _numbers, _positive,
-                      _robot_arg)
+from ._common import (UserError, _check_out_dir, _figure_args, _joint_values, _numbers,
+                      _positive, _robot_arg)
 
 DEFAULT_SETTLE = 1.0  # s held after a move or a CSV reference, as the paper cases hold
 MAX_STEPS = 5_000_000  # simulate()'s default
 FORMATS = ("csv", "mat")
+CASE_DPI = 110  # plotting.CASE_DPI (not imported here: matplotlib stays out of the parser)
 
 
 def register(subparsers) -> None:
@@ -48,7 +49,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output folder, replaced whole by the new run (a folder holding files "
                    "that no run writes is refused)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    _figure_args(p, CASE_DPI)
     p.add_argument("--format", choices=FORMATS, default="csv",
                    help="csv (default): the time series as CSV; mat: also DIR/timeseries.mat "
                    "and DIR/kinematic.mat for MATLAB (one variable per column, the cell arrays "
@@ -106,7 +108,7 @@ def _with_t_final(ref, t_end):
 
 
 def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_STEPS,
-              mat=False):
+              mat=False, figure_format="png", dpi=None):
     from ..views import report
     from ..sim import simulation
 
@@ -116,7 +118,7 @@ def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_ST
     kin = simulation.kinematic_run(robot, ref, t_end=closed.t[-1], dt_out=dt_out)
     if out_dir is not None:
         report.write_run(out_dir, robot, ref, closed, kin, title=title, figures=figures,
-                         mat=mat)
+                         mat=mat, fmt=figure_format, dpi=dpi)
     if not closed.success:
         raise SimulationFailed(closed.message)
     return closed
@@ -139,7 +141,8 @@ def cmd_simulate(args) -> int:
     ref, name = _reference_from_args(args, robot)
     closed = _run_case(robot, ref, args.out, run_title(robot.name, name, ref.kind), args.dt_out,
                        figures=not args.no_figures, max_steps=args.max_steps,
-                       mat=args.format == "mat")
+                       mat=args.format == "mat", figure_format=args.figure_format,
+                       dpi=args.dpi)
     if args.json:
         print(json.dumps(dict(closed.summary)))
     else:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._common import UserError
+from ._common import UserError, _figure_args, _figure_file
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep-plot", help="plot a study: metric against a parameter, heatmap, Pareto front",
-        description="Figures of a study folder (PNG, written atomically into DIR/plots/ unless "
+        description="Figures of a study folder (PNG, SVG or PDF by --figure-format, written "
+        "atomically into DIR/plots/ unless "
         "--out): with one varied parameter, each metric against it; with two, a heatmap per "
         "metric (the best cell outlined); with --pareto M1 M2, the runs in the plane of two "
         "metrics with their Pareto front (both minimized).")
@@ -26,7 +27,9 @@ def register(subparsers) -> None:
     p.add_argument("--pareto", nargs=2, metavar=("M1", "M2"),
                    help="Pareto front of two metrics, both minimized (e.g. "
                    "max_path_deviation_mm peak_current_a.1)")
-    p.add_argument("--out", metavar="FILE.png", help="write the one figure to this file")
+    p.add_argument("--out", metavar="FILE.png", help="write the one figure to this file (its "
+                   "suffix that of --figure-format)")
+    _figure_args(p, 120)
     p.set_defaults(func=cmd_sweep_plot)
 
 
@@ -87,11 +90,12 @@ def cmd_sweep_plot(args) -> int:
         if len(jobs) != 1:
             raise UserError(f"--out names one file but {len(jobs)} figures are asked for; "
                             "pick one with --metric (or --pareto alone), or drop --out")
-        if not args.out.lower().endswith(".png"):
-            raise UserError(f"--out {args.out}: must end in .png")
+        _figure_file(args.out, args.figure_format, "--out")
         jobs = [(Path(args.out),) + jobs[0][1:]]
     for path, draw, kwargs, size in jobs:
-        sp.save(draw, path, title=title, size=size, **kwargs)
+        if args.out is None:
+            path = path.with_suffix("." + args.figure_format)
+        sp.save(draw, path, title=title, size=size, dpi=args.dpi, **kwargs)
         print(f"wrote {path}")
     return 0
 

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from ._common import DEG, FIGURE_FORMATS, _figure_args, _figure_file
 
-from ._common import DEG, UserError
-
-PLOT_SUFFIXES = (".png", ".pdf", ".svg")  # what matplotlib's Agg backend writes here
+PLOT_SUFFIXES = tuple(f".{f}" for f in FIGURE_FORMATS)  # what matplotlib's Agg writes here
 
 
 def register(subparsers) -> None:
@@ -14,6 +12,8 @@ def register(subparsers) -> None:
     p.add_argument("robot", metavar="NAME|FILE", help="preset name or robot TOML file")
     p.add_argument("--plot", metavar="FILE.png", help="draw the workspace from above (PNG, PDF "
                    "or SVG, by the file's suffix)")
+    _figure_args(p, 120, default_format=None, format_help="the format of --plot (default: "
+                 "its suffix's); when given, the suffix must be the same")
     p.set_defaults(func=cmd_workspace)
 
 
@@ -21,9 +21,8 @@ def cmd_workspace(args) -> int:
     from ..model import kinematics
     from ..model.robot import load_robot
 
-    if args.plot and Path(args.plot).suffix.lower() not in PLOT_SUFFIXES:
-        raise UserError(f"--plot {args.plot}: must end in .png, .pdf or .svg (the figure's "
-                        "format follows the suffix)")
+    if args.plot:
+        _figure_file(args.plot, args.figure_format, "--plot")
     robot = load_robot(args.robot)
     w = kinematics.workspace(robot)
     t1lo, t1hi = w.theta1_range
@@ -33,6 +32,6 @@ def cmd_workspace(args) -> int:
     if args.plot:
         from ..views import plotting
 
-        plotting.save_workspace_plot(robot, args.plot)
+        plotting.save_workspace_plot(robot, args.plot, dpi=args.dpi)
         print(f"wrote {args.plot}")
     return 0

@@ -23,3 +23,16 @@ def blank_figure(figsize):
     fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
     return fig
+
+
+#: PNG written with zlib level 1: several times faster to write than the default 6, for files
+#: some 10-30 % larger
+PNG_OPTIONS = {"pil_kwargs": {"compress_level": 1}}
+
+
+def write_figure(fig, path, dpi: int) -> None:
+    """``fig`` written atomically at ``dpi``; the format follows the suffix (PNG, SVG, PDF)."""
+    from ..common.fileio import save_figure
+
+    save_figure(fig, path, dpi=dpi, **(PNG_OPTIONS if str(path).lower().endswith(".png")
+                                       else {}))

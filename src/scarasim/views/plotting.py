@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model import kinematics
-from ..common.fileio import save_figure
-from .figures import new_figure
+from .figures import new_figure, write_figure
 
 
 def plot_workspace(robot, ax=None, *, n: int = 400):
@@ -56,7 +55,7 @@ def workspace_figure(robot):
 
 def save_workspace_plot(robot, path, *, dpi: int | None = None) -> None:
     """The workspace figure written atomically (the format follows the suffix)."""
-    save(workspace_figure(robot), path, dpi or 120)
+    write_figure(workspace_figure(robot), path, dpi or 120)
 
 
 # --------------------------------------------------------------------------- simulation figures
@@ -71,8 +70,6 @@ CASE_DPI = 110
 #: the figures of one run, in the order they are drawn (file names before the format's suffix)
 CASE_FIGURES = ("joint_angles", "tool_path", "tool_xy_time", "drives", "tracking_error")
 FIGURE_FORMATS = ("png", "svg", "pdf")
-#: PNG written with zlib level 1: about 4x faster to write than the default 6, 10-30 % larger
-PNG_OPTIONS = dict(pil_kwargs={"compress_level": 1})
 
 
 class Columns(dict):
@@ -313,11 +310,6 @@ def figure_file(name: str, fmt: str) -> str:
     return str(Path(name).with_suffix("." + fmt))
 
 
-def save(fig, path, dpi: int) -> None:
-    """``fig`` written atomically; PNG with a fast compression level."""
-    save_figure(fig, path, dpi=dpi, **(PNG_OPTIONS if str(path).endswith(".png") else {}))
-
-
 def render_case(data: dict, out_dir, title: str, fmt: str = "png", dpi: int | None = None,
                 names=CASE_FIGURES) -> list[str]:
     """Draw and write the figures ``names`` of :func:`case_data` into out_dir; their file
@@ -325,7 +317,7 @@ def render_case(data: dict, out_dir, title: str, fmt: str = "png", dpi: int | No
     written = []
     for name, fig in draw_case(data, title, names).items():
         written.append(figure_file(name, fmt))
-        save(fig, Path(out_dir) / written[-1], dpi or CASE_DPI)
+        write_figure(fig, Path(out_dir) / written[-1], dpi or CASE_DPI)
     return written
 
 

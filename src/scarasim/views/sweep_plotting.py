@@ -19,9 +19,8 @@ from matplotlib import colormaps
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from ..common.fileio import save_figure
 from ..jobs.sweep import pareto_front
-from .figures import new_figure
+from .figures import new_figure, write_figure
 
 
 def _ok(row: Mapping) -> bool:
@@ -215,6 +214,6 @@ def figure(draw, *, title: str = "", size=(7.5, 5.5), **kwargs):
     return fig
 
 
-def save(draw, path, *, title: str = "", size=(7.5, 5.5), **kwargs) -> None:
-    """The :func:`figure` of ``draw`` saved atomically as PNG."""
-    save_figure(figure(draw, title=title, size=size, **kwargs), path, dpi=120)
+def save(draw, path, *, title: str = "", size=(7.5, 5.5), dpi: int = 120, **kwargs) -> None:
+    """The :func:`figure` of ``draw`` saved atomically (PNG, SVG or PDF by the suffix)."""
+    write_figure(figure(draw, title=title, size=size, **kwargs), path, dpi)
