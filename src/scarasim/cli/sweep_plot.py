@@ -11,10 +11,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep-plot", help="plot a study: metric against a parameter, heatmap, Pareto front",
         description="Figures of a study folder (PNG, SVG or PDF by --figure-format, written "
-        "atomically into DIR/plots/ unless "
-        "--out): with one varied parameter, each metric against it; with two, a heatmap per "
-        "metric (the best cell outlined); with --pareto M1 M2, the runs in the plane of two "
-        "metrics with their Pareto front (both minimized).")
+        "atomically into DIR/plots/ unless --out): with one varied parameter, each metric "
+        "against it; with two, a heatmap per metric (the best cell outlined where one alone "
+        "is best); with --pareto M1 M2, the runs in the plane of two metrics with their "
+        "Pareto front (both minimized).  Axes are named with their units.")
     p.add_argument("dir", metavar="DIR", help="a study folder written by `scarasim sweep`")
     p.add_argument("--metric", action="append", metavar="NAME",
                    help="metric to plot (repeatable; default: every metric of the study)")

@@ -21,6 +21,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from ..jobs.sweep import pareto_front
 from .figures import new_figure, write_figure
+from .labels import axis_label, value_text
 
 
 def _ok(row: Mapping) -> bool:
@@ -30,6 +31,18 @@ def _ok(row: Mapping) -> bool:
 def _log_axis(values: Sequence[float]) -> bool:
     v = [x for x in values if math.isfinite(x)]
     return bool(v) and min(v) > 0 and max(v) / min(v) >= 10
+
+
+def _best(values) -> int | None:
+    """Index of the one smallest value (NaN ignored), or None where there is no single best:
+    every value equal, or the smallest shared (a marker on one of them would mislead)."""
+    v = np.ravel(np.asarray(values, dtype=float))
+    finite = np.flatnonzero(np.isfinite(v))
+    if finite.size < 2:
+        return None
+    lowest = np.min(v[finite])
+    winners = finite[v[finite] == lowest]
+    return int(winners[0]) if winners.size == 1 else None
 
 
 def plot_metric_vs_parameter(rows: Sequence[Mapping], key: str, metric: str,
@@ -46,14 +59,14 @@ def plot_metric_vs_parameter(rows: Sequence[Mapping], key: str, metric: str,
         ok = [r for r in rows if _ok(r)]
         points = ax.scatter([r[key] for r in ok], [r[metric] for r in ok], s=14,
                             c=[r[others[0]] for r in ok], cmap=cmap, edgecolors="none")
-        ax.figure.colorbar(points, ax=ax).set_label(others[0])
+        ax.figure.colorbar(points, ax=ax).set_label(axis_label(others[0]))
         groups = {}
     for n, (label_values, members) in enumerate(sorted(groups.items())):
         ok = sorted((r[key], r[metric]) for r in members if _ok(r))
         if not ok:
             continue
         x, y = np.array(ok).T
-        label = ", ".join(f"{k} = {v:g}" for k, v in zip(others, label_values))
+        label = "; ".join(value_text(k, v) for k, v in zip(others, label_values))
         color = cmap(n / max(1, len(groups) - 1)) if len(groups) > 1 else "#1f77b4"
         ax.plot(x, y, "-o" if len(x) <= 40 else "o", ms=4, lw=1.4, color=color,
                 label=label or None)
@@ -69,8 +82,8 @@ def plot_metric_vs_parameter(rows: Sequence[Mapping], key: str, metric: str,
         ax.xaxis.set_minor_formatter(NullFormatter())
         if len(xs) <= 12:  # a grid: tick its values
             ax.set_xticks(xs)
-    ax.set_xlabel(key)
-    ax.set_ylabel(metric)
+    ax.set_xlabel(axis_label(key))
+    ax.set_ylabel(axis_label(metric))
     ax.yaxis.get_major_formatter().set_useOffset(False)
     ax.grid(True, lw=0.3, which="both")
     if (others and groups) or failed:
@@ -99,8 +112,8 @@ def heatmap_grid(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str):
 
 
 def plot_heatmap(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, ax=None):
-    """The metric over two parameters (a grid); the best cell is outlined in red, failed
-    cells hatched.  With more parameters a cell shows the best over the others."""
+    """The metric over two parameters (a grid); the best cell is outlined in red (where one
+    cell alone has the smallest value), failed cells hatched.  With more parameters a cell shows the best over the others."""
     if ax is None:
         _, ax = new_figure((7.5, 5.5))
     n_x = len({r[key_x] for r in rows})
@@ -111,7 +124,8 @@ def plot_heatmap(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, a
     mesh = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5,
                          np.ma.masked_invalid(Z), cmap="viridis", shading="flat")
     cbar = ax.figure.colorbar(mesh, ax=ax)
-    cbar.set_label(metric + (" (best over the other parameters)" if reduced else ""))
+    cbar.set_label(axis_label(metric) + (", best over the other parameters" if reduced
+                                         else ""))
     finite = Z[np.isfinite(Z)]
     lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
     if len(xs) * len(ys) <= 225:
@@ -126,19 +140,21 @@ def plot_heatmap(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, a
     for j, i in zip(*np.nonzero(~np.isfinite(Z))):
         ax.add_patch(Rectangle((i - 0.5, j - 0.5), 1, 1, facecolor="0.85", hatch="xx",
                                edgecolor="0.6", lw=0))
-    if finite.size:
-        j, i = np.unravel_index(np.nanargmin(Z), Z.shape)
+    best = _best(Z)
+    if best is not None:
+        j, i = np.unravel_index(best, Z.shape)
         ax.add_patch(Rectangle((i - 0.5, j - 0.5), 1, 1, fill=False, edgecolor="red", lw=2.2))
     ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs], rotation=45 if len(xs) > 8 else 0)
     ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
-    ax.set_xlabel(key_x)
-    ax.set_ylabel(key_y)
+    ax.set_xlabel(axis_label(key_x))
+    ax.set_ylabel(axis_label(key_y))
     return ax
 
 
 def plot_scatter(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, ax=None):
     """The runs in the plane of two parameters, coloured by the metric (samples that do not
-    form a grid); the best run ringed in red, failed runs as grey crosses."""
+    form a grid); the best run ringed in red (where one alone is best), failed runs as grey
+    crosses."""
     if ax is None:
         _, ax = new_figure((7.5, 5.5))
     ok = [r for r in rows if _ok(r) and math.isfinite(r[metric])]
@@ -146,11 +162,11 @@ def plot_scatter(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, a
     y = np.array([r[key_y] for r in ok])
     z = np.array([r[metric] for r in ok])
     points = ax.scatter(x, y, c=z, cmap="viridis", s=18, edgecolors="none")
-    ax.figure.colorbar(points, ax=ax).set_label(metric)
-    if ok:
-        k = int(np.argmin(z))
+    ax.figure.colorbar(points, ax=ax).set_label(axis_label(metric))
+    k = _best(z)
+    if k is not None:
         ax.plot(x[k], y[k], "o", ms=11, mfc="none", mec="red", mew=2,
-                label=f"best: {metric} = {z[k]:.4g}")
+                label=f"best: {value_text(metric, z[k])}")
     failed = [r for r in rows if not _ok(r)]
     if failed:
         ax.plot([r[key_x] for r in failed], [r[key_y] for r in failed], "x", color="0.4",
@@ -161,10 +177,10 @@ def plot_scatter(rows: Sequence[Mapping], key_x: str, key_y: str, metric: str, a
             axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
             axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
             axis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel(key_x)
-    ax.set_ylabel(key_y)
+    ax.set_xlabel(axis_label(key_x))
+    ax.set_ylabel(axis_label(key_y))
     ax.grid(True, lw=0.3, which="both")
-    if ok or failed:
+    if ax.get_legend_handles_labels()[1]:
         ax.legend(fontsize=8, loc="upper right")
     return ax
 
@@ -188,15 +204,15 @@ def plot_pareto(rows: Sequence[Mapping], metric_a: str, metric_b: str,
         for n, k in enumerate(front[:20], start=1):
             ax.annotate(str(n), (a[k], b[k]), textcoords="offset points", xytext=(4, 5),
                         fontsize=7, color="#8b1a1a", fontweight="bold")
-            lines.append(f"{n}: " + ", ".join(f"{key} = {ok[k][key]:.4g}" for key in keys))
+            lines.append(f"{n}: " + "; ".join(value_text(key, ok[k][key]) for key in keys))
         if len(front) > 20:
             lines.append(f"... {len(front) - 20} more")
         ax.text(0.98, 0.80, "\n".join(lines), transform=ax.transAxes, ha="right", va="top", multialignment="left",
                 fontsize=6.5, family="monospace", color="#8b1a1a",
                 bbox=dict(boxstyle="round", facecolor="white", edgecolor="#d62728", alpha=0.9))
     n_failed = sum(not _ok(r) for r in rows)
-    ax.set_xlabel(metric_a)
-    ax.set_ylabel(metric_b)
+    ax.set_xlabel(axis_label(metric_a))
+    ax.set_ylabel(axis_label(metric_b))
     ax.grid(True, lw=0.3)
     ax.legend(fontsize=8, loc="upper right",
               title=f"{n_failed} failed run(s) not shown" if n_failed else None,
