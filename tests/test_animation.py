@@ -251,3 +251,60 @@ def test_cli_animate_errors(tmp_path, capsys):
     with pytest.raises(SystemExit):
         _cli(["animate", str(tmp_path / "run"), "--out", "a.gif", "--size", "big"])
     assert issubclass(animation.FFmpegMissingError, ScarasimError)
+
+
+# --------------------------------------------------------------------------- layout, blitting
+
+
+def test_3d_view_has_a_few_readable_z_ticks_and_its_label_inside_the_frame(paper, paper3):
+    run, _ = paper3
+    anim = animation.RobotAnimation(paper, run, view="3d", fps=10)
+    try:
+        anim.rgb(0)
+        ax = anim.axes["3d"]
+        z0, z1 = ax.get_zlim()
+        ticks = [t for t in ax.get_zticks() if z0 <= t <= z1]
+        assert 2 <= len(ticks) <= 4
+        assert ax.get_zlabel() == "z [m]"
+        renderer = anim.fig.canvas.get_renderer()
+        box, frame = ax.zaxis.label.get_window_extent(renderer), anim.fig.bbox
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 <= frame.y1
+        # the tick labels do not overlap one another
+        labels = [t.get_window_extent(renderer) for t in ax.zaxis.get_ticklabels()
+                  if t.get_text() and z0 <= t.get_position()[1] <= z1]
+        for a, b in zip(labels, labels[1:]):
+            assert not a.overlaps(b)
+    finally:
+        anim.close()
+
+
+def test_both_view_fills_its_right_half(paper, paper3):
+    run, _ = paper3
+    anim = animation.RobotAnimation(paper, run, view="both", fps=10)
+    try:
+        rgb = anim.rgb(10)
+        right = rgb[:, rgb.shape[1] // 2:]
+        drawn_rows = np.any(np.any(right < 245, axis=-1), axis=-1)
+        # the old layout left the lower 35 % of the right half white; now a chart is there
+        rows = np.flatnonzero(drawn_rows)
+        assert rows[-1] > 0.9 * len(drawn_rows)
+        assert np.max(np.diff(rows)) < 0.12 * len(drawn_rows)  # no wide white band
+    finally:
+        anim.close()
+
+
+@pytest.mark.parametrize("view", ["both", "3d"])
+def test_a_blitted_frame_equals_the_frame_drawn_whole(paper, paper3, view):
+    run, _ = paper3
+    moving = animation.RobotAnimation(paper, run, view=view, fps=10)
+    fresh = animation.RobotAnimation(paper, run, view=view, fps=10)
+    try:
+        for k in (0, 5, 13, 20):  # frames over a background restored each time
+            moving.rgb(k)
+        blitted = moving.rgb(13)
+        whole = fresh.rgb(13)  # its first frame: the whole figure drawn, then the movers
+        np.testing.assert_array_equal(blitted, whole)
+        assert np.any(moving.rgb(0) != blitted)  # the readout and the robot changed
+    finally:
+        moving.close()
+        fresh.close()

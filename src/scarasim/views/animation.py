@@ -27,7 +27,7 @@ from .skeleton import DrawingScale, drawing_scale, robot_skeleton  # noqa: F401 
 VIEWS = ("top", "side", "3d", "both")
 
 #: Frame size in pixels (width, height) per view when none is given.
-DEFAULT_SIZES = {"top": (560, 560), "side": (720, 400), "3d": (640, 560), "both": (1000, 500)}
+DEFAULT_SIZES = {"top": (560, 560), "side": (720, 330), "3d": (640, 560), "both": (1000, 500)}
 DEFAULT_FPS = 20.0
 MAX_FRAMES = 5000  # a 250 s run at 20 frames/s; beyond that ask for a lower --fps
 #: GIF frame delays are 16-bit counts of 1/100 s (at most 655 s): fps from 0.01 to 120
@@ -42,6 +42,18 @@ _QUILL_COLOR = "#555555"
 _PATH_COLOR = "#d62728"
 _REF_COLOR = "#777777"
 _BASE_COLOR = "#9a9a9a"
+#: The artists that move from frame to frame (the rest is the still background).
+_MOVING = ("path", "main_arm", "fore_arm", "joints", "quill", "tool_axis", "tool_body", "tool")
+#: Where each view's axes sit in the figure (left, bottom, width, height, in figure fractions):
+#: "both" puts the top view left, the side view right under the readout, and the joint
+#: angles against time below it (to scale, the side view is four times wider than high)
+_VIEW_RECTS = {"top": {"top": (0.11, 0.085, 0.86, 0.745)},
+               "side": {"side": (0.11, 0.13, 0.87, 0.62)},
+               "3d": {"3d": (0.0, 0.02, 0.9, 0.86)},
+               "both": {"top": (0.055, 0.09, 0.42, 0.78), "side": (0.56, 0.42, 0.42, 0.28)}}
+_CHART_RECT = (0.56, 0.09, 0.36, 0.21)
+_TEXT_AT = {"top": (0.01, 0.99), "side": (0.01, 0.99), "3d": (0.01, 0.99),
+            "both": (0.56, 0.93)}
 
 
 class FFmpegMissingError(ScarasimError):
@@ -167,27 +179,39 @@ class RobotAnimation:
         self.fig = Figure(figsize=(w / DPI, h / DPI), dpi=DPI)
         FigureCanvasAgg(self.fig)
         self.axes, self.artists = {}, {}
-        names = ("top", "side") if self.view == "both" else (self.view,)
-        for n, name in enumerate(names):
-            if name == "3d":
-                ax = self.fig.add_subplot(1, len(names), n + 1, projection="3d")
-            else:
-                ax = self.fig.add_subplot(1, len(names), n + 1)
+        for name, rect in _VIEW_RECTS[self.view].items():
+            ax = self.fig.add_axes(rect, projection="3d" if name == "3d" else None)
             self.axes[name] = ax
             self.artists[name] = getattr(self, f"_setup_{name.replace('3d', 'three_d')}")(ax)
-        text_x = 0.55 if self.view == "both" else 0.01
-        self._text = self.fig.text(text_x, 0.93 if self.view == "both" else 0.99, "", va="top", ha="left", family="monospace",
-                                   fontsize=8.5, zorder=10,
-                                   bbox=dict(boxstyle="round", fc="white", ec="0.7", alpha=0.9))
+        self._chart = None
+        if self.view == "both":  # the joints against time fill the side view's column
+            self._chart = self._setup_chart(self.fig.add_axes(_CHART_RECT))
+        self._text = _Readout(_TEXT_AT[self.view], self.size)
         title = f"{self.robot.name}: L1 = {self.robot.geometry.L1:g} m, " \
                 f"L2 = {self.robot.geometry.L2:g} m (to scale)"
         self.fig.text(0.99, 0.99, title, va="top", ha="right", fontsize=8.5, color="0.3")
-        if self.view == "3d":
-            self.fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.98)
-        else:
-            self.fig.subplots_adjust(left=0.09 if self.view != "both" else 0.06, right=0.98,
-                                     bottom=0.1, top=0.82 if self.view != "top" else 0.86,
-                                     wspace=0.25)
+        self._moving = [a for arts in self.artists.values()
+                        for key, a in arts.items() if key in _MOVING]
+        if self._chart is not None:
+            self._moving.append(self._chart)
+        for artist in self._moving:
+            artist.set_animated(True)  # left out of the background; drawn over it per frame
+        self._background = None
+
+    def _setup_chart(self, ax):
+        """theta1, theta2 and d3 against time over the whole run; returns the time cursor."""
+        t = self.times
+        for j, (name, scale, unit) in enumerate((("θ1", 180 / math.pi, "°"),
+                                                 ("θ2", 180 / math.pi, "°"))):
+            ax.plot(t, scale * self.q[:, j], color=_ARM_COLORS[j], lw=1.4, label=name)
+        ax.set_xlim(t[0], t[-1] if t[-1] > t[0] else t[0] + 1.0)
+        ax.set_xlabel("t [s]", labelpad=1)
+        ax.set_ylabel("joint angle [°]")
+        ax.grid(True, lw=0.3)
+        ax.tick_params(labelsize=8)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7.5, frameon=False,
+                  handlelength=1.5)
+        return ax.axvline(t[0], color="k", lw=1.0)
 
     def _setup_top(self, ax) -> dict:
         from ..model.kinematics import reachable_xy
@@ -275,11 +299,17 @@ class RobotAnimation:
         ax.set_ylim(x0, x1)
         ax.set_zlim(z0, z1)
         # to scale: equal units on every axis
-        ax.set_box_aspect((x1 - x0, x1 - x0, z1 - z0), zoom=1.1)
-        ax.set_xlabel("x [m]", fontsize=8)
-        ax.set_ylabel("y [m]", fontsize=8)
-        ax.set_zlabel("z [m]", fontsize=8)
-        ax.tick_params(labelsize=7)
+        ax.set_box_aspect((x1 - x0, x1 - x0, z1 - z0), zoom=1.05)
+        from matplotlib.ticker import MaxNLocator
+
+        # to scale the height is a fifth of the width: three z ticks keep their labels apart
+        ax.zaxis.set_major_locator(MaxNLocator(3))
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.yaxis.set_major_locator(MaxNLocator(5))
+        ax.set_xlabel("x [m]", fontsize=8, labelpad=0)
+        ax.set_ylabel("y [m]", fontsize=8, labelpad=0)
+        ax.set_zlabel("z [m]", fontsize=8, labelpad=2)
+        ax.tick_params(labelsize=7, pad=0)
         ax.view_init(elev=28, azim=-60)
         return a
 
@@ -318,6 +348,8 @@ class RobotAnimation:
                     a[key].set_data_3d([u[0], v[0]], [u[1], v[1]], [u[2], v[2]])
                 a["tool"].set_data_3d([tl[0]], [tl[1]], [tl[2]])
                 a["path"].set_data_3d(path[:, 0], path[:, 1], path[:, 2])
+        if self._chart is not None:
+            self._chart.set_xdata([self.times[k]] * 2)
         q = self.q[k]
         self._text.set_text(
             f"t = {self.times[k]:6.3f} s\n"
@@ -327,11 +359,22 @@ class RobotAnimation:
             f"z = {1e3 * p['tool'][2]:6.1f} mm")
 
     def rgb(self, k: int | None = None) -> np.ndarray:
-        """The rendered frame as (height, width, 3) uint8 (after ``draw(k)`` when k is given)."""
+        """The rendered frame as (height, width, 3) uint8 (after ``draw(k)`` when k is given).
+
+        The still parts (axes, ticks, workspace, legends) are drawn once; each frame restores
+        that background and draws the few moving artists over it (no layout, no text of the
+        ticks again)."""
         if k is not None:
             self.draw(k)
-        self.fig.canvas.draw()
-        img = np.asarray(self.fig.canvas.buffer_rgba())[..., :3]
+        canvas = self.fig.canvas
+        if self._background is None:
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        else:
+            canvas.restore_region(self._background)
+        for artist in self._moving:
+            artist.axes.draw_artist(artist)
+        img = self._text.draw(np.asarray(canvas.buffer_rgba())[..., :3])
         w, h = self.size
         if img.shape[:2] != (h, w):  # rounding of figsize * dpi: crop or pad to the exact size
             out = np.full((h, w, 3), 255, np.uint8)
@@ -342,6 +385,37 @@ class RobotAnimation:
 
     def close(self) -> None:
         self.fig.clf()
+
+
+class _Readout:
+    """The frame's text box (time, joint values, tool position), drawn by Pillow onto the
+    rendered frame: matplotlib lays out and rasterizes a text anew on every draw, which took
+    most of a frame's time; Pillow's FreeType caches the glyphs."""
+
+    def __init__(self, at, size, fontsize_pt: float = 8.5):
+        import matplotlib
+        from PIL import ImageFont
+
+        font = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSansMono.ttf"
+        self.font = ImageFont.truetype(str(font), round(fontsize_pt * DPI / 72))
+        w, h = size
+        self.xy = (round(at[0] * w) + 5, round((1 - at[1]) * h) + 4)
+        self.text = ""
+
+    def set_text(self, text: str) -> None:
+        self.text = text
+
+    def draw(self, rgb: np.ndarray) -> np.ndarray:
+        """``rgb`` with the box drawn on it, (h, w, 3) uint8."""
+        from PIL import Image, ImageDraw
+
+        image = Image.fromarray(np.ascontiguousarray(rgb))
+        pen = ImageDraw.Draw(image)
+        x0, y0, x1, y1 = pen.multiline_textbbox(self.xy, self.text, font=self.font, spacing=2)
+        pen.rounded_rectangle((x0 - 4, y0 - 3, x1 + 4, y1 + 3), radius=4, fill="white",
+                              outline=(179, 179, 179))
+        pen.multiline_text(self.xy, self.text, fill="black", font=self.font, spacing=2)
+        return np.asarray(image)
 
 
 def _finish_plane(ax, xlim, ylim, ylabel: str, title: str) -> None:
@@ -444,9 +518,12 @@ def animate(result, robot, out, *, fps: float = DEFAULT_FPS, view: str = "both",
 def _write_gif(anim: RobotAnimation, out: Path, bar: _Progress) -> None:
     from PIL import Image
 
-    frames = []
+    frames, palette = [], None
     for k in range(anim.n_frames):
-        frames.append(Image.fromarray(anim.rgb(k)).quantize(colors=255, method=Image.MEDIANCUT))
+        image = Image.fromarray(anim.rgb(k))
+        if palette is None:  # one palette for every frame: the colours stay, the work halves
+            palette = image.quantize(colors=255, method=Image.MEDIANCUT)
+        frames.append(image.quantize(palette=palette, dither=Image.Dither.NONE))
         bar.update(k + 1)
     duration_ms = 1000.0 / anim.fps
     with atomic_path(out) as tmp:
