@@ -36,6 +36,7 @@ def cmd_demo(args) -> int:
     from pathlib import Path
 
     from ..views import report
+    from ..views.figure_workers import FigureWorkers
     from ..motion import scenarios
     from ..common.fileio import write_text
     from ..common.progress import Bar
@@ -48,20 +49,30 @@ def cmd_demo(args) -> int:
         report.check_run_target(run_dir)
     robot = load_robot(args.robot)
     robot.require_controller()
-    rows, summaries = [], {}
+    rows, summaries, pending = [], {}, []
     n_runs = len(args.modes) * len(scenarios.PAPER_CASES)
-    with Bar(n_runs, "demo", "case", enabled=not args.quiet) as bar:
-        for mode in args.modes:
-            for case in scenarios.PAPER_CASES:
-                name = case if mode == "quintic" else f"{case} step"
-                bar.note(name)
-                ref = scenarios.paper_reference(robot, case, mode=mode)
-                closed = _run_case(robot, ref, _run_dir(out, case, mode),
-                                   report.run_title(robot.name, case, mode), 1e-3,
-                                   figure_format=args.figure_format, dpi=args.dpi)
-                summaries[name] = dict(closed.summary)
-                rows.append(report.table_row(name, closed.summary))
-                bar.advance()
+    # figures drawn by the workers while the next case simulates; the folders put in place
+    # at the end, each whole
+    with Bar(n_runs, "demo", "case", enabled=not args.quiet) as bar, FigureWorkers() as workers:
+        try:
+            for mode in args.modes:
+                for case in scenarios.PAPER_CASES:
+                    name = case if mode == "quintic" else f"{case} step"
+                    bar.note(name)
+                    ref = scenarios.paper_reference(robot, case, mode=mode)
+                    closed = _run_case(robot, ref, _run_dir(out, case, mode),
+                                       report.run_title(robot.name, case, mode), 1e-3,
+                                       figure_format=args.figure_format, dpi=args.dpi,
+                                       workers=workers, pending=pending)
+                    summaries[name] = dict(closed.summary)
+                    rows.append(report.table_row(name, closed.summary))
+                    bar.advance()
+            for run in pending:
+                run.finish()
+        except BaseException:
+            for run in pending:
+                run.abandon()
+            raise
     table = "\n".join([report.TABLE_HEADER, report.TABLE_UNITS, *rows])
     note = ("closed loop (Fig. 9: PD -> +-Vs clamp -> DC motor -> transmission -> dynamics) "
             "against the kinematic run (the joints on the reference).\npath dev = largest "

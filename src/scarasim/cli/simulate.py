@@ -108,7 +108,9 @@ def _with_t_final(ref, t_end):
 
 
 def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_STEPS,
-              mat=False, figure_format="png", dpi=None):
+              mat=False, figure_format="png", dpi=None, workers=None, pending=None):
+    """Simulate and write the run folder; with ``pending`` (a list) the folder is put in
+    place later: its report.PendingRun is appended, for the caller to finish."""
     from ..views import report
     from ..sim import simulation
 
@@ -117,8 +119,13 @@ def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_ST
         raise SimulationFailed(closed.message)
     kin = simulation.kinematic_run(robot, ref, t_end=closed.t[-1], dt_out=dt_out)
     if out_dir is not None:
-        report.write_run(out_dir, robot, ref, closed, kin, title=title, figures=figures,
-                         mat=mat, fmt=figure_format, dpi=dpi)
+        run = report.start_run(out_dir, robot, ref, closed, kin, title=title,
+                               figures=figures, mat=mat, fmt=figure_format, dpi=dpi,
+                               workers=workers)
+        if pending is None:
+            run.finish()
+        else:
+            pending.append(run)
     if not closed.success:
         raise SimulationFailed(closed.message)
     return closed
@@ -139,10 +146,14 @@ def cmd_simulate(args) -> int:
     robot = load_robot(args.robot)
     robot.require_controller()
     ref, name = _reference_from_args(args, robot)
-    closed = _run_case(robot, ref, args.out, run_title(robot.name, name, ref.kind), args.dt_out,
-                       figures=not args.no_figures, max_steps=args.max_steps,
-                       mat=args.format == "mat", figure_format=args.figure_format,
-                       dpi=args.dpi)
+    from ..views.figure_workers import FigureWorkers
+
+    # the workers import matplotlib while this process loads its kernels and simulates
+    with FigureWorkers(0 if args.no_figures else None) as workers:
+        closed = _run_case(robot, ref, args.out, run_title(robot.name, name, ref.kind),
+                           args.dt_out, figures=not args.no_figures, max_steps=args.max_steps,
+                           mat=args.format == "mat", figure_format=args.figure_format,
+                           dpi=args.dpi, workers=workers)
     if args.json:
         print(json.dumps(dict(closed.summary)))
     else:

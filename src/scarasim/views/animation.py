@@ -22,6 +22,7 @@ import numpy as np
 
 from ..common.errors import InputError, ScarasimError
 from ..common.fileio import atomic_path
+from .readout import Readout
 from .skeleton import DrawingScale, drawing_scale, robot_skeleton  # noqa: F401 (re-exported)
 
 VIEWS = ("top", "side", "3d", "both")
@@ -186,7 +187,7 @@ class RobotAnimation:
         self._chart = None
         if self.view == "both":  # the joints against time fill the side view's column
             self._chart = self._setup_chart(self.fig.add_axes(_CHART_RECT))
-        self._text = _Readout(_TEXT_AT[self.view], self.size)
+        self._text = Readout(_TEXT_AT[self.view], self.size, dpi=DPI)
         title = f"{self.robot.name}: L1 = {self.robot.geometry.L1:g} m, " \
                 f"L2 = {self.robot.geometry.L2:g} m (to scale)"
         self.fig.text(0.99, 0.99, title, va="top", ha="right", fontsize=8.5, color="0.3")
@@ -385,37 +386,6 @@ class RobotAnimation:
 
     def close(self) -> None:
         self.fig.clf()
-
-
-class _Readout:
-    """The frame's text box (time, joint values, tool position), drawn by Pillow onto the
-    rendered frame: matplotlib lays out and rasterizes a text anew on every draw, which took
-    most of a frame's time; Pillow's FreeType caches the glyphs."""
-
-    def __init__(self, at, size, fontsize_pt: float = 8.5):
-        import matplotlib
-        from PIL import ImageFont
-
-        font = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSansMono.ttf"
-        self.font = ImageFont.truetype(str(font), round(fontsize_pt * DPI / 72))
-        w, h = size
-        self.xy = (round(at[0] * w) + 5, round((1 - at[1]) * h) + 4)
-        self.text = ""
-
-    def set_text(self, text: str) -> None:
-        self.text = text
-
-    def draw(self, rgb: np.ndarray) -> np.ndarray:
-        """``rgb`` with the box drawn on it, (h, w, 3) uint8."""
-        from PIL import Image, ImageDraw
-
-        image = Image.fromarray(np.ascontiguousarray(rgb))
-        pen = ImageDraw.Draw(image)
-        x0, y0, x1, y1 = pen.multiline_textbbox(self.xy, self.text, font=self.font, spacing=2)
-        pen.rounded_rectangle((x0 - 4, y0 - 3, x1 + 4, y1 + 3), radius=4, fill="white",
-                              outline=(179, 179, 179))
-        pen.multiline_text(self.xy, self.text, fill="black", font=self.font, spacing=2)
-        return np.asarray(image)
 
 
 def _finish_plane(ax, xlim, ylim, ylabel: str, title: str) -> None:

@@ -42,21 +42,71 @@ def write_run(out_dir, robot, reference, closed, kinematic, *, title: str,
     figures (as ``fmt``: png, svg or pdf, at ``dpi``), with ``mat`` also DIR/timeseries.mat
     and DIR/kinematic.mat (MATLAB), replacing an older run in DIR whole.  Returns the
     summary written."""
+    return start_run(out_dir, robot, reference, closed, kinematic, title=title,
+                     figures=figures, mat=mat, fmt=fmt, dpi=dpi).finish()
+
+
+def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
+              figures: bool = True, mat: bool = False, fmt: str = "png",
+              dpi: int | None = None, workers=None) -> "PendingRun":
+    """:func:`write_run` with the figures handed to ``workers`` (a
+    :class:`~scarasim.views.figure_workers.FigureWorkers`; None: drawn here): the data files
+    are written at once, the folder is put in place by :meth:`PendingRun.finish`."""
+    from .figure_workers import FigureWorkers
+
     summary = {"title": title, "robot": robot.name, "reference": reference.kind,
                "closed_loop": dict(closed.summary)}
-    with staged_folder(out_dir) as stage:
-        write_text(stage / "timeseries.csv", closed.to_csv_text())
-        write_text(stage / "kinematic.csv", kinematic.to_csv_text())
-        if mat:
-            closed.to_mat(stage / "timeseries.mat")
-            kinematic.to_mat(stage / "kinematic.mat")
+    pending = PendingRun(out_dir, summary)
+    try:
         if figures:
             from . import plotting
 
-            summary["figures"] = plotting.save_case_figures(
-                closed, kinematic, robot, stage, title, reference=reference, fmt=fmt, dpi=dpi)
-        write_text(stage / "summary.json", json.dumps(summary, indent=2) + "\n")
-    return summary
+            data = plotting.case_data(closed, kinematic, robot, reference)
+            pool = workers if workers is not None else FigureWorkers(0)
+            pending.figures = [pool.submit(plotting.render_case, data, pending.stage, title,
+                                           fmt, dpi, (name,))
+                               for name in plotting.CASE_FIGURES]
+        write_text(pending.stage / "timeseries.csv", closed.to_csv_text())
+        write_text(pending.stage / "kinematic.csv", kinematic.to_csv_text())
+        if mat:
+            closed.to_mat(pending.stage / "timeseries.mat")
+            kinematic.to_mat(pending.stage / "kinematic.mat")
+    except BaseException:
+        pending.abandon()
+        raise
+    return pending
+
+
+class PendingRun:
+    """A run folder being written in its staging folder (see :func:`start_run`)."""
+
+    def __init__(self, out_dir, summary: dict):
+        self._stack = contextlib.ExitStack()
+        self.stage = self._stack.enter_context(staged_folder(out_dir))
+        self.summary = summary
+        self.figures: list = []  # Futures of the figures' file names
+
+    def finish(self) -> dict:
+        """Wait for the figures, write summary.json and put the folder in place; the
+        summary."""
+        try:
+            if self.figures:
+                self.summary["figures"] = [n for f in self.figures for n in f.result()]
+            write_text(self.stage / "summary.json", json.dumps(self.summary, indent=2) + "\n")
+        except BaseException:
+            self.abandon()
+            raise
+        self._stack.close()
+        return self.summary
+
+    def abandon(self) -> None:
+        """Remove the staging folder (the target keeps what it held)."""
+        from concurrent.futures import wait
+
+        for f in self.figures:
+            f.cancel()
+        wait(self.figures)  # a worker still writing into the folder finishes first
+        self._stack.__exit__(RuntimeError, RuntimeError("abandoned"), None)
 
 
 def check_writable(path, *, option: str = "--out") -> None:

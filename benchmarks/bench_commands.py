@@ -1,0 +1,156 @@
+"""Commands that write figures, as fresh processes: `simulate paper-3 --out`, `demo`,
+`animate` of paper-3 (issue 15's targets: 1.0 s, 4 s, 3 s on an idle machine).
+
+Each command runs N times, alternating with its peer (the same work done the plain matplotlib
+way in one process: pyplot figures, tight_layout, loc="best" legends, savefig at the default
+PNG compression, a full redraw and a fresh palette per animation frame); the minimum of each
+is printed with the ratio.  `simulate` and `demo` also run with SCARASIM_FIGURE_WORKERS=0
+(figures drawn in the command's own process) to show what the worker processes add.
+
+    python benchmarks/bench_commands.py [--repeats N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+# the peer of simulate/demo: simulate through the API, write the CSV files and draw the same
+# five figures per run with pyplot's defaults
+_PEER_CASES = r'''
+import sys, json
+from pathlib import Path
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import scarasim
+from scarasim.motion import scenarios
+from scarasim.sim.simulation import kinematic_run, simulate
+out, runs = Path(sys.argv[1]), json.loads(sys.argv[2])
+robot = scarasim.load_robot("paper")
+for case, mode in runs:
+    ref = scenarios.paper_reference(robot, case, mode=mode)
+    c = simulate(robot, ref, dt_out=1e-3)
+    k = kinematic_run(robot, ref, t_end=c.t[-1], dt_out=1e-3)
+    d = out / f"{case}-{mode}"
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "timeseries.csv").write_text(c.to_csv_text())
+    (d / "kinematic.csv").write_text(k.to_csv_text())
+    def fig(rows, cols_):
+        f, axes = plt.subplots(rows, 1, figsize=(7, 6), sharex=True)
+        axes = np.atleast_1d(axes)
+        for ax, names in zip(axes, cols_):
+            for n in names:
+                ax.plot(k.t, k[n], "k--")
+                ax.plot(c.t, c[n], label=n)
+            ax.legend(loc="best"); ax.grid(True)
+        f.suptitle(case); f.tight_layout()
+        return f
+    for name, spec in (("joint_angles", (2, [("q1", "q2"), ("q3",)])),
+                       ("tool_xy_time", (1, [("x", "y")])),
+                       ("drives", (2, [("i1", "i2", "i3"), ("v1", "v2", "v3")])),
+                       ("tracking_error", (3, [("q1", "q2"), ("q3",), ("q3",)]))):
+        f = fig(*spec); f.savefig(d / f"{name}.png", dpi=110); plt.close(f)
+    f, ax = plt.subplots(figsize=(6, 6.6))
+    ax.plot(k["x"], k["y"], "k--", label="reference"); ax.plot(c["x"], c["y"], label="closed")
+    ax.set_aspect("equal", adjustable="datalim"); ax.legend(loc="best"); f.tight_layout()
+    f.savefig(d / "tool_path.png", dpi=110); plt.close(f)
+'''
+
+# the peer of animate: the same figure, drawn whole every frame, a palette per frame
+_PEER_ANIMATE = r'''
+import sys
+import numpy as np
+from PIL import Image
+import scarasim
+from scarasim.views import animation
+cols, summary = animation.read_run(sys.argv[1])
+anim = animation.RobotAnimation(scarasim.load_robot("paper"), cols, view="both")
+text = anim.fig.text(0.56, 0.93, "", family="monospace", fontsize=8.5, va="top")
+frames = []
+for k in range(anim.n_frames):
+    anim.draw(k)
+    text.set_text(anim._text.text)
+    anim.fig.canvas.draw()
+    rgb = np.asarray(anim.fig.canvas.buffer_rgba())[..., :3]
+    frames.append(Image.fromarray(rgb).quantize(colors=255, method=Image.MEDIANCUT))
+frames[0].save(sys.argv[2], format="GIF", save_all=True, append_images=frames[1:],
+               duration=50, loop=0, optimize=False, disposal=1)
+'''
+
+
+def _run(cmd, env=None) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    return time.perf_counter() - t0
+
+
+def _cpu() -> str:
+    try:
+        return next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
+                    if line.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor() or "unknown CPU"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args(argv)
+    py = sys.executable
+    env0 = {**os.environ, "SCARASIM_FIGURE_WORKERS": "0"}
+    print(f"machine: {_cpu()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
+          f"load before: {os.getloadavg()[0]:.2f}")
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        run3 = tmp / "run3"
+        warm = [py, "-m", "scarasim", "simulate", "paper-3", "--out", str(run3)]
+        subprocess.run(warm, check=True, capture_output=True)  # compiled kernels cached
+        all_cases = [[c, m] for m in ("quintic", "step")
+                     for c in ("paper-1", "paper-2", "paper-3")]
+        import json
+
+        rows = {  # name: (target s, [(label, cmd, env)])
+            "simulate paper-3 --out": (1.0, [
+                ("scarasim", warm, None),
+                ("scarasim, figures in-process", warm, env0),
+                ("peer: plain pyplot", [py, "-c", _PEER_CASES, str(tmp / "p"),
+                                        json.dumps([["paper-3", "quintic"]])], None)]),
+            "demo --out": (4.0, [
+                ("scarasim", [py, "-m", "scarasim", "demo", "--quiet", "--out",
+                              str(tmp / "demo")], None),
+                ("scarasim, figures in-process", [py, "-m", "scarasim", "demo", "--quiet",
+                                                  "--out", str(tmp / "demo")], env0),
+                ("peer: plain pyplot", [py, "-c", _PEER_CASES, str(tmp / "pd"),
+                                        json.dumps(all_cases)], None)]),
+            "animate paper-3 (51 frames)": (3.0, [
+                ("scarasim", [py, "-m", "scarasim", "animate", str(run3), "--quiet", "--out",
+                              str(tmp / "a.gif")], None),
+                ("peer: full redraw per frame", [py, "-c", _PEER_ANIMATE, str(run3),
+                                                 str(tmp / "b.gif")], None)]),
+        }
+        print(f"{'command':<30}{'contender':<32}{'min [s]':>9}{'/ scarasim':>12}"
+              f"{'target':>9}{'load':>7}")
+        for name, (target, contenders) in rows.items():
+            times = {label: [] for label, _, _ in contenders}
+            for _ in range(args.repeats):  # alternate: each sees the same load over time
+                for label, cmd, env in contenders:
+                    times[label].append(_run(cmd, env))
+            base = min(times["scarasim"])
+            for label, _, _ in contenders:
+                t = min(times[label])
+                print(f"{name:<30}{label:<32}{t:>9.3f}{t / base:>11.2f}x"
+                      f"{target:>8.1f}s{os.getloadavg()[0]:>7.2f}")
+    print(f"each contender: min of {args.repeats} runs, alternating; load = os.getloadavg()[0]")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

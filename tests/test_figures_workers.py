@@ -1,0 +1,80 @@
+"""Figures drawn by worker processes (views/figure_workers.py): the same files as drawn in
+the command's process, a bad $SCARASIM_FIGURE_WORKERS refused in one line, and a run whose
+figures fail leaves its folder as it was."""
+
+from __future__ import annotations
+
+import pytest
+
+from scarasim import cli
+from scarasim.common.errors import InputError
+from scarasim.views import figure_workers, report
+
+
+@pytest.fixture(scope="module")
+def run():
+    import scarasim
+    from scarasim.motion import scenarios
+    from scarasim.sim.simulation import kinematic_run, simulate
+
+    robot = scarasim.load_robot("paper")
+    ref = scenarios.paper_reference(robot, "paper-2", mode="step")
+    closed = simulate(robot, ref, dt_out=5e-3)
+    return robot, ref, closed, kinematic_run(robot, ref, t_end=closed.t[-1], dt_out=5e-3)
+
+
+def _write(run, out, workers):
+    robot, ref, closed, kin = run
+    return report.start_run(out, robot, ref, closed, kin, title="t", workers=workers).finish()
+
+
+def test_workers_write_the_same_files_as_the_command_itself(run, tmp_path):
+    with figure_workers.FigureWorkers(2) as pool:
+        assert pool.n == 2 or pool.n == 0  # 0 on a one-core machine
+        in_workers = _write(run, tmp_path / "a", pool)
+    here = _write(run, tmp_path / "b", figure_workers.FigureWorkers(0))
+    assert in_workers["figures"] == here["figures"] == [f"{n}.png" for n in report.FIGURE_NAMES]
+    for name in report.RUN_FILES:
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b"]  # no staging left
+
+
+@pytest.mark.parametrize("text", ["-1", "two", "100"])
+def test_a_bad_worker_count_is_one_line(monkeypatch, tmp_path, capsys, text):
+    monkeypatch.setenv(figure_workers.WORKERS_ENV, text)
+    with pytest.raises(InputError, match="SCARASIM_FIGURE_WORKERS = .*allowed a whole number"):
+        figure_workers.FigureWorkers()
+    assert cli.main(["simulate", "paper-1", "--t-end", "0.2", "--t-move", "0.1", "--out",
+                     str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "SCARASIM_FIGURE_WORKERS" in err and "\n" not in err
+
+
+def test_the_environment_sets_the_count(monkeypatch):
+    monkeypatch.setenv(figure_workers.WORKERS_ENV, "0")
+    assert figure_workers.default_workers() == 0
+    monkeypatch.setenv(figure_workers.WORKERS_ENV, "3")
+    assert figure_workers.default_workers() == 3
+    monkeypatch.delenv(figure_workers.WORKERS_ENV)
+    monkeypatch.setattr(figure_workers.os, "getloadavg", lambda: (50.0, 50.0, 50.0))
+    assert figure_workers.default_workers() == 0  # a busy machine: draw in the command
+    monkeypatch.setattr(figure_workers.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    monkeypatch.setattr(figure_workers.os, "cpu_count", lambda: 4)
+    assert figure_workers.default_workers() == figure_workers.DEFAULT_WORKERS
+
+
+def test_failing_figures_leave_the_older_run_in_place(run, tmp_path, monkeypatch):
+    from scarasim.views import plotting
+
+    out = tmp_path / "r"
+    _write(run, out, None)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def broken(*args):
+        raise RuntimeError("no figure today")
+
+    monkeypatch.setattr(plotting, "render_case", broken)
+    with pytest.raises(RuntimeError, match="no figure today"):
+        _write(run, out, None)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]
