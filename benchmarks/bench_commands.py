@@ -7,7 +7,11 @@ PNG compression, a full redraw and a fresh palette per animation frame); the min
 is printed with the ratio.  `simulate` and `demo` also run with SCARASIM_FIGURE_WORKERS=0
 (figures drawn in the command's own process) to show what the worker processes add.
 
-    python benchmarks/bench_commands.py [--repeats N]
+    python benchmarks/bench_commands.py [--repeats N] [--before SRC]
+
+With --before SRC (a source tree of an older scarasim, e.g. from `git archive 682908d src`), the
+same commands run from it too (PYTHONPATH=SRC), alternating with the others: before and after
+under the same load.
 """
 
 from __future__ import annotations
@@ -92,6 +96,14 @@ def _run(cmd, env=None) -> float:
     return time.perf_counter() - t0
 
 
+def _before_path(arg: str, tmp: Path) -> str:
+    """A path under tmp renamed for the older scarasim (x.gif -> x_before.gif)."""
+    if not arg.startswith(str(tmp)):
+        return arg
+    p = Path(arg)
+    return str(p.with_name(f"{p.stem}_before{p.suffix}"))
+
+
 def _cpu() -> str:
     try:
         return next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
@@ -103,6 +115,7 @@ def _cpu() -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--before", metavar="SRC", help="an older scarasim's src folder")
     args = ap.parse_args(argv)
     py = sys.executable
     env0 = {**os.environ, "SCARASIM_FIGURE_WORKERS": "0"}
@@ -138,6 +151,13 @@ def main(argv=None) -> int:
         }
         print(f"{'command':<30}{'contender':<32}{'min [s]':>9}{'/ scarasim':>12}"
               f"{'target':>9}{'load':>7}")
+        if args.before:
+            old = {**os.environ, "PYTHONPATH": str(Path(args.before).resolve())}
+            for _, contenders in rows.values():  # its own folders: it knows fewer run files
+                cmd = [_before_path(a, tmp) for a in contenders[0][1]]
+                contenders.append(("scarasim before (--before)", cmd, old))
+            subprocess.run([_before_path(a, tmp) for a in warm], check=True,
+                           capture_output=True, env=old)
         for name, (target, contenders) in rows.items():
             times = {label: [] for label, _, _ in contenders}
             for _ in range(args.repeats):  # alternate: each sees the same load over time

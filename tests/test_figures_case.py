@@ -79,8 +79,8 @@ def test_tracking_error_figure_shows_the_errors_in_mrad_and_the_deviation(runs):
     fig = _figures(runs["quintic"], ["tracking_error"])["tracking_error.png"]
     joints, deviation, quill = fig.axes
     assert joints.get_ylabel() == "joint error [mrad]"
-    th1 = _lines(joints)["theta1 - theta1_ref"].get_ydata()
-    np.testing.assert_array_equal(th1, 1e3 * (closed["q1"] - closed["q1_ref"]))
+    th1 = _lines(joints)["theta1_ref - theta1"].get_ydata()
+    np.testing.assert_array_equal(th1, 1e3 * (closed["q1_ref"] - closed["q1"]))
     assert np.max(np.abs(th1)) == pytest.approx(
         1e3 * closed.summary["max_tracking_error_theta1_rad"], rel=1e-12)
     # the paper-3 path deviation (0.25 mm) is drawn in mm; its largest value is the summary's
@@ -100,6 +100,10 @@ def test_tracking_error_figure_shows_the_errors_in_mrad_and_the_deviation(runs):
     p = 1e3 * np.array([closed["x"][k], closed["y"][k]])
     assert dev.get_ydata()[k] == pytest.approx(np.min(np.hypot(*(dense - p).T)), abs=5e-4)
     assert quill.get_ylabel() == "quill error [mm]"
+    # the quill sags 1.461 mm under gravity with PD alone (README): the summary's sign
+    d3 = _lines(quill)["d3_ref - d3 (quill)"].get_ydata()
+    assert d3[-1] == pytest.approx(1e3 * closed.summary["final_error_d3_m"], rel=1e-12)
+    assert d3[-1] == pytest.approx(-1.461, abs=5e-4)
 
 
 def test_small_deviations_are_drawn_in_micrometres(runs):

@@ -202,20 +202,21 @@ def _length_scale(largest_m: float) -> tuple[float, str]:
 
 
 def plot_tracking_error(closed, deviation, axes=None):
-    """Against time: the joint tracking errors q - q_ref (theta1, theta2 in mrad), the tool
-    point's distance from the reference path (``deviation``, (N,) m) and the quill's error
-    d3 - d3_ref, each on its own scale: errors the joint-angle figure cannot show."""
+    """Against time: the joint tracking errors q_ref - q (theta1, theta2 in mrad; the sign of
+    the summary's errors), the tool point's distance from the reference path (``deviation``,
+    (N,) m) and the quill's error d3_ref - d3, each on its own scale: errors the joint-angle
+    figure cannot show."""
     if axes is None:
         _, axes = new_figure((7, 7.5), 3, 1, sharex=True)
     t = closed.t
     for j, name in enumerate(("theta1", "theta2")):
-        err = 1e3 * (closed[f"q{j + 1}"] - closed[f"q{j + 1}_ref"])
-        axes[0].plot(t, err, color=_JOINT_COLORS[j], lw=1.3, label=f"{name} - {name}_ref")
+        err = 1e3 * (closed[f"q{j + 1}_ref"] - closed[f"q{j + 1}"])
+        axes[0].plot(t, err, color=_JOINT_COLORS[j], lw=1.3, label=f"{name}_ref - {name}")
     axes[0].set_ylabel("joint error [mrad]")
     for ax, values, color, label, what in (
             (axes[1], deviation, _CL_COLOR, "tool point's distance from the reference path "
              "(x-y)", "path deviation"),
-            (axes[2], closed["q3"] - closed["q3_ref"], _JOINT_COLORS[2], "d3 - d3_ref (quill)",
+            (axes[2], closed["q3_ref"] - closed["q3"], _JOINT_COLORS[2], "d3_ref - d3 (quill)",
              "quill error")):
         scale, unit = _length_scale(float(np.nanmax(np.abs(values), initial=0.0)))
         ax.plot(t, scale * values, color=color, lw=1.4, label=label)
