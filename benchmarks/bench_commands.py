@@ -90,10 +90,16 @@ frames[0].save(sys.argv[2], format="GIF", save_all=True, append_images=frames[1:
 '''
 
 
-def _run(cmd, env=None) -> float:
+def _run(cmd, env=None) -> tuple[float, float]:
+    """(wall time, CPU time of the process and its children: user + system), s."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True, env=env)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def _before_path(arg: str, tmp: Path) -> str:
@@ -149,8 +155,8 @@ def main(argv=None) -> int:
                 ("peer: full redraw per frame", [py, "-c", _PEER_ANIMATE, str(run3),
                                                  str(tmp / "b.gif")], None)]),
         }
-        print(f"{'command':<30}{'contender':<32}{'min [s]':>9}{'/ scarasim':>12}"
-              f"{'target':>9}{'load':>7}")
+        print(f"{'command':<28}{'contender':<30}{'wall [s]':>9}{'/ scarasim':>11}"
+              f"{'CPU [s]':>9}{'/ scarasim':>11}{'target':>8}{'load':>6}")
         if args.before:
             old = {**os.environ, "PYTHONPATH": str(Path(args.before).resolve())}
             for _, contenders in rows.values():  # its own folders: it knows fewer run files
@@ -163,12 +169,16 @@ def main(argv=None) -> int:
             for _ in range(args.repeats):  # alternate: each sees the same load over time
                 for label, cmd, env in contenders:
                     times[label].append(_run(cmd, env))
-            base = min(times["scarasim"])
+            wall0 = min(w for w, _ in times["scarasim"])
+            cpu0 = min(c for _, c in times["scarasim"])
             for label, _, _ in contenders:
-                t = min(times[label])
-                print(f"{name:<30}{label:<32}{t:>9.3f}{t / base:>11.2f}x"
-                      f"{target:>8.1f}s{os.getloadavg()[0]:>7.2f}")
-    print(f"each contender: min of {args.repeats} runs, alternating; load = os.getloadavg()[0]")
+                wall = min(w for w, _ in times[label])
+                cpu = min(c for _, c in times[label])
+                print(f"{name:<28}{label:<30}{wall:>9.3f}{wall / wall0:>10.2f}x{cpu:>9.3f}"
+                      f"{cpu / cpu0:>10.2f}x{target:>7.1f}s{os.getloadavg()[0]:>6.2f}")
+    print(f"each contender: min of {args.repeats} runs, alternating; CPU = user + system time "
+          "of the command and its worker processes (on a busy machine the steadier figure: "
+          "wall time waits for other jobs); load = os.getloadavg()[0] after the row")
     return 0
 
 

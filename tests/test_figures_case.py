@@ -41,11 +41,16 @@ def _xy_mm(robot, q):
     return 1e3 * np.asarray(robot.fk(q))[:2, 3]
 
 
+def _tool_path(run):
+    """(axes, its lines by label, the label of the reference path) of the tool-path figure."""
+    (ax,) = _figures(run, ["tool_path"])["tool_path.png"].axes
+    lines = _lines(ax)
+    return ax, lines, next(k for k in lines if k.startswith("reference path"))
+
+
 def test_step_tool_path_draws_the_straight_joint_line_it_is_measured_from(runs):
     robot, ref, closed, _ = runs["step"]
-    (ax,) = _figures(runs["step"], ["tool_path"])["tool_path.png"].axes
-    lines = _lines(ax)
-    label = next(k for k in lines if k.startswith("reference path"))
+    ax, lines, label = _tool_path(runs["step"])
     assert "straight joint-space line" in label
     path = np.column_stack(lines[label].get_data())
     q0, q1 = ref.q_start, ref.q_end
@@ -64,9 +69,7 @@ def test_step_tool_path_draws_the_straight_joint_line_it_is_measured_from(runs):
 
 def test_quintic_tool_path_says_it_is_the_kinematic_path(runs):
     robot, ref, _, kin = runs["quintic"]
-    (ax,) = _figures(runs["quintic"], ["tool_path"])["tool_path.png"].axes
-    lines = _lines(ax)
-    label = next(k for k in lines if k.startswith("reference path"))
+    _, lines, label = _tool_path(runs["quintic"])
     assert "kinematic" in label
     x, y = lines[label].get_data()
     t_mid = 0.75  # the quintic's middle: robot.fk of the reference there lies on the path

@@ -158,7 +158,7 @@ def plot_tool_path(closed, kinematic, ax=None, *, path=None, path_label: str | N
     ax.set_xlabel("X [mm]")
     ax.set_ylabel("Y [mm]")
     ax.grid(True, lw=0.3)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=8,
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8,
               frameon=False)
     return ax
 
