@@ -3,6 +3,8 @@ from, the tracking-error figure, one legend wording, titles; --figure-format and
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -197,3 +199,19 @@ def test_workspace_figure_format_must_agree_with_the_suffix(tmp_path, capsys):
 
     with Image.open(target) as im:
         assert im.size == (260, 260)  # 6.5 x 6.5 in at 40 dpi
+
+
+def test_demo_writes_its_figures_in_the_format_asked(tmp_path, capsys):
+    from scarasim.views import report
+
+    out = tmp_path / "demo"
+    assert cli.main(["demo", "--quiet", "--modes", "step", "--out", str(out),
+                     "--figure-format", "pdf", "--dpi", "60"]) == 0
+    for case in ("paper-1-step", "paper-2-step", "paper-3-step"):
+        names = {p.name for p in (out / case).iterdir()}
+        assert {f"{n}.pdf" for n in report.FIGURE_NAMES} <= names
+        assert not [n for n in names if n.endswith(".png")]
+        summary = json.loads((out / case / "summary.json").read_text())
+        assert summary["title"] == f"{case[:-5]}, set-point step (robot paper)"
+        assert summary["figures"] == [f"{n}.pdf" for n in report.FIGURE_NAMES]
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no staging left
