@@ -78,3 +78,16 @@ def test_failing_figures_leave_the_older_run_in_place(run, tmp_path, monkeypatch
         _write(run, out, None)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert [p.name for p in tmp_path.iterdir()] == ["r"]
+
+
+def test_demo_with_workers_writes_what_it_writes_without(tmp_path, monkeypatch, capsys):
+    trees = {}
+    for n in ("2", "0"):
+        monkeypatch.setenv(figure_workers.WORKERS_ENV, n)
+        out = tmp_path / f"demo{n}"
+        assert cli.main(["demo", "--quiet", "--modes", "step", "--out", str(out),
+                         "--dpi", "40"]) == 0
+        trees[n] = {p.relative_to(out).as_posix(): p.read_bytes()  # (summary.json: wall time)
+                    for p in sorted(out.rglob("*")) if p.is_file() and p.name != "summary.json"}
+    assert trees["2"] == trees["0"]
+    assert "paper-3-step/tracking_error.png" in trees["2"]
