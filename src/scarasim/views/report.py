@@ -18,33 +18,95 @@ from pathlib import Path
 from ..common.errors import InputError
 from ..common.fileio import _umask, write_text
 
+#: The figures of a run (plotting.CASE_FIGURES), by name, without the format's suffix.
+FIGURE_NAMES = ("joint_angles", "tool_path", "tool_xy_time", "drives", "tracking_error")
 #: The files of a run folder: the data, and the figures plotting.save_case_figures writes.
-RUN_FILES = ("timeseries.csv", "kinematic.csv", "summary.json", "joint_angles.png",
-             "tool_path.png", "tool_xy_time.png", "drives.png")
-#: ... and the MATLAB files of a run written with mat=True.
+RUN_FILES = ("timeseries.csv", "kinematic.csv", "summary.json",
+             *(f"{n}.png" for n in FIGURE_NAMES))
+#: ... the MATLAB files of a run written with mat=True, the figures as SVG or PDF.
 MAT_FILES = ("timeseries.mat", "kinematic.mat")
+OTHER_FIGURE_FILES = tuple(f"{n}.{fmt}" for fmt in ("svg", "pdf") for n in FIGURE_NAMES)
+#: How each kind of reference reads in a figure's title.
+_KIND_TEXT = {"quintic": "quintic move", "step": "set-point step", "samples": "sampled reference"}
+
+
+def run_title(robot_name: str, what: str, kind: str) -> str:
+    """A run's figure title, e.g. "paper-1, quintic move (robot paper)"."""
+    return f"{what}, {_KIND_TEXT.get(kind, kind)} (robot {robot_name})"
 
 
 def write_run(out_dir, robot, reference, closed, kinematic, *, title: str,
-              figures: bool = True, mat: bool = False) -> dict:
+              figures: bool = True, mat: bool = False, fmt: str = "png",
+              dpi: int | None = None) -> dict:
     """Write DIR/timeseries.csv (closed loop), DIR/kinematic.csv, DIR/summary.json and the
-    figures, with ``mat`` also DIR/timeseries.mat and DIR/kinematic.mat (MATLAB), replacing
-    an older run in DIR whole.  Returns the summary written."""
+    figures (as ``fmt``: png, svg or pdf, at ``dpi``), with ``mat`` also DIR/timeseries.mat
+    and DIR/kinematic.mat (MATLAB), replacing an older run in DIR whole.  Returns the
+    summary written."""
+    return start_run(out_dir, robot, reference, closed, kinematic, title=title,
+                     figures=figures, mat=mat, fmt=fmt, dpi=dpi).finish()
+
+
+def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
+              figures: bool = True, mat: bool = False, fmt: str = "png",
+              dpi: int | None = None, workers=None) -> "PendingRun":
+    """:func:`write_run` with the figures handed to ``workers`` (a
+    :class:`~scarasim.views.figure_workers.FigureWorkers`; None: drawn here): the data files
+    are written at once, the folder is put in place by :meth:`PendingRun.finish`."""
+    from .figure_workers import FigureWorkers
+
     summary = {"title": title, "robot": robot.name, "reference": reference.kind,
                "closed_loop": dict(closed.summary)}
-    with staged_folder(out_dir) as stage:
-        write_text(stage / "timeseries.csv", closed.to_csv_text())
-        write_text(stage / "kinematic.csv", kinematic.to_csv_text())
-        if mat:
-            closed.to_mat(stage / "timeseries.mat")
-            kinematic.to_mat(stage / "kinematic.mat")
+    pending = PendingRun(out_dir, summary)
+    try:
         if figures:
             from . import plotting
 
-            summary["figures"] = plotting.save_case_figures(closed, kinematic, robot, stage,
-                                                            title)
-        write_text(stage / "summary.json", json.dumps(summary, indent=2) + "\n")
-    return summary
+            data = plotting.case_data(closed, kinematic, robot, reference)
+            pool = workers if workers is not None else FigureWorkers(0)
+            pending.figures = [pool.submit(plotting.render_case, data, pending.stage, title,
+                                           fmt, dpi, (name,))
+                               for name in plotting.CASE_FIGURES]
+        write_text(pending.stage / "timeseries.csv", closed.to_csv_text())
+        write_text(pending.stage / "kinematic.csv", kinematic.to_csv_text())
+        if mat:
+            closed.to_mat(pending.stage / "timeseries.mat")
+            kinematic.to_mat(pending.stage / "kinematic.mat")
+    except BaseException:
+        pending.abandon()
+        raise
+    return pending
+
+
+class PendingRun:
+    """A run folder being written in its staging folder (see :func:`start_run`)."""
+
+    def __init__(self, out_dir, summary: dict):
+        self._stack = contextlib.ExitStack()
+        self.stage = self._stack.enter_context(staged_folder(out_dir))
+        self.summary = summary
+        self.figures: list = []  # Futures of the figures' file names
+
+    def finish(self) -> dict:
+        """Wait for the figures, write summary.json and put the folder in place; the
+        summary."""
+        try:
+            if self.figures:
+                self.summary["figures"] = [n for f in self.figures for n in f.result()]
+            write_text(self.stage / "summary.json", json.dumps(self.summary, indent=2) + "\n")
+        except BaseException:
+            self.abandon()
+            raise
+        self._stack.close()
+        return self.summary
+
+    def abandon(self) -> None:
+        """Remove the staging folder (the target keeps what it held)."""
+        from concurrent.futures import wait
+
+        for f in self.figures:
+            f.cancel()
+        wait(self.figures)  # a worker still writing into the folder finishes first
+        self._stack.__exit__(RuntimeError, RuntimeError("abandoned"), None)
 
 
 def check_writable(path, *, option: str = "--out") -> None:
@@ -71,7 +133,8 @@ def check_run_target(out_dir, *, option: str = "--out") -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"{option} {out}: exists and is not a folder")
     if out.is_dir():
-        other = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES + MAT_FILES)
+        known = RUN_FILES + MAT_FILES + OTHER_FIGURE_FILES
+        other = sorted(p.name for p in out.iterdir() if p.name not in known)
         if other:
             raise InputError(f"{option} {out}: holds {other[0]}, which no run writes; a run "
                              "replaces its folder whole: give a new or empty folder, or one "
