@@ -46,7 +46,8 @@ def test_robot_table_rows_carry_unit_default_bounds_and_usual_range():
     assert "| `efficiency` | number |  | **required** | > 0, <= 1 | 0.3 .. 1 | " in md
     assert ("| `kb` | 3 numbers | 1/s | `[10, 10, 10]` | each [0, 1e+07] | 0 .. 10000 | "
             "back-calculation gains (one per driven joint) |") in md
-    assert "| `type` | string |  | `\"pd\"` | `pd`, `pid` |  | pd (the paper's) or pid |" in md
+    assert ("| `type` | string |  | `\"pd\"` | `pd`, `pid`, `cascade`, `computed-torque` |  | "
+            "pd (the paper's), pid, cascade or computed-torque |") in md
     assert "| `d3` | [min, max] | m | **required** | min < max, within ±100 | -1 .. 2 | " in md
 
 
@@ -57,8 +58,9 @@ def test_robot_tables_have_one_row_per_key_and_share_the_drive_table():
                         "`[links.main_arm]`", "`[links.fore_arm]`", "`[links.quill]`",
                         "`[drives]`", "`[drives.1]`, `[drives.2]`, `[drives.3]`",
                         "`[controller]`"]
-    # 3 top-level + 4 geometry + 9 limits + 3 + 3 + 2 links + 12 drive + 8 controller keys
-    assert len(re.findall(r"^\| `", md, re.MULTILINE)) == 44
+    # 3 top-level + 4 geometry + 9 limits + 3 + 3 + 2 links + 12 drive + 8 controller keys,
+    # + 12 of the sampled controllers (model/controller_file.py)
+    assert len(re.findall(r"^\| `", md, re.MULTILINE)) == 56
     leaves = [k for sec in (ROBOT_FILE, *(f for f in ROBOT_FILE.fields.values()
                                           if isinstance(f, sc.Table)))
               for k, f in sec.fields.items() if not isinstance(f, sc.Table)]

@@ -89,7 +89,7 @@ class Drive:
         return self.Jm + self.Jg
 
 
-CONTROLLER_TYPES = ("pd", "pid")
+CONTROLLER_TYPES = ("pd", "pid", "cascade", "computed-torque")
 ANTI_WINDUP = ("clamping", "back-calculation", "none")
 
 
@@ -111,3 +111,5 @@ class Controller:
     kb: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gravity_feedforward: bool = False
     force_feedforward: bool = False
+    #: sampled control (model/controller_file.ServoSettings); None: the continuous PD/PID
+    servo: object = None

@@ -24,11 +24,13 @@ file, the key, the value and what is allowed (:class:`scarasim.common.schema.Rea
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Mapping
 
 from ..common.errors import RobotFileError
 from ..common.schema import (Boolean, Number, Range, Reader, String, Table, Vector)
+from .controller_file import SERVO_FIELDS, read_servo
 from .parameters import (ANTI_WINDUP, CONTROLLER_TYPES, Controller, Drive, Geometry,
                          JointLimits, Link, Links)
 
@@ -126,9 +128,11 @@ def _gains(unit: str, doc: str, maximum: float, usual: float, **kw) -> Vector:
 
 
 CONTROLLER = Table({
-    "type": String("pd (the paper's) or pid", default="pd", choices=CONTROLLER_TYPES),
-    "kp": _gains("V/rad, V/rad, V/m", "proportional gains", 1e9, 1e6),
-    "kd": _gains("V s/rad, V s/rad, V s/m", "derivative gains", 1e7, 1e4),
+    "type": String("pd (the paper's), pid, cascade or computed-torque", default="pd",
+                   choices=CONTROLLER_TYPES),
+    "kp": _gains("V/rad, V/rad, V/m", "proportional gains (pd, pid)", 1e9, 1e6, default=None),
+    "kd": _gains("V s/rad, V s/rad, V s/m", "derivative gains (pd, pid)", 1e7, 1e4,
+                 default=None),
     "ki": _gains("V/(rad s), V/(rad s), V/(m s)", "integral gains (type pid)", 1e11, 1e8,
                  default=None),
     "anti_windup": String("integrator handling while the voltage is clamped",
@@ -137,6 +141,7 @@ CONTROLLER = Table({
     "gravity_feedforward": Boolean("add the voltage that holds gravity", default=False),
     "force_feedforward": Boolean("add the voltage that holds the known external force",
                                  default=False),
+    **SERVO_FIELDS,
 }, "joint controller of the closed loop", required=False)
 
 ROBOT_FILE = Table({
@@ -190,6 +195,8 @@ def parse_robot(data: dict, source: str, default_name: str) -> dict[str, Any]:
         controller = _controller(rd, data)
     if controller is not None and (links is None or drives is None):
         raise rd.problem("", "[controller] needs [links] and [drives] too")
+    if controller is not None:
+        controller = _with_servo(rd, data, controller)
     _warn_unusual_combinations(rd, geometry, links, drives)
     return dict(name=name, description=top["description"], geometry=geometry, limits=limits,
                 links=links, drives=drives, controller=controller, gravity=top["gravity"],
@@ -258,7 +265,15 @@ def _controller(rd: Reader, data: Mapping) -> Controller:
         raise rd.problem("", "[controller] ki is given but type is 'pd'; set type = 'pid' or "
                              "remove ki")
     v = _section(rd, data, "", "controller", CONTROLLER)
-    return Controller(kp=v["kp"], kd=v["kd"], type=v["type"], ki=v["ki"] or (0.0,) * 3,
+    return Controller(kp=v["kp"] or (0.0,) * 3, kd=v["kd"] or (0.0,) * 3, type=v["type"],
+                      ki=v["ki"] or (0.0,) * 3,
                       anti_windup=v["anti_windup"], kb=v["kb"],
                       gravity_feedforward=v["gravity_feedforward"],
                       force_feedforward=v["force_feedforward"])
+
+
+def _with_servo(rd: Reader, data: Mapping, ctl: Controller) -> Controller:
+    """The controller with its sampled settings (model/controller_file.py), checked."""
+    c = data["controller"]
+    servo = read_servo(rd, c, rd.read(c, "[controller]", CONTROLLER), CONTROLLER)
+    return dataclasses.replace(ctl, servo=servo)

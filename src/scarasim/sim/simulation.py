@@ -150,7 +150,8 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
              rotor_coupling: bool = True, external_force=None, thrust=None, kp=None, kd=None,
              ki=None, gravity_feedforward=None, force_feedforward=None,
              rtol: float = DEFAULT_RTOL, atol=None, h_max: float | None = None,
-             max_steps: int = 5_000_000, raise_on_failure: bool = False) -> Result:
+             max_steps: int = 5_000_000, raise_on_failure: bool = False, controller=None,
+             controller_params=None, controller_memory: int = 0) -> Result:
     """Simulate the closed loop of Fig. 9 for a joint reference.
 
     Parameters
@@ -169,6 +170,12 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     h_max : largest integrator step, s (default t_end / 20)
     max_steps : integrator steps (accepted and rejected) before the run gives up.  A run whose
         step count, bounded by the drives' electrical mode, exceeds it is refused at once.
+    controller : a user's control law, run sampled (docs/control.md): a Python callable
+        ``f(t, q, qd, i, (r, rd, rdd)) -> 3 voltages`` or a numba ``@njit`` law of the
+        signature of ``sim.servo.LAW_DOC`` (which keeps the loop compiled), with its
+        parameters ``controller_params`` (float array) and ``controller_memory`` floats of
+        memory.  A robot file's sampled controller (``sample_rate``, cascade, computed-torque)
+        runs sampled without it.
 
     Returns
     -------
@@ -190,9 +197,18 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     x0[:3] = reference.q_start[:3]
     breaks = np.ascontiguousarray(reference.breaks, dtype=float)
     coefs = np.ascontiguousarray(reference.coefs, dtype=float)
+    sampled = controller is not None or robot.controller.servo is not None
     start = time.perf_counter()
-    Y, status, t_stop, x_stop, n_acc, n_rej = kernel.integrate(
-        x0, t, P, breaks, coefs, run.rtol, run.atol, run.h_max, run.max_steps, STATE_BOUND)
+    if sampled:  # docs/control.md: the controller at sample instants, the plant between them
+        from . import servo_run
+
+        Y, V, status, t_stop, x_stop, n_acc, n_rej, _ = servo_run.run(
+            robot, reference, run, P, rotor_coupling=rotor_coupling, controller=controller,
+            controller_params=controller_params, controller_memory=controller_memory,
+            state_bound=STATE_BOUND)
+    else:
+        Y, status, t_stop, x_stop, n_acc, n_rej = kernel.integrate(
+            x0, t, P, breaks, coefs, run.rtol, run.atol, run.h_max, run.max_steps, STATE_BOUND)
     wall = time.perf_counter() - start
     success = status == kernel.OK
     message = "ok"
@@ -202,11 +218,18 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
             raise SimulationError(message)
         keep = np.all(np.isfinite(Y), axis=1)
         t, Y = t[keep], Y[keep]
-    cols = _closed_loop_columns(robot, reference, t, Y, P)
+        V = V[keep] if sampled else None
+    if sampled:
+        cols = servo_run.sampled_columns(reference, t, Y, V, P)
+        cols.update(_tool_columns(robot, np.column_stack([cols[f"q{j}"] for j in range(1, 5)])))
+    else:
+        cols = _closed_loop_columns(robot, reference, t, Y, P)
     summary = summarize(robot, reference, cols, P)
     summary.update(wall_time_s=wall, n_steps=int(n_acc), n_rejected=int(n_rej),
                    success=success, message=message, rotor_coupling=rotor_coupling,
                    reference=reference.kind, t_end_s=float(t[-1]))
+    if sampled:
+        summary.update(servo_run.summary_keys(robot, controller))
     return Result(columns=_frozen(cols), summary=MappingProxyType(_plain(summary)),
                   success=success, message=message, kind="closed-loop")
 

@@ -1,0 +1,289 @@
+"""Sampled (digital) control on top of the compiled plant: PD/PID, the cascade, computed torque.
+
+Between two sample instants the controller's voltages are held (zero-order hold), so the plant
+is the kernel's right-hand side with its PD gains at zero, whose voltage is then
+clamp(P[D_VFF], +-Vs) (kernel.control, kernel.drive).  :func:`sampled_loop` walks the sample
+instants in compiled code: it measures (encoder quantization, velocity by backward difference),
+calls the control law, holds its clamped voltages (one sample later with ``delay``) and
+integrates the plant with ``kernel.integrate_into`` from one instant to the next, so that no
+integrator step crosses an instant; output times inside an interval come from its dense output.
+
+A control law is a compiled function (numba ``@njit``) of the signature of :data:`LAW_DOC`; the
+built-in :func:`builtin_law` (PD/PID or cascade, with the inverse-dynamics feed-forward) is one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import kernel
+from ..common.jit import jit as _jit, jit_inline as _jit_inline
+from ..model.fastkin import sincos
+
+LAW_DOC = """law(t, slow, q, qd, i, r, rd, rdd, S, mem, v) -> None, writing v (3,), V.
+t: the sample instant (s); slow: True at the position/velocity loops' instants (every
+current-loop sample is a call); q, qd, i: measured joints (rad, rad, m), their speeds and the
+motor currents (3,); r, rd, rdd: the reference and its first two derivatives (3,); S: the law's
+parameters (float64 array, read-only); mem: its memory (float64 array, kept between calls)."""
+
+# cfg: what the loop itself needs
+C_T, C_NFAST, C_DELAY, C_ENC = 0, 1, 2, 3  # fast period s, fast samples per slow, delay, steps
+NCFG = 6
+# S of builtin_law: header, the robot's P, the model's P (computed torque), gains per drive
+S_MODE, S_FF, S_TSLOW, S_TFAST, S_DELAY = range(5)
+S_P = 8
+S_PM = S_P + kernel.NP
+S_G = S_PM + kernel.NP
+G_POS, G_VEL, G_VELI, G_CUR, G_CURI, G_ILIM = range(6)
+G_STRIDE = 6
+NS = S_G + 3 * G_STRIDE
+MODE_PD, MODE_CASCADE = 0.0, 1.0
+FF_NONE, FF_ACCELERATION, FF_INVERSE_DYNAMICS = 0.0, 1.0, 2.0
+# mem of builtin_law per drive: PID integral, velocity and current integrals, held and next
+# current command; then the model's forces (3, scratch)
+M_Z, M_ZV, M_ZI, M_IC, M_ICN = range(5)
+M_STRIDE = 5
+M_TAU = 3 * M_STRIDE
+NMEM = M_TAU + 3
+
+
+@_jit_inline
+def clamp(u, lim):
+    return min(max(u, -lim), lim)
+
+
+@_jit_inline
+def ref_acc(coefs, k, tau, hold, j):
+    """Reference acceleration of joint j on piece k at local time tau (0 when holding)."""
+    if hold:
+        return 0.0
+    a = 0.0
+    for n in range(5, 1, -1):
+        a = a * tau + n * (n - 1) * coefs[k, n, j]
+    return a
+
+
+@_jit
+def reference_at(t, breaks, coefs, r, rd, rdd):
+    """r, rd, rdd (3,) of the reference at t."""
+    k, tau, hold = kernel.ref_piece(t, breaks)
+    for j in range(3):
+        r[j], rd[j] = kernel.ref_joint(coefs, k, tau, hold, j)
+        rdd[j] = ref_acc(coefs, k, tau, hold, j)
+
+
+@_jit
+def model_forces(P, r, rd, rdd, tau):
+    """tau = M(r) rdd + bias(r, rd) of the model whose coefficients P holds (dynamics.py)."""
+    s2, c2 = sincos(r[1])
+    h = P[kernel.P_H]
+    m11 = P[kernel.P_M11_0] + P[kernel.P_M11_C] * c2
+    m12 = P[kernel.P_M12_0] + h * c2
+    m13 = P[kernel.P_M13]
+    tau[0] = m11 * rdd[0] + m12 * rdd[1] + m13 * rdd[2] - 2.0 * h * s2 * rd[0] * rd[1] \
+        - h * s2 * rd[1] * rd[1]
+    tau[1] = m12 * rdd[0] + P[kernel.P_M22] * rdd[1] + m13 * rdd[2] + h * s2 * rd[0] * rd[0]
+    tau[2] = m13 * (rdd[0] + rdd[1]) + P[kernel.P_M33] * rdd[2] - P[kernel.P_G3]
+
+
+@_jit_inline
+def feedforward_current(S, j, r, rd, rdd, tau):
+    """The current command's feed-forward of drive j (A): the model's force (computed torque)
+    or the acceleration through the diagonal inertia, plus friction, over k eta KT."""
+    mode = S[S_FF]
+    if mode == FF_NONE:
+        return 0.0
+    o = S_PM + kernel.P_DRIVE + j * kernel.P_STRIDE
+    if mode == FF_INVERSE_DYNAMICS:
+        force = tau[j]
+    else:
+        s2, c2 = sincos(r[1])
+        diag = (S[S_PM + kernel.P_M11_0] + S[S_PM + kernel.P_M11_C] * c2,
+                S[S_PM + kernel.P_M22], S[S_PM + kernel.P_M33])
+        force = diag[j] * rdd[j]
+    return (force + S[o + kernel.D_BK2] * rd[j]) / S[o + kernel.D_KETAKT]
+
+
+@_jit
+def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
+    """PD/PID (kernel.control, integral by the rectangle rule) or the cascade, each with its
+    feed-forward; see :data:`LAW_DOC` for the arguments."""
+    tau = mem[M_TAU:M_TAU + 3]
+    if S[S_FF] == FF_INVERSE_DYNAMICS:
+        model_forces(S[S_PM:S_G], r, rd, rdd, tau)
+    Pr = S[S_P:S_PM]
+    for j in range(3):
+        o = kernel.P_DRIVE + j * kernel.P_STRIDE
+        i_ff = feedforward_current(S, j, r, rd, rdd, tau)
+        m = j * M_STRIDE
+        if S[S_MODE] == MODE_PD:
+            if slow:
+                om = S_PM + o
+                v_ff = Pr[o + kernel.D_VFF]
+                if S[S_FF] == FF_INVERSE_DYNAMICS:  # the model motor's R i + back EMF
+                    v_ff += S[om + kernel.D_R] * i_ff + S[om + kernel.D_KEK] * rd[j]
+                if j == 2 and Pr[kernel.P_FFT] != 0.0:
+                    v_ff -= Pr[o + kernel.D_RFF] * measured_thrust(Pr, q, qd)
+                v[j], dz, _ = kernel.control(r[j] - q[j], rd[j] - qd[j], mem[m + M_Z], v_ff,
+                                             Pr, j)
+                mem[m + M_Z] += dz * S[S_TSLOW]
+        else:
+            g = S_G + j * G_STRIDE
+            if slow:
+                i_hold = Pr[o + kernel.D_VFF] / Pr[o + kernel.D_R]
+                ew = S[g + G_POS] * (r[j] - q[j]) + rd[j] - qd[j]
+                u = S[g + G_VEL] * ew + S[g + G_VELI] * mem[m + M_ZV] + i_ff + i_hold
+                ic = clamp(u, S[g + G_ILIM])
+                if ic == u or ew * u <= 0.0:  # anti-windup: no integrating deeper into the clamp
+                    mem[m + M_ZV] += ew * S[S_TSLOW]
+                if S[S_DELAY] != 0.0:
+                    mem[m + M_IC] = mem[m + M_ICN]
+                    mem[m + M_ICN] = ic
+                else:
+                    mem[m + M_IC] = ic
+            ei = mem[m + M_IC] - i[j]
+            u = S[g + G_CUR] * ei + S[g + G_CURI] * mem[m + M_ZI] + Pr[o + kernel.D_KEK] * qd[j]
+            v[j] = clamp(u, Pr[o + kernel.D_VS])
+            if v[j] == u or ei * u <= 0.0:
+                mem[m + M_ZI] += ei * S[S_TFAST]
+
+
+@_jit_inline
+def measured_thrust(P, q, qd):
+    """kernel.thrust_force at the measured quill position and speed."""
+    if q[2] <= P[kernel.P_SURF]:
+        return 0.0
+    return -(P[kernel.P_F0] + P[kernel.P_FC] * max(qd[2], 0.0))
+
+
+@_jit
+def rows_per_interval(t_out, t0, T, n_samples):
+    """Most output times in one sample interval, plus its two ends."""
+    most = 0
+    j = 1
+    for k in range(n_samples):
+        tk1 = t_out[t_out.shape[0] - 1] if k == n_samples - 1 else t0 + (k + 1) * T
+        n = 0
+        while j < t_out.shape[0] and t_out[j] <= tk1:
+            n += 1
+            j += 1
+        most = max(most, n)
+    return most + 2
+
+
+@_jit_inline
+def quantize(x, step):
+    """x read by an encoder of this step (0: exactly): the nearest multiple of the step."""
+    return x if step == 0.0 else round(x / step) * step
+
+
+@_jit_inline
+def measure(x, cfg, q, q_slow, qd, slow, t_slow):
+    """Measured positions q (quantized at the encoder's step, when it has one) and, at a slow
+    instant, the speed qd: backward difference of the positions with an encoder, else exact."""
+    for j in range(3):
+        step = cfg[C_ENC + j]
+        q[j] = quantize(x[j], step)
+        if slow:
+            if step == 0.0:
+                qd[j] = x[3 + j]
+            else:
+                qd[j] = (q[j] - q_slow[j]) / t_slow
+                q_slow[j] = q[j]
+
+
+@_jit
+def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max,
+                 max_steps, state_bound, Y, V):
+    """Integrate the sampled closed loop over t_out (t_out[0]: the first sample instant).
+
+    Pp: the plant's parameters (kernel.P with the gains at zero: :func:`plant_parameters`);
+    cfg (NCFG,): fast period, fast samples per slow sample, delay, encoder steps (3, 0: none).
+    Writes the states at t_out into Y and the held voltages into V (row s: the voltage of the
+    interval that ends at or contains t_out[s]); returns kernel.integrate_into's tuple.
+    """
+    n_out = t_out.shape[0]
+    T = cfg[C_T]
+    n_fast = int(cfg[C_NFAST])
+    t0 = t_out[0]
+    t_end = t_out[n_out - 1]
+    n_samples = max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
+    rows = rows_per_interval(t_out, t0, T, n_samples)
+    tl = np.empty(rows)
+    Yl = np.empty((rows, kernel.NX))
+    buf = np.zeros((8, 3))
+    q, q_slow, qd, r, rd, rdd, v, held = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
+        buf[6], buf[7]
+    x = x0.copy()
+    for j in range(3):  # the encoder has read the resting start
+        q_slow[j] = quantize(x[j], cfg[C_ENC + j])
+    Y[0, :] = x
+    j_out = 1
+    n_acc = 0
+    n_rej = 0
+    for k in range(n_samples):
+        tk = t0 + k * T
+        tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
+        slow = k % n_fast == 0
+        measure(x, cfg, q, q_slow, qd, slow, T * n_fast)
+        reference_at(tk, breaks, coefs, r, rd, rdd)
+        law(tk, slow, q, qd, x[6:9], r, rd, rdd, S, mem, v)
+        for j in range(3):
+            o = kernel.P_DRIVE + j * kernel.P_STRIDE
+            vj = clamp(v[j], Pp[o + kernel.D_VS])
+            if k == 0 or cfg[C_DELAY] == 0.0:
+                held[j] = vj  # (delayed: the first value as if computed just before t0)
+            Pp[o + kernel.D_VFF] = held[j]
+            if cfg[C_DELAY] != 0.0:
+                held[j] = vj
+            if k == 0:
+                V[0, j] = Pp[o + kernel.D_VFF]
+        n = 1
+        tl[0] = tk
+        first = j_out
+        while j_out < n_out and t_out[j_out] <= tk1:
+            tl[n] = t_out[j_out]
+            n += 1
+            j_out += 1
+        tl[n] = tk1
+        status, t_stop, x_stop, na, nr = kernel.integrate_into(
+            x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, max_steps - n_acc - n_rej,
+            state_bound, Yl[:n + 1])
+        n_acc += na
+        n_rej += nr
+        for s in range(first, j_out):
+            Y[s, :] = Yl[s - first + 1]
+            for j in range(3):
+                V[s, j] = Pp[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VFF]
+        if status != kernel.OK:
+            for s in range(first, n_out):
+                Y[s, :] = np.nan
+            return status, t_stop, x_stop, n_acc, n_rej
+        x = x_stop
+    return kernel.OK, t_end, x, n_acc, n_rej
+
+
+def plant_parameters(P: np.ndarray) -> np.ndarray:
+    """A copy of P whose controller is switched off (gains 0, no thrust feed-forward): its
+    voltage is then clamp(P[D_VFF], +-Vs), which the sampled loop sets at each instant."""
+    Pp = P.copy()
+    for j in range(3):
+        o = kernel.P_DRIVE + j * kernel.P_STRIDE
+        Pp[o + kernel.D_KP] = Pp[o + kernel.D_KD] = Pp[o + kernel.D_KI] = 0.0
+        Pp[o + kernel.D_VFF] = 0.0
+    Pp[kernel.P_FFT] = 0.0
+    return Pp
+
+
+def loop_config(servo, drives, fast_rate: float) -> np.ndarray:
+    """cfg of :func:`sampled_loop` for ServoSettings ``servo`` (a voltage every 1/fast_rate)."""
+    cfg = np.zeros(NCFG)
+    cfg[C_T] = 1.0 / fast_rate
+    cfg[C_NFAST] = round(fast_rate / servo.sample_rate)
+    cfg[C_DELAY] = 1.0 if servo.delay else 0.0
+    if servo.encoder_counts is not None:
+        for j, d in enumerate(drives):  # one count of the motor, seen at the joint
+            cfg[C_ENC + j] = 2.0 * math.pi / (d.k * servo.encoder_counts)
+    return cfg

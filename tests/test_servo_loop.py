@@ -1,0 +1,191 @@
+"""The sampled loop (sim/servo.py) against independent computations.
+
+* an independent sampled PD written here in numpy, whose plant is integrated between the same
+  instants by scipy DOP853 at rtol = atol = 1e-12 with the same held voltages: 1e-6 rad;
+* a P current loop's sampled-data pole against the hand value z = a - (1 - a) Kc / R with
+  a = exp(-R T / L) (ZOH on a first-order plant), and with the one-sample delay the recurrence
+  e[k+2] = a e[k+1] - (1 - a) Kc / R e[k];
+* encoder readings are multiples of the count step; a Python law equals the built-in one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from scarasim.common.jit import COMPILED
+from scarasim.model.robot import robot_from_dict
+from scarasim.motion import scenarios, trajectory
+from scarasim.sim import kernel, servo
+from scarasim.sim.simulation import simulate
+
+RATE = 2000.0  # Hz: few enough intervals for the scipy reference
+CURRENT_RATE = 20000.0  # Hz: T = 0.14 L/R, a current pole z = 0.80 that decays slowly
+T_END = 0.3
+
+
+def _sampled(robot, **keys):
+    data = robot.to_dict()
+    data["controller"].update(keys)
+    return robot_from_dict(data, source="test")
+
+
+def _reference_pd(robot, ref, rate, t_end, delay=False, counts=None):
+    """The sampled PD of docs/control.md written out in numpy, its plant (kernel.rhs with the
+    gains at zero: the voltage V = P[D_VFF]) integrated by DOP853 between the instants."""
+    P = kernel.pack(robot)
+    Pp = servo.plant_parameters(P)
+    kp, kd = np.array(robot.controller.kp), np.array(robot.controller.kd)
+    vs = np.array([d.Vs for d in robot.drives])
+    step = (np.array([2 * math.pi / (d.k * counts) for d in robot.drives]) if counts
+            else None)
+    T = 1.0 / rate
+    n = int(round(t_end / T))
+    x = np.zeros(kernel.NX)
+    x[:3] = ref.q_start[:3]
+    breaks, coefs = ref.breaks, ref.coefs
+    dx = np.empty(kernel.NX)
+    q_prev = np.round(x[:3] / step) * step if counts else None
+    held = None
+    states = [x.copy()]
+    for k in range(n):
+        t = k * T
+        qr, qdr, _ = ref.evaluate(np.array([t]))
+        if counts:
+            q = np.round(x[:3] / step) * step
+            qd = (q - q_prev) / T
+            q_prev = q
+        else:
+            q, qd = x[:3], x[3:6]
+        v = np.clip(kp * (qr[0, :3] - q) + kd * (qdr[0, :3] - qd), -vs, vs)
+        applied = v if (held is None or not delay) else held
+        held = v
+        for j in range(3):
+            Pp[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VFF] = applied[j]
+
+        def f(tt, y):
+            kernel.rhs(tt, y, Pp, breaks, coefs, dx)
+            return dx.copy()
+
+        sol = solve_ivp(f, (t, t + T), x, method="DOP853", rtol=1e-12, atol=1e-12)
+        x = sol.y[:, -1].copy()
+        x[9:] = 0.0
+        states.append(x.copy())
+    return np.arange(n + 1) * T, np.array(states)
+
+
+@pytest.fixture(scope="module")
+def paper3(paper):
+    return scenarios.paper_reference(paper, "paper-3")
+
+
+@pytest.mark.parametrize("delay, counts", [(False, None), (True, None), (False, 4096)])
+def test_sampled_pd_matches_dop853_between_the_same_samples(paper, paper3, delay, counts):
+    keys = dict(sample_rate=RATE, delay=delay)
+    if counts:
+        keys["encoder_counts"] = counts
+    robot = _sampled(paper, **keys)
+    res = simulate(robot, paper3, t_end=T_END, dt_out=1.0 / RATE)
+    t_ref, X = _reference_pd(paper, paper3, RATE, T_END, delay=delay, counts=counts)
+    assert res.t == pytest.approx(t_ref, abs=1e-15)
+    for j in range(3):
+        assert np.max(np.abs(res[f"q{j + 1}"] - X[:, j])) < 1e-6
+    assert np.max(np.abs(res["i1"] - X[:, 6])) < 1e-5
+    # the loop did move: tracking a real reference, voltages up to the clamp
+    assert np.ptp(res["q1"]) > 0.1
+
+
+def test_sampled_pd_at_8khz_is_close_to_the_continuous_pd(paper, paper3):
+    cont = simulate(paper, paper3)
+    samp = simulate(_sampled(paper, sample_rate=8000.0), paper3)
+    # the ZOH at 8 kHz delays the loop by about T/2 = 62.5 us: the same run within 1e-4 rad
+    assert np.max(np.abs(samp["q1"] - cont["q1"])) < 1e-4
+    assert samp.summary["max_tracking_error_theta1_rad"] == pytest.approx(
+        cont.summary["max_tracking_error_theta1_rad"], rel=1e-3)
+
+
+def _current_p_robot(paper):
+    """Joint 1 on a 1e4 kg m^2 arm: it hardly moves in 20 ms, so its back EMF is negligible
+    (below 1e-9 of the voltages here) and the current sees L di/dt = V - R i alone."""
+    data = paper.to_dict()
+    data["links"]["main_arm"]["inertia"] = 1e4
+    return _sampled(robot_from_dict(data, source="test"), sample_rate=CURRENT_RATE)
+
+
+def _current_p_law():
+    import numba
+
+    @numba.njit
+    def law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
+        v[0] = S[0] * (S[1] - i[0])
+        v[1] = 0.0
+        v[2] = -3.5 * 0.4 * 9.81 * 0.015 / 0.047  # hold the quill: R m3 g D / (2 KT)
+    return law
+
+
+@pytest.mark.skipif(not COMPILED, reason="a numba law needs numba")
+@pytest.mark.parametrize("delay", [False, True])
+def test_p_current_loop_sampled_pole_is_the_hand_value(paper, delay):
+    robot = _current_p_robot(paper)
+    if delay:
+        robot = _sampled(robot, delay=True)
+    kc, i_ref = 2.0, 1.0
+    d = robot.drives[0]
+    T = 1.0 / CURRENT_RATE
+    a = math.exp(-d.R * T / d.L)
+    b = (1.0 - a) * kc / d.R
+    hold = trajectory.hold(robot, [0.0, 0.0, 0.0, 0.0], 0.02)
+    res = simulate(robot, hold, dt_out=T, controller=_current_p_law(),
+                   controller_params=np.array([kc, i_ref]))
+    i = res["i1"]
+    i_inf = b * i_ref / (1.0 - a + b)  # the fixed point of i = a i + b (i_ref - i)
+    e = i - i_inf
+    if not delay:  # e[k+1] = (a - b) e[k]: the pole z = a - (1 - a) Kc / R
+        z = e[2:12] / e[1:11]
+        assert z == pytest.approx(np.full(10, a - b), rel=1e-6)
+        assert a - b == pytest.approx(0.80208, abs=1e-5)  # a = exp(-3.5 5e-5 / 1.3e-3) = 0.87405
+    else:  # e[k+2] = a e[k+1] - b e[k]
+        assert e[3:14] == pytest.approx(a * e[2:13] - b * e[1:12], abs=1e-8 * i_ref)
+    assert abs(e[1]) > 1e-3  # the response is not trivially at rest
+
+
+def test_encoder_readings_are_multiples_of_the_count_step(paper, paper3):
+    counts = 1000
+    robot = _sampled(paper, sample_rate=1000.0, encoder_counts=counts)
+    seen = []
+
+    def law(t, q, qd, i, ref):
+        seen.append(q)
+        return np.zeros(3)
+
+    simulate(robot, paper3, t_end=0.05, controller=law)
+    steps = np.array([2 * math.pi / (d.k * counts) for d in paper.drives])
+    counts_read = np.array(seen) / steps
+    assert np.max(np.abs(counts_read - np.round(counts_read))) < 1e-9
+    assert len(seen) == 50
+
+
+def test_python_law_equals_the_built_in_sampled_pd(paper, paper3):
+    robot = _sampled(paper, sample_rate=1000.0)
+    kp, kd = np.array(paper.controller.kp), np.array(paper.controller.kd)
+
+    def pd(t, q, qd, i, ref):
+        r, rd, _ = ref
+        return kp * (r - q) + kd * (rd - qd)
+
+    built = simulate(robot, paper3, t_end=0.2)
+    user = simulate(robot, paper3, t_end=0.2, controller=pd)
+    assert np.max(np.abs(user["q1"] - built["q1"])) < 1e-12
+    assert np.max(np.abs(user["v2"] - built["v2"])) < 1e-9
+    assert user.summary["controller"] == "user"
+
+
+def test_voltages_stay_within_the_supply(paper):
+    step = scenarios.paper_reference(paper, "paper-3", mode="step", t_end=0.5)
+    res = simulate(_sampled(paper, sample_rate=4000.0), step)
+    for j in range(3):
+        assert np.max(np.abs(res[f"v{j + 1}"])) <= paper.drives[j].Vs
+    assert np.max(np.abs(res["v1"])) == paper.drives[0].Vs  # the step saturates drive 1
