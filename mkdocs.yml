@@ -34,6 +34,7 @@ nav:
   - Robot files: robot-files.md
   - Drilling jobs: drilling-jobs.md
   - Studies and tuning: studies.md
+  - Servo control: control.md
   - Verification: verification.md
   - Tutorials:
       - tutorials/index.md

@@ -53,6 +53,10 @@ def builtin_parameters(robot, P: np.ndarray, settings: ServoSettings, fast_rate:
     S[servo.S_P:servo.S_PM] = P
     if settings.feedforward == "inverse-dynamics":
         S[servo.S_FF] = servo.FF_INVERSE_DYNAMICS
+        for j in range(3):  # the model's forces hold gravity: keep only the external force's
+            o = servo.S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
+            known = S[o + kernel.D_FEXT] if P[kernel.P_FFT] != 0.0 else 0.0
+            S[o + kernel.D_VFF] = -S[o + kernel.D_R] * known / S[o + kernel.D_KETAKT]
         model = model_robot(robot, settings.model_error)
         S[servo.S_PM:servo.S_G] = kernel.pack(model, rotor_coupling=rotor_coupling)
     else:
