@@ -189,3 +189,20 @@ def test_voltages_stay_within_the_supply(paper):
     for j in range(3):
         assert np.max(np.abs(res[f"v{j + 1}"])) <= paper.drives[j].Vs
     assert np.max(np.abs(res["v1"])) == paper.drives[0].Vs  # the step saturates drive 1
+
+
+@pytest.mark.skipif(not COMPILED, reason="a numba law needs numba")
+def test_compiled_user_law_equals_the_built_in_sampled_pd(paper, paper3):
+    import numba
+
+    @numba.njit
+    def pd(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
+        for j in range(3):
+            v[j] = S[j] * (r[j] - q[j]) + S[3 + j] * (rd[j] - qd[j])
+
+    robot = _sampled(paper, sample_rate=1000.0, encoder_counts=8192, delay=True)
+    gains = np.array(paper.controller.kp + paper.controller.kd)
+    built = simulate(robot, paper3, t_end=0.5)
+    user = simulate(robot, paper3, t_end=0.5, controller=pd, controller_params=gains)
+    assert np.max(np.abs(user["q1"] - built["q1"])) < 1e-12
+    assert np.max(np.abs(user["i3"] - built["i3"])) < 1e-9

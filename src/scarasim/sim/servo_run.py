@@ -107,7 +107,9 @@ def run(robot, reference, run_settings, P, *, rotor_coupling=True, controller=No
         S = np.ascontiguousarray(np.zeros(1) if controller_params is None else
                                  controller_params, dtype=float)
         mem = np.zeros(max(1, int(controller_memory)))
-    loop = servo.sampled_loop if is_compiled(law) else servo.sampled_loop.py_func
+    # a Python law: the same loop run as Python (the plant's integration stays compiled)
+    loop = servo.sampled_loop if is_compiled(law) else getattr(servo.sampled_loop, "py_func",
+                                                               servo.sampled_loop)
     t = run_settings.t
     x0 = np.zeros(kernel.NX)
     x0[:3] = reference.q_start[:3]
