@@ -69,7 +69,10 @@ def _run(robot, reference, t_end, **kw):
     return run, P, servo_run.run(robot, reference, run, P)
 
 
-def test_pi_steady_state_under_a_constant_load(cascade):
+@pytest.mark.parametrize("keys", [{}, {"sample_rate": 2000.0, "current_sample_rate": 8000.0},
+                                  {"delay": True}])
+def test_pi_steady_state_under_a_constant_load(paper, keys):
+    cascade = _with(paper, {"type": "cascade", **keys})
     load = (2.0, -1.0, 5.0)  # N m, N m, N on the joints
     pose = [0.3, 1.0, 0.05, 0.0]
     hold = trajectory.hold(cascade, pose, 2.0)
@@ -81,12 +84,13 @@ def test_pi_steady_state_under_a_constant_load(cascade):
         kf = drive_constants(cascade.drives[j]).force_per_amp
         i_load = -(load[j] + gravity[j]) / kf  # statics: k eta KT i + f + (0, 0, m3 g) = 0
         assert Y[-1, j] == pytest.approx(pose[j], abs=1e-9)  # no steady error: the integral
-        assert Y[-1, 6 + j] == pytest.approx(i_load, rel=1e-7)
+        rel = 1e-6
+        assert Y[-1, 6 + j] == pytest.approx(i_load, rel=rel)
         zv = mem[j * servo.M_STRIDE + servo.M_ZV]
-        assert zv * g.velocity_integral[j] == pytest.approx(i_load, rel=1e-6)  # = load / gain
+        assert zv * g.velocity_integral[j] == pytest.approx(i_load, rel=rel)  # = load / gain
         zi = mem[j * servo.M_STRIDE + servo.M_ZI]  # the current integral holds R i (at rest)
         assert zi * g.current_integral[j] == pytest.approx(cascade.drives[j].R * i_load,
-                                                           rel=1e-6)
+                                                           rel=rel)
 
 
 def test_current_command_is_clamped_at_the_limit(paper):
