@@ -89,6 +89,8 @@ def main() -> int:
     simulate(robot, ref)  # compile
     ours, res = _best(lambda: simulate(robot, ref), repeats)
     peer, x_peer = _best(lambda: scipy_peer(robot, ref, t_end), repeats)
+    paper = scarasim.load_robot("paper")
+    continuous, cont = _best(lambda: simulate(paper, ref), repeats)
     n_samples = int(round(t_end * robot.controller.servo.sample_rate))
     print(f"CPU: {_cpu()}; load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores; "
           f"{repeats} repeats each (min)")
@@ -98,6 +100,9 @@ def main() -> int:
     print(f"peer, the same loop with solve_ivp between the samples: {peer:.2f} s; "
           f"ratio peer / scarasim {peer / ours:.0f}x; final q1 differs by "
           f"{abs(x_peer[0] - res['q1'][-1]):.1e} rad")
+    print(f"for scale, the paper's continuous PD in the same run: {continuous * 1e3:.1f} ms, "
+          f"{cont.summary['n_steps']} steps (cascade / continuous: {ours / continuous:.0f}x "
+          f"the time, {res.summary['n_steps'] / cont.summary['n_steps']:.0f}x the steps)")
     pd = _robot({"kp": [600.0, 1200.0, 3000.0], "kd": [10.0, 30.0, 60.0], "sample_rate": 8000.0})
     kp, kd = np.array(pd.controller.kp), np.array(pd.controller.kd)
 

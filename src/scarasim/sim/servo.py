@@ -42,11 +42,12 @@ NS = S_G + 3 * G_STRIDE
 MODE_PD, MODE_CASCADE = 0.0, 1.0
 FF_NONE, FF_ACCELERATION, FF_INVERSE_DYNAMICS = 0.0, 1.0, 2.0
 # mem of builtin_law per drive: PID integral, velocity and current integrals, held and next
-# current command; then the model's forces (3, scratch)
+# current command; then the model's forces (3, scratch) and a flag
 M_Z, M_ZV, M_ZI, M_IC, M_ICN = range(5)
 M_STRIDE = 5
 M_TAU = 3 * M_STRIDE
-NMEM = M_TAU + 3
+M_STARTED = M_TAU + 3  # 0 before the first call
+NMEM = M_STARTED + 1
 
 
 @_jit_inline
@@ -108,46 +109,72 @@ def feedforward_current(S, j, r, rd, rdd, tau):
 
 @_jit
 def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
-    """PD/PID (kernel.control, integral by the rectangle rule) or the cascade, each with its
-    feed-forward; see :data:`LAW_DOC` for the arguments."""
+    """PD/PID or the cascade, each with its feed-forward; :data:`LAW_DOC` for the arguments."""
     tau = mem[M_TAU:M_TAU + 3]
     if S[S_FF] == FF_INVERSE_DYNAMICS:
         model_forces(S[S_PM:S_G], r, rd, rdd, tau)
-    Pr = S[S_P:S_PM]
     for j in range(3):
-        o = kernel.P_DRIVE + j * kernel.P_STRIDE
         i_ff = feedforward_current(S, j, r, rd, rdd, tau)
-        m = j * M_STRIDE
         if S[S_MODE] == MODE_PD:
-            if slow:
-                om = S_PM + o
-                v_ff = Pr[o + kernel.D_VFF]
-                if S[S_FF] == FF_INVERSE_DYNAMICS:  # the model motor's R i + back EMF
-                    v_ff += S[om + kernel.D_R] * i_ff + S[om + kernel.D_KEK] * rd[j]
-                if j == 2 and Pr[kernel.P_FFT] != 0.0:
-                    v_ff -= Pr[o + kernel.D_RFF] * measured_thrust(Pr, q, qd)
-                v[j], dz, _ = kernel.control(r[j] - q[j], rd[j] - qd[j], mem[m + M_Z], v_ff,
-                                             Pr, j)
-                mem[m + M_Z] += dz * S[S_TSLOW]
+            if slow:  # (the PD has no faster loop)
+                v[j] = pd_voltage(S, mem, j, q, qd, r, rd, i_ff)
         else:
-            g = S_G + j * G_STRIDE
             if slow:
-                i_hold = Pr[o + kernel.D_VFF] / Pr[o + kernel.D_R]
-                ew = S[g + G_POS] * (r[j] - q[j]) + rd[j] - qd[j]
-                u = S[g + G_VEL] * ew + S[g + G_VELI] * mem[m + M_ZV] + i_ff + i_hold
-                ic = clamp(u, S[g + G_ILIM])
-                if ic == u or ew * u <= 0.0:  # anti-windup: no integrating deeper into the clamp
-                    mem[m + M_ZV] += ew * S[S_TSLOW]
-                if S[S_DELAY] != 0.0:
-                    mem[m + M_IC] = mem[m + M_ICN]
-                    mem[m + M_ICN] = ic
-                else:
-                    mem[m + M_IC] = ic
-            ei = mem[m + M_IC] - i[j]
-            u = S[g + G_CUR] * ei + S[g + G_CURI] * mem[m + M_ZI] + Pr[o + kernel.D_KEK] * qd[j]
-            v[j] = clamp(u, Pr[o + kernel.D_VS])
-            if v[j] == u or ei * u <= 0.0:
-                mem[m + M_ZI] += ei * S[S_TFAST]
+                cascade_current_command(S, mem, j, q, qd, r, rd, i_ff)
+            v[j] = cascade_voltage(S, mem, j, qd, i)
+    mem[M_STARTED] = 1.0
+
+
+@_jit_inline
+def pd_voltage(S, mem, j, q, qd, r, rd, i_ff):
+    """kernel.control's PD/PID with its feed-forward at one instant, the integral summed by the
+    rectangle rule; plus the model motor's R i_ff + back EMF under computed torque."""
+    Pr = S[S_P:S_PM]
+    o = kernel.P_DRIVE + j * kernel.P_STRIDE
+    v_ff = Pr[o + kernel.D_VFF]
+    if S[S_FF] == FF_INVERSE_DYNAMICS:
+        v_ff += S[S_PM + o + kernel.D_R] * i_ff + S[S_PM + o + kernel.D_KEK] * rd[j]
+    if j == 2 and Pr[kernel.P_FFT] != 0.0:
+        v_ff -= Pr[o + kernel.D_RFF] * measured_thrust(Pr, q, qd)
+    m = j * M_STRIDE
+    v, dz, _ = kernel.control(r[j] - q[j], rd[j] - qd[j], mem[m + M_Z], v_ff, Pr, j)
+    mem[m + M_Z] += dz * S[S_TSLOW]
+    return v
+
+
+@_jit_inline
+def cascade_current_command(S, mem, j, q, qd, r, rd, i_ff):
+    """Position P and velocity PI of drive j: its current command (clamped, held one sample
+    later with the delay) into mem; the velocity integral with clamping anti-windup."""
+    o = S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
+    g = S_G + j * G_STRIDE
+    m = j * M_STRIDE
+    i_hold = S[o + kernel.D_VFF] / S[o + kernel.D_R]  # gravity / known force feed-forward
+    ew = S[g + G_POS] * (r[j] - q[j]) + rd[j] - qd[j]
+    u = S[g + G_VEL] * ew + S[g + G_VELI] * mem[m + M_ZV] + i_ff + i_hold
+    ic = clamp(u, S[g + G_ILIM])
+    if ic == u or ew * u <= 0.0:  # anti-windup: no integrating deeper into the clamp
+        mem[m + M_ZV] += ew * S[S_TSLOW]
+    if S[S_DELAY] == 0.0:
+        mem[m + M_IC] = ic
+    else:  # the first command takes effect at once: the drive ran before t0
+        mem[m + M_IC] = mem[m + M_ICN] if mem[M_STARTED] != 0.0 else ic
+        mem[m + M_ICN] = ic
+
+
+@_jit_inline
+def cascade_voltage(S, mem, j, qd, i):
+    """Current PI of drive j with back-EMF feed-forward, clamped at +-Vs, clamping
+    anti-windup."""
+    o = S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
+    g = S_G + j * G_STRIDE
+    m = j * M_STRIDE
+    ei = mem[m + M_IC] - i[j]
+    u = S[g + G_CUR] * ei + S[g + G_CURI] * mem[m + M_ZI] + S[o + kernel.D_KEK] * qd[j]
+    v = clamp(u, S[o + kernel.D_VS])
+    if v == u or ei * u <= 0.0:
+        mem[m + M_ZI] += ei * S[S_TFAST]
+    return v
 
 
 @_jit_inline
