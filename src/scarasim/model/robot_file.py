@@ -12,9 +12,10 @@ A robot file has these sections (SI units; angles in rad, or in degrees under a 
 ``[drives.1..3]``   motor: Vs, R, L, Ke, KT, Jm, B; transmission: gear_ratio (joints 1, 2) or
                     worm_wheel_diameter (joint 3), efficiency, Jg; stator_mass (drives 2 and 3:
                     the motor body riding on the arm)
-``[controller]``    type "pd" (default) or "pid"; kp, kd, ki: three gains each; anti_windup
-                    "clamping" (default), "back-calculation" (gain kb, 1/s) or "none";
-                    gravity_feedforward and force_feedforward (true/false)
+``[controller]``    type "pd" (default), "pid", "cascade" or "computed-torque"; kp, kd, ki: three
+                    gains each; anti_windup "clamping" (default), "back-calculation" (gain kb,
+                    1/s) or "none"; gravity_feedforward and force_feedforward (true/false);
+                    the sampled controllers' keys (sample_rate, ...): model/controller_file.py
 ``gravity``         top-level, m/s^2 (default 9.81)
 
 Only ``[geometry]`` and ``[limits]`` are required: such a robot serves kinematics; dynamics asks
