@@ -34,6 +34,7 @@ nav:
   - Robot files: robot-files.md
   - Drilling jobs: drilling-jobs.md
   - Studies and tuning: studies.md
+  - Servo control: control.md
   - Verification: verification.md
   - Loop analysis and motion: loop-analysis.md
   - FMU and ROS 2: fmu.md
