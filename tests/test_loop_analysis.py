@@ -201,3 +201,29 @@ def test_linearize_is_public_and_offers_currents_and_both_reference_inputs(paper
         scarasim.linearize(paper, POSE, reference="speed")
     with pytest.raises(InputError, match="outputs"):
         scarasim.linearize(paper, POSE, outputs=("torque",))
+
+
+def test_a_sampled_pd_adds_half_a_sample_and_its_computation_delay(paper):
+    """ZOH: T/2 on average; with delay = true one more sample (T = 1 ms here)."""
+    from scarasim.sim.loop_analysis import controller_delay
+
+    hold = paper.with_values({"controller.sample_rate": 1000.0})
+    late = paper.with_values({"controller.sample_rate": 1000.0, "controller.delay": True})
+    assert controller_delay(paper) == 0.0
+    assert controller_delay(hold) == pytest.approx(0.5e-3, rel=1e-12)
+    assert controller_delay(late) == pytest.approx(1.5e-3, rel=1e-12)
+    base = analyze_loop(paper, 1, POSE)
+    rep = analyze_loop(late, 1, POSE)
+    assert rep.delay_s == pytest.approx(1.5e-3)
+    assert rep.phase_margin_deg == pytest.approx(
+        base.phase_margin_deg - 360.0 * base.crossover_hz * 1.5e-3, abs=1e-6)
+
+
+def test_a_cascade_is_refused_with_what_is_covered(paper):
+    from scarasim import robot_from_dict
+
+    data = paper.to_dict()
+    data["controller"] = {"type": "cascade"}
+    cascade = robot_from_dict(data)
+    with pytest.raises(InputError, match="covers PD/PID feedback"):
+        analyze_loop(cascade, 1, POSE)

@@ -59,8 +59,21 @@ def _check_pose(robot, q) -> np.ndarray:
     return q[:3]
 
 
+def _require_pd_feedback(robot) -> None:
+    """The linear model covers PD/PID feedback (continuous, or sampled: the delay is added
+    by loop_analysis); a cascade's inner loops are not modelled here."""
+    robot.require_controller()
+    servo = robot.controller.servo
+    if servo is not None and servo.cascade is not None:
+        raise InputError(f"{robot.name}: loop analysis covers PD/PID feedback (continuous or "
+                         f"sampled, computed-torque on PD); this controller's feedback is a "
+                         f"cascade")
+
+
 def loop_matrices(robot, q0, *, outputs=("position",)) -> LinearLoop:
-    """:class:`LinearLoop` of the robot's PD/PID loop at the rest pose q0 (saturation inactive)."""
+    """:class:`LinearLoop` of the robot's PD/PID loop at the rest pose q0 (saturation inactive;
+    a sampled PD as its continuous law, its delay added by :mod:`.loop_analysis`)."""
+    _require_pd_feedback(robot)
     for name in outputs:
         if name not in OUTPUTS:
             raise InputError(f"outputs: {name!r} is not one of {', '.join(OUTPUTS)}")

@@ -48,12 +48,11 @@ class LoopReport:
 
 def controller_delay(robot) -> float:
     """Td of the robot's controller: 0 in continuous time; T/2 (+ T with a computation delay)."""
-    ctl = robot.controller
-    rate = getattr(ctl, "sample_rate", None)
-    if not rate:
+    servo = robot.controller.servo
+    if servo is None:
         return 0.0
-    T = 1.0 / float(rate)
-    return T / 2.0 + (T if getattr(ctl, "delay", False) else 0.0)
+    T = 1.0 / float(servo.sample_rate)
+    return T / 2.0 + (T if servo.delay else 0.0)
 
 
 def _frequency_response(sys, w: np.ndarray) -> np.ndarray:
