@@ -228,8 +228,9 @@ BAD_CASES = [
      ["unknown key 'colour'", "top level", "allowed: name"]),
     ("unknown-limits-key", KINEMATIC_TOML, "d3 = [0.0, 0.075]",
      "d3 = [0.0, 0.075]\ntheta3 = [0.0, 1.0]", ["unknown key 'theta3'", "[limits]", "theta4_deg"]),
-    ("unknown-drive", FULL_TOML, "[controller]", "[drives.4]\nVs = 24.0\n\n[controller]",
-     ["unknown key '4'", "[drives]", "allowed: 1, 2, 3"]),
+    # [drives.4] is the optional theta4 drive since issue #13: the first unknown one is 5
+    ("unknown-drive", FULL_TOML, "[controller]", "[drives.5]\nVs = 24.0\n\n[controller]",
+     ["unknown key '5'", "[drives]", "allowed: 1, 2, 3, 4"]),
     ("unknown-link-key", FULL_TOML, "inertia = 2.0e-5", "inertia = 2.0e-5\ncom = 0.1",
      ["unknown key 'com'", "[links.quill]", "allowed: mass, inertia"]),
     ("unknown-motor-key", FULL_TOML, "Jg = 0.0\n", "Kv = 1.0\nJg = 0.0\n",

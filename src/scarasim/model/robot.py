@@ -38,6 +38,9 @@ class Robot:
     controller: Controller | None = None
     gravity: float = 9.81
     description: str = ""
+    #: plant options (model/plant.py: drive 4, spline, payload, flexible joints, friction,
+    #: current limits); None for a paper-like robot, which runs sim/kernel.py unchanged
+    plant: Any = None
     source: str = field(default="<dict>", compare=False)
     #: values the file may hold but real machines rarely have (``scarasim robot check``)
     warnings: tuple[str, ...] = field(default=(), compare=False, repr=False)

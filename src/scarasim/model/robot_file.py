@@ -31,6 +31,8 @@ from ..common.errors import RobotFileError
 from ..common.schema import (Boolean, Number, Range, Reader, String, Table, Vector)
 from .parameters import (ANTI_WINDUP, CONTROLLER_TYPES, Controller, Drive, Geometry,
                          JointLimits, Link, Links)
+from .plant import (DRIVE4_GAINS, DRIVE_EXTRAS, DRIVE_EXTRAS_OFF, PAYLOAD, SPLINE, Payload, PlantOptions, Spline,
+                    check_options, split_drive_values)
 
 DEG = math.pi / 180.0
 DEFAULT_KB = (10.0, 10.0, 10.0)  # back-calculation gain, 1/s, when the file gives none
@@ -103,7 +105,8 @@ _MOTOR = dict(
 DRIVE = Table({
     **{k: Number(u, doc, positive=k != "B", minimum=lo, maximum=hi, usual=usual)
        for k, (u, doc, (lo, hi), usual) in _MOTOR.items()},
-    "gear_ratio": Number("", "motor turns per joint turn (joints 1, 2)", default=None,
+    "gear_ratio": Number("", "motor turns per joint turn (joints 1, 2, 4; with [spline]: "
+                             "motor turns per nut turn on 3 and 4)", default=None,
                          positive=True, minimum=1e-3, maximum=1e5, usual=(1.0, 1000.0)),
     "worm_wheel_diameter": Number("m", "worm wheel diameter (the quill, joint 3)",
                                   default=None, positive=True, minimum=1e-4, maximum=10.0,
@@ -115,9 +118,12 @@ DRIVE = Table({
     "stator_mass": Number("kg", "motor body riding on the arm (drives 2, 3; drive 1's sits on "
                                 "the base and has no effect)", default=0.0, minimum=0.0,
                           maximum=1e3, usual=(0.0, 50.0)),
+    **DRIVE_EXTRAS,
 }, "DC motor and transmission", exactly_one=(("gear_ratio", "worm_wheel_diameter"),))
-DRIVES = Table({str(j): DRIVE for j in (1, 2, 3)}, "drives of joints 1, 2 and 3 (the quill)",
-               required=False)
+DRIVE4 = Table({**DRIVE.fields, **DRIVE4_GAINS}, "drive of theta4 (optional: without it theta4 "
+               "is kinematic) and its gains", exactly_one=DRIVE.exactly_one, required=False)
+DRIVES = Table({**{str(j): DRIVE for j in (1, 2, 3)}, "4": DRIVE4},
+               "drives of joints 1, 2, 3 (the quill) and optionally 4", required=False)
 
 
 def _gains(unit: str, doc: str, maximum: float, usual: float, **kw) -> Vector:
@@ -149,6 +155,8 @@ ROBOT_FILE = Table({
     "links": LINKS,
     "drives": DRIVES,
     "controller": CONTROLLER,
+    "spline": SPLINE,
+    "payload": PAYLOAD,
 }, "a SCARA robot for scarasim")
 
 
@@ -179,11 +187,16 @@ def parse_robot(data: dict, source: str, default_name: str) -> dict[str, Any]:
         links = Links(**{part: Link(v["mass"], v.get("com", 0.0), v["inertia"])
                          for part, v in parts.items()})
 
-    drives = None
+    drives, plant = None, None
     if "drives" in data:
         dr = rd.table(data, "", "drives")
         rd.only_keys(dr, "[drives]", tuple(DRIVES.fields))
-        drives = tuple(_drive(rd, dr, j) for j in (1, 2, 3))
+        spline = _spline(rd, data)
+        read = [_drive(rd, dr, j, spline) for j in (1, 2, 3, 4) if j < 4 or "4" in dr]
+        drives = tuple(d for d, _, _ in read[:3])
+        plant = _plant_options(rd, data, read, spline, drives)
+    elif "spline" in data or "payload" in data:
+        raise rd.problem("", "[spline] and [payload] need [drives] and [links]")
 
     controller = None
     if "controller" in data:
@@ -193,7 +206,7 @@ def parse_robot(data: dict, source: str, default_name: str) -> dict[str, Any]:
     _warn_unusual_combinations(rd, geometry, links, drives)
     return dict(name=name, description=top["description"], geometry=geometry, limits=limits,
                 links=links, drives=drives, controller=controller, gravity=top["gravity"],
-                warnings=tuple(rd.warnings))
+                plant=plant, warnings=tuple(rd.warnings))
 
 
 def _warn_unusual_combinations(rd: Reader, geometry: Geometry, links, drives) -> None:
@@ -231,20 +244,49 @@ def _angle_range(rd: Reader, raw: Mapping, values: Mapping, key: str) -> tuple[f
     return values[f"{key}_deg"] if has_deg else values[key]
 
 
-def _drive(rd: Reader, drives: Mapping, joint: int) -> Drive:
+def _drive(rd: Reader, drives: Mapping, joint: int, spline):
+    """(Drive, DriveExtras, joint-4 gains or None) of [drives.N]."""
     sec = f"[drives.{joint}]"
-    v = _section(rd, drives, "[drives]", str(joint), DRIVE)
+    v = _section(rd, drives, "[drives]", str(joint), DRIVE4 if joint == 4 else DRIVE)
     has_gr, has_d = v["gear_ratio"] is not None, v["worm_wheel_diameter"] is not None
     if has_gr == has_d:
         raise rd.problem("", f"{sec} needs exactly one of gear_ratio (rotary joints) and "
                              "worm_wheel_diameter (m, the quill)")
-    if joint == 3 and has_gr:
+    if joint == 3 and spline is not None:
+        if not has_gr:
+            raise rd.problem("", f"{sec} worm_wheel_diameter: with [spline] drive 3 turns the "
+                                 "screw nut; give gear_ratio (motor turns per nut turn)")
+    elif joint == 3 and has_gr:
         raise rd.problem("", f"{sec} gear_ratio: the quill (d3) is driven through a worm "
                              "wheel; give worm_wheel_diameter in m")
     if joint != 3 and has_d:
         raise rd.problem("", f"{sec} worm_wheel_diameter: joint {joint} is rotary; give "
                              "gear_ratio")
-    return Drive(**v)
+    base, extras, gains = split_drive_values(v)
+    return Drive(**base), extras, gains
+
+
+def _spline(rd: Reader, data: Mapping) -> Spline | None:
+    if "spline" not in data:
+        return None
+    v = _section(rd, data, "", "spline", SPLINE)
+    return Spline(lead=v["lead"], compensate=v["compensate"])
+
+
+def _plant_options(rd: Reader, data: Mapping, read, spline, drives) -> PlantOptions | None:
+    """The plant options (model/plant.py), or None when the file gives none of them."""
+    payload = None
+    if "payload" in data:
+        v = _section(rd, data, "", "payload", PAYLOAD)
+        payload = Payload(mass=v["mass"], offset=v["offset"], dz=v["dz"], inertia=v["inertia"])
+    extras = tuple(r[1] for r in read) + ((DRIVE_EXTRAS_OFF,) if len(read) == 3 else ())
+    opts = PlantOptions(drive4=read[3][0] if len(read) == 4 else None,
+                        gains4=read[3][2] if len(read) == 4 else None, spline=spline,
+                        payload=payload, extras=extras)
+    check_options(rd, opts, drives)
+    if not opts.changes_dynamics and not any(e.rated_current or e.rated_speed for e in extras):
+        return None
+    return opts
 
 
 def _controller(rd: Reader, data: Mapping) -> Controller:

@@ -36,6 +36,13 @@ UNITS = {
     "tau1": "N m", "tau2": "N m", "tau3": "N", "x": "m", "y": "m", "z": "m", "phi": "rad",
 }
 
+#: Columns a plant run adds (sim/plant_run.py): drive 4, motor-side angles and speeds, the
+#: current-limit flags, and their units
+PLANT_UNITS = {"i4": "A", "v4": "V", "tau4": "N m",
+               **{f"p{j}": u for j, u in zip(range(1, 5), ("rad", "rad", "m", "rad"))},
+               **{f"w{j}": "rad/s" for j in range(1, 5)},
+               **{f"limited{j}": "" for j in range(1, 5)}}
+
 #: Summary numbers a Result's repr shows (those its summary holds).
 MAIN_METRICS = ("max_path_deviation_mm", "max_tool_error_mm", "final_tool_error_mm",
                 "max_tracking_error_theta1_rad", "max_tracking_error_theta2_rad",
@@ -84,8 +91,8 @@ class Result:
         import io
 
         buf = io.StringIO()
-        data = self.array(COLUMNS)
-        buf.write(",".join(COLUMNS) + "\n")
+        data = self.array(list(self.columns))
+        buf.write(",".join(self.columns) + "\n")
         np.savetxt(buf, data, delimiter=",", fmt="%.12g")
         return buf.getvalue()
 
@@ -94,23 +101,27 @@ class Result:
         ``df.attrs["units"]``, the summary in ``df.attrs["summary"]`` (needs pandas)."""
         from .frames import data_frame, time_index
 
-        signals = {n: self.columns[n] for n in COLUMNS[1:]}
-        return data_frame(signals, index=time_index(self.t), units=UNITS, summary=self.summary)
+        signals = {n: self.columns[n] for n in list(self.columns)[1:]}
+        return data_frame(signals, index=time_index(self.t), units=self._units(),
+                          summary=self.summary)
+
+    def _units(self) -> dict[str, str]:
+        return {n: UNITS[n] if n in UNITS else PLANT_UNITS[n] for n in self.columns}
 
     def to_xarray(self):
         """An xarray Dataset on coordinate ``t``: one variable per signal with its ``units``
         attribute, the summary as dataset attributes (needs xarray)."""
         from .frames import time_dataset
 
-        signals = {n: self.columns[n] for n in COLUMNS[1:]}
-        return time_dataset(self.t, signals, UNITS, self.summary)
+        signals = {n: self.columns[n] for n in list(self.columns)[1:]}
+        return time_dataset(self.t, signals, self._units(), self.summary)
 
     def to_mat(self, path) -> None:
         """Write a MATLAB file atomically: one variable per column, ``columns`` and ``units``
         cell arrays, the summary as a struct."""
         from .frames import write_mat
 
-        write_mat(path, {n: self.columns[n] for n in COLUMNS}, UNITS, self.summary)
+        write_mat(path, dict(self.columns), self._units(), self.summary)
 
     def _headline(self) -> str:
         t = self.t
@@ -130,7 +141,8 @@ class Result:
 
 
 def _frozen(cols: dict[str, np.ndarray]) -> Mapping[str, np.ndarray]:
-    cols = {name: cols[name] for name in COLUMNS}  # the documented order
+    # the documented order; a plant run's extra columns after them
+    cols = {name: cols[name] for name in COLUMNS + [n for n in cols if n not in COLUMNS]}
     for a in cols.values():
         a.setflags(write=False)
     return MappingProxyType(cols)
@@ -149,7 +161,7 @@ def _tool_columns(robot, q: np.ndarray) -> dict[str, np.ndarray]:
 def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out: float = 1e-3,
              rotor_coupling: bool = True, external_force=None, thrust=None, kp=None, kd=None,
              ki=None, gravity_feedforward=None, force_feedforward=None,
-             rtol: float = DEFAULT_RTOL, atol=None, h_max: float | None = None,
+             rtol: float | None = None, atol=None, h_max: float | None = None,
              max_steps: int = 5_000_000, raise_on_failure: bool = False) -> Result:
     """Simulate the closed loop of Fig. 9 for a joint reference.
 
@@ -165,7 +177,8 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
         d3 > d3_surface
     kp, kd, ki : (3,) gains overriding the robot file's
     gravity_feedforward, force_feedforward : override the robot file's controller flags
-    rtol, atol : integrator tolerances (atol per state, (12,), or a scalar), each > 0
+    rtol, atol : integrator tolerances (atol per state, (12,), or a scalar), each > 0;
+        rtol None is DEFAULT_RTOL (a plant run's: plant_run.PLANT_RTOL)
     h_max : largest integrator step, s (default t_end / 20)
     max_steps : integrator steps (accepted and rejected) before the run gives up.  A run whose
         step count, bounded by the drives' electrical mode, exceeds it is refused at once.
@@ -178,6 +191,16 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     tolerances <= 0, a reference with NaN) raise InputError naming the argument.
     """
     robot.require_controller()
+    if robot.plant is not None:  # a real plant (model/plant.py): its own loop
+        from .plant_run import run_plant
+
+        pr = run_plant(robot, reference, STATE_BOUND, t_end=t_end, dt_out=dt_out,
+                       rotor_coupling=rotor_coupling, external_force=external_force,
+                       thrust=thrust, kp=kp, kd=kd, ki=ki, gravity_feedforward=gravity_feedforward,
+                       force_feedforward=force_feedforward, rtol=rtol, atol=atol, h_max=h_max,
+                       max_steps=max_steps)
+        return _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure)
+    rtol = DEFAULT_RTOL if rtol is None else rtol
     run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
                           default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)
     checks.finite_inputs(kp=kp, kd=kd, ki=ki, external_force=external_force, thrust=thrust)
@@ -208,6 +231,22 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
                    success=success, message=message, rotor_coupling=rotor_coupling,
                    reference=reference.kind, t_end_s=float(t[-1]))
     return Result(columns=_frozen(cols), summary=MappingProxyType(_plain(summary)),
+                  success=success, message=message, kind="closed-loop")
+
+
+def _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure) -> Result:
+    """The Result of a plant run (sim/plant_run.py): the paper loop's summary plus the plant's."""
+    success = pr.status == kernel.OK
+    message = "ok" if success else failure_message(pr.status, pr.t_stop, pr.x_stop,
+                                                   pr.max_steps)
+    if not success and raise_on_failure:
+        raise SimulationError(message)
+    summary = summarize(robot, reference, pr.cols, pr.P, vs=[d.Vs for d in robot.drives])
+    summary.update(pr.summary)
+    summary.update(wall_time_s=pr.wall, n_steps=pr.n_acc, n_rejected=pr.n_rej,
+                   success=success, message=message, rotor_coupling=rotor_coupling,
+                   reference=reference.kind, t_end_s=float(pr.cols["t"][-1]), plant=True)
+    return Result(columns=_frozen(pr.cols), summary=MappingProxyType(_plain(summary)),
                   success=success, message=message, kind="closed-loop")
 
 
@@ -253,8 +292,9 @@ def _plain(value):
     return value
 
 
-def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, Any]:
-    """Summary numbers of a closed-loop run; keys carry their unit."""
+def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> dict[str, Any]:
+    """Summary numbers of a closed-loop run; keys carry their unit (``vs``: the three supply
+    voltages, read from P of kernel.pack when None)."""
     from ..model.kinematics import tool_pose, within_limits
     from .metrics import path_deviation, run_metrics
 
@@ -263,7 +303,9 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, 
                                             "i1", "i2", "i3")])[None]
     qr = np.column_stack([cols[f"q{j}_ref"] for j in range(1, 5)])
     V = np.column_stack([cols[f"v{j}"] for j in (1, 2, 3)])[None]
-    vs = np.array([[P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]])
+    if vs is None:
+        vs = [P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]
+    vs = np.array([vs], dtype=float)
     geom = np.array([[robot.geometry.L1, robot.geometry.L2]])
     m = run_metrics(t, Y, qr, V, geom, vs, SETTLE_TOL_MM * 1e-3)
     s: dict[str, Any] = {}

@@ -1,0 +1,534 @@
+"""The closed loop of a real plant (docs/model.md "Real plants") as one flat right-hand side,
+and its adaptive Dormand-Prince 5(4) loop with event location at the non-smooth switches.
+
+A robot with any plant option (model/plant.py) runs here; one without runs sim/kernel.py.
+The tableau and the dense output are kernel.py's (imported, not copied).
+
+State layout ``x`` (NX = 24)::
+
+    x[0:4]   q   = theta1, theta2, d3, theta4       (rad, rad, m, rad)
+    x[4:8]   q'                                     (rad/s, rad/s, m/s, rad/s)
+    x[8:12]  p   motor-side angle of a flexible drive, referred to its joint (p = q rigid)
+    x[12:16] p'
+    x[16:20] i   armature currents                  (A)
+    x[20:24] z   integrals of the controller errors
+
+Unused entries (p of a rigid drive, drive 4's states without [drives.4]) stay 0.  Without
+[drives.4] theta4 follows the reference exactly (its value, speed and acceleration are read
+from it; the bodies feel the prescribed motion).  Parameter layout: the ``P_*`` offsets.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..common.jit import jit, jit_inline
+from ..model import rigid4
+from ..model.drives import drive_constants  # noqa: F401
+from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED, EVENT_EDGE,
+                     OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_piece)
+
+NX, NQ, NSW = 24, 8, 24  # states, generalized coordinates (q, p), switching functions
+X_Q, X_QD, X_P, X_PD, X_I, X_Z = 0, 4, 8, 12, 16, 20
+# P: body coefficients (rigid4.C), rotor inertia (8 x 8), transmission G (4 x 4), globals
+P_C = 0
+P_MR = rigid4.NC
+P_G = P_MR + 64
+P_DRIVEN4, P_COMP, P_SURF, P_F0, P_FC, P_FFT = range(P_G + 16, P_G + 22)
+P_DRIVE, P_STRIDE = P_G + 22, 29
+(D_ON, D_FLEX, D_ETAKT, D_B, D_R, D_INVL, D_KE, D_VS, D_KP, D_KD, D_KI, D_AW, D_KB, D_VFF,
+ D_RFF, D_FEXT, D_K, D_KD_G, D_GAP, D_FC, D_FS, D_VST, D_VREG, D_ILIM, D_HASLIM, D_HASGAP,
+ D_RATED_I, D_RATED_W, D_STIFF) = range(29)
+NP = P_DRIVE + 4 * P_STRIDE
+
+
+def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
+         external_force=None, thrust=None, gravity_feedforward=None,
+         force_feedforward=None) -> np.ndarray:
+    """The parameter vector P of a plant robot (as kernel.pack; gains for joints 1..3)."""
+    robot.require_controller()
+    opts = robot.plant
+    P = np.zeros(NP)
+    P[P_C:P_C + rigid4.NC] = rigid4.body_coefficients(robot)
+    P[P_MR:P_MR + 64] = rigid4.rotor_mass(robot, rotor_coupling=rotor_coupling).ravel()
+    G = rigid4.transmission(robot)
+    P[P_G:P_G + 16] = G.ravel()
+    P[P_DRIVEN4] = 1.0 if opts.drive4 is not None else 0.0
+    P[P_COMP] = 1.0 if opts.spline is None or opts.spline.compensate else 0.0
+    P[P_SURF], P[P_F0], P[P_FC] = (np.inf, 0.0, 0.0) if thrust is None else thrust
+    ctl = robot.controller
+    g4 = opts.gains4
+    gains = {"kp": (ctl.kp if kp is None else tuple(kp)) + ((g4.kp,) if g4 else (0.0,)),
+             "kd": (ctl.kd if kd is None else tuple(kd)) + ((g4.kd,) if g4 else (0.0,)),
+             "ki": (ctl.ki if ki is None else tuple(ki)) + ((g4.ki,) if g4 else (0.0,))}
+    fff = ctl.force_feedforward if force_feedforward is None else force_feedforward
+    gff = ctl.gravity_feedforward if gravity_feedforward is None else gravity_feedforward
+    P[P_FFT] = 1.0 if fff else 0.0
+    f = tuple(external_force if external_force is not None else (0.0,) * 3) + (0.0,)
+    hold = _holding_torques(P, G, gff, f if fff else (0.0,) * 4)
+    aw = {"none": AW_NONE, "clamping": AW_CLAMPING, "back-calculation": AW_BACKCALC}
+    for j, d in enumerate(rigid4.all_drives(robot)):
+        if d is not None:
+            _pack_drive(P, P_DRIVE + j * P_STRIDE, d, opts.extras[j], G[j, j], hold[j],
+                        gains["kp"][j], gains["kd"][j], gains["ki"][j], aw[ctl.anti_windup],
+                        ctl.kb[min(j, 2)], f[j])
+    return P
+
+
+def _holding_torques(P, G, gff: bool, f) -> np.ndarray:
+    """Motor torques that hold the load at rest: G^T tau_m = (0, 0, -m g, 0) - f."""
+    Q = -np.asarray(f, dtype=float)
+    if gff:
+        Q[2] -= P[P_C + rigid4.MG]
+    used = np.flatnonzero(np.diag(G) > 0)
+    tau = np.zeros(4)
+    tau[used] = np.linalg.solve(G[np.ix_(used, used)].T, Q[used])
+    return tau
+
+
+def _pack_drive(P, o, d, e, k, hold, kp, kd, ki, aw, kb, fext) -> None:
+    eta_kt = d.efficiency * d.KT
+    P[o + D_ON] = 1.0
+    P[o + D_FLEX] = 1.0 if e.flexible else 0.0
+    P[o + D_ETAKT], P[o + D_B], P[o + D_R], P[o + D_INVL] = eta_kt, d.B, d.R, 1.0 / d.L
+    P[o + D_KE], P[o + D_VS], P[o + D_K] = d.Ke, d.Vs, k
+    P[o + D_KP], P[o + D_KD], P[o + D_KI], P[o + D_AW], P[o + D_KB] = kp, kd, ki, aw, kb
+    P[o + D_VFF] = d.R * hold / eta_kt  # the voltage R i whose current holds the load
+    P[o + D_RFF] = d.R / (k * eta_kt)  # volts per newton of thrust (drive 3)
+    P[o + D_FEXT] = fext
+    P[o + D_KD_G] = e.damping
+    P[o + D_GAP] = 0.5 * e.backlash
+    P[o + D_HASGAP] = 1.0 if e.backlash > 0 else 0.0
+    P[o + D_FC], P[o + D_FS] = e.coulomb, e.breakaway
+    P[o + D_VST], P[o + D_VREG] = e.stribeck_velocity, e.friction_velocity
+    P[o + D_HASLIM] = 1.0 if e.current_limit is not None else 0.0
+    P[o + D_ILIM] = e.current_limit if e.current_limit is not None else np.inf
+    P[o + D_RATED_I] = e.rated_current if e.rated_current is not None else np.inf
+    P[o + D_RATED_W] = e.rated_speed if e.rated_speed is not None else np.inf
+    P[o + D_STIFF] = e.stiffness if e.flexible else 0.0
+
+
+@jit_inline
+def ref_joint3(coefs, k, tau, hold, j):
+    """Reference position, velocity and acceleration of joint j (Horner)."""
+    p = 0.0
+    dp = 0.0
+    ddp = 0.0
+    for n in range(5, 1, -1):
+        ddp = ddp * tau + n * (n - 1) * coefs[k, n, j]
+    for n in range(5, 0, -1):
+        p = p * tau + coefs[k, n, j]
+        dp = dp * tau + n * coefs[k, n, j]
+    p = p * tau + coefs[k, 0, j]
+    if hold:
+        return p, 0.0, 0.0
+    return p, dp, ddp
+
+
+# scratch vector v of rhs(): its slices
+V_F, V_R, V_RD, V_Q, V_QD, V_V, V_LIM, V_W, V_TAU, NV = 0, 8, 12, 16, 20, 24, 28, 32, 36, 40
+
+
+@jit_inline
+def friction(P, o, w):
+    """Coulomb + Stribeck friction at the motor shaft (N m), its sign regularized by
+    tanh(w / friction_velocity)."""
+    fc = P[o + D_FC]
+    fs = P[o + D_FS]
+    if fs == 0.0 and fc == 0.0:
+        return 0.0
+    level = fc + (fs - fc) * math.exp(-(w / P[o + D_VST]) ** 2)
+    return level * math.tanh(w / P[o + D_VREG])
+
+
+@jit_inline
+def gear_spring(P, o, x, j, sw):
+    """Force of a flexible drive's gear on its link (N m or N): stiffness and damping on the
+    twist p - q, with the backlash as a dead zone; writes the gap edges' switches."""
+    d = x[X_P + j] - x[X_Q + j]
+    dd = x[X_PD + j] - x[X_QD + j]
+    gap = P[o + D_GAP]
+    if P[o + D_HASGAP] != 0.0:
+        sw[6 * j + 4] = d - gap
+        sw[6 * j + 5] = d + gap
+    if d > gap:
+        return P[o + D_STIFF] * (d - gap) + P[o + D_KD_G] * dd
+    if d < -gap:
+        return P[o + D_STIFF] * (d + gap) + P[o + D_KD_G] * dd
+    return 0.0
+
+
+@jit_inline
+def amplifier(P, o, u, w, i, j, sw):
+    """Applied voltage: the demand u clamped at +-Vs, then (with a current limit) capped at
+    the voltage R I_lim + Ke w whose current is the limit.  Returns (V, limited)."""
+    vs = P[o + D_VS]
+    vc = min(max(u, -vs), vs)
+    sw[6 * j] = u - vs
+    sw[6 * j + 1] = u + vs
+    if P[o + D_HASLIM] == 0.0:
+        return vc, 0.0
+    emf = P[o + D_KE] * w
+    hi = P[o + D_R] * P[o + D_ILIM] + emf
+    lo = -P[o + D_R] * P[o + D_ILIM] + emf
+    sw[6 * j + 2] = vc - hi
+    sw[6 * j + 3] = vc - lo
+    v = min(max(vc, lo), hi)
+    v = min(max(v, -vs), vs)
+    return v, (1.0 if v != vc else 0.0)
+
+
+@jit_inline
+def windup(P, o, e, u, v):
+    """dz/dt of the error integral with the anti-windup rule (as kernel.control)."""
+    if v == u or P[o + D_KI] <= 0.0:
+        return e
+    if P[o + D_AW] == AW_CLAMPING:
+        return 0.0 if e * u > 0.0 else e
+    if P[o + D_AW] == AW_BACKCALC:
+        return e + P[o + D_KB] * (v - u) / P[o + D_KI]
+    return e
+
+
+@jit_inline
+def drive(P, x, v, j, f_thrust, sw):
+    """Drive j: encoder coordinate and its reference -> PD(+I) -> amplifier -> motor.
+    Returns (di/dt, dz/dt, motor torque at the shaft); V, limited, motor speed into v."""
+    o = P_DRIVE + j * P_STRIDE
+    g = P_G + 4 * j
+    k = P[g + j]
+    if P[o + D_FLEX] != 0.0:
+        y, yd = x[X_P + j], x[X_PD + j]
+        w = k * yd
+    else:
+        w = 0.0
+        for m in range(4):
+            w += P[g + m] * v[V_QD + m]
+        y = 0.0
+        for m in range(4):
+            y += P[g + m] * v[V_Q + m]
+        y /= k
+        yd = w / k
+    r, rd = v[V_R + j], v[V_RD + j]
+    if P[P_COMP] != 0.0:  # the joint references mapped to this motor's (spline coupling)
+        r, rd = 0.0, 0.0
+        for m in range(4):
+            r += P[g + m] * v[V_R + m]
+            rd += P[g + m] * v[V_RD + m]
+        r /= k
+        rd /= k
+    e = r - y
+    v_ff = P[o + D_VFF]
+    if j == 2 and P[P_FFT] != 0.0:
+        v_ff -= P[o + D_RFF] * f_thrust
+    u = P[o + D_KP] * e + P[o + D_KD] * (rd - yd) + P[o + D_KI] * x[X_Z + j] + v_ff
+    i = x[X_I + j]
+    volt, limited = amplifier(P, o, u, w, i, j, sw)
+    v[V_V + j] = volt
+    v[V_LIM + j] = limited
+    v[V_W + j] = w
+    di = (volt - P[o + D_R] * i - P[o + D_KE] * w) * P[o + D_INVL]
+    tau_m = P[o + D_ETAKT] * i - P[o + D_B] * w - friction(P, o, w)
+    return di, windup(P, o, e, u, volt), tau_m
+
+
+@jit_inline
+def cholesky_solve(M, b, n):
+    """Solve M a = b in place (a into b) for symmetric positive definite M (n, n)."""
+    for c in range(n):
+        s = M[c, c]
+        for m in range(c):
+            s -= M[c, m] * M[c, m]
+        d = math.sqrt(s)
+        M[c, c] = d
+        for r in range(c + 1, n):
+            s = M[r, c]
+            for m in range(c):
+                s -= M[r, m] * M[c, m]
+            M[r, c] = s / d
+    for r in range(n):
+        s = b[r]
+        for m in range(r):
+            s -= M[r, m] * b[m]
+        b[r] = s / M[r, r]
+    for r in range(n - 1, -1, -1):
+        s = b[r]
+        for m in range(r + 1, n):
+            s -= M[m, r] * b[m]
+        b[r] = s / M[r, r]
+
+
+@jit_inline
+def reference_into(t, P, breaks, coefs, x, v):
+    """References r, r' of the four joints into v; q, q' too (theta4's from the reference
+    when it is not driven).  Returns theta4's reference acceleration."""
+    kp, tau, hold = ref_piece(t, breaks)
+    a4 = 0.0
+    for j in range(4):
+        r, rd, a = ref_joint3(coefs, kp, tau, hold, j)
+        v[V_R + j] = r
+        v[V_RD + j] = rd
+        v[V_Q + j] = x[X_Q + j]
+        v[V_QD + j] = x[X_QD + j]
+        a4 = a
+    if P[P_DRIVEN4] == 0.0:
+        v[V_Q + 3] = v[V_R + 3]
+        v[V_QD + 3] = v[V_RD + 3]
+    return a4
+
+
+@jit_inline
+def prescribe_theta4(M, v, a4):
+    """theta4 without a drive: its acceleration is the reference's; the other rows carry its
+    inertial reaction on the right-hand side."""
+    for r in range(NQ):
+        if r != 3:
+            v[V_F + r] -= M[r, 3] * a4
+            M[r, 3] = 0.0
+            M[3, r] = 0.0
+    M[3, 3] = 1.0
+    v[V_F + 3] = a4
+
+
+@jit
+def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
+    """dx/dt of the plant's closed loop at (t, x) into dx (NX,); scratch M (8, 8), v (NV,),
+    switching functions into sw (NSW,).  Allocates nothing."""
+    a4 = reference_into(t, P, breaks, coefs, x, v)
+    for m in range(NSW):
+        sw[m] = 1.0
+    # generalized force F = -bias (then + drives) and M = bodies + rotors
+    rigid4.body_mass_bias(v[V_Q:V_Q + 4], v[V_QD:V_QD + 4], P[P_C:P_C + rigid4.NC], M,
+                          v[V_TAU:V_TAU + 4])
+    for r in range(NQ):
+        v[V_F + r] = -v[V_TAU + r] if r < 4 else 0.0
+        for c in range(NQ):
+            if r < 4 and c < 4:
+                M[r, c] += P[P_MR + NQ * r + c]
+            else:
+                M[r, c] = P[P_MR + NQ * r + c]
+    f_thrust = 0.0
+    if x[2] > P[P_SURF]:
+        f_thrust = -(P[P_F0] + P[P_FC] * max(x[6], 0.0))
+    v[V_F + 2] += f_thrust
+    for j in range(4):
+        v[V_TAU + j] = 0.0
+    for j in range(4):
+        drive_forces(P, x, v, j, f_thrust, sw, M, dx)
+    if P[P_DRIVEN4] == 0.0:
+        prescribe_theta4(M, v, a4)
+    cholesky_solve(M, v, NQ)
+    for j in range(4):
+        dx[X_Q + j] = v[V_QD + j]
+        dx[X_QD + j] = v[V_F + j]
+        if P[P_DRIVE + j * P_STRIDE + D_FLEX] != 0.0:
+            dx[X_PD + j] = v[V_F + 4 + j]
+
+
+@jit_inline
+def drive_forces(P, x, v, j, f_thrust, sw, M, dx):
+    """Drive j's current and integral rates into dx, its forces into F (v): on the links
+    through G when rigid, through the gear spring when flexible (the motor side then has
+    its own coordinate p_j)."""
+    o = P_DRIVE + j * P_STRIDE
+    dx[X_P + j] = 0.0
+    dx[X_PD + j] = 0.0
+    if P[o + D_ON] == 0.0:
+        dx[X_I + j] = 0.0
+        dx[X_Z + j] = 0.0
+        M[4 + j, 4 + j] = 1.0
+        return
+    dx[X_I + j], dx[X_Z + j], tau_m = drive(P, x, v, j, f_thrust, sw)
+    v[V_F + j] += P[o + D_FEXT]
+    if P[o + D_FLEX] != 0.0:
+        f = gear_spring(P, o, x, j, sw)
+        v[V_F + 4 + j] += P[P_G + 5 * j] * tau_m - f
+        v[V_F + j] += f
+        v[V_TAU + j] += f
+        dx[X_P + j] = x[X_PD + j]
+    else:
+        M[4 + j, 4 + j] = 1.0
+        for m in range(4):
+            v[V_F + m] += P[P_G + 4 * j + m] * tau_m
+            v[V_TAU + m] += P[P_G + 4 * j + m] * tau_m
+
+
+@jit
+def switch_at(t, h, th, x, K, P, breaks, coefs, m, xe, w, M, v, sw, dxe):
+    """Switching function m at t + th h on the step's dense output."""
+    dense_state(x, K, h, th, NX, w, xe, 0)
+    rhs(t + th * h, xe[0], P, breaks, coefs, dxe, M, v, sw)
+    return sw[m]
+
+
+@jit
+def first_switch(t, h, x, K, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe):
+    """Fraction of the step (t, t + h] just past the first switch whose function changes
+    sign inside it (Illinois method on the dense output); 1 when none does."""
+    first = 1.0
+    for m in range(NSW):
+        ga, gb = sw0[m], sw1[m]
+        if (ga > 0.0) == (gb > 0.0):
+            continue
+        a, b = 0.0, 1.0
+        kept = 0
+        for _ in range(60):
+            c = b - gb * (b - a) / (gb - ga)
+            if not (a < c < b):
+                c = 0.5 * (a + b)
+            gc = switch_at(t, h, c, x, K, P, breaks, coefs, m, xe, w, M, v, sw, dxe)
+            if (gc > 0.0) == (gb > 0.0):
+                b, gb = c, gc
+                ga = ga * 0.5 if kept == -1 else ga
+                kept = -1
+            else:
+                a, ga = c, gc
+                gb = gb * 0.5 if kept == 1 else gb
+                kept = 1
+            if b - a <= 1e-12:
+                break
+        first = min(first, b)
+    return first
+
+
+@jit
+def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound):
+    """Adaptive DP5(4) over the plant's state from t_out[0]; returns (Y (len(t_out), NX) off
+    the dense output, NaN after a failure, status, t_stop, x_stop, n_accepted, n_rejected).
+
+    A step inside which a switching function (voltage clamp, current limit, backlash edge)
+    changes sign is redone up to just past the switch, so that no step straddles a corner.
+    The error norm is the RMS over the states with atol < inf (the others are unused)."""
+    n_out = t_out.shape[0]
+    Y = np.full((n_out, NX), np.nan)
+    K = np.zeros((7, NX))
+    M = np.zeros((NQ, NQ))
+    v = np.zeros(NV)
+    sw0, sw1, sw = np.ones(NSW), np.ones(NSW), np.ones(NSW)
+    w = np.empty(7)
+    xe = np.empty((1, NX))
+    dxe = np.empty(NX)
+    x = x0.copy()
+    xs = x.copy()
+    xn = x.copy()
+    n_used = 0
+    for m in range(NX):
+        n_used += 1 if math.isfinite(atol[m]) else 0
+    t = t_out[0]
+    t_end = t_out[n_out - 1]
+    Y[0] = x
+    j_out = 1
+    rhs(t, x, P, breaks, coefs, K[0], M, v, sw0)
+    h = min(1e-5, h_max)
+    h_resume = 0.0
+    facold = 1e-4
+    n_acc = 0
+    n_rej = 0
+    rejected = False
+    while j_out < n_out:
+        if n_acc + n_rej >= max_steps:
+            return Y, TOO_MANY_STEPS, t, x, n_acc, n_rej
+        if h < 1e-14 * max(1.0, abs(t)):
+            return Y, STEP_TOO_SMALL, t, x, n_acc, n_rej
+        h = min(h, t_end - t)
+        for s in range(1, 7):
+            for m in range(NX):
+                acc = 0.0
+                for l in range(s):
+                    acc += (_A[s, l] if s < 6 else _B[l]) * K[l, m]
+                xs[m] = x[m] + h * acc
+            if s < 6:
+                rhs(t + _C[s] * h, xs, P, breaks, coefs, K[s], M, v, sw)
+        for m in range(NX):
+            xn[m] = xs[m]
+        rhs(t + h, xn, P, breaks, coefs, K[6], M, v, sw1)
+        err = 0.0
+        bad = False
+        for m in range(NX):
+            if not math.isfinite(atol[m]):
+                continue
+            e = 0.0
+            for l in range(7):
+                e += _E[l] * K[l, m]
+            err += (h * e / (atol[m] + rtol * max(abs(x[m]), abs(xn[m])))) ** 2
+            bad = bad or not math.isfinite(xn[m]) or abs(xn[m]) > state_bound
+        err = math.sqrt(err / max(n_used, 1))
+        if bad:
+            if h <= 1e-10:
+                return Y, DIVERGED, t, x, n_acc, n_rej
+            h *= 0.25
+            n_rej += 1
+            rejected = True
+            continue
+        fac11 = err ** 0.17 if err > 0.0 else 0.0
+        if err > 1.0:
+            h = h / min(5.0, fac11 / 0.9)
+            h_resume = 0.0
+            n_rej += 1
+            rejected = True
+            continue
+        th = first_switch(t, h, x, K, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe)
+        if EVENT_EDGE < th < 1.0 - EVENT_EDGE:  # redo the step, to end just past the switch
+            h_resume = h
+            h = th * h
+            n_rej += 1
+            continue
+        fac = max(0.1, min(5.0, fac11 / facold ** 0.04 / 0.9))
+        h_new = h / fac if fac > 0.0 else 10.0 * h
+        if rejected:
+            h_new = min(h_new, h)
+        facold = max(err, 1e-4)
+        while j_out < n_out and t_out[j_out] <= t + h * (1.0 + 1e-13):
+            dense_state(x, K, h, (t_out[j_out] - t) / h, NX, w, Y, j_out)
+            j_out += 1
+        t += h
+        if j_out < n_out and t_end - t <= 1e-12 * max(1.0, abs(t_end)):
+            for r in range(j_out, n_out):  # rounding left t a hair short of t_end
+                Y[r] = xn
+            j_out = n_out
+        for m in range(NX):
+            x[m] = xn[m]
+            K[0, m] = K[6, m]
+        for m in range(NSW):
+            sw0[m] = sw1[m]
+        n_acc += 1
+        rejected = False
+        h = min(max(h_new, h_resume), h_max)
+        h_resume = 0.0
+    return Y, OK, t, x, n_acc, n_rej
+
+
+@jit
+def outputs(t_out, Y, P, breaks, coefs):
+    """Per sample: voltages V, joint-side drive forces (thrust and external force excluded),
+    the current-limit flag and the motor speeds, each (N, 4), by the same blocks as rhs()."""
+    n = t_out.shape[0]
+    V, TAU, LIM, W = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
+    M = np.zeros((NQ, NQ))
+    v = np.zeros(NV)
+    sw = np.ones(NSW)
+    dx = np.zeros(NX)
+    for s in range(n):
+        rhs(t_out[s], Y[s], P, breaks, coefs, dx, M, v, sw)
+        for j in range(4):
+            V[s, j] = v[V_V + j]
+            TAU[s, j] = v[V_TAU + j]
+            LIM[s, j] = v[V_LIM + j]
+            W[s, j] = v[V_W + j]
+    return V, TAU, LIM, W
+
+
+def used_states(P) -> np.ndarray:
+    """Mask (NX,) of the states this plant integrates."""
+    used = np.zeros(NX, dtype=bool)
+    used[0:3] = used[4:7] = True
+    used[3] = used[7] = P[P_DRIVEN4] != 0.0
+    for j in range(4):
+        o = P_DRIVE + j * P_STRIDE
+        if P[o + D_ON] != 0.0:
+            used[X_I + j] = True
+            used[X_Z + j] = P[o + D_KI] > 0.0
+            used[X_P + j] = used[X_PD + j] = P[o + D_FLEX] != 0.0
+    return used

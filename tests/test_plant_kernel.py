@@ -1,0 +1,189 @@
+"""The plant kernel (sim/plant_kernel.py): the paper path untouched, flexible joints, friction,
+the current limit and the closed loop with every option on against a tight reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from scarasim.model import rigid4
+from scarasim.motion.scenarios import paper_reference
+from scarasim.motion.trajectory import step
+from scarasim.sim import kernel, plant_kernel as pk
+from scarasim.sim.plant_run import default_atol, initial_state
+from scarasim.sim.simulation import STATE_BOUND, simulate
+
+from test_plant_rigid import plant_robot
+
+
+@pytest.mark.parametrize("case", ["paper-1", "paper-2", "paper-3"])
+def test_paper_runs_are_bit_identical_to_the_kernel_called_directly(paper, case):
+    assert paper.plant is None
+    ref = paper_reference(paper, case)
+    res = simulate(paper, ref)
+    P = kernel.pack(paper)
+    x0 = np.zeros(kernel.NX)
+    x0[:3] = ref.q_start[:3]
+    from scarasim.sim.simulation import DEFAULT_ATOL
+
+    Y, status, *_ = kernel.integrate(x0, res.t, P, np.ascontiguousarray(ref.breaks),
+                                     np.ascontiguousarray(ref.coefs), 1e-7, DEFAULT_ATOL,
+                                     ref.t_final / 20, 5_000_000, STATE_BOUND)
+    assert status == kernel.OK
+    for j, name in enumerate(("q1", "q2", "q3", "qd1", "qd2", "qd3", "i1", "i2", "i3")):
+        assert np.array_equal(res[name], Y[:, j]), name
+    assert "plant" not in res.summary
+
+
+def test_a_ratings_only_plant_matches_the_paper_kernel(paper):
+    """Same physics through the other loop (theta4 of the paper cases is kinematic)."""
+    robot = paper.with_values({"drives.1.rated_current": 3.0})
+    assert robot.plant is not None and not robot.plant.changes_dynamics
+    ref = paper_reference(paper, "paper-2")
+    a, b = simulate(paper, ref), simulate(robot, ref)
+    assert b.summary["plant"] is True and b.success
+    assert np.max(np.abs(a["q1"] - b["q1"])) < 1e-8
+    assert np.max(np.abs(a["q3"] - b["q3"])) < 1e-10
+    assert np.max(np.abs(a["i3"] - b["i3"])) < 1e-5
+    assert b.summary["rms_current_within_rating"][0] is True
+
+
+def _run(robot, x0, t_end, dt=1e-4, rtol=1e-10, **pack):
+    P = pk.pack(robot, **pack)
+    ref = step(robot, [0, 0, 0, 0], [0, 0, 0, 0], t_final=t_end)
+    t = np.linspace(0.0, t_end, round(t_end / dt) + 1)
+    Y, status, *_ = pk.integrate(x0, t, P, np.ascontiguousarray(ref.breaks, dtype=float),
+                                 np.ascontiguousarray(ref.coefs, dtype=float), rtol,
+                                 default_atol(P) * rtol * 10, 1e-3, 10_000_000, STATE_BOUND)
+    assert status == pk.OK
+    return t, Y, P
+
+
+def _zero_crossing_frequency(t, y) -> float:
+    s = np.flatnonzero(np.sign(y[1:]) != np.sign(y[:-1]))
+    tz = t[s] - y[s] * (t[s + 1] - t[s]) / (y[s + 1] - y[s])
+    return math.pi / np.mean(np.diff(tz))  # two crossings per period
+
+
+def test_natural_frequency_of_a_joint_locked_at_the_motor_side(paper):
+    """Motor 1 and joint 2 held by huge rotors, no gravity, no control: the main arm swings on
+    the gear spring at sqrt(K / J_link), J_link by hand from docs/model.md 5.6 (the bodies'
+    M11 at theta2 = 0 without rotors: 0.3473993 - 0.03483 - 7.6e-6)."""
+    robot = paper.with_values({"gravity": 0.0, "drives.1.stiffness": 3000.0,
+                               "drives.1.Jm": 10.0, "drives.2.Jm": 10.0})
+    x0 = np.zeros(pk.NX)
+    x0[0] = 0.01
+    t, Y, _ = _run(robot, x0, 0.5, rotor_coupling=False, kp=(0, 0, 0), kd=(0, 0, 0))
+    J_link = 0.0416667 + 0.021875 + 0.00225 + 0.12675 + 0.12 + 2e-5
+    assert _zero_crossing_frequency(t, Y[:, 0] - Y[:, 8]) == pytest.approx(
+        math.sqrt(3000.0 / J_link), rel=2e-5)
+
+
+def _energy(robot, P, x) -> float:
+    Mb, b = np.zeros((8, 8)), np.zeros(4)
+    rigid4.body_mass_bias(x[:4].copy(), x[4:8].copy(), rigid4.body_coefficients(robot), Mb, b)
+    M = P[pk.P_MR:pk.P_MR + 64].reshape(8, 8).copy()
+    M[:4, :4] += Mb[:4, :4]
+    v = np.concatenate([x[4:8], x[12:16]])
+    spring = 0.0
+    for j, e in enumerate(robot.plant.extras):
+        if e.flexible:
+            spring += 0.5 * e.stiffness * (x[8 + j] - x[j]) ** 2
+    return 0.5 * v @ M @ v + spring - P[pk.P_C + rigid4.MG] * x[2]
+
+
+def test_energy_is_conserved_with_the_drives_disconnected(paper):
+    """Flexible joints 1, 2, driven theta4, spline, offset payload; no friction, no gear
+    damping, zero voltage and motors of tiny torque constant (KT = Ke, efficiency 1): the
+    bodies' and springs' energy plus the inductances' 1/2 L i^2 and the heat R i^2 dissipated
+    so far stays constant."""
+    robot = plant_robot(paper, spline=0.02)
+    off = {f"drives.{j}.{k}": v for j in (1, 2, 3, 4)
+           for k, v in (("KT", 1e-6), ("Ke", 1e-6), ("B", 0.0), ("efficiency", 1.0))}
+    robot = robot.with_values({**off, "drives.1.stiffness": 4000.0,
+                               "drives.2.stiffness": 1500.0, "drives.4.kp": 0.0,
+                               "drives.4.kd": 0.0})
+    x0 = np.zeros(pk.NX)
+    x0[0:4] = (0.2, -0.4, 0.01, 0.3)
+    x0[4:8] = (1.0, -2.0, 0.05, 3.0)
+    x0[8:10] = (0.205, -0.39)
+    x0[12:14] = (0.5, 1.0)
+    t, Y, P = _run(robot, x0, 0.3, dt=2e-5, rtol=1e-12, kp=(0, 0, 0), kd=(0, 0, 0))
+    i = Y[:, 16:20]
+    heat = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (3.5 * (i[1:] ** 2 + i[:-1] ** 2)
+                                                                  ).sum(axis=1))])
+    E = np.array([_energy(robot, P, y) for y in Y]) + 0.5 * 1.3e-3 * (i ** 2).sum(axis=1) + heat
+    assert np.ptp(E) / abs(E[0]) < 1e-10, np.ptp(E)
+    assert heat[-1] > 1e-8  # the dissipation was counted, not absent
+    assert np.ptp(Y[:, 0] - Y[:, 8]) > 1e-3  # the springs did work
+
+
+@pytest.mark.parametrize("force, moves", [(3.0, False), (6.0, True)])
+def test_breakaway_a_joint_at_rest_stays_below_the_breakaway_force(paper, force, moves):
+    """Breakaway 0.05 N m at motor 1 is k1 * 0.05 = 4.5 N m at the joint.  Below it the
+    regularized friction lets the joint creep at most at the speed where
+    Fs tanh(w / v_reg) = F / k1 (hand value); above it the joint runs away."""
+    v_reg = 1e-2
+    robot = paper.with_values({"gravity": 0.0, "drives.1.coulomb": 0.03,
+                               "drives.1.stribeck": 0.05, "drives.1.friction_velocity": v_reg,
+                               "drives.1.B": 0.0})
+    t, Y, _ = _run(robot, np.zeros(pk.NX), 0.5, dt=1e-3, kp=(0, 0, 0), kd=(0, 0, 0),
+                   external_force=(force, 0.0, 0.0))
+    if moves:
+        assert Y[-1, 0] > 0.05
+    else:
+        creep = v_reg * math.atanh(force / 90.0 / 0.05) / 90.0  # joint speed bound, rad/s
+        assert 0.0 < Y[-1, 0] <= creep * 0.5
+        assert creep * 0.5 < 1e-4  # rad: the joint does not move, to the regularization
+
+
+def test_current_limit_holds_and_the_current_rises_as_by_hand(paper):
+    """A step demand far above the limit: the amplifier caps V at R I_lim + Ke w, so the
+    current rises as I_lim (1 - exp(-R t / L)) exactly and never exceeds I_lim."""
+    robot = paper.with_values({"drives.2.current_limit": 1.5})
+    ref = step(robot, [0, 0, 0, 0], [0, 1.0, 0, 0], t_final=0.3)
+    res = simulate(robot, ref, dt_out=1e-4, rtol=1e-10, atol=1e-11)
+    i2 = res["i2"]
+    assert np.max(np.abs(i2)) <= 1.5 + 1e-7  # to the integrator's tolerance on currents
+    early = res.t <= 2e-3
+    hand = 1.5 * (1 - np.exp(-3.5 / 1.3e-3 * res.t[early]))
+    np.testing.assert_allclose(i2[early], hand, rtol=1e-6, atol=1e-8)
+    assert res.summary["current_limited_time_s"][1] > 0.01
+    assert res.summary["current_limited_time_s"][0] == 0.0
+
+
+def every_option_robot(paper):
+    robot = plant_robot(paper, spline=0.02)
+    return robot.with_values({
+        "drives.1.stiffness": 4000.0, "drives.1.damping": 2.0, "drives.1.backlash": 2e-4,
+        "drives.2.stiffness": 2500.0, "drives.2.damping": 1.0, "drives.1.coulomb": 0.004,
+        "drives.2.coulomb": 0.003, "drives.2.stribeck": 0.005,
+        "drives.2.friction_velocity": 0.5, "drives.3.current_limit": 1.2,
+        "drives.1.friction_velocity": 0.5, "drives.1.current_limit": 0.5})
+
+
+def test_closed_loop_with_every_option_matches_dop853(paper):
+    robot = every_option_robot(paper)
+    ref = step(robot, [0.1, -0.5, 0.0, 0.0], [0.4, -0.2, 0.03, 1.0], t_final=0.3)
+    res = simulate(robot, ref)
+    assert res.success, res.message
+    P = pk.pack(robot)
+    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
+    breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
+
+    def f(t, x):
+        dx = np.empty(pk.NX)
+        pk.rhs(t, x, P, breaks, coefs, dx, *scratch)
+        return dx
+
+    sol = solve_ivp(f, (0.0, 0.3), initial_state(ref, P), method="DOP853", rtol=1e-12,
+                    atol=1e-12, t_eval=res.t, dense_output=False)
+    assert sol.success
+    for j, col in enumerate(("q1", "q2", "q3", "q4")):
+        tol = 1e-8 if col == "q3" else 1e-6
+        assert np.max(np.abs(res[col] - sol.y[j])) < tol, col
+    assert np.max(np.abs(res["p1"] - sol.y[8])) < 1e-6
+    assert res.summary["current_limited_time_s"][0] > 0.0  # the options were exercised
