@@ -17,7 +17,7 @@ import numpy as np
 
 from ..common.errors import InputError
 from ..common.jit import jit_inline
-from .drives import drive_constants  # noqa: F401  (re-exported for the kernel's packing)
+from .fastkin import sincos
 
 #: coefficient vector C of W(q): constants, cos amplitudes, payload angle, gravity load
 (W11, W22, W33, W44, W12C, W13C, W23C, ALPHA, MG) = range(9)
@@ -119,11 +119,9 @@ def rotor_mass(robot, *, rotor_coupling: bool = True, rigid: bool = False) -> np
 def body_mass_bias(q, qd, C, M, b):
     """The bodies' M (4, 4) = S^T W S and bias b (4,) (tau = M q'' + b, gravity included),
     written into M and b; no rotors."""
-    s2, c2 = math.sin(q[1]), math.cos(q[1])
-    a24 = q[1] + q[3] + C[ALPHA]
-    a4 = q[3] + C[ALPHA]
-    s24, c24 = math.sin(a24), math.cos(a24)
-    s4, c4 = math.sin(a4), math.cos(a4)
+    s2, c2 = sincos(q[1])
+    s24, c24 = sincos(q[1] + q[3] + C[ALPHA])
+    s4, c4 = sincos(q[3] + C[ALPHA])
     w12, w13, w23 = C[W12C] * c2, C[W13C] * c24, C[W23C] * c4
     # M = S^T W S with S's rows (1 0 0 0), (1 1 0 0), (1 1 0 1), (0 0 1 0)
     m_phi = C[W33]

@@ -26,7 +26,6 @@ import numpy as np
 
 from ..common.jit import jit, jit_inline
 from ..model import rigid4
-from ..model.drives import drive_constants  # noqa: F401
 from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED, EVENT_EDGE,
                      OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_piece)
 
@@ -36,8 +35,9 @@ X_Q, X_QD, X_P, X_PD, X_I, X_Z = 0, 4, 8, 12, 16, 20
 P_C = 0
 P_MR = rigid4.NC
 P_G = P_MR + 64
-P_DRIVEN4, P_COMP, P_SURF, P_F0, P_FC, P_FFT = range(P_G + 16, P_G + 22)
-P_DRIVE, P_STRIDE = P_G + 22, 29
+P_DRIVEN4, P_COMP, P_SURF, P_F0, P_FC, P_FFT, P_NACT = range(P_G + 16, P_G + 23)
+P_ACT = P_NACT + 1  # the coordinates solved for: q1..q4, then p_j of the flexible drives
+P_DRIVE, P_STRIDE = P_ACT + NQ, 29
 (D_ON, D_FLEX, D_ETAKT, D_B, D_R, D_INVL, D_KE, D_VS, D_KP, D_KD, D_KI, D_AW, D_KB, D_VFF,
  D_RFF, D_FEXT, D_K, D_KD_G, D_GAP, D_FC, D_FS, D_VST, D_VREG, D_ILIM, D_HASLIM, D_HASGAP,
  D_RATED_I, D_RATED_W, D_STIFF) = range(29)
@@ -57,6 +57,9 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
     P[P_G:P_G + 16] = G.ravel()
     P[P_DRIVEN4] = 1.0 if opts.drive4 is not None else 0.0
     P[P_COMP] = 1.0 if opts.spline is None or opts.spline.compensate else 0.0
+    active = [0, 1, 2, 3] + [4 + j for j, f in enumerate(rigid4.flexible(robot)) if f]
+    P[P_NACT] = len(active)
+    P[P_ACT:P_ACT + len(active)] = active
     P[P_SURF], P[P_F0], P[P_FC] = (np.inf, 0.0, 0.0) if thrust is None else thrust
     ctl = robot.controller
     g4 = opts.gains4
@@ -261,6 +264,23 @@ def cholesky_solve(M, b, n):
 
 
 @jit_inline
+def solve_active(M, v, P):
+    """M a = F over the active coordinates only (the others' rows are identity, F = 0):
+    gathered in place to the top-left (active indices ascend, so no entry is overwritten
+    before it is read), solved, scattered back."""
+    n = int(P[P_NACT])
+    for r in range(n):
+        ar = int(P[P_ACT + r])
+        v[V_F + r] = v[V_F + ar]
+        for c in range(n):
+            M[r, c] = M[ar, int(P[P_ACT + c])]
+    cholesky_solve(M, v, n)
+    for r in range(n - 1, -1, -1):
+        ar = int(P[P_ACT + r])
+        v[V_F + ar] = v[V_F + r]
+
+
+@jit_inline
 def reference_into(t, P, breaks, coefs, x, v):
     """References r, r' of the four joints into v; q, q' too (theta4's from the reference
     when it is not driven).  Returns theta4's reference acceleration."""
@@ -319,7 +339,7 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
         drive_forces(P, x, v, j, f_thrust, sw, M, dx)
     if P[P_DRIVEN4] == 0.0:
         prescribe_theta4(M, v, a4)
-    cholesky_solve(M, v, NQ)
+    solve_active(M, v, P)
     for j in range(4):
         dx[X_Q + j] = v[V_QD + j]
         dx[X_QD + j] = v[V_F + j]
