@@ -192,6 +192,8 @@ def parse_robot(data: dict, source: str, default_name: str) -> dict[str, Any]:
         dr = rd.table(data, "", "drives")
         rd.only_keys(dr, "[drives]", tuple(DRIVES.fields))
         spline = _spline(rd, data)
+        if spline is not None and "4" not in dr:
+            raise rd.problem("[spline]", "needs [drives.4] (the spline nut's drive)")
         read = [_drive(rd, dr, j, spline) for j in (1, 2, 3, 4) if j < 4 or "4" in dr]
         drives = tuple(d for d, _, _ in read[:3])
         plant = _plant_options(rd, data, read, spline, drives)
