@@ -1,0 +1,94 @@
+"""A 4-axis flexible plant (the scara-600 preset: harmonic drives, spline, payload, friction,
+current limits) over 2.5 s simulated: scarasim's plant kernel against scipy on the same
+right-hand side, in one run.
+
+Printed: wall time (min of equal repeat counts), ratio to real time, error against DOP853 at
+rtol = atol = 1e-12 (target 1e-6 rad on the joints, 1e-8 m on d3), ratio to each peer, the
+CPU and the load.  The peers call the plant kernel's compiled rhs() from Python (the same
+equations; its evaluation is compiled, so the peers' cost is their stepping), Radau with its
+finite-difference Jacobian.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import scarasim
+from scarasim.motion.trajectory import quintic
+from scarasim.sim import plant_kernel as pk
+from scarasim.sim.plant_run import initial_state
+from scarasim.sim.simulation import simulate
+
+REPEATS = 3
+T_END = 2.5
+
+
+def cpu_name() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def best_of(fn, n):
+    times, out = [], None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
+
+
+def main() -> None:
+    robot = scarasim.load_robot("scara600")
+    ref = quintic(robot, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.1, 2.0], 1.5, t_final=T_END)
+    P = pk.pack(robot)
+    breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
+    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
+
+    def f(t, x):
+        dx = np.empty(pk.NX)
+        pk.rhs(t, x, P, breaks, coefs, dx, *scratch)
+        return dx
+
+    simulate(robot, ref)  # compile
+    t_sim, res = best_of(lambda: simulate(robot, ref), REPEATS)
+    t = res.t
+    x0 = initial_state(ref, P)
+    tight = solve_ivp(f, (0.0, T_END), x0, method="DOP853", rtol=1e-12, atol=1e-12, t_eval=t)
+
+    def err(Y):
+        e = np.max(np.abs(Y - tight.y[:4].T), axis=0)
+        return max(e[0], e[1], e[3]), e[2]
+
+    rows = [("scarasim plant kernel", t_sim, err(np.column_stack(
+        [res[c] for c in ("q1", "q2", "q3", "q4")])))]
+    paper = scarasim.load_robot("paper")
+    paper_ref = quintic(paper, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.05, 2.0], 1.5, t_final=T_END)
+    t_paper, _ = best_of(lambda: simulate(paper, paper_ref), REPEATS)
+    for method, rtol in (("DOP853", 1e-9), ("Radau", 1e-8)):
+        wall, sol = best_of(lambda: solve_ivp(f, (0.0, T_END), x0, method=method, rtol=rtol,
+                                              atol=rtol * 1e-2, t_eval=t), REPEATS)
+        rows.append((f"scipy {method} rtol={rtol:g}", wall, err(sol.y[:4].T)))
+    print(f"scara-600, every plant option, {T_END} s simulated; {res.summary['n_steps']} "
+          f"steps; CPU {cpu_name()}, {os.cpu_count()} cores, load "
+          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}; min of {REPEATS} repeats each")
+    print(f"{'contender':<28}{'wall [s]':>10}{'x real time':>13}{'err [rad]':>11}"
+          f"{'err d3 [m]':>12}{'vs scarasim':>13}")
+    for name, wall, (e_rad, e_m) in rows:
+        print(f"{name:<28}{wall:>10.4f}{T_END / wall:>13.1f}{e_rad:>11.2e}{e_m:>12.2e}"
+              f"{wall / t_sim:>12.1f}x")
+    print(f"{'(scale) paper kernel, rigid':<28}{t_paper:>10.4f}{T_END / t_paper:>13.1f}"
+          f"{'':>23}{t_paper / t_sim:>12.2f}x")
+
+
+if __name__ == "__main__":
+    main()
