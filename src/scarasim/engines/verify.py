@@ -12,6 +12,9 @@ comparison can reach (each justified where it is set: verify_rigid.py, verify_dr
   MuJoCo's RK4 against scarasim's dynamics integrated by DOP853;
 * each paper case in closed loop: scarasim's PD, clamp and motor equations, written here in
   Python, stepped inside MuJoCo's RK4 around its rigid-body dynamics, against ``simulate``;
+* a real plant's 4-DOF rigid body (payload, driven theta4, spline as a tendon) against both
+  engines, from models built body by body (verify_plant.py; no rows for a robot without
+  ``[drives.4]``);
 * the drives against MuJoCo's own ``dcmotor`` actuator (resistance, inductance, motor constant,
   gear, on-board controller, voltage clamp): its equations at random states, and each paper case
   driven by it, with eta = 1 and the coupling off in scarasim.
@@ -34,9 +37,10 @@ import numpy as np
 from ..common.errors import ScarasimError
 from .verify_base import FAIL, PASS, SKIPPED, Check, _Models, engines  # noqa: F401 (the API)
 from .verify_drives import _closed_loop_rows, _dcmotor_rows
+from .verify_plant import plant_rows
 from .verify_rigid import _fk_rows, _forward_rows, _inverse_rows, _passive_row
 
-GROUPS = ("fk", "inverse", "forward", "passive", "closed-loop", "dcmotor")
+GROUPS = ("fk", "inverse", "forward", "passive", "closed-loop", "dcmotor", "plant")
 
 
 def run_checks(robot, *, seed: int = 0, tamper: Callable[[str, str], str] | None = None,
@@ -70,7 +74,8 @@ def run_checks(robot, *, seed: int = 0, tamper: Callable[[str, str], str] | None
              "forward": lambda: _forward_rows(models, rng),
              "passive": lambda: [_passive_row(models, rng)],
              "closed-loop": lambda: _closed_loop_rows(models),
-             "dcmotor": lambda: _dcmotor_rows(models, rng)}
+             "dcmotor": lambda: _dcmotor_rows(models, rng),
+             "plant": lambda: plant_rows(robot, rng, pin, mujoco)}
     for g in GROUPS:
         if g in groups:
             rows.extend(steps[g]())
