@@ -112,6 +112,9 @@ def _paper_reference(robot, case: str, mode: str):
     from ..motion import scenarios
     from ..common.errors import JointLimitError
 
+    if robot.plant is not None and robot.plant.changes_dynamics:
+        return ("not run: a real plant (docs/model.md 12): this row's loop is the paper's, "
+                "without the file's plant options; the plant rows check its 4-DOF body")
     try:
         return scenarios.paper_reference(robot, case, mode=mode)
     except JointLimitError as exc:

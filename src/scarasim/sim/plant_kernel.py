@@ -29,6 +29,9 @@ from ..model import rigid4
 from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED, EVENT_EDGE,
                      OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_piece)
 
+#: a switch closer than this to the step's start is stepped over (the error control still
+#: judges the step): switches that chatter (an impact in the backlash) cannot stall the loop
+EVENT_MIN_STEP = 1e-9  # s
 NX, NQ, NSW = 24, 8, 24  # states, generalized coordinates (q, p), switching functions
 X_Q, X_QD, X_P, X_PD, X_I, X_Z = 0, 4, 8, 12, 16, 20
 # P: body coefficients (rigid4.C), rotor inertia (8 x 8), transmission G (4 x 4), globals
@@ -156,10 +159,12 @@ def gear_spring(P, o, x, j, sw):
     if P[o + D_HASGAP] != 0.0:
         sw[6 * j + 4] = d - gap
         sw[6 * j + 5] = d + gap
+    # in contact the gear only pushes: damping never pulls the teeth back together (without
+    # that clip a damped impact bounces on the gap's edge, a Zeno chatter of events)
     if d > gap:
-        return P[o + D_STIFF] * (d - gap) + P[o + D_KD_G] * dd
+        return max(P[o + D_STIFF] * (d - gap) + P[o + D_KD_G] * dd, 0.0)
     if d < -gap:
-        return P[o + D_STIFF] * (d + gap) + P[o + D_KD_G] * dd
+        return min(P[o + D_STIFF] * (d + gap) + P[o + D_KD_G] * dd, 0.0)
     return 0.0
 
 
@@ -490,7 +495,8 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
             rejected = True
             continue
         th = first_switch(t, h, x, K, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe)
-        if EVENT_EDGE < th < 1.0 - EVENT_EDGE:  # redo the step, to end just past the switch
+        if EVENT_EDGE < th < 1.0 - EVENT_EDGE and th * h > EVENT_MIN_STEP:
+            # redo the step, to end just past the switch
             h_resume = h
             h = th * h
             n_rej += 1

@@ -76,7 +76,8 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
         keep = np.all(np.isfinite(Y[:, :8]), axis=1)
         t, Y = t[keep], Y[keep]
     cols = plant_columns(robot, reference, t, Y, P, breaks, coefs)
-    return PlantRun(cols, P, int(status), float(t_stop), x_stop[:12], int(n_acc), int(n_rej),
+    named = x_stop[[0, 1, 2, 4, 5, 6, 16, 17, 18, 20, 21, 22]]  # the paper loop's order
+    return PlantRun(cols, P, int(status), float(t_stop), named, int(n_acc), int(n_rej),
                     wall, run.max_steps, plant_summary(robot, reference, cols))
 
 
