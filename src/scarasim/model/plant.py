@@ -30,19 +30,19 @@ DRIVE_EXTRAS = {
     "stiffness": Number("N m/rad (N/m for d3)", "gear stiffness at the joint: the two-mass "
                         "(flexible-joint) model", default=None, positive=True, maximum=1e9,
                         usual=(10.0, 1e7)),
-    "damping": Number("N m s/rad (N s/m)", "gear damping at the joint (with stiffness)",
+    "damping": Number("N m s/rad (N s/m)", "gear damping at the joint (with stiffness; default 0)",
                       default=None, minimum=0.0, maximum=1e6, usual=(0.0, 1e4)),
-    "backlash": Number("rad (m for d3)", "total gear gap at the joint (with stiffness)",
+    "backlash": Number("rad (m for d3)", "total gear gap at the joint (with stiffness; default 0)",
                        default=None, minimum=0.0, maximum=0.1, usual=(0.0, 0.01)),
-    "coulomb": Number("N m", "Coulomb friction torque at the motor shaft", default=None,
+    "coulomb": Number("N m", "Coulomb friction torque at the motor shaft (default 0)", default=None,
                       minimum=0.0, maximum=100.0, usual=(0.0, 1.0)),
     "stribeck": Number("N m", "breakaway (static) friction torque at the motor shaft, "
-                       ">= coulomb", default=None, minimum=0.0, maximum=100.0,
+                       ">= coulomb (default: coulomb)", default=None, minimum=0.0, maximum=100.0,
                        usual=(0.0, 1.0)),
-    "stribeck_velocity": Number("rad/s", "Stribeck velocity at the motor shaft", default=None,
+    "stribeck_velocity": Number("rad/s", "Stribeck velocity at the motor shaft (default 1)", default=None,
                                 positive=True, maximum=1e4, usual=(0.01, 100.0)),
     "friction_velocity": Number("rad/s", "regularization of the friction's sign at the motor "
-                                "shaft: tanh(w / friction_velocity)", default=None,
+                                "shaft: tanh(w / friction_velocity) (default 0.1)", default=None,
                                 positive=True, minimum=1e-6, maximum=100.0,
                                 usual=(1e-3, 10.0)),
     "current_limit": Number("A", "amplifier peak current: it lowers the voltage to hold |i| "
@@ -59,7 +59,7 @@ DRIVE4_GAINS = {
                  usual=(0.0, 1e6)),
     "kd": Number("V s/rad", "derivative gain of joint 4", minimum=0.0, maximum=1e7,
                  usual=(0.0, 1e4)),
-    "ki": Number("V/(rad s)", "integral gain of joint 4 (controller type pid)", default=None,
+    "ki": Number("V/(rad s)", "integral gain of joint 4 (default 0)", default=None,
                  minimum=0.0, maximum=1e11, usual=(0.0, 1e8)),
 }
 SPLINE = Table({

@@ -16,6 +16,9 @@ A robot file has these sections (SI units; angles in rad, or in degrees under a 
                     "clamping" (default), "back-calculation" (gain kb, 1/s) or "none";
                     gravity_feedforward and force_feedforward (true/false)
 ``gravity``         top-level, m/s^2 (default 9.81)
+``[drives.4]``, ``[spline]``, ``[payload]`` and the plant keys of every drive (stiffness,
+                    damping, backlash, coulomb, stribeck, current_limit, ratings): the options of
+                    a real plant, model/plant.py (docs/model.md section 12)
 
 Only ``[geometry]`` and ``[limits]`` are required: such a robot serves kinematics; dynamics asks
 for the missing sections by name.  Every key is checked and the first problem reported with the
