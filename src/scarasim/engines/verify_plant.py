@@ -121,21 +121,15 @@ def plant_rows(robot, rng, pin, mujoco) -> list[Check]:
     rot = rigid4.rotor_mass(robot, rotor_coupling=False, rigid=True)[:4, :4]
     diffs = {"mj_M": 0.0, "mj_b": 0.0, "pin_M": 0.0, "pin_b": 0.0}
     for k in range(N_PLANT):
-        qk = q[k] * np.array([1.0, 1.0, -1.0, 1.0])  # MuJoCo's slide axis points down
+        qk = q[k] * np.array([1.0, 1.0, -1.0, 1.0])  # Pinocchio's PZ points up: -d3
         M = rigid4.mass_matrix(robot, q[k], rotor_coupling=False)
         b = rigid4.bias(robot, q[k], qd[k])
-        md.qpos[:], md.qvel[:] = q[k], qd[k]
-        mujoco.mj_forward(mm, md)
-        Mj = np.zeros((4, 4))
-        try:  # MuJoCo >= 3.3: mj_fullM(m, d, dst); older: mj_fullM(m, dst, qM)
-            mujoco.mj_fullM(mm, md, Mj)
-        except TypeError:
-            mujoco.mj_fullM(mm, Mj, md.qM)
+        Mj, bj = _mujoco_mass_bias(mujoco, mm, md, q[k], qd[k])
         diffs["mj_M"] = max(diffs["mj_M"], _rel(Mj, M))
-        diffs["mj_b"] = max(diffs["mj_b"], _rel(md.qfrc_bias, b))
+        diffs["mj_b"] = max(diffs["mj_b"], _rel(bj, b))
         Mp = pin.crba(pm, pd, qk)
         Mp = np.triu(Mp) + np.triu(Mp, 1).T
-        S = np.diag([1.0, 1.0, -1.0, 1.0])  # Pinocchio's PZ points up: d3 = -z
+        S = np.diag([1.0, 1.0, -1.0, 1.0])
         diffs["pin_M"] = max(diffs["pin_M"], _rel(S @ Mp @ S, M - rot))
         bp = S @ pin.rnea(pm, pd, qk, S @ qd[k], np.zeros(4))
         diffs["pin_b"] = max(diffs["pin_b"], _rel(bp, b))
@@ -149,6 +143,18 @@ def plant_rows(robot, rng, pin, mujoco) -> list[Check]:
                   _status(diffs["pin_M"], TOL_PLANT), note + "; CRBA, rotors excluded"),
             Check("plant bias (4-DOF)", "Pinocchio", diffs["pin_b"], TOL_PLANT, "rel",
                   _status(diffs["pin_b"], TOL_PLANT), note + "; RNEA at zero acceleration")]
+
+
+def _mujoco_mass_bias(mujoco, mm, md, q, qd):
+    """MuJoCo's M and qfrc_bias at (q, qd); its slide axis points down, as d3 does."""
+    md.qpos[:], md.qvel[:] = q, qd
+    mujoco.mj_forward(mm, md)
+    M = np.zeros((mm.nv, mm.nv))
+    if hasattr(md, "qM"):  # MuJoCo < 3.3: mj_fullM(m, dst, qM)
+        mujoco.mj_fullM(mm, M, md.qM)
+    else:  # since 3.3: mj_fullM(m, d, dst)
+        mujoco.mj_fullM(mm, md, M)
+    return M, md.qfrc_bias.copy()
 
 
 def _rel(a, b) -> float:

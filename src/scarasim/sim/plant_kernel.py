@@ -418,6 +418,16 @@ def first_switch(t, h, x, K, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe):
     return first
 
 
+@jit_inline
+def _stop_status(n_steps, max_steps, h, t):
+    """Why the loop must stop before the next step (OK: it need not)."""
+    if n_steps >= max_steps:
+        return TOO_MANY_STEPS
+    if h < 1e-14 * max(1.0, abs(t)):
+        return STEP_TOO_SMALL
+    return OK
+
+
 @jit
 def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound):
     """Adaptive DP5(4) over the plant's state from t_out[0]; returns (Y (len(t_out), NX) off
@@ -446,17 +456,12 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
     Y[0] = x
     j_out = 1
     rhs(t, x, P, breaks, coefs, K[0], M, v, sw0)
-    h = min(1e-5, h_max)
-    h_resume = 0.0
-    facold = 1e-4
-    n_acc = 0
-    n_rej = 0
-    rejected = False
+    h, h_resume, facold = min(1e-5, h_max), 0.0, 1e-4  # h_resume: the size after a cut step
+    n_acc, n_rej, rejected = 0, 0, False
     while j_out < n_out:
-        if n_acc + n_rej >= max_steps:
-            return Y, TOO_MANY_STEPS, t, x, n_acc, n_rej
-        if h < 1e-14 * max(1.0, abs(t)):
-            return Y, STEP_TOO_SMALL, t, x, n_acc, n_rej
+        stop = _stop_status(n_acc + n_rej, max_steps, h, t)
+        if stop != OK:
+            return Y, stop, t, x, n_acc, n_rej
         h = min(h, t_end - t)
         for s in range(1, 7):
             for m in range(NX):
