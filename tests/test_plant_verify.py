@@ -42,3 +42,34 @@ def test_a_wrong_mujoco_model_fails_the_rows(monkeypatch, old, new):
 
 def test_paper_robot_has_no_plant_rows(paper):
     assert run_checks(paper, groups=["plant"]) == []
+
+
+def test_exported_plant_mjcf_carries_payload_fourth_actuator_and_every_armature():
+    """export.plant_mjcf: MuJoCo's actuator forces are G^T tau_m (drive 3 through the spline's
+    tendon), the rotors' armature and the payload's mass are in its mass matrix."""
+    from scarasim.engines import export
+    from scarasim.model import rigid4
+
+    robot = scarasim.load_robot("scara600")
+    model = mujoco.MjModel.from_xml_string(export.plant_mjcf(robot))
+    data = mujoco.MjData(model)
+    assert model.nu == 4 and model.ntendon == 1
+    tau_m = np.array([0.3, -0.2, 0.11, 0.07])
+    data.ctrl[:] = tau_m
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(data.qfrc_actuator, rigid4.transmission(robot).T @ tau_m,
+                               rtol=1e-12)
+    M = np.zeros((4, 4))
+    mujoco.mj_fullM(model, data, M) if not hasattr(data, "qM") else mujoco.mj_fullM(
+        model, M, data.qM)
+    np.testing.assert_allclose(M, rigid4.mass_matrix(robot, data.qpos, rotor_coupling=False),
+                               rtol=1e-12)
+    assert M[2, 2] == pytest.approx(0.8 + 2.0 + robot.drives[2].Jr * (1.5 * 2 * np.pi / 0.02) ** 2)
+
+
+def test_plant_mjcf_needs_a_fourth_drive(paper):
+    from scarasim.common.errors import InputError
+    from scarasim.engines import export
+
+    with pytest.raises(InputError, match="plant_mjcf needs"):
+        export.plant_mjcf(paper)

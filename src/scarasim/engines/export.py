@@ -53,6 +53,7 @@ import numpy as np
 from ..common.errors import InputError, MissingDataError
 from ..model.drives import drive_constants, drive_limits
 from ..model.dynamics import rotor_armature
+from ..model import rigid4
 
 #: Mass (kg) and inertia (kg m^2) given to the tool body and taken from the quill (see above).
 TOOL_MASS = 1e-9
@@ -436,3 +437,69 @@ def _dcmotor_lines(robot, drives) -> list[str]:
             lines.append(f'    <dcmotor {common} input="pos vel ff" '
                          f'controller="{_v(kp, 0.0, kd, 0.0, 0.0, d.Vs)}"/>')
     return lines
+
+
+# ------------------------------------------------------------------ a real plant (issue #13)
+
+#: kg, kg m^2: MuJoCo's floor for a massless body (changes M by ~1e-15 relative)
+TINY = 1e-15
+
+
+def _plant_inertial(mass: float, pos, izz: float) -> str:
+    i = max(izz, TINY)  # about x, y too (MuJoCo's triangle rule); no effect on vertical axes
+    return (f'<inertial pos="{_f(pos[0])} {_f(pos[1])} {_f(pos[2])}" '
+            f'mass="{_f(max(mass, TINY))}" diaginertia="{_f(i)} {_f(i)} {_f(i)}"/>')
+
+
+def plant_mjcf(robot, *, timestep: float = 1e-4) -> str:
+    """MJCF of a real plant (docs/model.md 12.2, a robot with [drives.4]): the bodies with the
+    payload, every rotor as armature Jr k^2 (the spline's screw rotor as the armature of a fixed
+    tendon G33 d3 + G34 theta4), rotor coupling off as the engines model rotors, and one motor
+    actuator per drive whose ctrl is the motor's shaft torque (N m: gear k_j, drive 3 through
+    the tendon with a spline).  No limits, no tool frame flip: a model of the dynamics."""
+    if robot.plant is None or robot.plant.drive4 is None:
+        raise InputError(f"robot '{robot.name}': plant_mjcf needs [drives.4] (a real plant); "
+                         "export the paper-like robot with mjcf()")
+    lk, g, opts = robot.links, robot.geometry, robot.plant
+    d2, d3 = robot.drives[1], robot.drives[2]
+    d4, pay = opts.drive4, opts.payload
+    G = rigid4.transmission(robot)
+    jr = rigid4.rotor_inertias(robot)
+    arm = [jr[0] * G[0, 0] ** 2, jr[1] * G[1, 1] ** 2,
+           0.0 if opts.spline is not None else jr[2] * G[2, 2] ** 2, jr[3] * G[3, 3] ** 2]
+    mp = pay.mass if pay is not None else 0.0
+    dx, dy = pay.offset if pay is not None else (0.0, 0.0)
+    tendon = ""
+    if opts.spline is not None:
+        tendon = (f'<tendon><fixed name="screw" armature="{_f(jr[2])}"><joint joint="d3" '
+                  f'coef="{_f(G[2, 2])}"/><joint joint="theta4" coef="{_f(G[2, 3])}"/></fixed>'
+                  '</tendon>')
+    ends = d3.stator_mass + (d4.stator_mass if d4 is not None else 0.0)
+    screw = ('joint="d3"' if opts.spline is None else 'tendon="screw"',
+             G[2, 2] if opts.spline is None else 1.0)
+    targets = [('joint="theta1"', G[0, 0]), ('joint="theta2"', G[1, 1]), screw,
+               ('joint="theta4"', G[3, 3])]
+    motors = "".join(f'<motor name="drive{j + 1}" {target} gear="{_f(gear)}"/>'
+                     for j, (target, gear) in enumerate(targets))
+    return f"""<mujoco model={quoteattr('scarasim-plant-' + robot.name)}>
+<option gravity="0 0 {_f(-robot.gravity)}" integrator="RK4" timestep="{_f(timestep)}"/>
+<worldbody><body name="main">
+  <joint name="theta1" type="hinge" axis="0 0 1" armature="{_f(arm[0])}"/>
+  {_plant_inertial(lk.main_arm.mass, (lk.main_arm.com, 0, 0), lk.main_arm.inertia)}
+  <body name="stator2" pos="{_f(g.L1)} 0 0">
+    {_plant_inertial(d2.stator_mass, (0, 0, 0), 0)}</body>
+  <body name="fore" pos="{_f(g.L1)} 0 0">
+    <joint name="theta2" type="hinge" axis="0 0 1" armature="{_f(arm[1])}"/>
+    {_plant_inertial(lk.fore_arm.mass, (lk.fore_arm.com, 0, 0), lk.fore_arm.inertia)}
+    <body name="stators" pos="{_f(g.L2)} 0 0">{_plant_inertial(ends, (0, 0, 0), 0)}</body>
+    <body name="quill" pos="{_f(g.L2)} 0 0">
+      <joint name="d3" type="slide" axis="0 0 -1" armature="{_f(arm[2])}"/>
+      {_plant_inertial(0.0, (0, 0, 0), 0)}
+      <body name="tool">
+        <joint name="theta4" type="hinge" axis="0 0 1" armature="{_f(arm[3])}"/>
+        {_plant_inertial(lk.quill.mass, (0, 0, 0), lk.quill.inertia)}
+        <site name="tool" pos="0 0 {_f(-g.d4)}" size="0.005"/>
+        <body name="payload" pos="{_f(dx)} {_f(dy)} 0">
+          {_plant_inertial(mp, (0, 0, 0), pay.inertia if pay is not None else 0)}</body>
+      </body></body></body></body></worldbody>{tendon}<actuator>{motors}</actuator></mujoco>
+"""

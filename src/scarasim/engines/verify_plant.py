@@ -14,61 +14,19 @@ import math
 
 import numpy as np
 
+from .export import plant_mjcf
 from .verify_base import Check, _status
 from ..model import rigid4
 
 # Algebraic rows, relative to the largest entry: both sides sum O(10) products of O(1) terms in
 # double precision (measured ~1e-15); 1e-12 leaves room.
 TOL_PLANT = 1e-12
-TINY = 1e-15  # kg, kg m^2: MuJoCo's floor for a massless body (changes M by ~1e-15 relative)
 N_PLANT = 50
 
 
-def _f(x) -> str:
-    return repr(float(x))
-
-
-def _inertial(mass: float, pos, izz: float) -> str:
-    i = max(izz, TINY)  # about x, y too (MuJoCo's triangle rule); no effect on vertical axes
-    return (f'<inertial pos="{_f(pos[0])} {_f(pos[1])} {_f(pos[2])}" mass="{_f(max(mass, TINY))}" '
-            f'diaginertia="{_f(i)} {_f(i)} {_f(i)}"/>')
-
-
-def plant_mjcf(robot) -> str:
-    """MJCF of the plant's bodies, rotors as armature (and the spline as a tendon)."""
-    lk, g, opts = robot.links, robot.geometry, robot.plant
-    d1, d2, d3 = robot.drives
-    d4, pay = opts.drive4, opts.payload
-    G = rigid4.transmission(robot)
-    jr = rigid4.rotor_inertias(robot)
-    arm = [jr[0] * G[0, 0] ** 2, jr[1] * G[1, 1] ** 2,
-           0.0 if opts.spline is not None else jr[2] * G[2, 2] ** 2, jr[3] * G[3, 3] ** 2]
-    mp = pay.mass if pay is not None else 0.0
-    dx, dy = pay.offset if pay is not None else (0.0, 0.0)
-    tendon = ""
-    if opts.spline is not None:
-        tendon = (f'<tendon><fixed name="screw" armature="{_f(jr[2])}"><joint joint="d3" '
-                  f'coef="{_f(G[2, 2])}"/><joint joint="theta4" coef="{_f(G[2, 3])}"/></fixed>'
-                  '</tendon>')
-    ends = d3.stator_mass + (d4.stator_mass if d4 is not None else 0.0)
-    return f"""<mujoco><option gravity="0 0 {_f(-robot.gravity)}" integrator="RK4"/>
-<worldbody><body name="main">
-  <joint name="theta1" type="hinge" axis="0 0 1" armature="{_f(arm[0])}"/>
-  {_inertial(lk.main_arm.mass, (lk.main_arm.com, 0, 0), lk.main_arm.inertia)}
-  <body name="stator2" pos="{_f(g.L1)} 0 0">{_inertial(d2.stator_mass, (0, 0, 0), 0)}</body>
-  <body name="fore" pos="{_f(g.L1)} 0 0">
-    <joint name="theta2" type="hinge" axis="0 0 1" armature="{_f(arm[1])}"/>
-    {_inertial(lk.fore_arm.mass, (lk.fore_arm.com, 0, 0), lk.fore_arm.inertia)}
-    <body name="stators" pos="{_f(g.L2)} 0 0">{_inertial(ends, (0, 0, 0), 0)}</body>
-    <body name="quill" pos="{_f(g.L2)} 0 0">
-      <joint name="d3" type="slide" axis="0 0 -1" armature="{_f(arm[2])}"/>
-      {_inertial(0.0, (0, 0, 0), 0)}
-      <body name="tool">
-        <joint name="theta4" type="hinge" axis="0 0 1" armature="{_f(arm[3])}"/>
-        {_inertial(lk.quill.mass, (0, 0, 0), lk.quill.inertia)}
-        <body name="payload" pos="{_f(dx)} {_f(dy)} 0">
-          {_inertial(mp, (0, 0, 0), pay.inertia if pay is not None else 0)}</body>
-      </body></body></body></body></worldbody>{tendon}</mujoco>"""
+def _mjcf_text(robot) -> str:
+    """export.plant_mjcf (a hook: the tests replace it with a tampered model)."""
+    return plant_mjcf(robot)
 
 
 def _pinocchio_model(pin, robot):
@@ -114,7 +72,7 @@ def plant_rows(robot, rng, pin, mujoco) -> list[Check]:
     if robot.plant is None or robot.plant.drive4 is None:
         return []
     q, qd = _states(robot, rng)
-    mm = mujoco.MjModel.from_xml_string(plant_mjcf(robot))
+    mm = mujoco.MjModel.from_xml_string(_mjcf_text(robot))
     md = mujoco.MjData(mm)
     pm = _pinocchio_model(pin, robot)
     pd = pm.createData()

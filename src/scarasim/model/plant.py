@@ -39,7 +39,8 @@ DRIVE_EXTRAS = {
     "stribeck": Number("N m", "breakaway (static) friction torque at the motor shaft, "
                        ">= coulomb (default: coulomb)", default=None, minimum=0.0, maximum=100.0,
                        usual=(0.0, 1.0)),
-    "stribeck_velocity": Number("rad/s", "Stribeck velocity at the motor shaft (default 1)", default=None,
+    "stribeck_velocity": Number("rad/s", "Stribeck velocity at the motor shaft (default 1)",
+                                default=None,
                                 positive=True, maximum=1e4, usual=(0.01, 100.0)),
     "friction_velocity": Number("rad/s", "regularization of the friction's sign at the motor "
                                 "shaft: tanh(w / friction_velocity) (default 0.1)", default=None,

@@ -34,8 +34,8 @@ from ..common.errors import RobotFileError
 from ..common.schema import (Boolean, Number, Range, Reader, String, Table, Vector)
 from .parameters import (ANTI_WINDUP, CONTROLLER_TYPES, Controller, Drive, Geometry,
                          JointLimits, Link, Links)
-from .plant import (DRIVE4_GAINS, DRIVE_EXTRAS, DRIVE_EXTRAS_OFF, PAYLOAD, SPLINE, Payload, PlantOptions, Spline,
-                    check_options, split_drive_values)
+from .plant import (DRIVE4_GAINS, DRIVE_EXTRAS, DRIVE_EXTRAS_OFF, PAYLOAD, SPLINE, Payload,
+                    PlantOptions, Spline, check_options, split_drive_values)
 
 DEG = math.pi / 180.0
 DEFAULT_KB = (10.0, 10.0, 10.0)  # back-calculation gain, 1/s, when the file gives none
