@@ -40,7 +40,8 @@ P_MR = rigid4.NC
 P_G = P_MR + 64
 P_DRIVEN4, P_COMP, P_SURF, P_F0, P_FC, P_FFT, P_NACT = range(P_G + 16, P_G + 23)
 P_ACT = P_NACT + 1  # the coordinates solved for: q1..q4, then p_j of the flexible drives
-P_DRIVE, P_STRIDE = P_ACT + NQ, 29
+P_POS = P_ACT + NQ  # p_j's row in that compressed system (flexible drives)
+P_DRIVE, P_STRIDE = P_POS + 4, 29
 (D_ON, D_FLEX, D_ETAKT, D_B, D_R, D_INVL, D_KE, D_VS, D_KP, D_KD, D_KI, D_AW, D_KB, D_VFF,
  D_RFF, D_FEXT, D_K, D_KD_G, D_GAP, D_FC, D_FS, D_VST, D_VREG, D_ILIM, D_HASLIM, D_HASGAP,
  D_RATED_I, D_RATED_W, D_STIFF) = range(29)
@@ -63,6 +64,8 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
     active = [0, 1, 2, 3] + [4 + j for j, f in enumerate(rigid4.flexible(robot)) if f]
     P[P_NACT] = len(active)
     P[P_ACT:P_ACT + len(active)] = active
+    for row, m in enumerate(active[4:], 4):
+        P[P_POS + m - 4] = row
     P[P_SURF], P[P_F0], P[P_FC] = (np.inf, 0.0, 0.0) if thrust is None else thrust
     ctl = robot.controller
     g4 = opts.gains4
@@ -269,23 +272,6 @@ def cholesky_solve(M, b, n):
 
 
 @jit_inline
-def solve_active(M, v, P):
-    """M a = F over the active coordinates only (the others' rows are identity, F = 0):
-    gathered in place to the top-left (active indices ascend, so no entry is overwritten
-    before it is read), solved, scattered back."""
-    n = int(P[P_NACT])
-    for r in range(n):
-        ar = int(P[P_ACT + r])
-        v[V_F + r] = v[V_F + ar]
-        for c in range(n):
-            M[r, c] = M[ar, int(P[P_ACT + c])]
-    cholesky_solve(M, v, n)
-    for r in range(n - 1, -1, -1):
-        ar = int(P[P_ACT + r])
-        v[V_F + ar] = v[V_F + r]
-
-
-@jit_inline
 def reference_into(t, P, breaks, coefs, x, v):
     """References r, r' of the four joints into v; q, q' too (theta4's from the reference
     when it is not driven).  Returns theta4's reference acceleration."""
@@ -305,10 +291,10 @@ def reference_into(t, P, breaks, coefs, x, v):
 
 
 @jit_inline
-def prescribe_theta4(M, v, a4):
+def prescribe_theta4(M, v, a4, P):
     """theta4 without a drive: its acceleration is the reference's; the other rows carry its
     inertial reaction on the right-hand side."""
-    for r in range(NQ):
+    for r in range(int(P[P_NACT])):
         if r != 3:
             v[V_F + r] -= M[r, 3] * a4
             M[r, 3] = 0.0
@@ -324,16 +310,17 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
     a4 = reference_into(t, P, breaks, coefs, x, v)
     for m in range(NSW):
         sw[m] = 1.0
-    # generalized force F = -bias (then + drives) and M = bodies + rotors
+    # generalized force F = -bias (then + drives) and M = bodies + rotors, both over the
+    # active coordinates only (q1..q4 first, so the bodies' block is M[:4, :4])
     rigid4.body_mass_bias(v[V_Q:V_Q + 4], v[V_QD:V_QD + 4], P[P_C:P_C + rigid4.NC], M,
                           v[V_TAU:V_TAU + 4])
-    for r in range(NQ):
+    n = int(P[P_NACT])
+    for r in range(n):
+        ar = NQ * int(P[P_ACT + r])
         v[V_F + r] = -v[V_TAU + r] if r < 4 else 0.0
-        for c in range(NQ):
-            if r < 4 and c < 4:
-                M[r, c] += P[P_MR + NQ * r + c]
-            else:
-                M[r, c] = P[P_MR + NQ * r + c]
+        for c in range(n):
+            rot = P[P_MR + ar + int(P[P_ACT + c])]
+            M[r, c] = M[r, c] + rot if r < 4 and c < 4 else rot
     f_thrust = 0.0
     if x[2] > P[P_SURF]:
         f_thrust = -(P[P_F0] + P[P_FC] * max(x[6], 0.0))
@@ -343,13 +330,13 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
     for j in range(4):
         drive_forces(P, x, v, j, f_thrust, sw, M, dx)
     if P[P_DRIVEN4] == 0.0:
-        prescribe_theta4(M, v, a4)
-    solve_active(M, v, P)
+        prescribe_theta4(M, v, a4, P)
+    cholesky_solve(M, v, n)
     for j in range(4):
         dx[X_Q + j] = v[V_QD + j]
         dx[X_QD + j] = v[V_F + j]
         if P[P_DRIVE + j * P_STRIDE + D_FLEX] != 0.0:
-            dx[X_PD + j] = v[V_F + 4 + j]
+            dx[X_PD + j] = v[V_F + int(P[P_POS + j])]
 
 
 @jit_inline
@@ -363,18 +350,16 @@ def drive_forces(P, x, v, j, f_thrust, sw, M, dx):
     if P[o + D_ON] == 0.0:
         dx[X_I + j] = 0.0
         dx[X_Z + j] = 0.0
-        M[4 + j, 4 + j] = 1.0
         return
     dx[X_I + j], dx[X_Z + j], tau_m = drive(P, x, v, j, f_thrust, sw)
     v[V_F + j] += P[o + D_FEXT]
     if P[o + D_FLEX] != 0.0:
         f = gear_spring(P, o, x, j, sw)
-        v[V_F + 4 + j] += P[P_G + 5 * j] * tau_m - f
+        v[V_F + int(P[P_POS + j])] += P[P_G + 5 * j] * tau_m - f
         v[V_F + j] += f
         v[V_TAU + j] += f
         dx[X_P + j] = x[X_PD + j]
     else:
-        M[4 + j, 4 + j] = 1.0
         for m in range(4):
             v[V_F + m] += P[P_G + 4 * j + m] * tau_m
             v[V_TAU + m] += P[P_G + 4 * j + m] * tau_m
