@@ -41,10 +41,10 @@ P_G = P_MR + 64
 P_DRIVEN4, P_COMP, P_SURF, P_F0, P_FC, P_FFT, P_NACT = range(P_G + 16, P_G + 23)
 P_ACT = P_NACT + 1  # the coordinates solved for: q1..q4, then p_j of the flexible drives
 P_POS = P_ACT + NQ  # p_j's row in that compressed system (flexible drives)
-P_DRIVE, P_STRIDE = P_POS + 4, 29
+P_DRIVE, P_STRIDE = P_POS + 4, 30
 (D_ON, D_FLEX, D_ETAKT, D_B, D_R, D_INVL, D_KE, D_VS, D_KP, D_KD, D_KI, D_AW, D_KB, D_VFF,
  D_RFF, D_FEXT, D_K, D_KD_G, D_GAP, D_FC, D_FS, D_VST, D_VREG, D_ILIM, D_HASLIM, D_HASGAP,
- D_RATED_I, D_RATED_W, D_STIFF) = range(29)
+ D_RATED_I, D_RATED_W, D_STIFF, D_CPL) = range(30)
 NP = P_DRIVE + 4 * P_STRIDE
 
 
@@ -83,6 +83,7 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
             _pack_drive(P, P_DRIVE + j * P_STRIDE, d, opts.extras[j], G[j, j], hold[j],
                         gains["kp"][j], gains["kd"][j], gains["ki"][j], aw[ctl.anti_windup],
                         ctl.kb[min(j, 2)], f[j])
+    _mark_coupled(P, G)
     return P
 
 
@@ -117,6 +118,13 @@ def _pack_drive(P, o, d, e, k, hold, kp, kd, ki, aw, kb, fext) -> None:
     P[o + D_RATED_I] = e.rated_current if e.rated_current is not None else np.inf
     P[o + D_RATED_W] = e.rated_speed if e.rated_speed is not None else np.inf
     P[o + D_STIFF] = e.stiffness if e.flexible else 0.0
+
+
+def _mark_coupled(P, G) -> None:
+    """D_CPL = 1 for a drive whose motor turns with another joint too (the spline's screw)."""
+    for j in range(4):
+        off = np.count_nonzero(G[j]) > 1
+        P[P_DRIVE + j * P_STRIDE + D_CPL] = 1.0 if off else 0.0
 
 
 @jit_inline
@@ -213,6 +221,9 @@ def drive(P, x, v, j, f_thrust, sw):
     if P[o + D_FLEX] != 0.0:
         y, yd = x[X_P + j], x[X_PD + j]
         w = k * yd
+    elif P[o + D_CPL] == 0.0:
+        y, yd = v[V_Q + j], v[V_QD + j]
+        w = k * yd
     else:
         w = 0.0
         for m in range(4):
@@ -223,7 +234,7 @@ def drive(P, x, v, j, f_thrust, sw):
         y /= k
         yd = w / k
     r, rd = v[V_R + j], v[V_RD + j]
-    if P[P_COMP] != 0.0:  # the joint references mapped to this motor's (spline coupling)
+    if P[P_COMP] != 0.0 and P[o + D_CPL] != 0.0:  # the references mapped to the motor's
         r, rd = 0.0, 0.0
         for m in range(4):
             r += P[g + m] * v[V_R + m]
@@ -359,6 +370,9 @@ def drive_forces(P, x, v, j, f_thrust, sw, M, dx):
         v[V_F + j] += f
         v[V_TAU + j] += f
         dx[X_P + j] = x[X_PD + j]
+    elif P[o + D_CPL] == 0.0:
+        v[V_F + j] += P[P_G + 5 * j] * tau_m
+        v[V_TAU + j] += P[P_G + 5 * j] * tau_m
     else:
         for m in range(4):
             v[V_F + m] += P[P_G + 4 * j + m] * tau_m
