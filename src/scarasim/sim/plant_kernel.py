@@ -170,12 +170,12 @@ def gear_spring(P, o, x, j, sw):
     if P[o + D_HASGAP] != 0.0:
         sw[6 * j + 4] = d - gap
         sw[6 * j + 5] = d + gap
-    # in contact the gear only pushes: damping never pulls the teeth back together (without
-    # that clip a damped impact bounces on the gap's edge, a Zeno chatter of events)
+    # a damped impact may bounce on the gap's edge: EVENT_MIN_STEP keeps that chatter from
+    # stalling the integrator
     if d > gap:
-        return max(P[o + D_STIFF] * (d - gap) + P[o + D_KD_G] * dd, 0.0)
+        return P[o + D_STIFF] * (d - gap) + P[o + D_KD_G] * dd
     if d < -gap:
-        return min(P[o + D_STIFF] * (d + gap) + P[o + D_KD_G] * dd, 0.0)
+        return P[o + D_STIFF] * (d + gap) + P[o + D_KD_G] * dd
     return 0.0
 
 
