@@ -129,3 +129,12 @@ def test_cli_simulate_with_the_scara600_writes_the_plant_columns(tmp_path, capsy
     assert {"i4", "v4", "tau4", "p1", "w1", "limited1"} <= set(header)
     summary = json.loads((out / "summary.json").read_text())
     assert "residual_vibration_mm" in json.dumps(summary)
+
+
+def test_cli_drives_lists_drive_4_the_plant_options_and_the_screw_holding(capsys):
+    assert cli.main(["drives", "scara600"]) == 0
+    out = capsys.readouterr().out
+    # (m3 + mp) g / (n3 2 pi / lead eta3 KT3) = 2.8 * 9.81 / (1.5 * 2 pi / 0.02 * 0.85 * 0.06)
+    hold = 2.8 * 9.81 / (1.5 * 2 * np.pi / 0.02 * 0.85 * 0.06)
+    assert f"current {-hold:.4g} A" in out
+    assert "\n  4 " in out and "plant options" in out and "3e+04" in out

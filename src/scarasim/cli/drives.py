@@ -16,6 +16,14 @@ def cmd_drives(args) -> int:
 
     robot = load_robot(args.robot)
     lims = drives.drive_limits(robot)
+    if robot.plant is not None:
+        from ..model.rigid4 import transmission
+
+        G = transmission(robot)
+        lims = [drives.one_drive_limits(d, j, G[j - 1, j - 1]) for j, d in
+                enumerate(robot.drives, 1)]
+        if robot.plant.drive4 is not None:
+            lims.append(drives.one_drive_limits(robot.plant.drive4, 4, G[3, 3]))
     i_hold, v_hold = drives.quill_holding(robot)
     print(f"robot {robot.name}: drive limits at the joints (from the robot file)")
     print(f"  {'drive':<7}{'no-load speed':>18}{'stall force':>16}{'stall current':>16}")
@@ -26,4 +34,20 @@ def cmd_drives(args) -> int:
           f"(PD droop {abs(v_hold) / robot.controller.kp[2] * 1e3:.4g} mm)"
           if robot.controller else
           f"  quill holding against gravity: current {i_hold:.4g} A, voltage {v_hold:.4g} V")
+    if robot.plant is not None:
+        _print_plant(robot)
     return 0
+
+
+def _print_plant(robot) -> None:
+    """The plant options of each drive (docs/model.md section 12)."""
+    print("  plant options (docs/model.md 12); torques at the motor shaft, speeds at the motor:")
+    print(f"  {'drive':<7}{'stiffness':>12}{'backlash':>10}{'coulomb':>9}{'breakaway':>10}"
+          f"{'I limit':>9}{'I rated':>9}{'w rated':>9}")
+    n = 4 if robot.plant.drive4 is not None else 3
+    for j, e in enumerate(robot.plant.extras[:n], 1):
+        cells = [e.stiffness, e.backlash, e.coulomb, e.breakaway, e.current_limit,
+                 e.rated_current, e.rated_speed]
+        text = "".join(f"{'-' if c is None else f'{c:.4g}':>{w}}"
+                       for c, w in zip(cells, (12, 10, 9, 10, 9, 9, 9)))
+        print(f"  {j:<7}{text}")

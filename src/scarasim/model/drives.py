@@ -18,8 +18,8 @@ Equations, per driven joint with armature current i::
     T_em    = KT i                    (47)
     Q       = k (eta KT i - B k q')   (generalized force on the joint: N m, or N for the quill)
 
-Not modelled: backlash, Coulomb friction, gear compliance, brush drop, current limits in the
-amplifier (only the voltage clamp), temperature.
+Backlash, Coulomb friction, gear compliance and the amplifier's current limit are options of a
+real plant (model/plant.py, docs/model.md section 12); not modelled: brush drop, temperature.
 """
 
 from __future__ import annotations
@@ -122,15 +122,17 @@ def drive_limits(robot) -> list[DriveLimits]:
     [26.105, 63.813, 21.486]
     """
     robot.require_dynamics()
-    out = []
-    for j, d in enumerate(robot.drives, 1):
-        w = d.Vs * d.efficiency * d.KT / (d.efficiency * d.KT * d.Ke + d.R * d.B)
-        out.append(DriveLimits(
-            joint=j, no_load_speed=w / d.k,
-            stall_force=drive_constants(d).force_per_amp * d.Vs / d.R,
-            stall_current=d.Vs / d.R, unit_speed="m/s" if j == 3 else "rad/s",
-            unit_force="N" if j == 3 else "N m"))
-    return out
+    return [one_drive_limits(d, j, d.k) for j, d in enumerate(robot.drives, 1)]
+
+
+def one_drive_limits(d, joint: int, k: float) -> DriveLimits:
+    """:class:`DriveLimits` of one drive whose motor turns k rad per unit of its joint
+    (``Drive.k``; with a spline, the motor speed per unit of its own joint alone)."""
+    w = d.Vs * d.efficiency * d.KT / (d.efficiency * d.KT * d.Ke + d.R * d.B)
+    return DriveLimits(joint=joint, no_load_speed=w / k,
+                       stall_force=k * d.efficiency * d.KT * d.Vs / d.R,
+                       stall_current=d.Vs / d.R, unit_speed="m/s" if joint == 3 else "rad/s",
+                       unit_force="N" if joint == 3 else "N m")
 
 
 def quill_holding(robot) -> tuple[float, float]:
@@ -145,6 +147,12 @@ def quill_holding(robot) -> tuple[float, float]:
     """
     robot.require_dynamics()
     d = robot.drives[2]
+    if robot.plant is not None:  # a real plant: the payload too, the screw's ratio (12.3)
+        from .rigid4 import MG, body_coefficients, transmission
+
+        k = transmission(robot)[2, 2]
+        i = -body_coefficients(robot)[MG] / (k * d.efficiency * d.KT)
+        return i, d.R * i
     i = -inertia_coefficients(robot).gravity / drive_constants(d).force_per_amp
     return i, d.R * i
 
