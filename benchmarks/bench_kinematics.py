@@ -1,4 +1,8 @@
-"""Batch kinematics on one core: closed-form IK and FK to 4x4 for 10^6 poses.
+"""Batch kinematics on one core: closed-form IK and FK to 4x4 for 10^6 poses; single calls.
+
+Single calls (``--single``): ``robot.fk(q)`` and ``robot.ik(p)`` of one pose against a plain
+Python version (math module, lists out) and the numpy path they took before (issue 15), all
+interleaved, min over equal repeat counts.
 
 scarasim's compiled kernels against plain numpy (the same formulas, vectorized), the Robotics
 Toolbox's numerical ik_LM (C++) and Pinocchio's FK called in a loop; throughput and peak memory
@@ -8,7 +12,9 @@ Toolbox's numerical ik_LM (C++) and Pinocchio's FK called in a loop; throughput 
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import timeit
 import sys
 import time
 import tracemalloc
@@ -19,6 +25,8 @@ import numpy as np  # noqa: E402
 
 import scarasim  # noqa: E402
 from scarasim.model import fastkin, kinematics  # noqa: E402
+
+from _machine import machine_line  # noqa: E402  (benchmarks/ is the script's folder)
 
 
 def rate(fn, n, repeats=5):
@@ -79,11 +87,71 @@ def pinocchio_fk_rate(robot, q, n=20000):
     return n / (time.perf_counter() - t0)
 
 
+def plain_fk(g, q):
+    """The peer: eq. 5 in plain Python, a nested list out."""
+    t1, t2, d3, t4 = q
+    c, s = math.cos(t1 + t2 + t4), math.sin(t1 + t2 + t4)
+    return [[c, s, 0.0, g.L1 * math.cos(t1) + g.L2 * math.cos(t1 + t2)],
+            [s, -c, 0.0, g.L1 * math.sin(t1) + g.L2 * math.sin(t1 + t2)],
+            [0.0, 0.0, -1.0, g.d1 - d3 - g.d4], [0.0, 0.0, 0.0, 1.0]]
+
+
+def plain_ik(g, p):
+    """The peer: eq. 12-27 in plain Python for both branches (no limits, no wrapping)."""
+    x, y, z, phi = p
+    c2 = (x * x + y * y - g.L1 ** 2 - g.L2 ** 2) / (2.0 * g.L1 * g.L2)
+    out = []
+    for sign in (1.0, -1.0):
+        s2 = sign * math.sqrt(1.0 - c2 * c2)
+        a = g.L1 + g.L2 * c2
+        t1 = math.atan2(a * y - g.L2 * s2 * x, a * x + g.L2 * s2 * y)
+        t2 = math.atan2(s2, c2)
+        out.append((t1, t2, g.d1 - z - g.d4, phi - t1 - t2))
+    return out
+
+
+def _per_call_us(fns: dict, number=20000, repeats=9) -> dict:
+    """Min per-call time of each function in µs; repeats interleaved so load hits all alike."""
+    best = dict.fromkeys(fns, math.inf)
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            best[name] = min(best[name], timeit.timeit(fn, number=number) / number * 1e6)
+    return best
+
+
+def single_calls(robot) -> None:
+    g = robot.geometry
+    q, p = [0.3, 0.5, 0.01, 0.2], [0.25, 0.15, -0.01, 0.0]
+    one = np.array([p])
+    fns = {"robot.fk(q)": lambda: robot.fk(q),
+           "plain Python fk": lambda: plain_fk(g, q),
+           "numpy path fk (before)": lambda: kinematics._fk_numpy(robot, kinematics._as_q(q)),
+           "robot.ik(p)": lambda: robot.ik(p),
+           "plain Python ik": lambda: plain_ik(g, p),
+           "numpy path ik (before)": lambda: kinematics._ik_single_numpy(robot, p, ("pos", "neg")),
+           "batch of one ik(p[None])": lambda: robot.ik(one)}
+    t = _per_call_us(fns)
+    print(machine_line())
+    print("single calls: min of 9 interleaved repeats of 20000 calls each")
+    for what in ("fk", "ik"):
+        ours = t[f"robot.{what}({'q' if what == 'fk' else 'p'})"]
+        print(f"  robot.{what}: {ours:6.2f} µs   plain Python {t[f'plain Python {what}']:6.2f} µs "
+              f"(ratio {ours / t[f'plain Python {what}']:.2f})   numpy path "
+              f"{t[f'numpy path {what} (before)']:6.2f} µs (speed-up "
+              f"{t[f'numpy path {what} (before)'] / ours:.1f}x)")
+    print(f"  ik of a batch of one (numpy): {t['batch of one ik(p[None])']:.2f} µs")
+    print("targets: robot.fk <= 3 µs, robot.ik <= 10 µs")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", type=int, default=10 ** 6)
+    ap.add_argument("--single", action="store_true", help="only the single-call figures")
     args = ap.parse_args(argv)
     robot = scarasim.load_robot("paper")
+    single_calls(robot)
+    if args.single:
+        return 0
     rng = np.random.default_rng(0)
     n = args.n
     lo, hi = np.array(robot.limits.lower), np.array(robot.limits.upper)

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..common.errors import InputError, JointLimitError, SingularityError, UnreachableError
 from .ik_types import ELBOWS, LIMIT_TOL, IKBatch, elbow_branches  # noqa: F401 (ELBOWS re-exported)
+from .scalarkin import fk_single, ik_single, within
 
 #: |sin theta2| below this is treated as singular (det J = L1 L2 sin theta2).  At 1e-6 a unit
 #: tool speed in the worst direction asks theta1 for 1 / (L1 |sin theta2|) = 1e6 / L1 rad/s:
@@ -48,6 +49,9 @@ def fk(robot, q) -> np.ndarray:
     >>> fk(load_robot("paper"), [0, 0, 0.01, 0])[:3, 3].round(6).tolist()
     [0.4, 0.0, -0.01]
     """
+    single = fk_single(robot, q)  # one pose: plain floats, 16 -> 2 µs
+    if single is not None:
+        return single
     q = _as_q(q)
     if q.shape[-1] != 4:
         raise InputError(f"fk needs all four joints (theta1, theta2, d3, theta4); got {q.shape}")
@@ -216,8 +220,11 @@ def ik(robot, target, *, elbow: str = "both"):
     >>> [s.q.round(4).tolist() for s in ik(load_robot("paper"), [0.25, 0.15, 0.0, 0.0])]
     [[0.0, 1.5708, 0.0, -1.5708], [1.0808, -1.5708, 0.0, 0.49]]
     """
-    p, single = _split_target(target)
     names = elbow_branches(elbow)
+    fast = _ik_single_fast(robot, target, names)
+    if fast is not None:
+        return fast
+    p, single = _split_target(target)
     if single and not np.all(np.isfinite(p)):
         raise InputError(f"IK target must be finite; got {p.tolist()}")
     if not single and _use_compiled(p):
@@ -226,6 +233,12 @@ def ik(robot, target, *, elbow: str = "both"):
         return fastkin.ik(robot, p, elbow=elbow)
     if not single:
         return _ik_batch_numpy(robot, p, elbow)
+    return _ik_single_numpy(robot, p, names)
+
+
+def _ik_single_numpy(robot, p, names) -> list[IKSolution]:
+    """One target through numpy: every error of a single target is raised here."""
+    p = np.asarray(p, dtype=float)
     results = [_ik_branch(robot, p, 1.0 if b == "pos" else -1.0) for b in names]
     if not results[0][1]:
         raise UnreachableError(_unreachable_text(robot, p))
@@ -238,6 +251,19 @@ def ik(robot, target, *, elbow: str = "both"):
         raise JointLimitError(f"target {_fmt_target(p)} is reachable but every solution breaks "
                               f"a joint limit: {detail}")
     return sols
+
+
+def _ik_single_fast(robot, target, names) -> list[IKSolution] | None:
+    """One plain target with a solution within the limits, on floats (136 -> 7 µs); None
+    sends everything else (errors included) down the numpy path."""
+    qs = ik_single(robot, target, [1.0 if b == "pos" else -1.0 for b in names])
+    if qs is None:
+        return None
+    sols = []
+    for b, q in zip(names, qs):
+        v = () if within(robot, q) else limit_violations(robot, np.array(q))
+        sols.append(IKSolution(elbow=b, q=np.array(q), within_limits=not v, violations=v))
+    return sols if any(s.within_limits for s in sols) else None
 
 
 def _ik_batch_numpy(robot, p: np.ndarray, elbow: str) -> IKBatch:
