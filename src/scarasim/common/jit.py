@@ -3,15 +3,46 @@
 numba compiles the decorated functions to machine code, cached on disk (``cache=True``) so a
 second process loads them instead of compiling.  Without numba, or with NUMBA_DISABLE_JIT=1,
 the same functions run as plain Python: slower, same numbers (to rounding).
+
+Where neither the package folder nor the user's cache folder is writable, numba refuses to
+cache ("no locator available"); the kernels are then cached in a private folder under the
+temporary directory (one warning line on stderr), or not cached at all when even that fails.
+:func:`announce_compilation` prints one line on a terminal while a kernel really compiles (a
+cache miss), so the first run's wait is explained.
 """
 
 from __future__ import annotations
 
 import os
+import stat
+import sys
+import tempfile
 
 # Parallel regions (simulate_batch) must not leave OpenMP threads spinning afterwards: on a
 # 2-core machine they would steal the core of the serial code that runs next.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+COMPILING_MESSAGE = "scarasim: compiling the simulation kernels (once; later runs load them)..."
+_cache = {"enabled": True}  # False once no folder at all can hold the cache
+
+
+def private_cache_dir() -> str | None:
+    """A folder under the temporary directory that only this user can write, or None.
+
+    Its kernels are loaded by later processes (numba unpickles them), so a folder someone else
+    created or can write is never used: a fresh ``mkdtemp`` folder is taken instead.
+    """
+    path = os.path.join(tempfile.gettempdir(), f"scarasim-numba-{os.getuid()}")
+    try:
+        os.makedirs(path, mode=0o700, exist_ok=True)
+        st = os.lstat(path)
+        if (stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid()
+                and not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)):
+            return path
+        return tempfile.mkdtemp(prefix="scarasim-numba-")
+    except OSError:
+        return None
+
 
 try:
     if os.environ.get("NUMBA_DISABLE_JIT") == "1":
@@ -23,24 +54,55 @@ try:
     # FMA contraction and reassociation made the integrator no faster here.
     _FASTMATH = os.environ.get("SCARASIM_FASTMATH") == "1"  # developer switch for comparisons
 
+    def _no_locator(exc: RuntimeError) -> bool:
+        return "no locator available" in str(exc)
+
+    def _fall_back_cache() -> None:
+        """numba found no writable cache folder: a private temporary one, or no caching."""
+        path = private_cache_dir()
+        if path is None:
+            _cache["enabled"] = False
+            where = "not caching them (every process compiles them again)"
+        else:
+            numba.config.CACHE_DIR = path
+            where = f"caching them in {path}"
+        print("scarasim: warning: neither the package folder nor the user's cache folder is "
+              f"writable for the compiled kernels; {where} (set NUMBA_CACHE_DIR to choose)",
+              file=sys.stderr)
+
+    def _njit(fn, **options):
+        try:
+            return numba.njit(cache=_cache["enabled"], **options)(fn)
+        except RuntimeError as exc:
+            if not _no_locator(exc):
+                raise
+        _fall_back_cache()
+        try:
+            return numba.njit(cache=_cache["enabled"], **options)(fn)
+        except RuntimeError as exc:  # the private folder refused too
+            if not _no_locator(exc):
+                raise
+            _cache["enabled"] = False
+            return numba.njit(cache=False, **options)(fn)
+
     def jit(fn):
-        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True)(fn)
+        return _njit(fn, fastmath=_FASTMATH, nogil=True)
 
     def jit_exact(fn):
         """IEEE arithmetic as written (no FMA contraction): results match numpy's bit for bit
         where numpy computes the same expression."""
-        return numba.njit(cache=True, nogil=True)(fn)
+        return _njit(fn, nogil=True)
 
     def jit_exact_inline(fn):
-        return numba.njit(cache=True, nogil=True, inline="always")(fn)
+        return _njit(fn, nogil=True, inline="always")
 
     def jit_inline(fn):
         """Small blocks, inlined into their callers at compile time."""
-        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True, inline="always")(fn)
+        return _njit(fn, fastmath=_FASTMATH, nogil=True, inline="always")
 
     def jit_parallel(fn):
         """Loops over independent items (``prange``), spread over the cores."""
-        return numba.njit(cache=True, fastmath=_FASTMATH, nogil=True, parallel=True)(fn)
+        return _njit(fn, fastmath=_FASTMATH, nogil=True, parallel=True)
 
     prange = numba.prange
     COMPILED = True
@@ -51,3 +113,32 @@ except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in 
     jit_inline = jit_parallel = jit_exact = jit_exact_inline = jit
     prange = range
     COMPILED = False
+
+
+def _is_scarasim_kernel(event) -> bool:
+    py_func = getattr(event.data.get("dispatcher"), "py_func", None)
+    return str(getattr(py_func, "__module__", "")).startswith("scarasim.")
+
+
+def announce_compilation(stream=None, *, terminal_only: bool = True) -> bool:
+    """Say once on ``stream`` (stderr) when a kernel compiles in this process (a cache miss;
+    loading cached kernels says nothing).  Only on a terminal unless ``terminal_only`` is False:
+    a script's captured stderr stays clean.  Returns whether the listener was installed."""
+    stream = sys.stderr if stream is None else stream
+    if not COMPILED or (terminal_only and not (hasattr(stream, "isatty") and stream.isatty())):
+        return False
+    from numba.core import event
+
+    class Announcer(event.Listener):
+        said = False
+
+        def on_start(self, ev) -> None:
+            if not self.said and _is_scarasim_kernel(ev):
+                self.said = True
+                print(COMPILING_MESSAGE, file=stream, flush=True)
+
+        def on_end(self, ev) -> None:
+            pass
+
+    event.register("numba:compile", Announcer())
+    return True

@@ -27,9 +27,9 @@ class BatchResult:
 
     t: np.ndarray  # (N,)
     overrides: tuple[Mapping[str, float], ...]  # (B,) the dotted-key values of each variant
-    states: np.ndarray  # (B, N, 12) [q | qd | i | z], read-only
-    voltages: np.ndarray  # (B, N, 3) clamped armature voltages
-    forces: np.ndarray  # (B, N, 3) drive forces on the joints
+    states: np.ndarray | None  # (B, N, 12) [q | qd | i | z], read-only; None: keep="metrics"
+    voltages: np.ndarray | None  # (B, N, 3) clamped armature voltages
+    forces: np.ndarray | None  # (B, N, 3) drive forces on the joints
     success: np.ndarray  # (B,) bool
     metrics: Mapping[str, np.ndarray]
     wall_time_s: float  # packing, integration and metrics
@@ -43,6 +43,9 @@ class BatchResult:
 
     def result(self, b: int) -> Result:
         """Variant b as a full :class:`Result` (columns and summary, as ``simulate`` gives)."""
+        if self.states is None:
+            raise InputError("this batch kept only its metrics (keep='metrics'): run "
+                             "simulate_batch with keep='all', or simulate() the variant")
         robot = self.robots[b]
         P = kernel.pack(robot, rotor_coupling=self.rotor_coupling)
         cols = _closed_loop_columns(robot, self.reference, self.t, self.states[b], P)
@@ -127,17 +130,30 @@ def _normalize(overrides) -> list[dict[str, float]]:
     return rows
 
 
+#: What simulate_batch keeps: "all" (states, voltages, forces and metrics) or "metrics".
+KEEP = ("all", "metrics")
+
+#: Variants integrated at once with keep="metrics": 256 x paper-3's 0.36 MB is 92 MB of output
+#: in flight, whatever the number of variants.
+METRICS_CHUNK = 256
+
+
 def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str, float]] |
                    Mapping[str, Sequence[float]], *, t_end: float | None = None,
                    dt_out: float = 1e-3, rotor_coupling: bool = True, rtol: float = DEFAULT_RTOL,
                    atol=None, h_max: float | None = None,
-                   max_steps: int = 5_000_000) -> BatchResult:
+                   max_steps: int = 5_000_000, keep: str = "all") -> BatchResult:
     """Simulate B variants of ``robot`` on one reference, in parallel.
 
     Parameters
     ----------
     overrides : list of {dotted key: value} (one per variant), or a table {dotted key: (B,)}
         e.g. ``{"controller.kp.1": [500, 600, 700], "drives.1.gear_ratio": [80, 90, 100]}``.
+    keep : {"all", "metrics"}, keyword-only
+        "metrics": integrate the variants :data:`METRICS_CHUNK` at a time and keep only their
+        metrics and success, so memory does not grow with the output samples (``states``,
+        ``voltages`` and ``forces`` are None, ``robots`` is empty and :meth:`BatchResult.result`
+        is not available); the metrics equal those of "all" bit for bit.
 
     Other Parameters
     ----------------
@@ -153,12 +169,36 @@ def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str,
     ((2, 3), True)
     """
     start = time.perf_counter()
+    if keep not in KEEP:
+        raise InputError(f"keep must be 'all' or 'metrics'; got {keep!r}")
     rows = _normalize(overrides)
+    run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
+                          default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)
+    qr = reference.evaluate(run.t)[0]
+    step = len(rows) if keep == "all" else METRICS_CHUNK
+    parts = [_run_part(robot, rows[k:k + step], reference, run, qr, rotor_coupling)
+             for k in range(0, len(rows), step)]
+    if keep == "all":
+        (robots, Y, V, Q, status, metrics, integration), = parts
+        for a in (Y, V, Q):
+            a.setflags(write=False)
+    else:
+        robots, Y, V, Q = (), None, None, None
+        status = np.concatenate([part[4] for part in parts])
+        metrics = {name: np.concatenate([part[5][name] for part in parts])
+                   for name in parts[0][5]}
+        integration = sum(part[6] for part in parts)
+    return BatchResult(t=run.t, overrides=tuple(rows), states=Y, voltages=V, forces=Q,
+                       success=status == kernel.OK, metrics=metrics,
+                       wall_time_s=time.perf_counter() - start, integration_time_s=integration,
+                       robots=robots, reference=reference, rotor_coupling=rotor_coupling)
+
+
+def _run_part(robot, rows, reference: Reference, run, qr, rotor_coupling: bool):
+    """Integrate the variants ``rows`` together: (robots, Y, V, Q, status, metrics, seconds)."""
     robots = tuple(robot.with_values(o) if o else robot for o in rows)
     for r in robots:
         r.require_controller()
-    run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
-                          default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)
     t = run.t
     Ps = np.stack([kernel.pack(r, rotor_coupling=rotor_coupling) for r in robots])
     checks.check_step_budget(Ps, reference, run)
@@ -173,13 +213,7 @@ def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str,
     from .metrics import run_metrics
     from .simulation import SETTLE_TOL_MM
 
-    qr = reference.evaluate(t)[0]
     geom = np.array([[r.geometry.L1, r.geometry.L2] for r in robots])
     vs = np.array([[d.Vs for d in r.drives] for r in robots])
     metrics = run_metrics(t, Y, qr, V, geom, vs, SETTLE_TOL_MM * 1e-3)
-    for a in (Y, V, Q):
-        a.setflags(write=False)
-    return BatchResult(t=t, overrides=tuple(rows), states=Y, voltages=V, forces=Q,
-                       success=status == kernel.OK, metrics=metrics,
-                       wall_time_s=time.perf_counter() - start, integration_time_s=integration,
-                       robots=robots, reference=reference, rotor_coupling=rotor_coupling)
+    return robots, Y, V, Q, status, metrics, integration
