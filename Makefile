@@ -13,6 +13,7 @@ $(VENV)/.base: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet -e .
+	$(VENV)/bin/scarasim warmup  # compile the kernels once now, not in the first command
 	touch $@
 
 $(VENV)/.test: $(VENV)/.base

@@ -1,29 +1,89 @@
-"""Start-up: `scarasim fk ...` as a fresh process, median of repeated runs."""
+"""Start-up and the first run (issue 15): fresh processes, each figure the min over equal repeats.
+
+1. ``scarasim fk`` / ``ik`` / ``sweep --dry-run`` against the bare interpreter (``python -c pass``).
+2. The first run after install: ``scarasim simulate paper-3`` with a fresh, empty
+   ``NUMBA_CACHE_DIR`` (everything compiles) against the same command with the cache filled, and
+   ``scarasim warmup`` (make's install step) cold; their difference is the compilation.
+3. Loading the cached kernels in a later process: the first ``simulate()`` of a 10 ms run
+   minus the second one in the same process (both in a fresh interpreter).
+"""
 
 from __future__ import annotations
 
-import statistics
+import argparse
+import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+from _machine import machine_line
 
-def main() -> int:
-    exe = str(Path(sys.executable).parent / "scarasim")
-    cmds = {"scarasim fk 0.3 0.5 0.01 0.2": [exe, "fk", "0.3", "0.5", "0.01", "0.2"],
-            "scarasim ik 0.25 0.15 -0.01 0 --json": [exe, "ik", "0.25", "0.15", "-0.01", "0",
+EXE = str(Path(sys.executable).parent / "scarasim")
+STUDY = str(Path(__file__).resolve().parents[1] / "src/scarasim/examples/study.toml")
+LOAD_PROBE = """
+import time
+t0 = time.perf_counter()
+import scarasim
+from scarasim.motion import scenarios
+from scarasim.sim.simulation import simulate
+robot = scarasim.load_robot("paper")
+ref = scenarios.paper_reference(robot, "paper-3")
+t1 = time.perf_counter(); simulate(robot, ref, t_end=0.01); t2 = time.perf_counter()
+simulate(robot, ref, t_end=0.01); t3 = time.perf_counter()
+print(t1 - t0, (t2 - t1) - (t3 - t2))
+"""
+
+
+def wall(cmd, env=None) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    return time.perf_counter() - t0
+
+
+def best(fn, repeats: int) -> float:
+    return min(fn() for _ in range(repeats))
+
+
+def fresh_cache_env() -> dict:
+    return dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(prefix="bench-numba-"))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5, help="repeats of each warm figure")
+    ap.add_argument("--cold-repeats", type=int, default=2, help="repeats of each cold figure")
+    args = ap.parse_args(argv)
+    print(machine_line())
+    out = tempfile.mkdtemp(prefix="bench-out-")
+    cmds = {"python -c pass (the peer)": [sys.executable, "-c", "pass"],
+            "scarasim --help": [EXE, "--help"],
+            "scarasim fk 0.3 0.5 0.01 0.2": [EXE, "fk", "0.3", "0.5", "0.01", "0.2"],
+            "scarasim ik 0.25 0.15 -0.01 0 --json": [EXE, "ik", "0.25", "0.15", "-0.01", "0",
                                                     "--json"],
-            "python -c pass (interpreter alone)": [sys.executable, "-c", "pass"]}
-    print(f"{'command':<40}{'median [s]':>12}{'min [s]':>10}")
+            "scarasim sweep study.toml --dry-run": [EXE, "sweep", STUDY, "--dry-run"]}
+    print(f"1. fresh processes, min of {args.repeats}")
+    base = None
     for name, cmd in cmds.items():
-        times = []
-        for _ in range(11):
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, capture_output=True)
-            times.append(time.perf_counter() - t0)
-        print(f"{name:<40}{statistics.median(times):>12.3f}{min(times):>10.3f}")
-    print("target: scarasim fk answers in under 0.5 s")
+        t = best(lambda: wall(cmd), args.repeats)
+        base = t if base is None else base
+        print(f"  {name:<40}{t:8.3f} s  ({t / base:5.1f}x the bare interpreter)")
+    sim = [EXE, "simulate", "paper-3", "--out", out, "--no-figures"]
+    cold = best(lambda: wall(sim, fresh_cache_env()), args.cold_repeats)
+    warm = best(lambda: wall(sim), args.cold_repeats)
+    warmup = best(lambda: wall([EXE, "warmup"], fresh_cache_env()), args.cold_repeats)
+    print(f"2. first run, min of {args.cold_repeats}: simulate paper-3 --no-figures with an empty "
+          f"cache {cold:.2f} s, with the cache filled {warm:.2f} s: compilation {cold - warm:.2f} s "
+          f"({cold / warm:.1f}x); `scarasim warmup` from empty {warmup:.2f} s")
+    loads = [subprocess.run([sys.executable, "-c", LOAD_PROBE], check=True, capture_output=True,
+                            text=True).stdout.split() for _ in range(args.repeats)]
+    imp = min(float(a) for a, _ in loads)
+    load = min(float(b) for _, b in loads)
+    print(f"3. a later process, min of {args.repeats}: import {imp:.3f} s; loading the cached "
+          f"kernels (first 10 ms simulate() minus the second) {load:.3f} s")
+    print("targets: compilation before the first result <= 3 s (after `make`'s warm-up: none); "
+          "loading cached kernels <= 0.2 s; sweep --dry-run <= 0.5 s")
     return 0
 
 

@@ -111,3 +111,41 @@ def test_private_cache_dir_none_where_nothing_can_be_created(monkeypatch):
 def test_announce_only_on_a_terminal(tmp_path):
     with open(tmp_path / "log", "w") as f:
         assert jit.announce_compilation(f) is False  # a file: silent
+
+
+def _on_a_terminal(code: str, cache: Path) -> str:
+    """Run code with stderr on a pseudo-terminal; what it wrote there."""
+    import pty
+
+    master, slave = pty.openpty()
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    p = subprocess.run([sys.executable, "-c", code], stderr=slave, stdout=subprocess.PIPE,
+                       env=env, timeout=600)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # EIO: the terminal's other end is closed and drained
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    assert p.returncode == 0, p.stdout
+    return b"".join(chunks).decode()
+
+
+def test_the_command_line_announces_a_compilation_once(tmp_path):
+    """As `scarasim` does (cli.main._announce_compilation before the command runs): the line on
+    the terminal while a kernel compiles into a fresh cache; nothing once it is cached."""
+    code = ("import sys, numpy as np, scarasim\n"
+            "from scarasim.cli.main import _announce_compilation\n"
+            "_announce_compilation()\n"
+            "assert 'numba' not in sys.modules  # asked for before numba loads\n"
+            "from scarasim.model import fastkin\n"
+            "fastkin.fk(scarasim.load_robot('paper'), np.zeros((4096, 4)))\n"
+            "fastkin.ik(scarasim.load_robot('paper'), np.full((4096, 4), 0.2))\n")
+    first = _on_a_terminal(code, tmp_path)
+    assert first.strip().splitlines() == [jit.COMPILING_MESSAGE]
+    assert _on_a_terminal(code, tmp_path) == ""

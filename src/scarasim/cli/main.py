@@ -1,7 +1,8 @@
 """The `scarasim` command line: a thin layer over the library.
 
 Exit status: 0 on success, 2 on a user error (one line on stderr, no traceback), 1 when a check
-(`verify`) fails.  Heavy modules are imported inside the commands that need them, so that
+(`verify`) fails.  Heavy modules are imported inside the commands that need them, and only
+the command module named on the command line is loaded (:data:`COMMAND_OF`), so that
 `scarasim fk` starts fast.
 """
 
@@ -22,10 +23,16 @@ COMMAND_MODULES: tuple[str, ...] = (
     "robot", "fk", "ik", "workspace", "drives", "simulate", "demo",
     "animate", "sweep", "sweep_plot", "tune", "gui", "drill", "plan", "export", "verify",
     "examples",
-    "schema")
+    "schema", "warmup")
+
+#: Command name -> its module, so that ``scarasim fk ...`` loads only cli/fk.py (the other
+#: modules' imports are not paid for); tests/test_speed_cli.py checks it against the parsers.
+COMMAND_OF: dict[str, str] = {name: name for name in COMMAND_MODULES if name != "sweep_plot"}
+COMMAND_OF["sweep-plot"] = "sweep_plot"
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The whole parser; with ``argv`` starting with a command name, only that command's."""
     parser = _Parser(prog="scarasim",
                      description="Model, simulate and verify SCARA robots driven by DC servo "
                                  "motors.  SI units (rad, m) unless --deg is given.")
@@ -33,14 +40,30 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
-    for name in COMMAND_MODULES:
+    first = argv[0] if argv else None
+    modules = (COMMAND_OF[first],) if first in COMMAND_OF else COMMAND_MODULES
+    for name in modules:
         importlib.import_module(f"scarasim.cli.{name}").register(sub)
     return parser
 
 
+def _announce_compilation() -> None:
+    """On a terminal, one line while the kernels compile (the first run after install)."""
+    if not sys.stderr.isatty():
+        return
+    if "scarasim.common.jit" in sys.modules:  # already loaded (main() called in-process)
+        sys.modules["scarasim.common.jit"].announce_compilation()
+    else:  # numba loads only with a command that needs it
+        from ..common import notices
+
+        notices.announce_compilation = True
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
+    _announce_compilation()
     try:
         return args.func(args)
     except ScarasimError as exc:

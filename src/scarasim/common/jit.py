@@ -24,6 +24,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 COMPILING_MESSAGE = "scarasim: compiling the simulation kernels (once; later runs load them)..."
 _cache = {"enabled": True}  # False once no folder at all can hold the cache
+_announcing: list = []  # the streams a compilation is announced on (one listener each)
 
 
 def private_cache_dir() -> str | None:
@@ -127,6 +128,9 @@ def announce_compilation(stream=None, *, terminal_only: bool = True) -> bool:
     stream = sys.stderr if stream is None else stream
     if not COMPILED or (terminal_only and not (hasattr(stream, "isatty") and stream.isatty())):
         return False
+    if stream in _announcing:
+        return True
+    _announcing.append(stream)
     from numba.core import event
 
     class Announcer(event.Listener):
@@ -142,3 +146,9 @@ def announce_compilation(stream=None, *, terminal_only: bool = True) -> bool:
 
     event.register("numba:compile", Announcer())
     return True
+
+
+from . import notices  # noqa: E402  (set by the command line before this module loads)
+
+if notices.announce_compilation:
+    announce_compilation()

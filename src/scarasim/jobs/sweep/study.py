@@ -42,8 +42,11 @@ from ...common.schema import (_MISSING, REQUIRED, AnyOf, Boolean, Integer, List,
                               Reader, String, Table, TableList, Vector)
 from ...motion import scenarios
 from ...motion.reference import MIN_DURATION_S
-from ...sim.checks import MAX_SAMPLES as MAX_OUTPUT_SAMPLES
 from .plan import Parameter, Study, planned_count
+
+#: sim.checks.MAX_SAMPLES, written out: importing sim.checks loads numba, which a dry run does
+#: without (tests/test_speed_sweep.py checks the two agree).
+MAX_OUTPUT_SAMPLES = 10_000_000
 from .run import Scenario, simulate_scenario
 
 if sys.version_info >= (3, 11):
@@ -401,18 +404,22 @@ def check_robot_key(robot, key: str, *, where: str = "") -> float:
 # --------------------------------------------------------------------------- metrics
 
 
-def _metric_catalog(robot, scenario: Scenario, job) -> dict[str, int | None]:
-    """Numeric summary keys of the scenario's simulate: name -> list length, or None for a
-    scalar.  A closed-loop summary comes from a 10 ms probe of the paper robot; a drilling
-    summary from one run of the job on the study's robot."""
-    if scenario.kind == "drilling":
-        try:
-            summary = dict(simulate_scenario(robot, scenario, job=job).summary)
-        except ScarasimError as exc:
-            raise StudyError(f"the drilling job does not run on the base robot, so its "
-                             f"metrics cannot be listed: {exc}") from None
-    else:
-        summary = _probe_summary()
+#: The numeric keys of a closed-loop simulate() summary: name -> per-motor list length, or None
+#: for a scalar.  Written out so that a dry run needs no simulation (numba would load and run);
+#: tests/test_speed_sweep.py checks it against a real summary.
+CLOSED_LOOP_CATALOG: dict[str, int | None] = {
+    "final_error_theta1_rad": None, "max_tracking_error_theta1_rad": None,
+    "final_error_theta2_rad": None, "max_tracking_error_theta2_rad": None,
+    "final_error_d3_m": None, "max_tracking_error_d3_m": None, "max_path_deviation_mm": None,
+    "max_tool_error_mm": None, "final_tool_error_mm": None, "supply_energy_j": None,
+    "settling_time_s": None, "final_depth_error_mm": None, "peak_current_a": 3,
+    "rms_current_a": 3, "peak_voltage_v": 3, "saturated_time_s": 3, "left_joint_limits": None,
+    "wall_time_s": None, "n_steps": None, "n_rejected": None, "success": None,
+    "rotor_coupling": None, "t_end_s": None}
+
+
+def summary_catalog(summary: Mapping[str, Any]) -> dict[str, int | None]:
+    """The numeric keys of a summary: name -> list length, or None for a scalar."""
     catalog: dict[str, int | None] = {}
     for name, value in summary.items():
         if isinstance(value, (int, float)):  # bool included: 0/1
@@ -423,18 +430,17 @@ def _metric_catalog(robot, scenario: Scenario, job) -> dict[str, int | None]:
     return catalog
 
 
-_PROBE: dict[str, Any] = {}
-
-
-def _probe_summary() -> dict[str, Any]:
-    if "summary" not in _PROBE:  # a cache of a constant (the summary's keys), not state
-        from ...model.robot import load_robot
-        from ...sim import simulation
-
-        paper = load_robot("paper")
-        ref = scenarios.paper_reference(paper, "paper-1", t_move=0.005, t_end=0.01)
-        _PROBE["summary"] = dict(simulation.simulate(paper, ref, dt_out=1e-3).summary)
-    return _PROBE["summary"]
+def _metric_catalog(robot, scenario: Scenario, job) -> dict[str, int | None]:
+    """Numeric summary keys of the scenario's simulate: for a closed loop
+    :data:`CLOSED_LOOP_CATALOG`; for drilling from one run of the job on the study's robot."""
+    if scenario.kind != "drilling":
+        return dict(CLOSED_LOOP_CATALOG)
+    try:
+        summary = dict(simulate_scenario(robot, scenario, job=job).summary)
+    except ScarasimError as exc:
+        raise StudyError(f"the drilling job does not run on the base robot, so its "
+                         f"metrics cannot be listed: {exc}") from None
+    return summary_catalog(summary)
 
 
 def _allowed_metrics(catalog: Mapping[str, int | None]) -> str:

@@ -1,0 +1,93 @@
+"""Import only what a command uses (issue 15): the command module named on the command line
+alone, no numba or matplotlib for `--help`, `fk`, `ik`, and a sweep's dry run without numba,
+matplotlib, pandas or dask (and without a probe simulation)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import scarasim
+from scarasim.cli._common import _Parser
+from scarasim.jobs.sweep import study as study_module
+
+cli_main = importlib.import_module("scarasim.cli.main")  # scarasim.cli.main is also a function
+
+STUDY = Path(scarasim.__file__).parent / "examples" / "study.toml"
+HEAVY = ("numba", "matplotlib", "pandas", "dask", "pyarrow", "scipy")
+PROBE = """
+import json, sys
+from scarasim.cli.main import main
+try:
+    code = main(sys.argv[1:])
+except SystemExit as exc:  # --help
+    code = exc.code
+print(json.dumps([code, sorted(m for m in sys.modules if m.split('.')[0] in %r
+                               or m.startswith('scarasim.cli.'))]), file=sys.stderr)
+""" % (HEAVY,)
+
+
+def _loaded(*args) -> tuple[int, list[str]]:
+    p = subprocess.run([sys.executable, "-c", PROBE, *args], capture_output=True, text=True,
+                       timeout=300)
+    code, modules = json.loads(p.stderr.strip().splitlines()[-1])
+    return code, modules
+
+
+def test_command_of_names_every_registered_command():
+    registered = {}
+    for module in cli_main.COMMAND_MODULES:
+        sub = _Parser(prog="x").add_subparsers(dest="command", parser_class=_Parser)
+        __import__(f"scarasim.cli.{module}", fromlist=["register"]).register(sub)
+        registered.update(dict.fromkeys(sub.choices, module))
+    assert cli_main.COMMAND_OF == registered
+
+
+@pytest.mark.parametrize("args", [["fk", "0.3", "0.5", "0.01", "0.2"],
+                                  ["ik", "0.25", "0.15", "-0.01", "0", "--json"]])
+def test_fk_and_ik_load_their_module_only(args):
+    code, modules = _loaded(*args)
+    assert code == 0
+    heavy = [m for m in modules if not m.startswith("scarasim.")]
+    assert heavy == [], heavy
+    assert [m for m in modules if m.startswith("scarasim.cli.")] == sorted([
+        "scarasim.cli._common", "scarasim.cli.main", f"scarasim.cli.{args[0]}"])
+
+
+def test_help_lists_every_command_without_heavy_imports():
+    code, modules = _loaded("--help")
+    assert code == 0
+    assert not [m for m in modules if not m.startswith("scarasim.")]
+    assert {f"scarasim.cli.{m}" for m in cli_main.COMMAND_MODULES} <= set(modules)
+
+
+def test_sweep_dry_run_needs_no_numba_matplotlib_pandas_dask():
+    code, modules = _loaded("sweep", str(STUDY), "--dry-run")
+    assert code == 0
+    assert not [m for m in modules if m.split(".")[0] in
+                ("numba", "matplotlib", "pandas", "dask", "pyarrow")], modules
+
+
+def test_an_unknown_command_still_lists_them_all(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli_main.main(["fkk"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'fkk'" in err and "'sweep-plot'" in err and "'warmup'" in err
+
+
+def test_the_written_out_catalog_is_a_real_summary_s():
+    """CLOSED_LOOP_CATALOG (a dry run needs no probe simulation) against simulate()'s summary."""
+    from scarasim.motion import scenarios
+    from scarasim.sim import checks, simulation
+
+    paper = scarasim.load_robot("paper")
+    ref = scenarios.paper_reference(paper, "paper-1", t_move=0.005, t_end=0.01)
+    summary = simulation.simulate(paper, ref, dt_out=1e-3).summary
+    assert study_module.summary_catalog(summary) == study_module.CLOSED_LOOP_CATALOG
+    assert study_module.MAX_OUTPUT_SAMPLES == checks.MAX_SAMPLES
