@@ -37,6 +37,43 @@ def optional_import(name: str, what: str):
             from None
 
 
+#: The CSV number format: 12 significant digits, as np.savetxt(fmt="%.12g") wrote before.
+CSV_FORMAT = "%.12g"
+CSV_CHUNK_ROWS = 8192  # rows formatted per call: one format string, a bounded piece of text
+
+
+def csv_text(names: Sequence[str], columns: Mapping[str, np.ndarray]) -> str:
+    """A header line and one line per sample, byte for byte what ``np.savetxt(..., ",",
+    fmt="%.12g")`` writes, formatted a chunk of rows per ``%`` call (no per-row Python)."""
+    return "".join(csv_pieces(names, columns))
+
+
+def csv_pieces(names: Sequence[str], columns: Mapping[str, np.ndarray]):
+    """:func:`csv_text` in pieces of :data:`CSV_CHUNK_ROWS` rows (to stream them to a file)."""
+    yield ",".join(names) + "\n"
+    row = ",".join([CSV_FORMAT] * len(names)) + "\n"
+    n = len(columns[names[0]]) if names else 0
+    for start in range(0, n, CSV_CHUNK_ROWS):
+        block = np.stack([np.asarray(columns[c][start:start + CSV_CHUNK_ROWS], dtype=float)
+                          for c in names], axis=-1)
+        yield (row * len(block)) % tuple(block.ravel().tolist())
+
+
+def write_parquet(path, columns: Mapping[str, np.ndarray], units: Mapping[str, str],
+                  summary: Mapping[str, Any]) -> None:
+    """Write the columns as a Parquet file atomically (float64 as is: exact), the units and
+    the summary as JSON in the file's metadata (needs pyarrow)."""
+    pa = optional_import("pyarrow", "Parquet output")
+    import pyarrow.parquet as pq
+
+    table = pa.table({name: np.asarray(v) for name, v in columns.items()})
+    meta = {b"units": json.dumps(dict(units)).encode(),
+            b"summary": json.dumps(dict(summary), default=float).encode()}
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}), **meta})
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
+
+
 def data_frame(columns: Mapping[str, Sequence], *, index=None, units=None, summary=None):
     """A pandas DataFrame of ``columns`` (copied), with ``attrs["units"]`` and
     ``attrs["summary"]`` when given."""

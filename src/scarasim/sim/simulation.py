@@ -81,13 +81,17 @@ class Result:
         return np.stack([self.columns[n] for n in names], axis=-1)
 
     def to_csv_text(self) -> str:
-        import io
+        """The columns as CSV, 12 significant digits (as ``np.savetxt(fmt="%.12g")``)."""
+        from .frames import csv_text
 
-        buf = io.StringIO()
-        data = self.array(COLUMNS)
-        buf.write(",".join(COLUMNS) + "\n")
-        np.savetxt(buf, data, delimiter=",", fmt="%.12g")
-        return buf.getvalue()
+        return csv_text(COLUMNS, self.columns)
+
+    def to_parquet(self, path) -> None:
+        """Write a Parquet file atomically: one float64 column per signal (exact), the units
+        and the summary as JSON in its metadata (needs pyarrow: ``pip install pyarrow``)."""
+        from .frames import write_parquet
+
+        write_parquet(path, {n: self.columns[n] for n in COLUMNS}, UNITS, self.summary)
 
     def to_pandas(self):
         """A pandas DataFrame indexed by time ``t``, one column per signal; the units in

@@ -1,0 +1,78 @@
+"""Output (issue 15): the CSV text formatted a chunk of rows at a time is byte for byte what
+np.savetxt(fmt="%.12g") wrote; Result.to_parquet keeps every float64 exactly."""
+
+from __future__ import annotations
+
+import io
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from scarasim.sim import frames
+from scarasim.sim.frames import MissingExtra
+
+
+def _savetxt(names, data) -> str:
+    buf = io.StringIO()
+    buf.write(",".join(names) + "\n")
+    np.savetxt(buf, data, delimiter=",", fmt="%.12g")
+    return buf.getvalue()
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=hnp.arrays(np.float64, st.tuples(st.integers(0, 40), st.integers(1, 5)),
+                       elements=st.floats(allow_nan=True, allow_infinity=True, width=64)),
+       chunk=st.integers(1, 7))
+def test_csv_text_is_savetxt_byte_for_byte(data, chunk):
+    names = [f"c{j}" for j in range(data.shape[1])]
+    cols = {n: data[:, j] for j, n in enumerate(names)}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(frames, "CSV_CHUNK_ROWS", chunk)  # rows across chunk boundaries
+        assert frames.csv_text(names, cols) == _savetxt(names, data)
+
+
+def test_csv_text_of_a_run(paper):
+    from scarasim.motion import scenarios
+    from scarasim.sim.simulation import COLUMNS, simulate
+
+    res = simulate(paper, scenarios.paper_reference(paper, "paper-3"), t_end=0.2)
+    text = res.to_csv_text()
+    assert text == _savetxt(COLUMNS, res.array(COLUMNS))
+    assert text.count("\n") == len(res.t) + 1 and "-0," not in text.split("\n")[0]
+
+
+def test_to_parquet_keeps_every_float64(paper, tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    import json
+
+    from scarasim.motion import scenarios
+    from scarasim.sim.simulation import COLUMNS, UNITS, simulate
+
+    res = simulate(paper, scenarios.paper_reference(paper, "paper-3"), t_end=0.2)
+    path = tmp_path / "run.parquet"
+    res.to_parquet(path)
+    table = pq.read_table(path)
+    assert table.column_names == list(COLUMNS)
+    for name in COLUMNS:
+        np.testing.assert_array_equal(table.column(name).to_numpy(), res[name])
+    meta = table.schema.metadata
+    assert json.loads(meta[b"units"]) == dict(UNITS)
+    assert json.loads(meta[b"summary"])["success"] is True
+    assert [p.name for p in tmp_path.iterdir()] == ["run.parquet"]  # no temporary left
+
+
+def test_to_parquet_without_pyarrow_names_the_install(paper, tmp_path, monkeypatch):
+    from scarasim.motion import scenarios
+    from scarasim.sim.simulation import simulate
+
+    res = simulate(paper, scenarios.paper_reference(paper, "paper-3"), t_end=0.05)
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow now fails
+    with pytest.raises(MissingExtra) as exc:
+        res.to_parquet(tmp_path / "run.parquet")
+    assert str(exc.value) == ("Parquet output needs pyarrow, which is not installed: "
+                              "pip install 'scarasim[data]'")
+    assert not list(tmp_path.iterdir())
