@@ -1,8 +1,12 @@
 """1,000 variants of a paper case (gains, gear ratios, masses) in one simulate_batch call,
-against running them one by one; checks that the two agree."""
+against running them one by one; checks that the two agree.  ``--memory N``: the peak RSS of
+N variants with keep="metrics" against keep="all" of N / 10 (each in a fresh child process).
+"""
 
 from __future__ import annotations
 
+import argparse
+import subprocess
 import sys
 import time
 
@@ -13,7 +17,42 @@ from scarasim.motion import scenarios
 from scarasim.sim.simulation import simulate
 
 
-def main() -> int:
+MEMORY_RUN = """
+import resource, sys, time
+import numpy as np
+import scarasim
+from scarasim.motion import scenarios
+robot = scarasim.load_robot("paper")
+ref = scenarios.paper_reference(robot, "paper-3")
+n, keep = int(sys.argv[1]), sys.argv[2]
+kp = np.random.default_rng(0).uniform(300, 900, n)
+t0 = time.perf_counter()
+b = scarasim.simulate_batch(robot, ref, {"controller.kp.1": kp}, keep=keep)
+print(time.perf_counter() - t0, int(b.success.sum()),
+      resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+
+
+def memory(n: int) -> int:
+    from _machine import machine_line
+
+    print(machine_line())
+    for count, keep in ((max(n // 10, 1), "all"), (max(n // 10, 1), "metrics"), (n, "metrics")):
+        out = subprocess.run([sys.executable, "-c", MEMORY_RUN, str(count), keep], check=True,
+                             capture_output=True, text=True).stdout.split()
+        wall, ok, rss = float(out[0]), int(out[1]), float(out[2])
+        print(f"{count:>7} variants of paper-3, keep={keep!r:<10} {wall:8.1f} s, {ok} ok, "
+              f"peak RSS {rss:8.0f} MB ({rss / count * 1e3:.1f} kB per variant)")
+    print("target: 100,000 variants within 4 GB peak RSS with keep='metrics'")
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--memory", type=int, metavar="N", help="only the memory figures")
+    args = ap.parse_args(argv)
+    if args.memory:
+        return memory(args.memory)
     robot = scarasim.load_robot("paper")
     ref = scenarios.paper_reference(robot, "paper-3")
     rng = np.random.default_rng(0)

@@ -175,23 +175,33 @@ def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str,
     run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
                           default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)
     qr = reference.evaluate(run.t)[0]
-    step = len(rows) if keep == "all" else METRICS_CHUNK
-    parts = [_run_part(robot, rows[k:k + step], reference, run, qr, rotor_coupling)
-             for k in range(0, len(rows), step)]
     if keep == "all":
-        (robots, Y, V, Q, status, metrics, integration), = parts
+        robots, Y, V, Q, status, metrics, integration = _run_part(robot, rows, reference, run,
+                                                                  qr, rotor_coupling)
         for a in (Y, V, Q):
             a.setflags(write=False)
     else:
         robots, Y, V, Q = (), None, None, None
-        status = np.concatenate([part[4] for part in parts])
-        metrics = {name: np.concatenate([part[5][name] for part in parts])
-                   for name in parts[0][5]}
-        integration = sum(part[6] for part in parts)
+        status, metrics, integration = _metrics_in_chunks(robot, rows, reference, run, qr,
+                                                          rotor_coupling)
     return BatchResult(t=run.t, overrides=tuple(rows), states=Y, voltages=V, forces=Q,
                        success=status == kernel.OK, metrics=metrics,
                        wall_time_s=time.perf_counter() - start, integration_time_s=integration,
                        robots=robots, reference=reference, rotor_coupling=rotor_coupling)
+
+
+def _metrics_in_chunks(robot, rows, reference: Reference, run, qr, rotor_coupling: bool):
+    """keep="metrics": :data:`METRICS_CHUNK` variants at a time, each chunk's outputs dropped
+    before the next: (status, metrics, seconds of integration)."""
+    statuses, parts, integration = [], [], 0.0
+    for k in range(0, len(rows), METRICS_CHUNK):
+        part = _run_part(robot, rows[k:k + METRICS_CHUNK], reference, run, qr, rotor_coupling)
+        statuses.append(part[4])
+        parts.append(part[5])
+        integration += part[6]
+        del part  # the chunk's states, voltages and forces go here
+    metrics = {name: np.concatenate([m[name] for m in parts]) for name in parts[0]}
+    return np.concatenate(statuses), metrics, integration
 
 
 def _run_part(robot, rows, reference: Reference, run, qr, rotor_coupling: bool):
