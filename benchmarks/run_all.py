@@ -9,7 +9,7 @@ from pathlib import Path
 
 HERE = Path(__file__).parent
 SCRIPTS = ["bench_startup.py", "bench_kinematics.py", "bench_batch.py", "bench_closed_loop.py",
-           "bench_gui_load.py"]
+           "bench_gui_load.py", "bench_sweep.py", "bench_output.py"]
 
 
 def main() -> int:
