@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import resource
 import subprocess
 import sys
 import tempfile
@@ -26,7 +25,7 @@ from scarasim.sim.simulation import COLUMNS, simulate
 from _machine import machine_line
 
 LONG_RUN = """
-import sys, tempfile, time
+import resource, sys, tempfile, time
 import scarasim
 from scarasim.motion import scenarios
 from scarasim.sim.simulation import simulate
@@ -36,7 +35,7 @@ res = simulate(robot, ref, t_end=float(sys.argv[1]))
 with tempfile.TemporaryDirectory() as d:
     res.to_parquet(d + "/run.parquet") if sys.argv[2] == "parquet" else \\
         open(d + "/run.csv", "w").write(res.to_csv_text())
-print(len(res.t))
+print(len(res.t), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 """
 
 
@@ -48,11 +47,10 @@ def savetxt(data) -> str:
 
 
 def peak_rss_mb(code: str, *args) -> tuple[float, str]:
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    out = subprocess.run([sys.executable, "-c", code, *args], check=True, capture_output=True,
-                         text=True).stdout.strip()
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return max(after, before) / 1024, out  # ru_maxrss of the largest child so far (KiB)
+    """The child's own peak RSS (it prints its sample count and ru_maxrss)."""
+    rows, mb = subprocess.run([sys.executable, "-c", code, *args], check=True,
+                              capture_output=True, text=True).stdout.split()
+    return float(mb), rows
 
 
 def main(argv=None) -> int:
@@ -92,7 +90,7 @@ def main(argv=None) -> int:
         for fmt in ("csv", "parquet"):
             mb, rows = peak_rss_mb(LONG_RUN, str(args.long_s), fmt)
             print(f"long run {args.long_s:g} s ({rows} samples) written as {fmt}: peak RSS "
-                  f"{mb:.0f} MB (largest child so far)")
+                  f"{mb:.0f} MB")
     print("targets: CSV >= 50 MB/s; a 600 s run within 200 MB peak")
     return 0
 
