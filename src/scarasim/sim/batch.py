@@ -151,7 +151,8 @@ def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str,
         e.g. ``{"controller.kp.1": [500, 600, 700], "drives.1.gear_ratio": [80, 90, 100]}``.
     keep : {"all", "metrics"}, keyword-only
         "metrics": integrate the variants :data:`METRICS_CHUNK` at a time and keep only their
-        metrics and success, so memory does not grow with the output samples (``states``,
+        metrics and success, so memory does not grow with the number of variants: at most one
+        chunk's output samples are held at a time (``states``,
         ``voltages`` and ``forces`` are None, ``robots`` is empty and :meth:`BatchResult.result`
         is not available); the metrics equal those of "all" bit for bit.
 
