@@ -187,3 +187,20 @@ def test_closed_loop_with_every_option_matches_dop853(paper):
         assert np.max(np.abs(res[col] - sol.y[j])) < tol, col
     assert np.max(np.abs(res["p1"] - sol.y[8])) < 1e-6
     assert res.summary["current_limited_time_s"][0] > 0.0  # the options were exercised
+
+
+def test_batch_and_per_hole_drilling_refuse_what_only_simulate_runs(tmp_path):
+    """simulate_batch and per-hole drilling drive the compiled paper loop directly: a plant
+    robot or a sampled controller is refused there, naming why, instead of running the paper
+    plant silently."""
+    from scarasim import load_robot, simulate_batch
+    from scarasim.common.errors import InputError
+    from scarasim.motion import scenarios
+
+    paper = load_robot("paper")
+    ref = scenarios.paper_reference(paper, "paper-3")
+    with pytest.raises(InputError, match="plant options.*simulate_batch"):
+        simulate_batch(load_robot("scara600"), ref, {"controller.kp.1": [100.0]})
+    sampled = paper.with_values({"controller.sample_rate": 1000.0})
+    with pytest.raises(InputError, match="sampled controller.*simulate_batch"):
+        simulate_batch(sampled, ref, {"controller.kp.1": [100.0]})

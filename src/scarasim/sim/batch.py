@@ -172,6 +172,7 @@ def simulate_batch(robot, reference: Reference, overrides: Sequence[Mapping[str,
     start = time.perf_counter()
     if keep not in KEEP:
         raise InputError(f"keep must be 'all' or 'metrics'; got {keep!r}")
+    checks.paper_loop_only(robot, "simulate_batch")
     rows = _normalize(overrides)
     run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
                           default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)

@@ -202,3 +202,15 @@ def check_step_budget(Ps, reference: Reference, run: Settings) -> None:
         f"max_steps = {run.max_steps}: shorten t_end to at most {run.max_steps * h:.3g} s, or "
         f"raise max_steps above {needed:.2g}")
 
+
+
+def paper_loop_only(robot, what: str) -> None:
+    """Refuse a robot that the compiled paper loop (kernel.py) alone cannot run: one with the
+    plant options of model/plant.py or a sampled controller (``simulate`` runs those)."""
+    reason = ("has plant options ([drives.4], [spline], [payload] or per-drive plant keys)"
+              if robot.plant is not None else
+              "has a sampled controller (sample_rate, cascade or computed-torque)"
+              if robot.controller is not None and robot.controller.servo is not None else None)
+    if reason:
+        raise InputError(f"{robot.name} {reason}: {what} runs the paper's plant with a "
+                         f"continuous PD/PID only; simulate() runs this robot")

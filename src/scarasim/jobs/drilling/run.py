@@ -145,6 +145,7 @@ def simulate_job(job: Job, *, robot=None, order: str | None = None, controller=N
 
 
 def _simulate_job(job: Job, robot, order, controller, rtol, atol_scale) -> JobResult:
+    from ...sim.checks import paper_loop_only
     from ...sim.simulation import simulate
 
     if robot is not None:
@@ -162,6 +163,8 @@ def _simulate_job(job: Job, robot, order, controller, rtol, atol_scale) -> JobRe
     plan = plan_cycle(job, order=order)
     if job.simulation == "per-hole":
         from .per_hole import JOIN_TOL_FRACTION, simulate_segments
+
+        paper_loop_only(job.robot, "simulation = 'per-hole'")
 
         samples, sim_summary, res = simulate_segments(job, plan, rtol=rtol,
                                                       atol_scale=atol_scale)
