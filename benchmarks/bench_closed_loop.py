@@ -209,7 +209,7 @@ def main(argv=None) -> int:
     wall = best_time(lambda: kernel.integrate(x0, t, P, ref.breaks, ref.coefs, DEFAULT_RTOL,
                                               DEFAULT_ATOL, 0.125, 10 ** 7, 1e6), args.repeats)
     full = best_time(lambda: simulate(robot, ref), max(3, args.repeats // 10))
-    rows = [("scarasim (compiled DP5)", wall, f"rtol {DEFAULT_RTOL:g}", err)]
+    rows = [("scarasim (compiled RODAS4)", wall, f"rtol {DEFAULT_RTOL:g}", err)]
     print(f"case {args.case}, {t[-1]:g} s simulated, accuracy target {TARGET_RAD:g} rad / "
           f"{TARGET_M:g} m against DOP853 rtol = atol = 1e-12", flush=True)
     print(f"scarasim integration {wall * 1e3:.3f} ms = {t[-1] / wall:.0f}x real time; whole "

@@ -60,9 +60,10 @@ def test_kernel_rhs_equals_the_blocks(robot, coupling):
         np.testing.assert_allclose(dx[9:], qr[:3] - x[:3], rtol=1e-13, atol=1e-14)  # z integrates e
 
 
-def tight_reference(robot, ref, t_eval, rotor_coupling=True):
-    """DOP853 at rtol = atol = 1e-12 on the compiled right-hand side (itself checked above)."""
-    P = kernel.pack(robot, rotor_coupling=rotor_coupling)
+def tight_reference(robot, ref, t_eval, rotor_coupling=True, P=None):
+    """DOP853 at rtol = atol = 1e-12 on the compiled right-hand side (itself checked above),
+    for the robot's parameter vector or the given P."""
+    P = kernel.pack(robot, rotor_coupling=rotor_coupling) if P is None else P
 
     def f(t, x):
         dx = np.empty(kernel.NX)

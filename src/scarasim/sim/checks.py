@@ -57,21 +57,37 @@ def time_grid(t_end: float, dt_out: float) -> np.ndarray:
 def settings(reference: Reference, *, t_end, dt_out, rtol, atol, default_atol, h_max,
              max_steps) -> Settings:
     """Checked integrator settings; the reference's arrays checked too (a Reference built by
-    hand may hold NaN).  ``t_end`` None is the reference's t_final, ``h_max`` None t_end / 20."""
+    hand may hold NaN).  ``t_end`` None is the reference's t_final, ``h_max`` None
+    :func:`default_h_max`."""
     check_arrays(reference)
     t_end = reference.t_final if t_end is None else t_end
     t = time_grid(check_time(_number(t_end, "end time"), "end time"), dt_out)
     rtol = _number(rtol, "rtol")
     if not (math.isfinite(rtol) and 0.0 < rtol < 1.0):
         raise InputError(f"rtol = {rtol:g}: allowed a relative tolerance 0 < rtol < 1 "
-                         "(default 1e-7)")
+                         "(default 1e-8)")
     atol_v = default_atol if atol is None else _atol(atol)
-    h = max(t[-1] / 20.0, 1e-6) if h_max is None else _number(h_max, "h_max")
+    h = default_h_max(t) if h_max is None else _number(h_max, "h_max")
     if not (math.isfinite(h) and h >= MIN_H_MAX):
         raise InputError(f"h_max = {h:g}: allowed a positive largest step in seconds, at least "
                          f"{MIN_H_MAX:g} s")
     return Settings(t=t, rtol=rtol, atol=np.ascontiguousarray(atol_v, dtype=float), h_max=h,
                     max_steps=_max_steps(max_steps))
+
+
+#: The default largest step spans at most this many output intervals: the cubic dense output
+#: between a step's ends is accurate over that span (a 100 ms step of a robot settling after a
+#: step missed 1e-8 m at the 1 ms samples between its ends; 20 ms ones hold 2e-9 m).
+MAX_OUTPUT_INTERVALS_PER_STEP = 20
+
+
+def default_h_max(t: np.ndarray) -> float:
+    """The largest step when none is given: t_end / 20, at most 20 output intervals (the first
+    one), at least 1 us."""
+    span = t[-1] / 20.0
+    if len(t) > 1:
+        span = min(span, MAX_OUTPUT_INTERVALS_PER_STEP * (t[1] - t[0]))
+    return max(span, 1e-6)
 
 
 def _number(value, name: str) -> float:
@@ -147,7 +163,8 @@ def _stable_steps(lam: np.ndarray) -> np.ndarray:
 
 
 def stable_step(P, reference: Reference, t: float) -> float:
-    """Largest step the explicit integrator can keep up on the loop (parameter vector P)
+    """Largest step the explicit integrator (kernel.integrate_dp5_into, which integrates a
+    run with a drilling thrust) can keep up on the loop (parameter vector P)
     held at rest at the reference's start or end configuration (the larger of the two: a
     long run's step count is at least t_end / this).  Bounded by the fastest decaying mode,
     the armature's electrical one: about 3.4 L/R, 1.27 ms at the end of paper-3, where 50 s
@@ -179,26 +196,28 @@ def _jacobian(P, reference, x, t) -> np.ndarray:
     return J
 
 
-#: A run whose step cap allows steps this short on average needs no estimate: no DC drive's
-#: electrical mode is that fast (it would take L/R < 0.3 us).
-UNCHECKED_STEP_S = 1e-6
 #: A cap below this many steps is a deliberate short run (a probe, a test): running into it
 #: takes well under a second, and the run returns its partial result as a failure.
 CHECKED_CAP = 100_000
 
 
 def check_step_budget(Ps, reference: Reference, run: Settings) -> None:
-    """Refuse a run whose stability-bounded step count alone exceeds max_steps (for a batch:
-    the variant with the most steps), unless the cap is small (:data:`CHECKED_CAP`)."""
-    if run.max_steps < CHECKED_CAP or run.t_end / run.max_steps <= UNCHECKED_STEP_S:
+    """Refuse a run whose step count exceeds max_steps before it starts, unless the cap is
+    small (:data:`CHECKED_CAP`).  The stiff integrator's step is bounded by h_max only, so a run
+    needs at least t_end / h_max steps; with a drilling thrust (explicit steps) by the
+    electrical mode too (:func:`stable_step`, for the variant with the most steps)."""
+    if run.max_steps < CHECKED_CAP:
         return
-    h = min(min(stable_step(P, reference, run.t_end) for P in Ps), run.h_max)
+    h, why = run.h_max, f"h_max = {run.h_max:.3g} s"
+    if any(np.isfinite(P[kernel.P_SURF]) for P in Ps):
+        h_stable = min(stable_step(P, reference, run.t_end) for P in Ps)
+        if h_stable < h:
+            h, why = h_stable, ("the explicit step of a run with a thrust stays below "
+                                f"{h_stable * 1e3:.3g} ms, bounded by the drives' electrical mode")
     needed = run.t_end / h
     if needed <= run.max_steps:
         return
     raise InputError(
-        f"t_end = {run.t_end:g} s needs about {needed:.2g} integrator steps (the explicit step "
-        f"stays below {h * 1e3:.3g} ms, bounded by the drives' electrical mode), more than "
+        f"t_end = {run.t_end:g} s needs about {needed:.2g} integrator steps ({why}), more than "
         f"max_steps = {run.max_steps}: shorten t_end to at most {run.max_steps * h:.3g} s, or "
-        f"raise max_steps above {needed:.2g}")
-
+        f"raise h_max or max_steps above {needed:.2g}")

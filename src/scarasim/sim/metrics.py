@@ -184,20 +184,15 @@ def _all_finite(a):
 
 
 @jit
-def _path_deviation_kernel(path, pts, out):
-    """Exact nearest-segment distances, with a uniform grid of cells over the segments so that
-    a point looks only at the cells within its current best distance.  NaN for a point that is
-    not finite, and for every point when the path is not."""
+def _grid(path, pts):
+    """A uniform grid of cells over the segments of path (and the finite points), each segment
+    listed (CSR: count, members) in every cell its bounding box touches."""
     m = path.shape[0] - 1
-    npts = pts.shape[0]
-    if m < 1 or not _all_finite(path):
-        out[:] = np.nan
-        return
     xmin = path[:, 0].min()
     ymin = path[:, 1].min()
     xmax = path[:, 0].max()
     ymax = path[:, 1].max()
-    for n in range(npts):
+    for n in range(pts.shape[0]):
         if math.isfinite(pts[n, 0]) and math.isfinite(pts[n, 1]):
             xmin = min(xmin, pts[n, 0])
             ymin = min(ymin, pts[n, 1])
@@ -206,8 +201,9 @@ def _path_deviation_kernel(path, pts, out):
     span = max(xmax - xmin, ymax - ymin, 1e-12)
     ncell = max(1, min(256, int(math.sqrt(m)) + 1))  # cells per side
     cell = span / ncell * (1.0 + 1e-9)
-    # segments per cell (CSR): each segment in every cell its bounding box touches
     count = np.zeros(ncell * ncell + 1, np.int64)
+    members = np.empty(0, np.int64)
+    fill = count[:-1].copy()
     for pass_ in range(2):
         if pass_ == 1:
             for c in range(ncell * ncell):
@@ -227,35 +223,73 @@ def _path_deviation_kernel(path, pts, out):
                     else:
                         members[fill[c]] = sgm
                         fill[c] += 1
+    return count, members, xmin, ymin, cell, ncell
+
+
+@jit_inline
+def _nearest(px, py, path, s0, s_prev, count, members, xmin, ymin, cell, ncell):
+    """(distance, segment) of the point's nearest segment: seeded with segments s0 and s_prev,
+    the best of which bounds the cells to visit."""
+    best = _segment_distance(px, py, path, s0)
+    d_prev = _segment_distance(px, py, path, s_prev)
+    if d_prev < best:
+        best = d_prev
+        s0 = s_prev
+    i0 = _cell(px - best, xmin, cell, ncell)
+    i1 = _cell(px + best, xmin, cell, ncell)
+    j0 = _cell(py - best, ymin, cell, ncell)
+    j1 = _cell(py + best, ymin, cell, ncell)
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            c = i * ncell + j
+            for k in range(count[c], count[c + 1]):
+                d = _segment_distance(px, py, path, members[k])
+                if d < best:
+                    best = d
+                    s0 = members[k]
+    return best, s0
+
+
+@jit
+def _path_deviation_kernel(path, pts, out, only_max):
+    """Exact nearest-segment distances into out, with a uniform grid of cells over the segments
+    so that a point looks only at the cells within its current best distance; returns their
+    largest.  NaN for a point that is not finite, and for every point when the path is not.
+
+    With ``only_max`` a point is skipped (out[n] = -1) when it cannot hold the largest: the
+    distance is 1-Lipschitz, so it is at most the last computed one plus the way from that
+    point, and a run's many samples at rest cost nothing."""
+    m = path.shape[0] - 1
+    npts = pts.shape[0]
+    if m < 1 or not _all_finite(path):
+        out[:] = np.nan
+        return np.nan
+    count, members, xmin, ymin, cell, ncell = _grid(path, pts)
     s_prev = 0
+    largest = 0.0
+    last_x = np.inf
+    last_y = np.inf
+    last_d = 0.0
     for n in range(npts):
         px = pts[n, 0]
         py = pts[n, 1]
         if not (math.isfinite(px) and math.isfinite(py)):
             out[n] = np.nan
+            largest = np.nan
+            continue
+        bound = last_d + math.hypot(px - last_x, py - last_y)
+        if only_max and bound + 1e-13 * (abs(px) + abs(py) + bound) <= largest:
+            out[n] = -1.0
             continue
         # seed with the previous point's nearest segment (points move continuously) and the
-        # segment at the same fraction of the run: the best of them bounds the cells to visit
+        # segment at the same fraction of the run
         s0 = min(m - 1, (n * m) // max(npts - 1, 1))
-        best = _segment_distance(px, py, path, s0)
-        d_prev = _segment_distance(px, py, path, s_prev)
-        if d_prev < best:
-            best = d_prev
-            s0 = s_prev
-        i0 = _cell(px - best, xmin, cell, ncell)
-        i1 = _cell(px + best, xmin, cell, ncell)
-        j0 = _cell(py - best, ymin, cell, ncell)
-        j1 = _cell(py + best, ymin, cell, ncell)
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                c = i * ncell + j
-                for k in range(count[c], count[c + 1]):
-                    d = _segment_distance(px, py, path, members[k])
-                    if d < best:
-                        best = d
-                        s0 = members[k]
+        best, s_prev = _nearest(px, py, path, s0, s_prev, count, members, xmin, ymin, cell,
+                                ncell)
         out[n] = best
-        s_prev = s0
+        largest = _max_nan(largest, best)
+        last_x, last_y, last_d = px, py, best
+    return largest
 
 
 @jit
@@ -275,6 +309,16 @@ def _thin(path, tol):
 def path_deviation(path_xy, pts) -> np.ndarray:
     """Distance of each point (N, 2) to the polyline path (M, 2), (N,): exact for the path
     with points closer than 1e-9 m to their predecessor merged, so within 1e-9 m."""
+    return _deviation(path_xy, pts, False)[0]
+
+
+def max_path_deviation(path_xy, pts) -> float:
+    """The largest of :func:`path_deviation` (the same number, NaN if any is), computed only for
+    the points that can hold it."""
+    return _deviation(path_xy, pts, True)[1]
+
+
+def _deviation(path_xy, pts, only_max):
     path_xy = np.asarray(path_xy, float)
     pts = np.ascontiguousarray(pts, float)
     for name, a in (("path", path_xy), ("points", pts)):  # the kernel reads columns 0 and 1
@@ -283,12 +327,12 @@ def path_deviation(path_xy, pts) -> np.ndarray:
     out = np.empty(len(pts))
     if len(path_xy) == 0 or not np.all(np.isfinite(path_xy)):
         out[:] = np.nan  # no path, no distance
-        return out
+        return out, np.nan
     # drop path points within 1e-9 m of the last one kept (a quintic's ends crowd its samples);
     # the polyline moves by less than that
     keep = _thin(np.ascontiguousarray(path_xy), 1e-9)
     path_xy = path_xy[keep]
     if len(path_xy) == 1:  # a path of one point: the segment from it to itself
         path_xy = np.vstack([path_xy, path_xy])
-    _path_deviation_kernel(np.ascontiguousarray(path_xy, float), pts, out)
-    return out
+    largest = _path_deviation_kernel(np.ascontiguousarray(path_xy, float), pts, out, only_max)
+    return out, (float(largest) if len(pts) else np.nan)

@@ -43,12 +43,12 @@ MAIN_METRICS = ("max_path_deviation_mm", "max_tool_error_mm", "final_tool_error_
                 "saturated_time_s", "supply_energy_j")
 
 #: Default tolerances of the compiled integrator.  At these every paper case, quintic and step,
-#: stays within 1e-9 rad / 3e-11 m of a DOP853 rtol = atol = 1e-12 reference (the targets are
+#: stays within 1e-7 rad / 3e-10 m of a DOP853 rtol = atol = 1e-12 reference (the targets are
 #: 1e-6 rad / 1e-8 m: tests/test_simulation.py), and so do random robots around the paper's
-#: (tests/test_accuracy_random_robots.py, with the clamps' corners located by the kernel);
-#: tighter tolerances cost steps, looser ones buy nothing because the electrical mode
-#: (L/R = 0.37 ms) then bounds the explicit step anyway.
-DEFAULT_RTOL = 1e-7
+#: (tests/test_accuracy_random_robots.py, with the clamps' corners located by the kernel).  At
+#: rtol 1e-7 a quill step of a random robot missed 1e-8 m by 10 % and the asymmetric robot's
+#: quill steps reached 2e-9 m; 1e-8 halves those errors for 2-4 % more steps.
+DEFAULT_RTOL = 1e-8
 DEFAULT_ATOL = np.array([1e-8, 1e-8, 1e-10, 1e-6, 1e-6, 1e-8, 1e-5, 1e-5, 1e-5,
                          1e-7, 1e-7, 1e-9])
 SETTLE_TOL_MM = 0.1  # settling: the tool stays within this distance of its final position
@@ -166,7 +166,7 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     kp, kd, ki : (3,) gains overriding the robot file's
     gravity_feedforward, force_feedforward : override the robot file's controller flags
     rtol, atol : integrator tolerances (atol per state, (12,), or a scalar), each > 0
-    h_max : largest integrator step, s (default t_end / 20)
+    h_max : largest integrator step, s (default t_end / 20, at most 20 dt_out)
     max_steps : integrator steps (accepted and rejected) before the run gives up.  A run whose
         step count, bounded by the drives' electrical mode, exceeds it is refused at once.
 
@@ -223,7 +223,7 @@ def failure_message(status: int, t_stop: float, x_stop, max_steps: int) -> str:
 def _closed_loop_columns(robot, reference, t, Y, P) -> dict[str, np.ndarray]:
     """Time series from the state samples: voltages and drive forces recomputed exactly as
     the right-hand side does."""
-    qr, qdr, _ = reference.evaluate(t)
+    qr, qdr = _reference_samples(reference, t)
     cols: dict[str, np.ndarray] = {"t": t.copy()}
     q = np.column_stack([Y[:, 0], Y[:, 1], Y[:, 2], qr[:, 3]])
     qd = np.column_stack([Y[:, 3], Y[:, 4], Y[:, 5], qdr[:, 3]])
@@ -242,6 +242,24 @@ def _closed_loop_columns(robot, reference, t, Y, P) -> dict[str, np.ndarray]:
     return cols
 
 
+def _reference_samples(reference, t) -> tuple[np.ndarray, np.ndarray]:
+    """(q, qd) of the reference at the times t, (N, 4) each: Reference.evaluate's numbers, from
+    one compiled pass."""
+    q, qd = np.empty((len(t), 4)), np.empty((len(t), 4))
+    kernel.reference_into(np.ascontiguousarray(t, dtype=float),
+                          np.ascontiguousarray(reference.breaks, dtype=float),
+                          np.ascontiguousarray(reference.coefs, dtype=float), q, qd)
+    return q, qd
+
+
+def _ideal_path(reference) -> np.ndarray:
+    """Reference.ideal_path(), its samples of a moving reference from the compiled pass."""
+    if reference.kind == "step":
+        return reference.ideal_path()
+    return _reference_samples(reference, np.linspace(reference.breaks[0],
+                                                     reference.breaks[-1], 2001))[0]
+
+
 def _plain(value):
     """numpy scalars and arrays as plain Python numbers and lists (JSON-ready)."""
     if isinstance(value, dict):
@@ -256,7 +274,7 @@ def _plain(value):
 def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, Any]:
     """Summary numbers of a closed-loop run; keys carry their unit."""
     from ..model.kinematics import tool_pose, within_limits
-    from .metrics import path_deviation, run_metrics
+    from .metrics import max_path_deviation, run_metrics
 
     t = cols["t"]
     Y = np.column_stack([cols[n] for n in ("q1", "q2", "q3", "qd1", "qd2", "qd3",
@@ -271,8 +289,8 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P) -> dict[str, 
         s[f"final_error_{n}_{u}"] = float(m["final_error"][0, j])
         s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][0, j])
     xy = np.column_stack([cols["x"], cols["y"]])
-    path = tool_pose(robot, reference.ideal_path())[:, :2]
-    s["max_path_deviation_mm"] = float(np.max(path_deviation(path, xy))) * 1e3
+    path = tool_pose(robot, _ideal_path(reference))[:, :2]
+    s["max_path_deviation_mm"] = max_path_deviation(path, xy) * 1e3
     for key in ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s"):
         s[key] = float(m[key][0])
     s["final_depth_error_mm"] = float(cols["z"][-1] - tool_pose(robot, qr[-1])[2]) * 1e3
