@@ -59,9 +59,9 @@ def test_divergence_at_t0_is_named(tmp_path, monkeypatch, capsys):
 
 
 def test_failure_after_some_samples_writes_the_partial_run_and_names_the_cause(tmp_path):
-    line = one_line_error(run("simulate", "paper-3", "--mode", "step", "--max-steps", "500",
+    line = one_line_error(run("simulate", "paper-3", "--mode", "step", "--max-steps", "100",
                               "--out", str(tmp_path / "o"), "--no-figures"))
-    assert "simulation more than 500 steps at t = " in line, line
+    assert "simulation more than 100 steps at t = " in line, line
     data = np.loadtxt(tmp_path / "o" / "timeseries.csv", delimiter=",", skiprows=1)
     t_stop = float(line.split("at t = ")[1].split(" s")[0])
     assert 0.0 < data[-1, 0] <= t_stop < 2.5
@@ -71,10 +71,11 @@ def test_failure_after_some_samples_writes_the_partial_run_and_names_the_cause(t
 
 
 def test_a_run_too_long_for_the_step_cap_is_refused_at_once(tmp_path):
-    p = run("simulate", "paper-3", "--t-end", "1e6", "--dt-out", "1", "--out",
-            str(tmp_path / "o"), timeout=60)
+    # the stiff integrator's step is at most 20 output intervals: 1e6 s / 2 s = 5e5 steps
+    p = run("simulate", "paper-3", "--t-end", "1e6", "--dt-out", "0.1", "--max-steps",
+            "200000", "--out", str(tmp_path / "o"), timeout=60)
     line = one_line_error(p)
-    assert "t_end = 1e+06 s needs about 7.9e+08 integrator steps" in line, line
+    assert "t_end = 1e+06 s needs about 5e+05 integrator steps (h_max = 2 s)" in line, line
     assert "shorten t_end" in line and "max_steps" in line, line
     assert not (tmp_path / "o").exists()
 
