@@ -115,9 +115,9 @@ def rhs_cost(run: Run, repeats):
 
 
 def _make_rhs_loop():
-    from scarasim.common.jit import jit
+    import numba  # compiled here, not cached: no cache files beside the benchmark
 
-    @jit
+    @numba.njit
     def loop(T, Y, P, breaks, coefs, rounds):
         dx = np.empty(kernel.NX)
         acc = 0.0
