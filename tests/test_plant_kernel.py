@@ -27,11 +27,14 @@ def test_paper_runs_are_bit_identical_to_the_kernel_called_directly(paper, case)
     P = kernel.pack(paper)
     x0 = np.zeros(kernel.NX)
     x0[:3] = ref.q_start[:3]
-    from scarasim.sim.simulation import DEFAULT_ATOL
+    from scarasim.sim import checks
+    from scarasim.sim.simulation import DEFAULT_ATOL, DEFAULT_RTOL
 
+    run = checks.settings(ref, t_end=None, dt_out=1e-3, rtol=DEFAULT_RTOL, atol=None,
+                          default_atol=DEFAULT_ATOL, h_max=None, max_steps=5_000_000)
     Y, status, *_ = kernel.integrate(x0, res.t, P, np.ascontiguousarray(ref.breaks),
-                                     np.ascontiguousarray(ref.coefs), 1e-7, DEFAULT_ATOL,
-                                     ref.t_final / 20, 5_000_000, STATE_BOUND)
+                                     np.ascontiguousarray(ref.coefs), run.rtol, run.atol,
+                                     run.h_max, run.max_steps, STATE_BOUND)
     assert status == kernel.OK
     for j, name in enumerate(("q1", "q2", "q3", "qd1", "qd2", "qd3", "i1", "i2", "i3")):
         assert np.array_equal(res[name], Y[:, j]), name
@@ -45,8 +48,10 @@ def test_a_ratings_only_plant_matches_the_paper_kernel(paper):
     ref = paper_reference(paper, "paper-2")
     a, b = simulate(paper, ref), simulate(robot, ref)
     assert b.summary["plant"] is True and b.success
-    assert np.max(np.abs(a["q1"] - b["q1"])) < 1e-8
-    assert np.max(np.abs(a["q3"] - b["q3"])) < 1e-10
+    # two integrators (the paper loop's RODAS4, the plant's DP5), each within 3e-8 rad and
+    # 1.3e-10 m of DOP853 at 1e-12 on the paper cases
+    assert np.max(np.abs(a["q1"] - b["q1"])) < 6e-8
+    assert np.max(np.abs(a["q3"] - b["q3"])) < 3e-10
     assert np.max(np.abs(a["i3"] - b["i3"])) < 1e-5
     assert b.summary["rms_current_within_rating"][0] is True
 
