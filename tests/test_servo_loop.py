@@ -147,8 +147,8 @@ def test_p_current_loop_sampled_pole_is_the_hand_value(paper, delay):
         z = e[2:12] / e[1:11]
         assert z == pytest.approx(np.full(10, a - b), rel=1e-6)
         assert a - b == pytest.approx(0.80208, abs=1e-5)  # a = exp(-3.5 5e-5 / 1.3e-3) = 0.87405
-    else:  # e[k+2] = a e[k+1] - b e[k]
-        assert e[3:14] == pytest.approx(a * e[2:13] - b * e[1:12], abs=1e-8 * i_ref)
+    else:  # e[k+2] = a e[k+1] - b e[k], to the integrator's accuracy (rtol 1e-8 a step)
+        assert e[3:14] == pytest.approx(a * e[2:13] - b * e[1:12], abs=2e-8 * i_ref)
     assert abs(e[1]) > 1e-3  # the response is not trivially at rest
 
 

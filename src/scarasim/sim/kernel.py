@@ -331,6 +331,20 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
     return Y, status, t, x, n_acc, n_rej
 
 
+#: A call spanning at most this long (a sampled controller's interval, sim/servo.py) starts
+#: with one step over the whole span: the L-stable step is not bound by the electrical mode,
+#: and the error control shortens it if it must.  Longer runs start at 1e-5 s.
+SHORT_SPAN_S = 1e-3
+
+
+@_jit_inline
+def first_step(span, h_max):
+    """The first step of :func:`integrate_into`."""
+    if span <= SHORT_SPAN_S:
+        return min(span, h_max)
+    return min(1e-5, h_max)
+
+
 @_jit
 def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound, Y):
     """Integrate the closed loop from t_out[0] with the L-stable Rosenbrock method RODAS4
@@ -370,7 +384,7 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
     Y[0, :] = x
     j_out = 1
     sides = rhs_sides(t, x, P, breaks, coefs, f0)
-    h = min(1e-5, h_max)
+    h = first_step(t_end - t, h_max)
     h_resume = 0.0  # after a step cut short at a switch: the step size to go on with
     n_acc = 0
     n_rej = 0
