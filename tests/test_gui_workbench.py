@@ -53,8 +53,9 @@ def direct_job(paper):
 
 def test_parameters_are_the_robot_files_values(api, paper):
     status, ans = _call(api, "GET", "/api/parameters")
-    assert status == 200 and ans["payload"] is False  # no [payload] section in the format yet
+    assert status == 200 and ans["payload"] is True
     got = {f["key"]: f["value"] for f in ans["fields"]}
+    assert got["payload.mass"] == 0.0 and got["payload.offset.2"] == 0.0  # none in paper.toml
     assert got["controller.kp.1"] == paper.controller.kp[0] == 600
     assert got["controller.kd.3"] == paper.controller.kd[2]
     assert got["drives.2.gear_ratio"] == paper.drives[1].gear_ratio == 220
@@ -77,6 +78,29 @@ def test_edited_gain_is_the_library_run_with_that_value(api, paper):
     # the unedited robot gives another run (the edit did act)
     plain = simulate(paper, scenarios.paper_reference(paper, "paper-3"), dt_out=2e-3)
     assert plain.summary["max_path_deviation_mm"] != direct.summary["max_path_deviation_mm"]
+
+
+def test_an_edited_payload_is_the_library_run_with_that_payload(api, paper):
+    """The paper robot has no [payload]: editing one adds the section (a real plant) and the
+    run equals simulate() of that robot; the quill holds the extra weight."""
+    from scarasim import robot_from_dict
+
+    status, ans = _call(api, "GET", "/api/parameters", None)
+    keys = {f["key"] for f in ans["fields"]}
+    assert {"payload.mass", "payload.inertia", "payload.offset.1"} <= keys and ans["payload"]
+    values = {"payload.mass": 0.5, "payload.offset.1": 0.01}
+    status, ans = _call(api, "POST", "/api/simulate", {"case": "paper-3", "values": values})
+    assert status == 200, ans
+    data = paper.to_dict()
+    data["payload"] = {"mass": 0.5, "offset": [0.01, 0.0]}
+    robot = robot_from_dict(data)
+    direct = simulate(robot, scenarios.paper_reference(robot, "paper-3"), dt_out=2e-3)
+    assert ans["summary"]["max_path_deviation_mm"] == direct.summary["max_path_deviation_mm"]
+    plain = simulate(paper, scenarios.paper_reference(paper, "paper-3"), dt_out=2e-3)
+    assert abs(direct["i3"][-1]) > abs(plain["i3"][-1])  # more weight on the quill drive
+    status, ans = _call(api, "POST", "/api/simulate",
+                        {"case": "paper-3", "values": {"payload.mass": -1.0}})
+    assert status == 422 and "payload.mass" in ans["fields"]
 
 
 @pytest.mark.parametrize("values, key, words", [

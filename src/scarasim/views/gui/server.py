@@ -434,7 +434,7 @@ class Api:
 
     def parameters(self, _: dict) -> dict:
         return {"fields": workbench.editable_fields(self.robot),
-                "payload": "payload" in self.robot.to_dict()}
+                "payload": True}
 
     def jobs(self, _: dict) -> dict:
         return {"jobs": workbench.example_jobs()}

@@ -14,9 +14,8 @@ import numpy as np
 
 from ...common.errors import ScarasimError
 
-#: The robot values the page may edit, per section: controller gains and drive values.
-#: (A [payload] section is not in the robot file yet: when ``Robot.to_dict`` has one, its
-#: numbers are offered too.)
+#: The robot values the page may edit, per section: controller gains, drive values and the
+#: payload (mass, inertia, offset; a robot file without [payload] gets one when it is edited).
 DRIVE_KEYS = (("Vs", "V", "Vs"), ("R", "Ω", "R"), ("L", "H", "L"), ("KT", "N m/A", "KT"),
               ("gear_ratio", "-", "gear"), ("worm_wheel_diameter", "m", "worm Ø"))
 GAIN_UNITS = ("V/rad", "V/rad", "V/m")
@@ -57,11 +56,28 @@ def editable_fields(robot) -> list[dict]:
             if name in drive:
                 out.append({"key": f"drives.{j}.{name}", "group": f"drive {j}",
                             "label": label, "unit": unit, "value": float(drive[name])})
-    for name, v in (data.get("payload") or {}).items():
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
-            out.append({"key": f"payload.{name}", "group": "payload", "label": name,
-                        "unit": "", "value": float(v)})
+    payload = data.get("payload") or {}
+    offset = payload.get("offset") or (0.0, 0.0)
+    for key, label, unit, v in (("payload.mass", "mass", "kg", payload.get("mass", 0.0)),
+                                ("payload.inertia", "inertia", "kg m²",
+                                 payload.get("inertia", 0.0)),
+                                ("payload.offset.1", "offset x", "m", offset[0]),
+                                ("payload.offset.2", "offset y", "m", offset[1])):
+        out.append({"key": key, "group": "payload", "label": label, "unit": unit,
+                    "value": float(v)})
     return out
+
+
+def _with_payload_section(robot):
+    """``robot`` with an empty payload ([payload] mass = 0) where its file has none, so that
+    the page's payload values have a section to go into (a real plant from then on)."""
+    from ...model.robot import robot_from_dict
+
+    data = robot.to_dict()
+    if "payload" in data:
+        return robot
+    data["payload"] = {"mass": 0.0}
+    return robot_from_dict(data, source=robot.source)
 
 
 def _short(message: str) -> str:
@@ -80,6 +96,8 @@ def apply_values(robot, values) -> object:
     if len(values) > MAX_VALUES:
         raise FieldErrors({"values": f"{len(values)} values; at most {MAX_VALUES}"})
     allowed = {f["key"] for f in editable_fields(robot)}
+    if any(str(k).startswith("payload.") for k in values):
+        robot = _with_payload_section(robot)
     errors = {}
     for key, value in values.items():
         if key not in allowed:
@@ -89,12 +107,26 @@ def apply_values(robot, values) -> object:
             errors[key] = f"must be a finite number; got {str(value)[:40]!r}"
         else:
             try:  # one key at a time: each message beside its own field
-                robot.with_values({key: value})
+                robot.with_values(_whole_offset(robot, {key: value}))
             except ScarasimError as exc:
                 errors[key] = _short(str(exc))
     if errors:
         raise FieldErrors(errors)
-    return robot.with_values(values)
+    return robot.with_values(_whole_offset(robot, values))
+
+
+def _whole_offset(robot, values: dict) -> dict:
+    """payload.offset.1/.2 as one payload.offset = [dx, dy] (a robot file leaves a zero offset
+    out, so its entries have nowhere to go one by one)."""
+    parts = {k: v for k, v in values.items() if k.startswith("payload.offset.")}
+    if not parts:
+        return values
+    offset = list((robot.to_dict().get("payload") or {}).get("offset") or (0.0, 0.0))
+    for key, v in parts.items():
+        offset[int(key.rsplit(".", 1)[1]) - 1] = v
+    out = {k: v for k, v in values.items() if k not in parts}
+    out["payload.offset"] = offset
+    return out
 
 
 # --------------------------------------------------------------------------- workspace

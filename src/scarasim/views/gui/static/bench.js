@@ -37,7 +37,7 @@ function buildEditFields(answer) {
     }
     box.appendChild(fs);
   }
-  $("edit-note").textContent = answer.payload ? "" : "payload: not in this robot file format yet";
+  $("edit-note").textContent = "";
 }
 
 /* The values changed from the robot file's, as the server wants them: dotted key -> number
