@@ -196,3 +196,19 @@ def test_cli_ros2_errors(argv, text, capsys):
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert text in err and len(err.strip().splitlines()) == 1
+
+
+def test_export_mjcf_of_a_real_plant_is_the_plant_model(tmp_path, capsys):
+    """`scarasim export mjcf` of scara-600 writes plant_mjcf: four actuators, loads in MuJoCo."""
+    mujoco = pytest.importorskip("mujoco")
+    from scarasim import load_robot
+    from scarasim.cli.main import main
+    from scarasim.engines.export import plant_mjcf
+
+    out = tmp_path / "s600.xml"
+    assert main(["export", "mjcf", "--robot", "scara600", "--out", str(out)]) == 0
+    assert out.read_text() == plant_mjcf(load_robot("scara600"))
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.nu == 4
+    assert main(["export", "mjcf", "--robot", "scara600", "--actuators", "motor"]) == 2
+    assert "real plant" in capsys.readouterr().err

@@ -76,6 +76,13 @@ def cmd_export(args) -> int:
         return _export_fmu(robot, args)
     if args.format == "urdf":
         return _export_urdf(robot, args)
+    if robot.plant is not None and robot.plant.drive4 is not None:
+        if args.actuators is not None:
+            raise UserError("--actuators: a real plant ([drives.4]) is exported with one "
+                            "motor actuator per drive (its shaft torque)")
+        text = export.plant_mjcf(robot)  # payload body, 4th actuator, every rotor's armature
+        _emit(text, args.out, f"MJCF of the real plant, robot '{robot.name}'")
+        return 0
     text = export.mjcf(robot, actuators=args.actuators or "dcmotor")
     _emit(text, args.out, f"MJCF, robot '{robot.name}'")
     return 0
