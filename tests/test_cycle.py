@@ -112,3 +112,14 @@ def test_cycle_command_json(capsys):
     assert len(d["rms_current_a"]) == 3
     assert main(["cycle", "--center", "0.39", "0"]) == 2
     assert "outside the reach" in capsys.readouterr().err
+
+
+def test_scara600_currents_against_its_ratings():
+    """scara-600's file rates its drives (A): the cycle's verdict compares the RMS with them."""
+    robot = load_robot("scara600")
+    c = standard_cycle(robot)
+    rated = [e.rated_current for e in robot.plant.extras[:3]]
+    assert list(c.rated_current_a) == rated and all(r is not None for r in rated)
+    d = c.to_dict()
+    assert d["within_rated_current"] == [i <= r for i, r in zip(c.rms_current_a, rated)]
+    assert all(math.isfinite(s) for s in c.settling_s)

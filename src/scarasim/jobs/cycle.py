@@ -126,6 +126,13 @@ def _move(robot, q0, q1):
     return point_to_point(robot, q0, q1), "trapezoidal"
 
 
+def _rated_currents(robot) -> tuple:
+    """Drives 1-3's ``rated_current`` (A) from the robot file's plant keys, None where absent."""
+    if robot.plant is None:
+        return (None, None, None)
+    return tuple(e.rated_current for e in robot.plant.extras[:3])
+
+
 def _settling(t, err, start: float, stop: float, band: float) -> float:
     """Time after ``start`` from which err stays <= band until ``stop`` (nan: never)."""
     sel = (t >= start) & (t <= stop)
@@ -198,6 +205,6 @@ def standard_cycle(robot, *, payload: float = 0.0, height: float = HEIGHT_M,
         settling_s=(s_far, s_home), end_error_mm=end_error, cycle_time_s=float(cycle),
         peak_current_a=tuple(float(np.max(np.abs(cur[:, j]))) for j in range(3)),
         rms_current_a=rms,
-        rated_current_a=tuple(getattr(d, "rated_current", None) for d in robot.drives),
+        rated_current_a=_rated_currents(robot),
         time_at_voltage_limit_s=at_limit,
         datasheet_cycle_s=getattr(robot, "standard_cycle_s", None), result=res)
