@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import tempfile
 import time
 import timeit
@@ -17,20 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from _machine import cpu_name  # noqa: E402  (benchmarks/ is the script's folder)
+
 from scarasim.jobs import drilling
 from scarasim.jobs.drilling import ordering
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "pcb_board_job.toml"
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def best_of(fn, repeats: int) -> float:

@@ -12,10 +12,10 @@ finite-difference Jacobian.
 from __future__ import annotations
 
 import os
-import platform
-import time
 
 import numpy as np
+
+from _machine import best_of, cpu_name  # noqa: E402  (benchmarks/ is the script's folder)
 from scipy.integrate import solve_ivp
 
 import scarasim
@@ -26,25 +26,6 @@ from scarasim.sim.simulation import simulate
 
 REPEATS = 3
 T_END = 2.5
-
-
-def cpu_name() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
-
-
-def best_of(fn, n):
-    times, out = [], None
-    for _ in range(n):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def main() -> None:

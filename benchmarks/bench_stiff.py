@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
+
+from _machine import best_of as best, cpu_name  # noqa: E402  (benchmarks/ is the script's folder)
 
 import scarasim
 from scarasim.motion import scenarios
@@ -29,26 +29,6 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_closed_loop import numpy_rhs  # noqa: E402  (the peer's right-hand side)
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
-
-
-def best(fn, repeats):
-    """(smallest wall time over the repeats, the last return value)."""
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 class Run:
