@@ -76,3 +76,49 @@ def test_to_parquet_without_pyarrow_names_the_install(paper, tmp_path, monkeypat
     assert str(exc.value) == ("Parquet output needs pyarrow, which is not installed: "
                               "pip install 'scarasim[data]'")
     assert not list(tmp_path.iterdir())
+
+
+def test_simulate_format_parquet_writes_exact_columns_and_animate_reads_them(tmp_path, capsys):
+    """`simulate --format parquet` writes the run's columns as Parquet in place of the CSV
+    files, exactly (float64), and `animate` reads that folder."""
+    pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    from scarasim import load_robot, simulate
+    from scarasim.cli.main import main
+    from scarasim.motion import scenarios
+    from scarasim.views.animation import read_run
+
+    out = tmp_path / "run"
+    assert main(["simulate", "paper-2", "--out", str(out), "--no-figures",
+                 "--format", "parquet"]) == 0
+    assert "timeseries.parquet, kinematic.parquet" in capsys.readouterr().out
+    assert not (out / "timeseries.csv").exists() and (out / "kinematic.parquet").is_file()
+    robot = load_robot("paper")
+    direct = simulate(robot, scenarios.paper_reference(robot, "paper-2"))
+    table = pq.read_table(out / "timeseries.parquet")
+    for name in ("t", "q1", "q3", "i3", "x"):
+        assert np.array_equal(np.asarray(table.column(name)), direct[name]), name
+    cols, summary = read_run(out)
+    assert np.array_equal(cols["q2"], direct["q2"])
+    assert summary["closed_loop"]["max_path_deviation_mm"] == \
+        direct.summary["max_path_deviation_mm"]
+    # the same folder can take a CSV run again (a run replaces its folder whole)
+    assert main(["simulate", "paper-2", "--out", str(out), "--no-figures"]) == 0
+    assert (out / "timeseries.csv").is_file() and not (out / "timeseries.parquet").exists()
+
+
+def test_simulate_format_parquet_without_pyarrow_is_refused_before_simulating(
+        tmp_path, monkeypatch, capsys):
+    import sys
+
+    from scarasim.cli.main import main
+    from scarasim.sim import simulation
+
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow -> ImportError
+    monkeypatch.setattr(simulation, "simulate",
+                        lambda *a, **k: pytest.fail("simulated before refusing"))
+    assert main(["simulate", "paper-1", "--out", str(tmp_path / "r"), "--format",
+                 "parquet"]) == 2
+    err = capsys.readouterr().err
+    assert "--format parquet needs pyarrow" in err and "\n" == err[-1] and err.count("\n") == 1

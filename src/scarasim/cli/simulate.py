@@ -11,7 +11,7 @@ from ._common import (UserError, _check_out_dir, _figure_args, _joint_values, _n
 
 DEFAULT_SETTLE = 1.0  # s held after a move or a CSV reference, as the paper cases hold
 MAX_STEPS = 5_000_000  # simulate()'s default
-FORMATS = ("csv", "mat")
+FORMATS = ("csv", "mat", "parquet")
 CASE_DPI = 110  # plotting.CASE_DPI (not imported here: matplotlib stays out of the parser)
 
 
@@ -19,8 +19,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="closed-loop simulation of a paper case or a motion",
                        description="Simulate the closed loop of the paper's Fig. 9 and the "
                        "kinematic run; write DIR/timeseries.csv, DIR/kinematic.csv, "
-                       "DIR/summary.json and figures (and the time series as MATLAB files "
-                       "with --format mat).")
+                       "DIR/summary.json and figures (the time series as MATLAB files too "
+                       "with --format mat, as Parquet instead of CSV with --format parquet).")
     p.add_argument("case", nargs="?", metavar="CASE", help="paper-1, paper-2 or paper-3")
     p.add_argument("--from", dest="from_q", nargs=4, metavar=("Q1", "Q2", "Q3", "Q4"),
                    help="start configuration (rad, rad, m, rad; degrees with --deg)")
@@ -54,8 +54,10 @@ def register(subparsers) -> None:
     p.add_argument("--format", choices=FORMATS, default="csv",
                    help="csv (default): the time series as CSV; mat: also DIR/timeseries.mat "
                    "and DIR/kinematic.mat for MATLAB (one variable per column, the cell arrays "
-                   "'columns' and 'units', the struct 'summary'); the CSV files are written "
-                   "either way (`scarasim animate` reads them)")
+                   "'columns' and 'units', the struct 'summary'); parquet: "
+                   "DIR/timeseries.parquet and DIR/kinematic.parquet in place of the CSV files "
+                   "(exact float64, units and summary in the metadata; for large runs; needs "
+                   "pyarrow). `scarasim animate` reads CSV or Parquet")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_simulate)
 
@@ -108,7 +110,8 @@ def _with_t_final(ref, t_end):
 
 
 def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_STEPS,
-              mat=False, figure_format="png", dpi=None, workers=None, pending=None):
+              mat=False, figure_format="png", dpi=None, workers=None, pending=None,
+              data="csv"):
     """Simulate and write the run folder; with ``pending`` (a list) the folder is put in
     place later: its report.PendingRun is appended, for the caller to finish."""
     from ..views import report
@@ -121,7 +124,7 @@ def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_ST
     if out_dir is not None:
         run = report.start_run(out_dir, robot, ref, closed, kin, title=title,
                                figures=figures, mat=mat, fmt=figure_format, dpi=dpi,
-                               workers=workers)
+                               workers=workers, data=data)
         if pending is None:
             run.finish()
         else:
@@ -143,6 +146,10 @@ def cmd_simulate(args) -> int:
     _positive(args.dt_out, "--dt-out")
     _check_out_dir(args.out)
     check_run_target(args.out)
+    if args.format == "parquet":  # before any work: the run would be lost at the end
+        from ..sim.frames import optional_import
+
+        optional_import("pyarrow", "--format parquet")
     robot = load_robot(args.robot)
     robot.require_controller()
     ref, name = _reference_from_args(args, robot)
@@ -153,7 +160,8 @@ def cmd_simulate(args) -> int:
         closed = _run_case(robot, ref, args.out, run_title(robot.name, name, ref.kind),
                            args.dt_out, figures=not args.no_figures, max_steps=args.max_steps,
                            mat=args.format == "mat", figure_format=args.figure_format,
-                           dpi=args.dpi, workers=workers)
+                           dpi=args.dpi, workers=workers,
+                           data="parquet" if args.format == "parquet" else "csv")
     if args.json:
         print(json.dumps(dict(closed.summary)))
     else:
@@ -163,6 +171,7 @@ def cmd_simulate(args) -> int:
         print(report.TABLE_UNITS)
         print(report.table_row(name, closed.summary))
         mat = "timeseries.mat, kinematic.mat, " if args.format == "mat" else ""
-        print(f"wrote {args.out}/timeseries.csv, kinematic.csv, {mat}summary.json"
+        ext = "parquet" if args.format == "parquet" else "csv"
+        print(f"wrote {args.out}/timeseries.{ext}, kinematic.{ext}, {mat}summary.json"
               + ("" if args.no_figures else ", figures"))
     return 0

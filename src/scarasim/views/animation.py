@@ -16,7 +16,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import Mapping, TextIO
+from typing import TextIO
 
 import numpy as np
 
@@ -531,19 +531,21 @@ def read_run(run_dir) -> tuple[dict[str, np.ndarray], dict]:
 
     Returns
     -------
-    (columns, summary): columns maps each header name of DIR/timeseries.csv to an (N,) array;
-    summary is DIR/summary.json ({} when absent).
+    (columns, summary): columns maps each header name of DIR/timeseries.csv (or each column of
+    DIR/timeseries.parquet) to an (N,) array; summary is DIR/summary.json ({} when absent).
     """
-    import json
+    from . import report
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise InputError(f"{run_dir}: no such folder (give a folder written by "
                          "`scarasim simulate ... --out DIR`)")
     csv_path = run_dir / "timeseries.csv"
+    if not csv_path.is_file() and (run_dir / "timeseries.parquet").is_file():
+        return report.read_parquet_columns(run_dir), report.read_summary(run_dir)
     if not csv_path.is_file():
-        raise InputError(f"{run_dir}: no timeseries.csv in it (give a folder written by "
-                         "`scarasim simulate ... --out DIR`)")
+        raise InputError(f"{run_dir}: no timeseries.csv or timeseries.parquet in it (give a "
+                         "folder written by `scarasim simulate ... --out DIR`)")
     try:
         text = csv_path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -561,13 +563,4 @@ def read_run(run_dir) -> tuple[dict[str, np.ndarray], dict]:
         raise InputError(f"{csv_path}: expected rows of {len(header)} numbers; "
                          f"got shape {data.shape}")
     columns = {name: data[:, j].copy() for j, name in enumerate(header)}
-    summary: dict = {}
-    js = run_dir / "summary.json"
-    if js.is_file():
-        try:
-            summary = json.loads(js.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise InputError(f"{js}: not valid JSON: {exc}") from None
-        if not isinstance(summary, Mapping):
-            raise InputError(f"{js}: expected a JSON object")
-    return columns, dict(summary)
+    return columns, report.read_summary(run_dir)

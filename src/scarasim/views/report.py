@@ -25,6 +25,8 @@ RUN_FILES = ("timeseries.csv", "kinematic.csv", "summary.json",
              *(f"{n}.png" for n in FIGURE_NAMES))
 #: ... the MATLAB files of a run written with mat=True, the figures as SVG or PDF.
 MAT_FILES = ("timeseries.mat", "kinematic.mat")
+#: ... the Parquet files of a run written with data="parquet" (in place of the CSV files).
+PARQUET_FILES = ("timeseries.parquet", "kinematic.parquet")
 OTHER_FIGURE_FILES = tuple(f"{n}.{fmt}" for fmt in ("svg", "pdf") for n in FIGURE_NAMES)
 #: How each kind of reference reads in a figure's title.
 _KIND_TEXT = {"quintic": "quintic move", "step": "set-point step", "samples": "sampled reference"}
@@ -37,18 +39,19 @@ def run_title(robot_name: str, what: str, kind: str) -> str:
 
 def write_run(out_dir, robot, reference, closed, kinematic, *, title: str,
               figures: bool = True, mat: bool = False, fmt: str = "png",
-              dpi: int | None = None) -> dict:
+              dpi: int | None = None, data: str = "csv") -> dict:
     """Write DIR/timeseries.csv (closed loop), DIR/kinematic.csv, DIR/summary.json and the
     figures (as ``fmt``: png, svg or pdf, at ``dpi``), with ``mat`` also DIR/timeseries.mat
-    and DIR/kinematic.mat (MATLAB), replacing an older run in DIR whole.  Returns the
-    summary written."""
+    and DIR/kinematic.mat (MATLAB), replacing an older run in DIR whole; ``data="parquet"``
+    writes DIR/timeseries.parquet and DIR/kinematic.parquet in place of the CSV files (exact
+    float64, for large runs).  Returns the summary written."""
     return start_run(out_dir, robot, reference, closed, kinematic, title=title,
-                     figures=figures, mat=mat, fmt=fmt, dpi=dpi).finish()
+                     figures=figures, mat=mat, fmt=fmt, dpi=dpi, data=data).finish()
 
 
 def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
               figures: bool = True, mat: bool = False, fmt: str = "png",
-              dpi: int | None = None, workers=None) -> "PendingRun":
+              dpi: int | None = None, workers=None, data: str = "csv") -> "PendingRun":
     """:func:`write_run` with the figures handed to ``workers`` (a
     :class:`~scarasim.views.figure_workers.FigureWorkers`; None: drawn here): the data files
     are written at once, the folder is put in place by :meth:`PendingRun.finish`."""
@@ -66,8 +69,12 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
             pending.figures = [pool.submit(plotting.render_case, data, pending.stage, title,
                                            fmt, dpi, (name,))
                                for name in plotting.CASE_FIGURES]
-        write_text(pending.stage / "timeseries.csv", closed.to_csv_text())
-        write_text(pending.stage / "kinematic.csv", kinematic.to_csv_text())
+        if data == "parquet":
+            closed.to_parquet(pending.stage / "timeseries.parquet")
+            kinematic.to_parquet(pending.stage / "kinematic.parquet")
+        else:
+            write_text(pending.stage / "timeseries.csv", closed.to_csv_text())
+            write_text(pending.stage / "kinematic.csv", kinematic.to_csv_text())
         if mat:
             closed.to_mat(pending.stage / "timeseries.mat")
             kinematic.to_mat(pending.stage / "kinematic.mat")
@@ -133,7 +140,7 @@ def check_run_target(out_dir, *, option: str = "--out") -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"{option} {out}: exists and is not a folder")
     if out.is_dir():
-        known = RUN_FILES + MAT_FILES + OTHER_FIGURE_FILES
+        known = RUN_FILES + MAT_FILES + PARQUET_FILES + OTHER_FIGURE_FILES
         other = sorted(p.name for p in out.iterdir() if p.name not in known)
         if other:
             raise InputError(f"{option} {out}: holds {other[0]}, which no run writes; a run "
@@ -214,3 +221,38 @@ def table_row(name: str, s: dict) -> str:
             f"{1e3 * s['max_tracking_error_theta1_rad']:>14.3f}"
             f"{1e3 * s['max_tracking_error_theta2_rad']:>10.3f}"
             f"{s['max_path_deviation_mm']:>10.3f}{peak:>22}{sat:>20}")
+
+
+def read_parquet_columns(run_dir: Path) -> dict:
+    """The columns of DIR/timeseries.parquet (``simulate --format parquet``)."""
+    import numpy as np
+
+    from ..sim.frames import optional_import
+
+    optional_import("pyarrow", "reading timeseries.parquet")
+    import pyarrow.parquet as pq
+
+    path = run_dir / "timeseries.parquet"
+    try:
+        table = pq.read_table(path)
+    except Exception as exc:  # pyarrow's errors for a damaged file have no common base
+        raise InputError(f"{path}: not a readable Parquet file: {exc}") from None
+    columns = {name: np.asarray(table.column(name), dtype=float) for name in table.column_names}
+    missing = [n for n in ("t", "q1", "q2", "q3", "q4") if n not in columns]
+    if missing or len(columns["t"]) < 1:
+        raise InputError(f"{path}: lacks the column(s) {', '.join(missing) or 't (no rows)'}")
+    return columns
+
+
+def read_summary(run_dir: Path) -> dict:
+    """DIR/summary.json as a dict ({} when absent)."""
+    summary: dict = {}
+    js = run_dir / "summary.json"
+    if js.is_file():
+        try:
+            summary = json.loads(js.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{js}: not valid JSON: {exc}") from None
+        if not isinstance(summary, dict):
+            raise InputError(f"{js}: expected a JSON object")
+    return dict(summary)
