@@ -219,11 +219,104 @@ def test_a_sampled_pd_adds_half_a_sample_and_its_computation_delay(paper):
         base.phase_margin_deg - 360.0 * base.crossover_hz * 1.5e-3, abs=1e-6)
 
 
-def test_a_cascade_is_refused_with_what_is_covered(paper):
+def _cascade_robot(paper, **controller):
     from scarasim import robot_from_dict
 
     data = paper.to_dict()
-    data["controller"] = {"type": "cascade"}
-    cascade = robot_from_dict(data)
-    with pytest.raises(InputError, match="covers PD/PID feedback"):
-        analyze_loop(cascade, 1, POSE)
+    data["controller"] = {"type": "cascade", **controller}
+    return robot_from_dict(data)
+
+
+def test_cascade_poles_are_the_jacobian_eigenvalues_of_its_continuous_laws(paper):
+    """An independent nonlinear right-hand side of the cascade's laws (servo.py without the
+    clamps, in continuous time) around its rest state: the linear model's poles are its
+    Jacobian's eigenvalues."""
+    from scarasim.model.controller_file import cascade_gains
+    from scarasim.model.dynamics import forward_dynamics
+
+    robot = _cascade_robot(paper)
+    g = cascade_gains(robot)
+    q0 = np.array(POSE)
+    dr = robot.drives
+
+    def f(x):
+        q, w, i, zv, zi = x[0:3], x[3:6], x[6:9], x[9:12], x[12:15]
+        ew = np.array(g.position) * (q0 - q) - w
+        ic = np.array(g.velocity) * ew + np.array(g.velocity_integral) * zv
+        ei = ic - i
+        v_minus_emf = np.array(g.current) * ei + np.array(g.current_integral) * zi
+        tau = np.array([d.k * (d.efficiency * d.KT * i[j] - d.B * d.k * w[j])
+                        for j, d in enumerate(dr)])
+        qdd = forward_dynamics(robot, np.r_[q, 0.0], np.r_[w, 0.0], tau)
+        di = (v_minus_emf - np.array([d.R for d in dr]) * i) / np.array([d.L for d in dr])
+        return np.concatenate([w, qdd, di, ew, ei])
+
+    x0 = np.zeros(15)
+    x0[:3] = q0
+    d3 = dr[2]
+    # gravity (in forward_dynamics' bias) is held by a constant current: tau3 = -m3 g
+    x0[8] = -robot.links.quill.mass * robot.gravity / (d3.k * d3.efficiency * d3.KT)
+    x0[14] = d3.R * x0[8] / g.current_integral[2]  # the current PI holds it: L i' = 0
+    x0[11] = x0[8] / g.velocity_integral[2]  # and the velocity PI commands it
+    assert np.max(np.abs(f(x0))) < 1e-9
+    J = np.empty((15, 15))
+    for m in range(15):
+        h = 1e-6 * max(1.0, abs(x0[m]))
+        e = np.zeros(15)
+        e[m] = h
+        J[:, m] = (f(x0 + e) - f(x0 - e)) / (2 * h)
+    poles = linearize(robot, POSE).poles()
+    assert len(poles) == 15
+    assert _match(poles, np.linalg.eigvals(J)) < 1e-6
+
+
+def test_cascade_open_loop_closes_to_its_position_loop(paper):
+    """feedback(Kp G, 1) is the closed cascade from r_j (no velocity feed-forward) to q_j."""
+    from scarasim.sim.cascade_linear import cascade_matrices
+    from scarasim.sim.loop_analysis import open_loop_function
+
+    robot = _cascade_robot(paper)
+    A, B, _ = cascade_matrices(robot, POSE)
+    for j in range(3):
+        L = open_loop_function(robot, POSE, j + 1)
+        T = control.feedback(L.rational, 1)
+        direct = control.ss(A, B[:, [j]], np.eye(15)[[j]], 0.0)
+        for f in (0.5, 20.0, 150.0):
+            s = 2j * math.pi * f
+            assert abs(complex(T(s)) - complex(direct(s))) < 1e-9 * max(1.0,
+                                                                       abs(complex(direct(s))))
+
+
+def test_cascade_linear_model_predicts_the_sampled_servo_at_a_high_rate(paper):
+    """The real sampled cascade (sim/servo.py) at 40 kHz on a 1 urad step of joint 1 (small:
+    no clamp acts) follows the linear model's step response within 3 % of the step."""
+    from scarasim.motion.reference import step
+    from scarasim.sim.cascade_linear import cascade_matrices
+
+    robot = _cascade_robot(paper, sample_rate=40000.0, gravity_feedforward=True)
+    q0 = POSE + [0.0]
+    q1 = [POSE[0] + 1e-6, POSE[1], POSE[2], 0.0]
+    res = scarasim_simulate(robot, step(robot, q0, q1, t_final=0.12), dt_out=1e-4)
+    assert res.success
+    A, B, _ = cascade_matrices(robot, POSE)
+    lin = control.forced_response(control.ss(A, B[:, [0]], np.eye(15)[[0]], 0.0), T=res.t,
+                                  U=np.full(len(res.t), 1e-6))
+    dev = res["q1"] - POSE[0]
+    assert np.max(np.abs(dev - np.ravel(lin.outputs))) < 0.03 * 1e-6
+    assert np.max(dev) > 0.9e-6  # it did move
+
+
+def test_cascade_margins_shrink_with_the_delay(paper):
+    fast = analyze_loop(_cascade_robot(paper), 1, POSE, delay_s=0.0)
+    late = analyze_loop(_cascade_robot(paper), 1, POSE, delay_s=1e-3)
+    assert late.crossover_hz == pytest.approx(fast.crossover_hz, rel=1e-9)
+    assert late.phase_margin_deg == pytest.approx(
+        fast.phase_margin_deg - 360.0 * fast.crossover_hz * 1e-3, abs=1e-6)
+    with pytest.raises(InputError, match="cascade"):
+        plant(_cascade_robot(paper), POSE, 1)
+
+
+def scarasim_simulate(robot, ref, **kw):
+    from scarasim import simulate
+
+    return simulate(robot, ref, **kw)

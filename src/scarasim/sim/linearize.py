@@ -59,24 +59,26 @@ def _check_pose(robot, q) -> np.ndarray:
     return q[:3]
 
 
-def _require_pd_feedback(robot) -> None:
-    """The linear model covers PD/PID feedback (continuous, or sampled: the delay is added
-    by loop_analysis); a cascade's inner loops are not modelled here."""
+def is_cascade(robot) -> bool:
+    """Whether the robot's feedback is the sampled cascade (sim/cascade_linear.py)."""
     robot.require_controller()
     servo = robot.controller.servo
-    if servo is not None and servo.cascade is not None:
-        raise InputError(f"{robot.name}: loop analysis covers PD/PID feedback (continuous or "
-                         f"sampled, computed-torque on PD); this controller's feedback is a "
-                         f"cascade")
+    return servo is not None and servo.cascade is not None
+
+
+def _not_cascade(robot, what: str) -> None:
+    if is_cascade(robot):
+        raise InputError(f"{what} is the PD/PID loop's; {robot.name}'s feedback is a cascade "
+                         f"(its open loop: loop_analysis.open_loop_function)")
 
 
 def loop_matrices(robot, q0, *, outputs=("position",)) -> LinearLoop:
-    """:class:`LinearLoop` of the robot's PD/PID loop at the rest pose q0 (saturation inactive;
-    a sampled PD as its continuous law, its delay added by :mod:`.loop_analysis`)."""
-    _require_pd_feedback(robot)
-    for name in outputs:
-        if name not in OUTPUTS:
-            raise InputError(f"outputs: {name!r} is not one of {', '.join(OUTPUTS)}")
+    """:class:`LinearLoop` of the robot's loop at the rest pose q0 (saturation inactive; a
+    sampled PD as its continuous law, a cascade by sim/cascade_linear.py; the delay of a
+    sampled controller is added by :mod:`.loop_analysis`)."""
+    if is_cascade(robot):
+        return _cascade_loop(robot, _check_pose(robot, q0), outputs)
+    C, out_names = _outputs(12, outputs)  # checks outputs first
     q0 = _check_pose(robot, q0)
     P = K.pack(robot)
     drive = [P[K.P_DRIVE + j * K.P_STRIDE:K.P_DRIVE + (j + 1) * K.P_STRIDE] for j in range(3)]
@@ -104,12 +106,27 @@ def loop_matrices(robot, q0, *, outputs=("position",)) -> LinearLoop:
         A[z, q] = -np.eye(3)
         B[z, :] = np.eye(3)
         names += ["z1", "z2", "z3"]
+    return LinearLoop(A, B, Bd, C[:, :n], tuple(names), tuple(out_names))
+
+
+def _outputs(n: int, outputs) -> tuple[np.ndarray, list[str]]:
+    for name in outputs:
+        if name not in OUTPUTS:
+            raise InputError(f"outputs: {name!r} is not one of {', '.join(OUTPUTS)}")
     rows, out_names = [], []
     for name in outputs:
         first = 0 if name == "position" else 6
         rows.append(np.eye(n)[first:first + 3])
         out_names += [f"q{j + 1}" if name == "position" else f"i{j + 1}" for j in range(3)]
-    return LinearLoop(A, B, Bd, np.vstack(rows), tuple(names), tuple(out_names))
+    return np.vstack(rows), out_names
+
+
+def _cascade_loop(robot, q0, outputs) -> LinearLoop:
+    from .cascade_linear import STATE_NAMES, cascade_matrices
+
+    A, B, Bd = cascade_matrices(robot, q0)
+    C, names = _outputs(15, outputs)
+    return LinearLoop(A, B, Bd, C, STATE_NAMES, tuple(names))
 
 
 def linearize(robot, q0, *, outputs=("position",), reference: str = "position"):
@@ -147,6 +164,7 @@ def plant(robot, q0, joint: int):
     """Voltage of one drive -> its joint position, the other joints' loops closed (SISO)."""
     ct = _control()
     j = check_joint(joint)
+    _not_cascade(robot, "plant()")
     m = loop_matrices(robot, q0)
     d = robot.drives[j]
     A = m.A.copy()
@@ -166,7 +184,7 @@ def controller(robot, joint: int):
     """The joint's control law as a transfer function from error to voltage: Kp + Kd s + Ki/s."""
     ct = _control()
     j = check_joint(joint)
-    robot.require_controller()
+    _not_cascade(robot, "controller()")
     ctl = robot.controller
     s = ct.tf("s")
     law = ctl.kp[j] + ctl.kd[j] * s

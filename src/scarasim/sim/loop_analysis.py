@@ -2,7 +2,9 @@
 
 The open loop of joint j is ``L(s) = C_j(s) P_j(s) e^{-s Td}``: its control law (Kp + Kd s +
 Ki/s), the plant from its drive's voltage to its position with the other joints' loops closed
-(:func:`.linearize.plant`), and a pure delay Td.  A sampled controller at rate fs holds its
+(:func:`.linearize.plant`), and a pure delay Td.  For a cascade it is its position loop,
+``Kp G(s) e^{-s Td}``, G from the velocity command to the position with the inner loops closed
+(sim/cascade_linear.py).  A sampled controller at rate fs holds its
 output (zero-order hold, on average T/2 late) and, with a computation delay, one more sample:
 ``Td = T/2 (+ T)``, T = 1/fs.  The delay enters the frequency response exactly (as the phase
 -w Td), not as a rational approximation.  Margins are found on the frequency response: the gain
@@ -18,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..common.errors import InputError
-from .linearize import _check_pose, check_joint, controller, loop_matrices, plant
+from .linearize import _check_pose, check_joint, controller, is_cascade, loop_matrices, plant
 
 
 @dataclass(frozen=True)
@@ -78,11 +80,25 @@ def _bisect(f, a: float, b: float) -> float:
     return math.exp(0.5 * (la + lb))
 
 
+def _rational_open_loop(robot, q0, joint: int):
+    """L(s) without its delay: PD/PID: C(s) P(s); a cascade: Kp G(s), its position loop opened
+    (sim/cascade_linear.py, the inner loops closed)."""
+    import control as ct
+
+    if not is_cascade(robot):
+        return controller(robot, joint) * plant(robot, q0, joint)
+    from .cascade_linear import position_gain, velocity_plant
+
+    j = check_joint(joint)
+    A, b, c = velocity_plant(robot, _check_pose(robot, q0), j)
+    return position_gain(robot, j) * ct.ss(A, b, c, 0.0)
+
+
 def open_loop_function(robot, q0, joint: int, delay_s: float = 0.0):
     """w (rad/s) -> L(j w) for joint ``joint`` at pose q0, a callable on arrays."""
     if not (math.isfinite(delay_s) and delay_s >= 0.0):
         raise InputError(f"delay must be a finite number >= 0 s; got {delay_s!r}")
-    L0 = controller(robot, joint) * plant(robot, q0, joint)
+    L0 = _rational_open_loop(robot, q0, joint)
 
     def L(w):
         w = np.atleast_1d(np.asarray(w, dtype=float))
