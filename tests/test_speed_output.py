@@ -90,10 +90,10 @@ def test_simulate_format_parquet_writes_exact_columns_and_animate_reads_them(tmp
     from scarasim.views.animation import read_run
 
     out = tmp_path / "run"
-    assert main(["simulate", "paper-2", "--out", str(out), "--no-figures",
-                 "--format", "parquet"]) == 0
+    assert main(["simulate", "paper-2", "--out", str(out), "--format", "parquet"]) == 0
     assert "timeseries.parquet, kinematic.parquet" in capsys.readouterr().out
     assert not (out / "timeseries.csv").exists() and (out / "kinematic.parquet").is_file()
+    assert (out / "tool_path.png").is_file()  # the figures beside the Parquet files
     robot = load_robot("paper")
     direct = simulate(robot, scenarios.paper_reference(robot, "paper-2"))
     table = pq.read_table(out / "timeseries.parquet")

@@ -64,9 +64,9 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
         if figures:
             from . import plotting
 
-            data = plotting.case_data(closed, kinematic, robot, reference)
+            case = plotting.case_data(closed, kinematic, robot, reference)
             pool = workers if workers is not None else FigureWorkers(0)
-            pending.figures = [pool.submit(plotting.render_case, data, pending.stage, title,
+            pending.figures = [pool.submit(plotting.render_case, case, pending.stage, title,
                                            fmt, dpi, (name,))
                                for name in plotting.CASE_FIGURES]
         if data == "parquet":
