@@ -122,3 +122,16 @@ def test_force_limits_slow_the_path_down_when_they_bind(paper):
 def test_bad_input(paper, call, match):
     with pytest.raises(InputError, match=match):
         call(paper)
+
+
+def test_explicit_rates_serve_a_robot_file_without_rate_limits(paper):
+    """velocity and acceleration given here stand in for absent [limits] values (the jerk
+    follows from the given acceleration)."""
+    from scarasim import robot_from_dict
+
+    data = paper.to_dict()
+    del data["limits"]["velocity"], data["limits"]["acceleration"]
+    bare = robot_from_dict(data)
+    v, a = rate_limits(paper)
+    ref = jerk_limited(bare, Q0, Q1, velocity=v, acceleration=a)
+    assert ref.breaks[-1] == pytest.approx(jerk_limited(paper, Q0, Q1).breaks[-1], rel=1e-12)

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from .drives import drive_constants
 from ..common.schema import Boolean, Integer, Number, Reader, String, Table, Vector
 
 DEFAULT_SAMPLE_RATE = 8000.0  # Hz, position/velocity loops of cascade and computed-torque
@@ -144,7 +145,7 @@ def default_cascade_gains(drives, joint_inertia, sample_rate: float,
     """
     wc = 2.0 * math.pi * current_sample_rate * CURRENT_BANDWIDTH_PER_RATE
     wv = min(wc * VELOCITY_PER_CURRENT, 2.0 * math.pi * sample_rate * VELOCITY_PER_SAMPLE)
-    kf = [d.k * d.efficiency * d.KT for d in drives]
+    kf = [drive_constants(d).force_per_amp for d in drives]
     kv = tuple(J * wv / f for J, f in zip(joint_inertia, kf))
     return CascadeGains(
         position=(wv * POSITION_PER_VELOCITY,) * 3, velocity=kv,
@@ -182,19 +183,16 @@ def read_servo(rd: Reader, table: Mapping, values: Mapping, spec: Table) -> Serv
 
 
 def cascade_gains(robot) -> CascadeGains:
-    """The cascade's gains of a robot: the file's, the tuning rule's where it gives none, and
-    the current limit the drive's own (when the robot file has one) or Vs / R."""
+    """The cascade's gains of a robot: the file's, the tuning rule's where it gives none (the
+    current limit: Vs / R)."""
     from .dynamics import inertia_coefficients
 
     servo = robot.controller.servo
     rule = default_cascade_gains(robot.drives, largest_joint_inertia(inertia_coefficients(robot)),
                                  servo.sample_rate, servo.current_sample_rate)
     own = servo.cascade
-    gains = {name: getattr(own, name) or getattr(rule, name) for name in _GAIN_KEYS}
-    if own.current_limit is None:
-        gains["current_limit"] = tuple(getattr(d, "current_limit", None) or v
-                                       for d, v in zip(robot.drives, rule.current_limit))
-    return CascadeGains(**gains)
+    return CascadeGains(**{name: getattr(own, name) or getattr(rule, name)
+                           for name in _GAIN_KEYS})
 
 
 def _check_keys_fit_type(rd: Reader, table: Mapping, ctype: str, feedback: str,

@@ -64,14 +64,6 @@ def _positive_vector(value, name: str) -> np.ndarray:
     return v
 
 
-def jerk_limits(robot, acceleration=None, jerk=None) -> np.ndarray:
-    """Per-joint max |q'''| (4,): ``jerk`` if given, else acceleration / JERK_RAMP_S."""
-    if jerk is not None:
-        return _positive_vector(jerk, "jerk")
-    _, a = rate_limits(robot, acceleration=acceleration)
-    return a / JERK_RAMP_S
-
-
 def jerk_limited(robot, q_start, q_end, *, velocity=None, acceleration=None, jerk=None,
                  t_final: float | None = None) -> Reference:
     """Time-optimal jerk-limited move from rest at q_start to rest at q_end (all four joints
@@ -80,7 +72,7 @@ def jerk_limited(robot, q_start, q_end, *, velocity=None, acceleration=None, jer
     q0 = check_q(robot, q_start, "start configuration")
     q1 = check_q(robot, q_end, "end configuration")
     v, a = rate_limits(robot, velocity, acceleration)
-    j = jerk_limits(robot, acceleration, jerk)
+    j = _positive_vector(jerk, "jerk") if jerk is not None else a / JERK_RAMP_S
     inp = rk.InputParameter(4)
     inp.current_position, inp.target_position = q0.tolist(), q1.tolist()
     inp.current_velocity = inp.current_acceleration = [0.0] * 4
@@ -156,7 +148,9 @@ def drive_force_limits(robot, share: float = DRIVE_FORCE_SHARE) -> np.ndarray:
 def _joint_force_demand(robot):
     """(q, q', q'') -> the electromagnetic force each drive must give at its joint (4,),
     theta4 (kinematic, undriven) 0: the rigid body with rotors plus the drive's own friction."""
-    damping = np.array([d.B * d.k ** 2 for d in robot.drives])
+    from ..model.drives import drive_constants
+
+    damping = np.array([drive_constants(d).damping for d in robot.drives])
 
     def demand(q, qd, qdd):
         tau = robot.inverse_dynamics(q, qd, qdd)
@@ -217,7 +211,7 @@ def _reference_from_scaling(robot, geo, s, sd2, t_final) -> OptimalPath:
     ds = np.diff(s)
     dt = 2.0 * ds / (sd[:-1] + sd[1:])  # constant s'' on each interval
     sdd = (sd2[1:] - sd2[:-1]) / (2.0 * ds)
-    q, q_s, q_ss = (geo(s, k) for k in range(3))
+    q, q_s, q_ss = _path_rates(geo.robot, geo.path, s, geo.sign)  # one IK pass for all three
     qd = q_s * sd[:, None]
     # per piece: its own (constant) s'' at both ends; q'' = q_ss s'^2 + q_s s''
     acc0 = q_ss[:-1] * sd2[:-1, None] + q_s[:-1] * sdd[:, None]
