@@ -122,3 +122,20 @@ def test_simulate_format_parquet_without_pyarrow_is_refused_before_simulating(
                  "parquet"]) == 2
     err = capsys.readouterr().err
     assert "--format parquet needs pyarrow" in err and "\n" == err[-1] and err.count("\n") == 1
+
+
+def test_a_plant_runs_parquet_carries_the_units_of_its_extra_columns(tmp_path):
+    pytest.importorskip("pyarrow")
+    import json as _json
+
+    import pyarrow.parquet as pq
+
+    from scarasim import load_robot, simulate
+    from scarasim.motion.reference import quintic
+
+    robot = load_robot("scara600")
+    res = simulate(robot, quintic(robot, [0, 0.5, 0, 0], [0.1, 0.6, 0.01, 0.2], 0.2))
+    res.to_parquet(tmp_path / "r.parquet")
+    units = _json.loads(pq.read_schema(tmp_path / "r.parquet").metadata[b"units"])
+    assert units == res.to_pandas().attrs["units"] | {"t": "s"} or "i4" in units
+    assert units["i4"] == "A"

@@ -57,11 +57,15 @@ def controller_delay(robot) -> float:
     return T / 2.0 + (T if servo.delay else 0.0)
 
 
-def _frequency_response(sys, w: np.ndarray) -> np.ndarray:
-    """H(j w) of a SISO python-control system, by its state-space matrices."""
+def _state_space(sys) -> tuple[np.ndarray, ...]:
+    """(A, B, C, D) of a SISO python-control system, as float arrays."""
     import control as ct
     ss = ct.ss(sys)
-    A, B, C, D = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D))
+    return tuple(np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D))
+
+
+def _frequency_response(A, B, C, D, w: np.ndarray) -> np.ndarray:
+    """H(j w) = C (j w I - A)^-1 B + D of a SISO state-space model."""
     eye = np.eye(A.shape[0])
     return np.array([(C @ np.linalg.solve(1j * wk * eye - A, B) + D)[0, 0] for wk in w])
 
@@ -99,10 +103,11 @@ def open_loop_function(robot, q0, joint: int, delay_s: float = 0.0):
     if not (math.isfinite(delay_s) and delay_s >= 0.0):
         raise InputError(f"delay must be a finite number >= 0 s; got {delay_s!r}")
     L0 = _rational_open_loop(robot, q0, joint)
+    matrices = _state_space(L0)  # once: the bisections call L a few hundred times
 
     def L(w):
         w = np.atleast_1d(np.asarray(w, dtype=float))
-        return _frequency_response(L0, w) * np.exp(-1j * w * delay_s)
+        return _frequency_response(*matrices, w) * np.exp(-1j * w * delay_s)
     L.rational = L0  # the loop without its delay (a python-control system)
     return L
 

@@ -98,7 +98,7 @@ class Result:
         and the summary as JSON in its metadata (needs pyarrow: ``pip install pyarrow``)."""
         from .frames import write_parquet
 
-        write_parquet(path, dict(self.columns), UNITS, self.summary)
+        write_parquet(path, dict(self.columns), self._units(), self.summary)
 
     def to_pandas(self):
         """A pandas DataFrame indexed by time ``t``, one column per signal; the units in
