@@ -91,3 +91,11 @@ def test_the_written_out_catalog_is_a_real_summary_s():
     summary = simulation.simulate(paper, ref, dt_out=1e-3).summary
     assert study_module.summary_catalog(summary) == study_module.CLOSED_LOOP_CATALOG
     assert study_module.MAX_OUTPUT_SAMPLES == checks.MAX_SAMPLES
+
+
+def test_schema_job_needs_no_numba():
+    """The job schema lives in jobs/drilling/job_file.py; reading it must not load the
+    compiled ordering (jobs/drilling/ordering.py)."""
+    code, modules = _loaded("schema", "job")
+    assert code == 0
+    assert not [m for m in modules if m.split(".")[0] in ("numba", "matplotlib")], modules

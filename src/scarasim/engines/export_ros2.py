@@ -16,7 +16,6 @@ limits on non-continuous moving joints, ros2_control joints that exist.
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from xml.sax.saxutils import quoteattr
 
@@ -86,10 +85,7 @@ def _require_drives(robot) -> None:
 def _yaml_value(x) -> str:
     if isinstance(x, str):
         return '"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    x = float(x)
-    if not math.isfinite(x):
-        raise InputError(f"cannot export a non-finite value {x!r}")
-    return repr(x + 0.0)
+    return export._f(x)
 
 
 def side_file(robot) -> str:

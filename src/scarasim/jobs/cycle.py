@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..common.errors import InputError, JointLimitError, UnreachableError
+from ..common.errors import InputError, JointLimitError, MissingDataError, UnreachableError
 from ..model import kinematics
 
 #: The datasheet figures: 25 mm up and down, 300 mm across.
@@ -112,13 +112,11 @@ def _segments(robot, ends_q, height: float):
 
 
 def _move(robot, q0, q1):
-    try:
-        from ..motion.optimal import jerk_limited
+    from ..motion.optimal import jerk_limited
 
+    try:
         return jerk_limited(robot, q0, q1), "jerk-limited (ruckig)"
-    except ImportError:  # pragma: no cover - ruckig is in the test extra
-        pass
-    except Exception as exc:  # MissingDataError from the optional import
+    except MissingDataError as exc:  # ruckig not installed (or the robot lacks rate limits)
         if "ruckig" not in str(exc):
             raise
     from ..motion.trajectory import point_to_point

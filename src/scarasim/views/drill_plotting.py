@@ -35,20 +35,6 @@ ERROR_CLASSES = ((0.01, "#1a9850", "< 1 % of tolerance"), (0.1, "#91cf60", "1-10
                  (math.inf, FAIL_COLOR, "beyond the tolerance"))
 
 
-def magnification(max_error_m: float, plate_size_m: float, *, fraction: float = 0.04) -> float:
-    """A round factor (1, 2 or 5 times a power of ten) that draws the largest error as about
-    ``fraction`` of the plate size (kept for callers; the plate figure uses ERROR_SCALE)."""
-    if not (max_error_m > 0 and math.isfinite(max_error_m)):
-        return 1.0
-    raw = fraction * plate_size_m / max_error_m
-    if raw <= 1.0:
-        return 1.0
-    power = 10.0 ** math.floor(math.log10(raw))
-    for step in (5.0, 2.0, 1.0):
-        if step * power <= raw:
-            return step * power
-    return power  # pragma: no cover
-
 
 def _badness(job, h) -> float:
     """A hole's worst error as a fraction of its tolerance."""

@@ -15,16 +15,9 @@ import numpy as np
 
 from ...motion import trajectory
 from ...motion.reference import Reference
-from . import ordering
 from .job_file import ORDERS, Hole, Job, JobError, hole_xy_configuration
 
 # --------------------------------------------------------------------------- hole order
-
-
-def _rapid_time_matrix(job: Job, xy_q: np.ndarray) -> np.ndarray:
-    """Rapid-move times (s) between all pairs of (theta1, theta2) configurations, (n, n)."""
-    return ordering.rapid_time_matrix(xy_q, job.rapid_velocity, job.rapid_acceleration,
-                                      job.rapid_profile)
 
 
 def route_cost(cost: np.ndarray, order, *, start: int, end: int | None = None) -> float:
@@ -120,6 +113,8 @@ PHASES = ("rapid", "settle", "plunge", "dwell", "retract", "tool_change")
 def _visit_order(job: Job, cost: np.ndarray, order: str, end: int | None) -> list[int]:
     """Nodes (1..n) in drilling order.  "shortest": tool by tool in the order the tools
     first appear, each tool's holes routed from where the previous tool ended."""
+    from . import ordering  # numba: loaded only when an order is planned
+
     given = list(range(1, len(cost)))
     if order != "shortest":
         return given
@@ -209,6 +204,8 @@ def _plunge(b: _Builder, hole: Hole, q_app: np.ndarray, q_bot: np.ndarray) -> No
 def plan_cycle(job: Job, *, order: str | None = None) -> CyclePlan:
     """The joint reference of the whole cycle, its per-hole segments, and the time of each
     hole's phases."""
+    from . import ordering  # numba: loaded only when an order is planned
+
     order = job.order if order is None else order
     if order not in ORDERS:
         raise JobError(f"order must be one of {', '.join(ORDERS)}; got {order!r}")
