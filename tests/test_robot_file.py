@@ -481,3 +481,13 @@ def test_with_values_sets_defaulted_gravity(cobra):
     assert cobra.gravity == 9.81
     new = cobra.with_values({"gravity": 1.62})
     assert new.gravity == 1.62 and cobra.gravity == 9.81
+
+
+def test_an_unusual_controller_value_is_warned_about_once():
+    from scarasim import load_robot, robot_from_dict
+
+    data = load_robot("paper").to_dict()
+    data["controller"]["kp"] = [2e6, 1200.0, 3000.0]
+    robot = robot_from_dict(data)
+    hits = [w for w in robot.warnings if "kp" in w]
+    assert len(hits) == 1, robot.warnings

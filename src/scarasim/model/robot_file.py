@@ -209,13 +209,13 @@ def parse_robot(data: dict, source: str, default_name: str) -> dict[str, Any]:
     elif "spline" in data or "payload" in data:
         raise rd.problem("", "[spline] and [payload] need [drives] and [links]")
 
-    controller = None
+    controller = controller_values = None
     if "controller" in data:
-        controller = _controller(rd, data)
+        controller, controller_values = _controller(rd, data)
     if controller is not None and (links is None or drives is None):
         raise rd.problem("", "[controller] needs [links] and [drives] too")
     if controller is not None:
-        controller = _with_servo(rd, data, controller)
+        controller = _with_servo(rd, data, controller, controller_values)
     _warn_unusual_combinations(rd, geometry, links, drives)
     return dict(name=name, description=top["description"], geometry=geometry, limits=limits,
                 links=links, drives=drives, controller=controller, gravity=top["gravity"],
@@ -302,7 +302,8 @@ def _plant_options(rd: Reader, data: Mapping, read, spline, drives) -> PlantOpti
     return opts
 
 
-def _controller(rd: Reader, data: Mapping) -> Controller:
+def _controller(rd: Reader, data: Mapping) -> tuple[Controller, Mapping]:
+    """The continuous controller and the [controller] values read (each warned about once)."""
     c = rd.table(data, "", "controller")
     rd.only_keys(c, "[controller]", tuple(CONTROLLER.fields))
     ctype = rd.value(c, "[controller]", "type", CONTROLLER.fields["type"])
@@ -317,11 +318,10 @@ def _controller(rd: Reader, data: Mapping) -> Controller:
                       ki=v["ki"] or (0.0,) * 3,
                       anti_windup=v["anti_windup"], kb=v["kb"],
                       gravity_feedforward=v["gravity_feedforward"],
-                      force_feedforward=v["force_feedforward"])
+                      force_feedforward=v["force_feedforward"]), v
 
 
-def _with_servo(rd: Reader, data: Mapping, ctl: Controller) -> Controller:
+def _with_servo(rd: Reader, data: Mapping, ctl: Controller, values: Mapping) -> Controller:
     """The controller with its sampled settings (model/controller_file.py), checked."""
-    c = data["controller"]
-    servo = read_servo(rd, c, rd.read(c, "[controller]", CONTROLLER), CONTROLLER)
+    servo = read_servo(rd, data["controller"], values, CONTROLLER)
     return dataclasses.replace(ctl, servo=servo)
