@@ -94,7 +94,9 @@ def test_silent_connections_hold_no_thread_and_block_nobody(serve):
     idle = _idle(srv, 300)
     try:
         assert _wait_until(lambda: srv.open_connections == 300), srv.open_connections
-        assert threading.active_count() == threads_before  # the waiting room holds them
+        # the waiting room holds them: no thread per connection (a handler or the deadline
+        # watcher starting meanwhile is allowed; 300 threads are not)
+        assert threading.active_count() - threads_before <= gui_server.MAX_HANDLERS + 1
         assert _fk(srv) == 200  # answered while the 300 are still open
         assert srv.open_connections >= 300  # (the fk connection may not be released yet)
     finally:
