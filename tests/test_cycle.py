@@ -123,3 +123,84 @@ def test_scara600_currents_against_its_ratings():
     d = c.to_dict()
     assert d["within_rated_current"] == [i <= r for i, r in zip(c.rms_current_a, rated)]
     assert all(math.isfinite(s) for s in c.settling_s)
+
+
+# ---------------------------------------------------------------- the datasheet's cycle time
+
+def _with_sheet(sheet: dict):
+    from scarasim.model.robot import robot_from_dict
+
+    data = load_robot("paper").to_dict()
+    data["datasheet"] = sheet
+    return robot_from_dict(data, source="r.toml")
+
+
+def test_scara600_file_gives_the_datasheet_cycle_and_paper_none():
+    from scarasim.model.robot import PRESET_DIR
+    from scarasim.model.robot_file import Datasheet, datasheet
+
+    sheet = datasheet(load_robot("scara600"))
+    assert sheet.standard_cycle_s == 0.4 and sheet.payload_kg == 2.0
+    assert "LS6-B602" in sheet.source and "check" in sheet.source
+    assert datasheet(load_robot("paper")) is None
+    assert "datasheet" not in (PRESET_DIR / "paper.toml").read_text()
+    assert datasheet(_with_sheet({"standard_cycle_s": 1})) == Datasheet(1.0, 0.0, "")
+
+
+@pytest.mark.parametrize("sheet, message", [
+    ({"standard_cycle_s": -0.4}, "r.toml: [datasheet] standard_cycle_s = -0.4: must be > 0 s"),
+    ({"standard_cycle_s": "fast"}, "[datasheet] standard_cycle_s = 'fast': must be a finite "
+                                   "number s"),
+    ({}, "[datasheet] standard_cycle_s missing: required: a number s"),
+    ({"standard_cycle_s": 0.4, "payload_kg": -2}, "[datasheet] payload_kg = -2: must be >= 0"),
+    ({"standard_cycle_s": 0.4, "source": 3}, "[datasheet] source = 3: must be a string"),
+    ({"standard_cycle_s": 0.4, "cycle": 1}, "unknown key 'cycle' in [datasheet]; allowed: "
+                                            "standard_cycle_s, payload_kg, source"),
+])
+def test_bad_datasheet_values_are_one_line_errors(sheet, message):
+    from scarasim.common.errors import RobotFileError
+
+    with pytest.raises(RobotFileError) as err:
+        _with_sheet(sheet)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_unusual_datasheet_cycle_is_warned_about():
+    assert any("standard_cycle_s" in w and "unusual" in w
+               for w in _with_sheet({"standard_cycle_s": 20.0}).warnings)
+
+
+def test_datasheet_in_the_json_schema():
+    from scarasim.common.schema import json_schema
+    from scarasim.model.robot_file import ROBOT_FILE
+
+    sheet = json_schema(ROBOT_FILE)["properties"]["datasheet"]
+    assert sheet["required"] == ["standard_cycle_s"]
+    assert sheet["properties"]["standard_cycle_s"]["exclusiveMinimum"] == 0
+
+
+def test_cycle_prints_the_datasheet_time_and_the_ratio(capsys):
+    from scarasim.cli.main import main
+
+    assert main(["cycle", "--robot", "scara600", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["datasheet_cycle_time_s"] == 0.4 and d["datasheet_payload_kg"] == 2.0
+    assert d["carried_payload_kg"] == 2.0  # the file's own [payload]
+    assert d["cycle_time_over_datasheet"] == pytest.approx(d["cycle_time_s"] / 0.4, rel=1e-12)
+    assert main(["cycle", "--robot", "scara600", "--payload", "0.5"]) == 0
+    text = capsys.readouterr().out
+    line = next(s for s in text.splitlines() if "datasheet cycle" in s)
+    cyc = float(next(s for s in text.splitlines() if "cycle time" in s).split()[2])
+    ratio = float(line.rsplit("=", 1)[1])
+    assert line.startswith("  datasheet cycle     0.4000 s at 2 kg (this run carries 2.5 kg)")
+    assert ratio == pytest.approx(cyc / 0.4, abs=1e-3)
+    assert "source: Epson LS6-B602 class" in text
+
+
+def test_no_datasheet_no_line(capsys):
+    from scarasim.cli.main import main
+
+    assert main(["cycle", "--robot", "paper", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["datasheet_cycle_time_s"] is None
+    assert main(["cycle", "--robot", "paper"]) == 0
+    assert "datasheet" not in capsys.readouterr().out

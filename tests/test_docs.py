@@ -57,11 +57,13 @@ def test_robot_tables_have_one_row_per_key_and_share_the_drive_table():
     assert headings == ["`top level`", "`[geometry]`", "`[limits]`", "`[links]`",
                         "`[links.main_arm]`", "`[links.fore_arm]`", "`[links.quill]`",
                         "`[drives]`", "`[drives.1]`, `[drives.2]`, `[drives.3]`",
-                        "`[drives.4]`", "`[controller]`", "`[spline]`", "`[payload]`"]
+                        "`[drives.4]`", "`[controller]`", "`[spline]`", "`[payload]`",
+                        "`[datasheet]`"]
     # 3 top-level + 4 geometry + 9 limits + 3 + 3 + 2 links + 12 drive + 8 controller keys,
     # + 12 of the sampled controllers (model/controller_file.py), and the plant options of
-    # issue #13: 10 per drive, [drives.4] (22 + 3 gains), [spline] 2, [payload] 4
-    assert len(re.findall(r"^\| `", md, re.MULTILINE)) == 44 + 12 + 10 + 25 + 2 + 4
+    # issue #13: 10 per drive, [drives.4] (22 + 3 gains), [spline] 2, [payload] 4; the
+    # [datasheet] figures of issue #14: 3
+    assert len(re.findall(r"^\| `", md, re.MULTILINE)) == 44 + 12 + 10 + 25 + 2 + 4 + 3
     leaves = [k for sec in (ROBOT_FILE, *(f for f in ROBOT_FILE.fields.values()
                                           if isinstance(f, sc.Table)))
               for k, f in sec.fields.items() if not isinstance(f, sc.Table)]

@@ -14,7 +14,9 @@ def register(subparsers) -> None:
                     "allow (jerk-limited through ruckig when installed, else trapezoidal), "
                     "simulate it in closed loop and report the cycle time (the motion plus "
                     "the settling to +-0.02 mm at both ends), peak and RMS currents against "
-                    "the drives' ratings, and the time at the supply voltage.")
+                    "the drives' ratings, and the time at the supply voltage; beside the "
+                    "cycle time, the robot file's [datasheet] standard_cycle_s when it gives "
+                    "one, and the ratio.")
     _robot_arg(p)
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
                    help="mass on the tool axis, kg (default 0)")
@@ -32,7 +34,7 @@ def register(subparsers) -> None:
                         "0.6 s)")
     p.add_argument("--json", action="store_true",
                    help="print the results as JSON (cycle_time_s, settling_time_s, "
-                        "rms_current_a, ...)")
+                        "rms_current_a, datasheet_cycle_time_s, ...)")
     p.set_defaults(func=cmd_cycle)
 
 
@@ -59,8 +61,8 @@ def cmd_cycle(args) -> int:
         print("  (a PD loop under a constant load keeps a steady error: [controller] "
               "gravity_feedforward = true, or type = \"pid\", removes it)")
     print(f"  cycle time          " + (f"{cyc:.4f} s" if cyc is not None else "- (not settled)"))
-    if c.datasheet_cycle_s:
-        print(f"  datasheet           {c.datasheet_cycle_s:.4f} s")
+    if c.datasheet is not None:
+        _print_datasheet(c)
     for j in range(3):
         rated = c.rated_current_a[j]
         verdict = "" if rated is None else (
@@ -68,3 +70,14 @@ def cmd_cycle(args) -> int:
         print(f"  motor {j + 1}: peak {c.peak_current_a[j]:.4g} A, RMS {c.rms_current_a[j]:.4g} "
               f"A, at the supply voltage {c.time_at_voltage_limit_s[j]:.4g} s{verdict}")
     return 0
+
+
+def _print_datasheet(c) -> None:
+    sheet = c.datasheet
+    ratio = c.datasheet_ratio
+    carried = c.payload_kg + c.file_payload_kg
+    print(f"  datasheet cycle     {sheet.standard_cycle_s:.4f} s at {sheet.payload_kg:g} kg "
+          f"(this run carries {carried:g} kg)"
+          + (f"; simulated / datasheet = {ratio:.3f}" if ratio is not None else ""))
+    if sheet.source:
+        print(f"    source: {sheet.source}")

@@ -15,7 +15,9 @@ The industry's figure (Epson, Yamaha, Omron, ...) is the time of a round trip of
   once "in position");
 * currents: peak, and RMS over that cycle time (the motion and the settling, the dwells
   beyond settling left out), against the drives' ``rated_current`` when the robot file gives
-  one; time at the supply voltage per drive.
+  one; time at the supply voltage per drive;
+* the robot file's ``[datasheet]`` cycle time, when it gives one, beside the simulated one
+  (and their ratio; the datasheet's payload is reported, not applied).
 
 A payload (kg) sits on the tool axis: it adds to the quill's mass (a point mass on the axis has
 no own inertia about it).
@@ -30,6 +32,7 @@ import numpy as np
 
 from ..common.errors import InputError, JointLimitError, MissingDataError, UnreachableError
 from ..model import kinematics
+from ..model.robot_file import datasheet
 
 #: The datasheet figures: 25 mm up and down, 300 mm across.
 HEIGHT_M = 0.025
@@ -53,7 +56,8 @@ class CycleResult:
     rms_current_a: tuple[float, float, float]
     rated_current_a: tuple  # per drive, None where the robot file gives none
     time_at_voltage_limit_s: tuple[float, float, float]
-    datasheet_cycle_s: float | None = None
+    datasheet: object = None  # model.robot_file.Datasheet, or None
+    file_payload_kg: float = 0.0  # the robot file's own [payload] mass, carried besides
     result: object = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
@@ -71,7 +75,23 @@ class CycleResult:
                 "within_rated_current": [None if r is None else bool(i <= r) for i, r in
                                          zip(self.rms_current_a, self.rated_current_a)],
                 "time_at_voltage_limit_s": list(self.time_at_voltage_limit_s),
-                "datasheet_cycle_s": self.datasheet_cycle_s}
+                **self._datasheet_dict(plain)}
+
+    @property
+    def datasheet_ratio(self) -> float | None:
+        """Simulated cycle time over the datasheet's (None: no datasheet, or not settled)."""
+        if self.datasheet is None or not math.isfinite(self.cycle_time_s):
+            return None
+        return self.cycle_time_s / self.datasheet.standard_cycle_s
+
+    def _datasheet_dict(self, plain) -> dict:
+        sheet = self.datasheet
+        if sheet is None:
+            return {"datasheet_cycle_time_s": None}
+        return {"datasheet_cycle_time_s": sheet.standard_cycle_s,
+                "datasheet_payload_kg": sheet.payload_kg, "datasheet_source": sheet.source,
+                "carried_payload_kg": self.payload_kg + self.file_payload_kg,
+                "cycle_time_over_datasheet": self.datasheet_ratio}
 
 
 def _check_length(value, name: str, low: float, high: float) -> float:
@@ -129,6 +149,11 @@ def _rated_currents(robot) -> tuple:
     if robot.plant is None:
         return (None, None, None)
     return tuple(e.rated_current for e in robot.plant.extras[:3])
+
+
+def _file_payload(robot) -> float:
+    payload = None if robot.plant is None else robot.plant.payload
+    return 0.0 if payload is None else payload.mass
 
 
 def _settling(t, err, start: float, stop: float, band: float) -> float:
@@ -205,4 +230,4 @@ def standard_cycle(robot, *, payload: float = 0.0, height: float = HEIGHT_M,
         rms_current_a=rms,
         rated_current_a=_rated_currents(robot),
         time_at_voltage_limit_s=at_limit,
-        datasheet_cycle_s=getattr(robot, "standard_cycle_s", None), result=res)
+        datasheet=datasheet(robot), file_payload_kg=_file_payload(robot), result=res)

@@ -17,6 +17,9 @@ A robot file has these sections (SI units; angles in rad, or in degrees under a 
                     1/s) or "none"; gravity_feedforward and force_feedforward (true/false);
                     the sampled controllers' keys (sample_rate, ...): model/controller_file.py
 ``gravity``         top-level, m/s^2 (default 9.81)
+``[datasheet]``     optional figures the robot's datasheet quotes: standard_cycle_s (the
+                    25/300/25 mm cycle), the payload_kg it is quoted at, and its source; printed
+                    beside the simulated ones (:func:`datasheet`, ``scarasim cycle``)
 ``[drives.4]``, ``[spline]``, ``[payload]`` and the plant keys of every drive (stiffness,
                     damping, backlash, coulomb, stribeck, current_limit, ratings): the options of
                     a real plant, model/plant.py (docs/model.md section 12)
@@ -154,6 +157,24 @@ CONTROLLER = Table({
     **SERVO_FIELDS,
 }, "joint controller of the closed loop", required=False)
 
+DATASHEET = Table({
+    "standard_cycle_s": Number("s", "standard cycle time the datasheet quotes (25 mm up, 300 mm "
+                                    "across, 25 mm down, and back)", positive=True,
+                               maximum=1e3, usual=(0.1, 5.0)),
+    "payload_kg": Number("kg", "payload at which the cycle time is quoted", default=0.0,
+                         minimum=0.0, maximum=1e3, usual=(0.0, 100.0)),
+    "source": String("where the figures come from (robot model, document, how sure)",
+                     default=""),
+}, "figures of the robot's datasheet, printed beside the simulated ones", required=False)
+
+
+@dataclasses.dataclass(frozen=True)
+class Datasheet:
+    standard_cycle_s: float
+    payload_kg: float = 0.0
+    source: str = ""
+
+
 ROBOT_FILE = Table({
     "name": String("robot name (default: the file name)", default=None),
     "description": String("one line about the robot", default=""),
@@ -166,6 +187,7 @@ ROBOT_FILE = Table({
     "controller": CONTROLLER,
     "spline": SPLINE,
     "payload": PAYLOAD,
+    "datasheet": DATASHEET,
 }, "a SCARA robot for scarasim")
 
 
@@ -216,10 +238,20 @@ def parse_robot(data: dict, source: str, default_name: str) -> dict[str, Any]:
         raise rd.problem("", "[controller] needs [links] and [drives] too")
     if controller is not None:
         controller = _with_servo(rd, data, controller, controller_values)
+    if "datasheet" in data:
+        _section(rd, data, "", "datasheet", DATASHEET)
     _warn_unusual_combinations(rd, geometry, links, drives)
     return dict(name=name, description=top["description"], geometry=geometry, limits=limits,
                 links=links, drives=drives, controller=controller, gravity=top["gravity"],
                 plant=plant, warnings=tuple(rd.warnings))
+
+
+def datasheet(robot) -> Datasheet | None:
+    """The robot file's [datasheet] figures (checked when the file was read), or None."""
+    values = robot.to_dict().get("datasheet")
+    if values is None:
+        return None
+    return Datasheet(values["standard_cycle_s"], values["payload_kg"], values.get("source", ""))
 
 
 def _warn_unusual_combinations(rd: Reader, geometry: Geometry, links, drives) -> None:
