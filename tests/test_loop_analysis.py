@@ -320,3 +320,153 @@ def scarasim_simulate(robot, ref, **kw):
     from scarasim import simulate
 
     return simulate(robot, ref, **kw)
+
+
+# ------------------------------------------------------------ the sampled cascade (issue #14)
+
+def _python_control_sampled_cascade(robot, j: int, T: float, delay: bool):
+    """The single-rate sampled cascade built independently with python-control: the plant
+    (rigid body at POSE by robot.mass_matrix, the drives by their hand constants) discretized by
+    c2d zoh, each PI summed by the rectangle rule (z_{k+1} = z_k + T e_k, the output from z_k),
+    each loop's output one sample late with ``delay``; joint j's position loop opened at the
+    velocity command u: u -> Kp_j q_j."""
+    from scarasim.model.controller_file import cascade_gains
+
+    dr = robot.drives
+    c = np.array([d.k * d.efficiency * d.KT for d in dr])
+    damp = np.array([d.B * d.k ** 2 for d in dr])
+    emf = np.array([d.Ke * d.k for d in dr])
+    R, L = np.array([d.R for d in dr]), np.array([d.L for d in dr])
+    Mi = np.linalg.inv(robot.mass_matrix(np.r_[POSE, 0.0]))
+    A = np.zeros((9, 9))
+    A[0:3, 3:6], A[3:6, 3:6], A[3:6, 6:9] = np.eye(3), -Mi * damp, Mi * c
+    A[6:9, 3:6], A[6:9, 6:9] = np.diag(-emf / L), np.diag(-R / L)
+    B = np.vstack([np.zeros((6, 3)), np.diag(1 / L)])
+    names = lambda p: [f"{p}{k}" for k in range(3)]  # noqa: E731
+    blocks = [control.c2d(control.ss(A, B, np.eye(9), 0, inputs=names("v"),
+                                     outputs=names("q") + names("w") + names("i")), T, "zoh")]
+    static = lambda D, i, o: control.ss([], [], [], D, inputs=i, outputs=o, dt=T)  # noqa: E731
+    pi = lambda kp, ki, i, o: control.ss(1.0, T, ki, kp, inputs=i, outputs=o, dt=T)  # noqa
+    late = lambda i, o: (control.ss(0.0, 1.0, 1.0, 0.0, inputs=i, outputs=o, dt=T) if delay
+                         else static([[1.0]], i, o))  # noqa: E731
+    g = cascade_gains(robot)
+    for k in range(3):
+        if k == j:
+            blocks.append(static([[1.0, -1.0]], [f"u{k}", f"w{k}"], [f"ew{k}"]))
+        else:
+            blocks.append(static([[-g.position[k], -1.0]], [f"q{k}", f"w{k}"], [f"ew{k}"]))
+        blocks += [pi(g.velocity[k], g.velocity_integral[k], [f"ew{k}"], [f"ic{k}"]),
+                   late([f"ic{k}"], [f"ich{k}"]),
+                   static([[1.0, -1.0]], [f"ich{k}", f"i{k}"], [f"ei{k}"]),
+                   pi(g.current[k], g.current_integral[k], [f"ei{k}"], [f"vpi{k}"]),
+                   static([[1.0, emf[k]]], [f"vpi{k}", f"w{k}"], [f"vc{k}"]),
+                   late([f"vc{k}"], [f"v{k}"])]
+    loop = control.interconnect(blocks, inplist=[f"u{j}"], outlist=[f"q{j}"], dt=T)
+    return g.position[j] * loop
+
+
+@pytest.mark.parametrize("rate, delay", [(8000.0, False), (8000.0, True), (2000.0, True)])
+def test_sampled_cascade_margins_equal_python_controls_of_its_c2d_loop(paper, rate, delay):
+    """`scarasim loop`'s sampled cascade against the loop python-control discretizes: the
+    frequency responses agree to 1e-10 and the margins (python-control's stability_margins on
+    that loop's frequency response up to Nyquist; its "poly" method loses the 15-21 state
+    loop's polynomials to rounding) to 1e-6."""
+    from scarasim.sim.loop_analysis import sampled_open_loop_function
+
+    robot = _cascade_robot(paper, sample_rate=rate, delay=delay)
+    T = 1.0 / rate
+    w = np.logspace(math.log10(2 * math.pi * 0.01), math.log10(math.pi / T), 20000)
+    for j in range(3):
+        ref = _python_control_sampled_cascade(robot, j, T, delay)
+        ours = sampled_open_loop_function(robot, POSE, j + 1)
+        probe = 2 * math.pi * np.array([0.5, 30.0, 300.0, 0.45 * rate])
+        theirs = np.array([complex(ref(np.exp(1j * x * T))) for x in probe])
+        assert np.max(np.abs(ours(probe) - theirs) / np.abs(theirs)) < 1e-10
+        fr = control.frequency_response(ref, w)
+        gm, pm, _, wpc, wgc, _ = control.stability_margins(
+            (fr.magnitude, np.degrees(fr.phase), fr.omega))
+        rep = analyze_loop(robot, j + 1, POSE)
+        assert rep.model == "sampled" and rep.sample_rate_hz == rate and rep.delay_s == 0.0
+        assert rep.gain_margin_db == pytest.approx(20 * math.log10(gm), abs=1e-6)
+        assert rep.phase_margin_deg == pytest.approx(pm, abs=1e-6)
+        assert rep.crossover_hz == pytest.approx(wgc / (2 * math.pi), rel=1e-6)
+        assert rep.phase_crossover_hz == pytest.approx(wpc / (2 * math.pi), rel=1e-6)
+
+
+def _held_then_step(robot, j: int, h: float, t_step: float, t_final: float):
+    """At rest at POSE until t_step, then joint j's reference h higher (h = 0: the rest run)."""
+    from scarasim.motion.reference import Reference, constant_piece
+
+    q0 = np.array(POSE + [0.0])
+    q1 = q0.copy()
+    q1[j] += h
+    return Reference(breaks=np.array([0.0, t_step, t_final]),
+                     coefs=np.concatenate([constant_piece(q0), constant_piece(q1)]),
+                     q_start=q0, kind="step", t_final=t_final)
+
+
+@pytest.mark.parametrize("controller", [
+    dict(sample_rate=8000.0),
+    dict(sample_rate=8000.0, current_sample_rate=40000.0, delay=True),
+])
+def test_sampled_cascade_model_predicts_the_sampled_servo_at_its_instants(paper, controller):
+    """The sampled servo (sim/servo.py) on a 1 urad (1 um) step of each joint, saturation
+    inactive, minus the same run without the step (the start's own settling of the gravity
+    current), against the lifted model's step response at the position loop's instants: within
+    1e-4 of the step.  The continuous model (inner loops continuous) misses by 0.3 % at
+    8 kHz single-rate, more than 10 times as much: the sampling is what the model adds."""
+    from scarasim.sim.cascade_linear import cascade_matrices, sampled_matrices
+
+    robot = _cascade_robot(paper, gravity_feedforward=True, **controller)
+    m = sampled_matrices(robot, POSE)
+    h, t_step, n = 1e-6, 0.01, 600
+    T = m.T
+    t = np.arange(n) * T
+    A, B, _ = cascade_matrices(robot, POSE)
+    for j in range(3):
+        runs = [scarasim_simulate(robot, _held_then_step(robot, j, step, t_step, t[-1]),
+                                  dt_out=T) for step in (h, 0.0)]
+        assert all(r.success for r in runs)
+        dev = runs[0][f"q{j + 1}"] - runs[1][f"q{j + 1}"]
+        X, lifted = np.zeros(m.Phi.shape[0]), np.empty(n)
+        r = np.zeros(3)
+        for k in range(n):
+            lifted[k] = (m.C @ X)[j]
+            r[j] = h if k >= round(t_step / T) else 0.0
+            X = m.Phi @ X + m.Gr @ r
+        assert np.max(np.abs(dev - lifted)) < 1e-4 * h
+        assert np.max(dev) > 0.9 * h  # it did move
+        cont = control.forced_response(control.ss(A, B[:, [j]], np.eye(15)[[j]], 0.0), T=t,
+                                       U=np.where(t >= t_step, h, 0.0))
+        if "current_sample_rate" not in controller:
+            assert np.max(np.abs(dev - np.ravel(cont.outputs))) > 1e-3 * h
+
+
+def test_a_gain_margin_at_the_nyquist_frequency_by_hand():
+    """L(z) = K T / (z - 1) (a sampled integrator): real and negative at z = -1, |L| = K T / 2,
+    so the gain margin is 2 / (K T) there (the closed-loop pole 1 - K T reaches -1)."""
+    K, T = 400.0, 1e-3
+    L = lambda w: K * T / (np.exp(1j * np.atleast_1d(w) * T) - 1.0)  # noqa: E731
+    w = np.logspace(-1, math.log10(math.pi / T), 400)
+    m = margins(L, w, nyquist=math.pi / T)
+    assert m.gain_margin_db == pytest.approx(20 * math.log10(2 / (K * T)), abs=1e-9)
+    assert m.phase_crossover == pytest.approx(math.pi / T, rel=1e-12)
+
+
+def test_loop_command_reports_the_sampled_cascade(tmp_path, capsys):
+    from scarasim.cli.main import main
+
+    robot = tmp_path / "cascade.toml"
+    text = (load_robot("paper").source and open(load_robot("paper").source).read())
+    robot.write_text(text.split("[controller]")[0] + "[controller]\ntype = \"cascade\"\n"
+                     "sample_rate = 4000\ndelay = true\n")
+    assert main(["loop", "--robot", str(robot), "--joint", "2", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    rep = analyze_loop(load_robot(str(robot)), 2, d["pose"])
+    assert d["model"] == "sampled" and d["sample_rate_hz"] == 4000.0
+    assert d["gain_margin_db"] == pytest.approx(rep.gain_margin_db, rel=1e-12)
+    assert main(["loop", "--robot", str(robot), "--joint", "2", "--delay", "0.001",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["model"] == "continuous"
+    assert main(["loop", "--robot", str(robot), "--joint", "2"]) == 0
+    assert "sampled cascade at 4000 Hz" in capsys.readouterr().out

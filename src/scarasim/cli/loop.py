@@ -12,9 +12,11 @@ def register(subparsers) -> None:
         "loop", help="one joint's loop at a rest pose: margins, bandwidth, Bode plot",
         description="Linearize the closed loop at a rest pose (saturation inactive) and report "
                     "one joint's gain and phase margins, gain crossover and closed-loop "
-                    "bandwidth; the other joints' loops stay closed. A sampled controller's "
+                    "bandwidth; the other joints' loops stay closed. A sampled PD/PID's "
                     "zero-order hold (T/2) and computation delay (T) are included as a pure "
-                    "delay. Needs python-control (pip install 'scarasim[control]').")
+                    "delay; a cascade is analysed as it is sampled (each loop's rate, "
+                    "zero-order hold and delay; frequencies up to the Nyquist frequency). "
+                    "Needs python-control (pip install 'scarasim[control]').")
     _robot_arg(p)
     p.add_argument("--joint", type=int, required=True, choices=(1, 2, 3),
                    help="the driven joint whose loop is opened (1, 2 or 3)")
@@ -23,7 +25,8 @@ def register(subparsers) -> None:
                                       "joint limits)")
     p.add_argument("--deg", action="store_true", help="--pose angles in degrees")
     p.add_argument("--delay", type=float, default=None, metavar="SECONDS",
-                   help="loop delay in s (default: the controller's, 0 in continuous time)")
+                   help="loop delay in s, on the continuous loop (default: the "
+                        "controller's, 0 in continuous time; a cascade: its sampled model)")
     p.add_argument("--out", metavar="DIR", help="write bode.png and loop.json into DIR")
     p.add_argument("--json", action="store_true",
                    help="print gain_margin_db, phase_margin_deg, bandwidth_hz, ... as JSON")
@@ -70,11 +73,13 @@ def cmd_loop(args) -> int:
         return 0
     na = lambda v, fmt: "none (no crossing)" if v is None else format(v, fmt)  # noqa: E731
     print(f"robot {robot.name}, joint {report.joint} at pose {data['pose']}"
-          f"{f', delay {report.delay_s:g} s' if report.delay_s else ''}")
+          f"{f', delay {report.delay_s:g} s' if report.delay_s else ''}"
+          f"{_sampled_note(report)}")
     print(f"  phase margin   {na(data['phase_margin_deg'], '.2f')} deg at "
           f"{na(data['crossover_hz'], '.4g')} Hz")
     if data["gain_margin_db"] is None:
-        print("  gain margin    infinite (the phase stays above -180 deg up to 10 kHz)")
+        print("  gain margin    infinite (the phase stays above -180 deg up to "
+              f"{report.freq_hz[-1]:.4g} Hz)")
     else:
         print(f"  gain margin    {data['gain_margin_db']:.2f} dB at "
               f"{data['phase_crossover_hz']:.4g} Hz")
@@ -82,3 +87,10 @@ def cmd_loop(args) -> int:
     if args.out:
         print(f"wrote {args.out}/bode.png, {args.out}/loop.json")
     return 0
+
+
+def _sampled_note(report) -> str:
+    if report.model != "sampled":
+        return ""
+    return (f", sampled cascade at {report.sample_rate_hz:g} Hz (up to its Nyquist frequency "
+            f"{report.sample_rate_hz / 2:g} Hz)")

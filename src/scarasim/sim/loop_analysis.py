@@ -4,12 +4,21 @@ The open loop of joint j is ``L(s) = C_j(s) P_j(s) e^{-s Td}``: its control law 
 Ki/s), the plant from its drive's voltage to its position with the other joints' loops closed
 (:func:`.linearize.plant`), and a pure delay Td.  For a cascade it is its position loop,
 ``Kp G(s) e^{-s Td}``, G from the velocity command to the position with the inner loops closed
-(sim/cascade_linear.py).  A sampled controller at rate fs holds its
+(sim/cascade_linear.py).  A sampled PD/PID at rate fs holds its
 output (zero-order hold, on average T/2 late) and, with a computation delay, one more sample:
 ``Td = T/2 (+ T)``, T = 1/fs.  The delay enters the frequency response exactly (as the phase
--w Td), not as a rational approximation.  Margins are found on the frequency response: the gain
-crossover where |L| = 1, the phase crossovers where the unwrapped phase passes -180 deg (the
-lowest-gain one gives the gain margin), each refined by bisection.
+-w Td), not as a rational approximation.
+
+A cascade is taken as it is sampled (:func:`.cascade_linear.sampled_matrices`: every loop's
+zero-order hold, rate and computation delay, exact at the position loop's instants): its open
+loop is the discrete ``L(z) = Kp C (z I - Phi)^-1 G_u``, evaluated at ``z = e^{j w T_s}`` up to
+the Nyquist frequency pi / T_s.  Giving ``delay_s`` instead takes the cascade's continuous model
+with that pure delay.
+
+Margins are found on the frequency response: the gain crossover where |L| = 1, the phase
+crossovers where the unwrapped phase passes -180 deg (the lowest-gain one gives the gain
+margin; a sampled loop's L is real at the Nyquist frequency, a crossing there counts), each
+refined by bisection.
 """
 
 from __future__ import annotations
@@ -38,10 +47,13 @@ class LoopReport:
     freq_hz: np.ndarray = field(repr=False)
     open_loop: np.ndarray = field(repr=False)  # L(j w), complex
     closed_loop: np.ndarray = field(repr=False)  # T(j w) = L / (1 + L), complex
+    #: "continuous" (a delay on a continuous loop) or "sampled" (the cascade's discrete model)
+    model: str = "continuous"
+    sample_rate_hz: float = math.nan  # the sampled model's position-loop rate
 
     def to_dict(self) -> dict:
-        keys = ("joint", "delay_s", "gain_margin_db", "phase_margin_deg", "crossover_hz",
-                "phase_crossover_hz", "bandwidth_hz")
+        keys = ("joint", "model", "sample_rate_hz", "delay_s", "gain_margin_db",
+                "phase_margin_deg", "crossover_hz", "phase_crossover_hz", "bandwidth_hz")
         out = {k: getattr(self, k) for k in keys}
         out["pose"] = list(self.pose)
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -64,10 +76,11 @@ def _state_space(sys) -> tuple[np.ndarray, ...]:
     return tuple(np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D))
 
 
-def _frequency_response(A, B, C, D, w: np.ndarray) -> np.ndarray:
-    """H(j w) = C (j w I - A)^-1 B + D of a SISO state-space model."""
+def _frequency_response(A, B, C, D, points: np.ndarray) -> np.ndarray:
+    """H = C (p I - A)^-1 B + D of a SISO state-space model at the complex points p (j w in
+    continuous time, e^{j w T} in discrete time)."""
     eye = np.eye(A.shape[0])
-    return np.array([(C @ np.linalg.solve(1j * wk * eye - A, B) + D)[0, 0] for wk in w])
+    return np.array([(C @ np.linalg.solve(p * eye - A, B) + D)[0, 0] for p in points])
 
 
 def _bisect(f, a: float, b: float) -> float:
@@ -107,8 +120,30 @@ def open_loop_function(robot, q0, joint: int, delay_s: float = 0.0):
 
     def L(w):
         w = np.atleast_1d(np.asarray(w, dtype=float))
-        return _frequency_response(*matrices, w) * np.exp(-1j * w * delay_s)
+        return _frequency_response(*matrices, 1j * w) * np.exp(-1j * w * delay_s)
     L.rational = L0  # the loop without its delay (a python-control system)
+    return L
+
+
+def sampled_open_loop_function(robot, q0, joint: int):
+    """w (rad/s) -> L(e^{j w T_s}) of a sampled cascade's joint ``joint``, its position loop
+    opened at the velocity command (the other loops closed); ``.rational``: L as a discrete
+    python-control system, ``.nyquist``: pi / T_s (rad/s)."""
+    import control as ct
+    from .cascade_linear import position_gain, sampled_matrices
+
+    j = check_joint(joint)
+    if not is_cascade(robot):
+        raise InputError(f"{robot.name}'s feedback is not a sampled cascade")
+    m = sampled_matrices(robot, _check_pose(robot, q0), open_joint=j)
+    A, B, C = m.Phi, m.Gu[:, [j]], position_gain(robot, j) * m.C[[j]]
+    D = np.zeros((1, 1))
+
+    def L(w):
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        return _frequency_response(A, B, C, D, np.exp(1j * w * m.T))
+    L.rational = ct.ss(A, B, C, D, dt=m.T)
+    L.nyquist = math.pi / m.T
     return L
 
 
@@ -123,10 +158,12 @@ class Margins:
     bandwidth: float  # |L/(1+L)| first below -3 dB of its value at the lowest frequency
 
 
-def margins(L, w: np.ndarray, *, dc_gain: float | None = None) -> Margins:
+def margins(L, w: np.ndarray, *, dc_gain: float | None = None,
+            nyquist: float | None = None) -> Margins:
     """:class:`Margins` of the open loop ``L`` (w -> L(j w) on arrays) searched over the grid w
     (rad/s, ascending), each crossing refined by bisection.  The bandwidth is read against the
-    closed loop's ``dc_gain`` (default: its gain at the grid's lowest frequency)."""
+    closed loop's ``dc_gain`` (default: its gain at the grid's lowest frequency).  ``nyquist``
+    (a discrete loop's pi / T): L is real there, and on the negative axis a phase crossing."""
     Lw = L(w)
     phase = np.unwrap(np.angle(Lw))
     mag = np.abs(Lw)
@@ -150,6 +187,10 @@ def margins(L, w: np.ndarray, *, dc_gain: float | None = None) -> Margins:
         g = -20 * math.log10(abs(L(wk)[0]))
         if not math.isfinite(gm) or abs(g) < abs(gm):
             gm, wp = g, wk
+    if nyquist is not None:
+        g = _nyquist_gain_margin(L(nyquist)[0])
+        if g is not None and (not math.isfinite(gm) or abs(g) < abs(gm)):
+            gm, wp = g, nyquist
     T = np.abs(Lw / (1.0 + Lw))
     level = (T[0] if dc_gain is None else abs(dc_gain)) * 10.0 ** (-3.0 / 20.0)  # -3 dB, as python-control's bandwidth()
     below = np.nonzero(T < level)[0]
@@ -160,24 +201,42 @@ def margins(L, w: np.ndarray, *, dc_gain: float | None = None) -> Margins:
     return Margins(gm, pm, wc, wp, bw)
 
 
+def _nyquist_gain_margin(value: complex) -> float | None:
+    """The gain margin (dB) read at the Nyquist frequency, where a discrete L is real: None
+    unless it lies on the negative real axis."""
+    if value.real < 0.0 and abs(value.imag) <= 1e-9 * abs(value):
+        return -20 * math.log10(abs(value))
+    return None
+
+
 def analyze_loop(robot, joint: int, q0, *, delay_s: float | None = None,
                  f_min: float = 0.01, f_max: float = 1e4, n: int = 1000) -> LoopReport:
-    """:class:`LoopReport` of joint ``joint`` (1..3) at rest pose q0 (the controller's delay
-    unless ``delay_s`` is given)."""
+    """:class:`LoopReport` of joint ``joint`` (1..3) at rest pose q0: the controller's delay,
+    or a cascade's sampled model, unless ``delay_s`` is given (then a continuous loop with that
+    delay).  A sampled model's frequencies end at its Nyquist frequency."""
+    import control as ct
+
     j = check_joint(joint)
     q0 = _check_pose(robot, q0)
     robot.require_controller()
-    td = controller_delay(robot) if delay_s is None else float(delay_s)
-    Lf = open_loop_function(robot, q0, joint, td)
+    sampled = delay_s is None and is_cascade(robot)
+    if sampled:
+        td, Lf = 0.0, sampled_open_loop_function(robot, q0, joint)
+        f_max = min(f_max, Lf.nyquist / (2 * np.pi))
+    else:
+        td = controller_delay(robot) if delay_s is None else float(delay_s)
+        Lf = open_loop_function(robot, q0, joint, td)
     w = 2 * np.pi * np.logspace(math.log10(f_min), math.log10(f_max), n)
     Lw = Lf(w)
-    import control as ct
-    m = margins(Lf, w, dc_gain=float(ct.feedback(Lf.rational, 1).dcgain()))
+    m = margins(Lf, w, dc_gain=float(ct.feedback(Lf.rational, 1).dcgain()),
+                nyquist=Lf.nyquist if sampled else None)
     hz = 1.0 / (2 * np.pi)
     return LoopReport(j + 1, tuple(float(v) for v in q0), td, m.gain_margin_db,
                       m.phase_margin_deg, m.crossover * hz, m.phase_crossover * hz,
-                      m.bandwidth * hz, w * hz, Lw, Lw / (1.0 + Lw))
+                      m.bandwidth * hz, w * hz, Lw, Lw / (1.0 + Lw),
+                      model="sampled" if sampled else "continuous",
+                      sample_rate_hz=1.0 / Lf.rational.dt if sampled else math.nan)
 
 
-__all__ = ["LoopReport", "Margins", "margins", "analyze_loop", "controller_delay", "open_loop_function",
-           "loop_matrices"]
+__all__ = ["LoopReport", "Margins", "margins", "analyze_loop", "controller_delay",
+           "open_loop_function", "sampled_open_loop_function", "loop_matrices"]

@@ -43,6 +43,8 @@ def bode_figure(report):
         ax.grid(True, which="both", alpha=0.3)
     ax_m.legend(loc="lower left")
     delay = f", delay {report.delay_s * 1e3:.3g} ms" if report.delay_s else ""
+    if report.model == "sampled":
+        delay = f", sampled at {report.sample_rate_hz:g} Hz"
     bw = f"bandwidth {report.bandwidth_hz:.3g} Hz" if math.isfinite(report.bandwidth_hz) else ""
     ax_m.set_title(f"joint {report.joint} loop at q = "
                    f"({', '.join(f'{v:.3g}' for v in report.pose)}){delay}; {bw}")
