@@ -54,6 +54,7 @@ from ..common.errors import InputError, MissingDataError
 from ..model.drives import drive_constants, drive_limits
 from ..model.dynamics import rotor_armature
 from ..model import rigid4
+from . import export_plant
 
 #: Mass (kg) and inertia (kg m^2) given to the tool body and taken from the quill (see above).
 TOOL_MASS = 1e-9
@@ -132,7 +133,13 @@ def _header(robot, fmt: str) -> list[str]:
                  "theta2, d3, theta4; d3 grows downward (prismatic along -z). The frame 'tool' is eq. 5's "
                  "tool frame: Rz(theta1 + theta2 + theta4) Rx(pi), tool z down."),
     ]
-    if robot.links is not None and robot.drives is not None:
+    if fmt == "URDF" and export_plant.is_plant(robot):
+        lines.append(_comment(
+            "Rotors as the engines model them (rotor_coupling=False): each drive's "
+            "<transmission> has rotorInertia Jr and mechanicalReduction G_jj (armature Jr G_jj^2; "
+            "URDF has no armature element: the side file has the rotors' full inertia matrix), "
+            "motor friction as joint damping B G_jj^2."))
+    elif robot.links is not None and robot.drives is not None:
         lines.append(_comment(
             "Rotors as the engines model them (scarasim rotor_coupling=False): armature Jr k^2 "
             "per driven joint, motor friction as joint damping B k^2. The tool's mass "
@@ -159,13 +166,24 @@ def urdf(robot, *, transmissions: bool = True) -> str:
     """
     g = robot.geometry
     dyn = robot.links is not None and robot.drives is not None
+    plant = export_plant.is_plant(robot)  # rigid4's bodies, drive 4 (engines/export_plant.py)
     bodies = _bodies(robot) if dyn else None
     drives = _drive_numbers(robot) if dyn else None
+    if plant:
+        bodies = export_plant.plant_bodies(robot, bodies)
+        n_driven = export_plant.driven_joints(robot)
+        limits, damping = export_plant.joint_drive_limits(robot), export_plant.joint_damping(robot)
+    elif dyn:
+        n_driven, limits, damping = 3, drive_limits(robot), [d["damping"] for d in drives]
     vel = robot.limits.velocity
     lines = ['<?xml version="1.0"?>']
     lines += _header(robot, "URDF")
     if not dyn:
         lines.append(_comment("kinematics only: the robot file has no [links]/[drives]"))
+    if plant:
+        lines.append(_comment("real plant (docs/model.md section 12): the quill, the tool and "
+                              "the payload turn with theta1 + theta2 + theta4, so the tool link "
+                              "carries the quill's mass and inertia; a payload link sits on it"))
     lines.append(f"<robot name={quoteattr(robot.name)}>")
 
     shapes = link_shapes(robot)
@@ -173,7 +191,7 @@ def urdf(robot, *, transmissions: bool = True) -> str:
     def link(name):
         lines.append(f'  <link name="{name}">')
         lines.extend(_shape_lines(*shapes[name]))
-        if not dyn or name == "base":  # the base has no inertial: it does not move
+        if not dyn or name == "base" or bodies[name] is None:  # no inertial: no mass
             lines.append("  </link>")
             return
         b = bodies[name]
@@ -199,11 +217,12 @@ def urdf(robot, *, transmissions: bool = True) -> str:
 
     def moving(j, kind, parent, child, xyz, rpy, axis):
         lo, hi = _limits(robot)[j]
-        if dyn and j < 3:
-            lim = drive_limits(robot)[j]
+        driven = dyn and j < n_driven
+        if driven:
+            lim = limits[j]
             effort = lim.stall_force
             velocity = vel[j] if vel is not None else lim.no_load_speed
-        else:  # theta4: no drive in scarasim
+        else:  # theta4 without [drives.4]: no drive in scarasim
             effort = 0.0
             velocity = vel[j] if vel is not None else 0.0
         lines.extend([
@@ -215,8 +234,8 @@ def urdf(robot, *, transmissions: bool = True) -> str:
             f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(effort)}" '
             f'velocity="{_f(velocity)}"/>',
         ])
-        if dyn and j < 3:
-            lines.append(f'    <dynamics damping="{_f(drives[j]["damping"])}" friction="0"/>')
+        if driven:
+            lines.append(f'    <dynamics damping="{_f(damping[j])}" friction="0"/>')
         lines.append("  </joint>")
 
     lines.extend(_materials())
@@ -240,10 +259,16 @@ def urdf(robot, *, transmissions: bool = True) -> str:
     # Rx(pi) turns the tool z axis down (eq. 5); about the turned frame's -z (= base +z) theta4
     # adds to phi = theta1 + theta2 + theta4.
     moving(3, "revolute", "quill", "tool", (0.0, 0.0, -g.d4), (math.pi, 0.0, 0.0), (0, 0, -1))
+    for name, parent, xyz in _plant_links(robot, bodies) if plant else ():
+        link(name)
+        fixed(name, parent, xyz)
+    if plant and export_plant.coupling_note(robot):
+        lines.append("  " + _comment(export_plant.coupling_note(robot)))
     if dyn and transmissions:
-        for j in range(3):
-            d = drives[j]
-            unit = "rad/m (worm wheel, 2/D)" if j == 2 else "(gear ratio)"
+        rows = (export_plant.transmission_rows(robot) if plant else
+                [(d["k"], d["Jr"], "rad/m (worm wheel, 2/D)" if j == 2 else "(gear ratio)")
+                 for j, d in enumerate(drives)])
+        for j, (k, Jr, unit) in enumerate(rows):
             lines += [
                 f'  <transmission name="drive{j + 1}">',
                 "    <type>transmission_interface/SimpleTransmission</type>",
@@ -253,14 +278,24 @@ def urdf(robot, *, transmissions: bool = True) -> str:
                 "    </joint>",
                 f'    <actuator name="motor{j + 1}">',
                 f"      {_comment('motor speed / joint speed ' + unit)}",
-                f"      <mechanicalReduction>{_f(d['k'])}</mechanicalReduction>",
+                f"      <mechanicalReduction>{_f(k)}</mechanicalReduction>",
                 f"      {_comment('Jm + Jg, kg m^2, motor side: armature = rotorInertia k^2')}",
-                f"      <rotorInertia>{_f(d['Jr'])}</rotorInertia>",
+                f"      <rotorInertia>{_f(Jr)}</rotorInertia>",
                 "    </actuator>",
                 "  </transmission>",
             ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+def _plant_links(robot, bodies) -> list[tuple[str, str, tuple[float, float, float]]]:
+    """(link, parent, origin) of the fixed links a real plant adds: stator 4, the payload."""
+    out = []
+    if "motor4_stator" in bodies:
+        out.append(("motor4_stator", "fore_arm", (robot.geometry.L2, 0.0, 0.0)))
+    if "payload" in bodies:
+        out.append(("payload", "tool", bodies["payload"]["at"]))
+    return out
 
 
 #: Visual materials of the URDF: (name, rgba).
@@ -297,6 +332,8 @@ def link_shapes(robot) -> dict[str, tuple[str, tuple[float, float, float], str]]
         "motor2_stator": (motor, on_arm, "scarasim_motor"),
         "fore_arm": (box(g.L2 + w, 0.8 * w, t), (g.L2 / 2.0, 0.0, 0.0), "scarasim_arm"),
         "motor3_stator": (motor, on_arm, "scarasim_motor"),
+        "motor4_stator": (motor, (-0.7 * w, 0.0, on_arm[2]), "scarasim_motor"),  # beside 3
+        "payload": (box(w / 2.0, w / 2.0, w / 2.0), (0.0, 0.0, 0.0), "scarasim_motor"),
         "quill": (cyl(w / 5.0, quill), (0.0, 0.0, w / 2.0 - quill / 2.0), "scarasim_steel"),
         # the tool frame's z points down: the bit reaches up from the tool point (-z)
         "tool": (cyl(w / 10.0, w / 2.0), (0.0, 0.0, -w / 4.0), "scarasim_steel"),

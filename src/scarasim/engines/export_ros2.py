@@ -6,10 +6,13 @@ ROS 1 ``<transmission>``/``hardwareInterface`` elements replaced by one ``<ros2_
 type="system">`` block: a placeholder hardware plugin (``mock_components/GenericSystem``, which
 echoes commands as states; put your driver's plugin there), and per drive a ``<joint>`` with one
 command interface (position, velocity or effort, its ``min``/``max`` from the joint's limits)
-and the state interfaces position and velocity.  theta4 has no drive in scarasim and is left out.
+and the state interfaces position and velocity.  theta4 is left out unless the robot file
+has ``[drives.4]``; then it is a fourth joint (a real plant: engines/export_plant.py).
 
 :func:`side_file` is YAML with the rotor parameters, gear ratios, motor constants and gains
-(the numbers of docs/model.md's drive equations that URDF has no element for).
+(the numbers of docs/model.md's drive equations that URDF has no element for); for a real
+plant also drive 4, the transmission G, the rotors' inertia matrix G^T diag(Jr) G (the armature
+URDF cannot carry), the payload and the spline.
 :func:`urdf_problems` checks a URDF's structure: unique link and joint names, one root, a tree,
 limits on non-continuous moving joints, ros2_control joints that exist.
 """
@@ -20,7 +23,7 @@ import xml.etree.ElementTree as ET
 from xml.sax.saxutils import quoteattr
 
 from ..common.errors import InputError, MissingDataError
-from . import export
+from . import export, export_plant
 
 COMMAND_INTERFACES = ("position", "velocity", "effort")
 HARDWARE_PLACEHOLDER = "mock_components/GenericSystem"
@@ -31,7 +34,8 @@ def _command_range(robot, j: int, command: str) -> tuple[float, float]:
 
     if command == "position":
         return tuple(export._limits(robot)[j])
-    lim = drive_limits(robot)[j]
+    lim = (export_plant.joint_drive_limits(robot) if export_plant.is_plant(robot)
+           else drive_limits(robot))[j]
     if command == "velocity":
         vel = robot.limits.velocity
         v = vel[j] if vel is not None else lim.no_load_speed
@@ -50,7 +54,7 @@ def ros2_control_lines(robot, command: str = "effort") -> list[str]:
                                  "plugin of your drives' hardware interface here"),
         f"    <hardware><plugin>{HARDWARE_PLACEHOLDER}</plugin></hardware>",
     ]
-    for j in range(3):
+    for j in range(export_plant.driven_joints(robot)):
         lo, hi = _command_range(robot, j, command)
         lines += [
             f'    <joint name="{export.JOINTS[j]}">',
@@ -103,7 +107,10 @@ def side_file(robot) -> str:
              "armature = (Jm + Jg) k^2; damping = B k^2 (docs/model.md).",
              f"robot: {_yaml_value(robot.name)}", "drives:"]
     ctl = robot.controller
-    for j, (d, lim) in enumerate(zip(robot.drives, drive_limits(robot))):
+    plant = export_plant.is_plant(robot)
+    limits = export_plant.joint_drive_limits(robot) if plant else drive_limits(robot)
+    drives = list(robot.drives) + ([robot.plant.drive4] if len(limits) == 4 else [])
+    for j, (d, lim) in enumerate(zip(drives, limits)):
         c = drive_constants(d)
         values = {"k": d.k, "gear_ratio": d.gear_ratio, "worm_wheel_diameter":
                   d.worm_wheel_diameter, "Jm": d.Jm, "Jg": d.Jg, "Jr": d.Jr, "B": d.B,
@@ -111,11 +118,20 @@ def side_file(robot) -> str:
                   "KT": d.KT, "Ke": d.Ke, "efficiency": d.efficiency, "Vs": d.Vs,
                   "force_per_amp": c.force_per_amp, "stall_force": lim.stall_force,
                   "no_load_speed": lim.no_load_speed, "stator_mass": d.stator_mass}
+        if plant:  # at the joint through G (with a spline, G33 is not the gear ratio)
+            values.update(export_plant.joint_side_values(robot, j))
         if ctl is not None:
-            values.update(kp=ctl.kp[j], kd=ctl.kd[j], ki=ctl.ki[j])
+            gains = (ctl.kp[j], ctl.kd[j], ctl.ki[j]) if j < 3 else _gains4(robot)
+            values.update(zip(("kp", "kd", "ki"), gains))
         lines.append(f"  {export.JOINTS[j]}:")
         lines += [f"    {k}: {_yaml_value(v)}" for k, v in values.items() if v is not None]
+    lines += export_plant.side_file_lines(robot, _yaml_value)
     return "\n".join(lines) + "\n"
+
+
+def _gains4(robot) -> tuple:
+    g = robot.plant.gains4
+    return (None, None, None) if g is None else (g.kp, g.kd, g.ki)
 
 
 def urdf_problems(text: str) -> list[str]:
