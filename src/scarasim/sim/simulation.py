@@ -379,7 +379,11 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
     """The joints follow the reference exactly (the paper's solid-model animation).
 
     Currents, voltages and torques are what the drives would need (inverse drive model,
-    unclamped: a voltage above Vs shows the reference is infeasible for the drives).
+    unclamped: a voltage above Vs shows the reference is infeasible for the drives).  A real
+    plant (plant options that change the dynamics) gets its 4-axis demand (sim/kinematic4.py):
+    i, v, tau of drive 4 too when it has one, the motor speeds w1.. and, in the summary,
+    ``motor_turns_rad``: each motor's angle change (with a spline, the screw motor turns with
+    theta4; ``kinematic4.motor_angles(robot, q)`` gives the angles along the run).
     """
     t_end = reference.t_final if t_end is None else float(t_end)
     t = _time_grid(t_end, dt_out)
@@ -389,7 +393,14 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
         cols[f"q{j + 1}"] = q[:, j].copy()
         cols[f"qd{j + 1}"] = qd[:, j].copy()
         cols[f"q{j + 1}_ref"] = q[:, j].copy()
-    if robot.links is not None and robot.drives is not None and len(t) >= 3:
+    summary = {"reference": reference.kind}
+    plant = robot.plant is not None and robot.plant.changes_dynamics
+    if plant and len(t) >= 3:
+        from . import kinematic4
+
+        cols.update(kinematic4.plant_demand(robot, t, q, qd, qdd))
+        summary["motor_turns_rad"] = kinematic4.motor_turns(robot, q[0], q[-1])
+    elif robot.links is not None and robot.drives is not None and len(t) >= 3:
         from ..model.drives import drive_demand
 
         dem = drive_demand(robot, t, q, qd, qdd)
@@ -402,6 +413,5 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
             for n in ("i", "v", "tau"):
                 cols[f"{n}{j + 1}"] = np.full(len(t), np.nan)
     cols.update(_tool_columns(robot, q))
-    return Result(columns=_frozen(cols), summary=MappingProxyType({"reference": reference.kind}),
-                  kind="kinematic")
+    return Result(columns=_frozen(cols), summary=MappingProxyType(summary), kind="kinematic")
 
