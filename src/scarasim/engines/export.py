@@ -40,7 +40,9 @@ on the motor side), from which :func:`urdf_armature` reads it back.  The MJCF ha
 PD law exactly (see :func:`dcmotor_controls`), or plain ``motor`` actuators (force = ctrl at the
 joint) for older MuJoCo.
 
-Numbers are written with ``repr`` (shortest round-trip), so a file reads back to the same floats.
+A real plant (``[drives.4]`` or ``[payload]``) changes the URDF's bodies and adds drive 4:
+engines/export_plant.py.  Numbers are written with ``repr`` (shortest round-trip), so a file
+reads back to the same floats.
 """
 
 from __future__ import annotations
@@ -259,7 +261,7 @@ def urdf(robot, *, transmissions: bool = True) -> str:
     # Rx(pi) turns the tool z axis down (eq. 5); about the turned frame's -z (= base +z) theta4
     # adds to phi = theta1 + theta2 + theta4.
     moving(3, "revolute", "quill", "tool", (0.0, 0.0, -g.d4), (math.pi, 0.0, 0.0), (0, 0, -1))
-    for name, parent, xyz in _plant_links(robot, bodies) if plant else ():
+    for name, parent, xyz in export_plant.fixed_links(robot, bodies) if plant else ():
         link(name)
         fixed(name, parent, xyz)
     if plant and export_plant.coupling_note(robot):
@@ -286,16 +288,6 @@ def urdf(robot, *, transmissions: bool = True) -> str:
             ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
-
-
-def _plant_links(robot, bodies) -> list[tuple[str, str, tuple[float, float, float]]]:
-    """(link, parent, origin) of the fixed links a real plant adds: stator 4, the payload."""
-    out = []
-    if "motor4_stator" in bodies:
-        out.append(("motor4_stator", "fore_arm", (robot.geometry.L2, 0.0, 0.0)))
-    if "payload" in bodies:
-        out.append(("payload", "tool", bodies["payload"]["at"]))
-    return out
 
 
 #: Visual materials of the URDF: (name, rgba).

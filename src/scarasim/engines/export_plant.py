@@ -78,6 +78,16 @@ def plant_bodies(robot, bodies: dict) -> dict:
     return out
 
 
+def fixed_links(robot, bodies) -> list[tuple[str, str, tuple[float, float, float]]]:
+    """(link, parent, origin) of the fixed links a real plant adds: stator 4, the payload."""
+    out = []
+    if "motor4_stator" in bodies:
+        out.append(("motor4_stator", "fore_arm", (robot.geometry.L2, 0.0, 0.0)))
+    if "payload" in bodies:
+        out.append(("payload", "tool", bodies["payload"]["at"]))
+    return out
+
+
 def transmission_rows(robot) -> list[tuple[float, float, str]]:
     """Per driven joint: (G_jj, Jr, what G_jj is) for its ``<transmission>``."""
     G = rigid4.transmission(robot)
