@@ -19,7 +19,7 @@ def register(subparsers) -> None:
                     "one, and the ratio.")
     _robot_arg(p)
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
-                   help="mass on the tool axis, kg (default 0)")
+                   help="mass on the tool axis, kg, added to the robot file's [payload] (default 0)")
     p.add_argument("--height", type=float, default=0.025, metavar="M",
                    help="up and down stroke, m (default 0.025)")
     p.add_argument("--width", type=float, default=0.3, metavar="M",
@@ -50,7 +50,7 @@ def cmd_cycle(args) -> int:
         print(json.dumps(d, indent=2))
         return 0
     print(f"robot {c.robot}: standard cycle {args.height * 1e3:g} mm up, {args.width * 1e3:g} "
-          f"mm across, down, and back; payload {c.payload_kg:g} kg; {c.planner} moves")
+          f"mm across, down, and back; payload {_payload_text(c)}; {c.planner} moves")
     print(f"  planned motion      {c.planned_motion_s:.4f} s")
     for name, s, e in zip(("far end", "home"), d["settling_times_s"], c.end_error_mm):
         print(f"  settling at {name:<8}" + (f"{s:.4f} s" if s is not None else
@@ -81,3 +81,11 @@ def _print_datasheet(c) -> None:
           + (f"; simulated / datasheet = {ratio:.3f}" if ratio is not None else ""))
     if sheet.source:
         print(f"    source: {sheet.source}")
+
+
+def _payload_text(c) -> str:
+    """The payload carried, and where it comes from when the robot file has one."""
+    if not c.file_payload_kg:
+        return f"{c.payload_kg:g} kg"
+    return (f"{c.payload_kg + c.file_payload_kg:g} kg ({c.file_payload_kg:g} kg [payload] of the "
+            f"robot file + {c.payload_kg:g} kg --payload)")
