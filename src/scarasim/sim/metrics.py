@@ -176,30 +176,17 @@ def _cell(v, lo, cell, ncell):
 
 
 @jit
-def _all_finite(a):
-    for v in a.ravel():
-        if not math.isfinite(v):
-            return False
-    return True
-
-
-@jit
-def _grid(path, pts):
-    """A uniform grid of cells over the segments of path (and the finite points), each segment
-    listed (CSR: count, members) in every cell its bounding box touches."""
+def _grid(path):
+    """A uniform grid of cells over the segments of path, each segment listed (CSR: count,
+    members) in every cell its bounding box touches.  A point outside the grid searches its
+    clamped cells (_cell), which hold every segment within its radius: still exact."""
     m = path.shape[0] - 1
     xmin = path[:, 0].min()
     ymin = path[:, 1].min()
     xmax = path[:, 0].max()
     ymax = path[:, 1].max()
-    for n in range(pts.shape[0]):
-        if math.isfinite(pts[n, 0]) and math.isfinite(pts[n, 1]):
-            xmin = min(xmin, pts[n, 0])
-            ymin = min(ymin, pts[n, 1])
-            xmax = max(xmax, pts[n, 0])
-            ymax = max(ymax, pts[n, 1])
     span = max(xmax - xmin, ymax - ymin, 1e-12)
-    ncell = max(1, min(256, int(math.sqrt(m)) + 1))  # cells per side
+    ncell = max(1, min(256, 4 * int(math.sqrt(m)) + 1))  # cells per side: a few segments each
     cell = span / ncell * (1.0 + 1e-9)
     count = np.zeros(ncell * ncell + 1, np.int64)
     members = np.empty(0, np.int64)
@@ -250,36 +237,39 @@ def _nearest(px, py, path, s0, s_prev, count, members, xmin, ymin, cell, ncell):
     return best, s0
 
 
+@jit_inline
+def _descend(px, py, path, s):
+    """(distance, segment) after stepping from segment s to a neighbour while it is nearer
+    (at most 64 steps): an upper bound of the point's distance, and the next point's seed."""
+    m = path.shape[0] - 1
+    best = _segment_distance(px, py, path, s)
+    for _ in range(64):
+        moved = False
+        for cand in (s - 1, s + 1):
+            if 0 <= cand < m:
+                d = _segment_distance(px, py, path, cand)
+                if d < best:
+                    best, s, moved = d, cand, True
+        if not moved:
+            break
+    return best, s
+
+
 @jit
-def _path_deviation_kernel(path, pts, out, only_max):
+def _path_deviation_kernel(path, count, members, xmin, ymin, cell, ncell, pts, out):
     """Exact nearest-segment distances into out, with a uniform grid of cells over the segments
     so that a point looks only at the cells within its current best distance; returns their
-    largest.  NaN for a point that is not finite, and for every point when the path is not.
-
-    With ``only_max`` a point is skipped (out[n] = -1) when it cannot hold the largest: the
-    distance is 1-Lipschitz, so it is at most the last computed one plus the way from that
-    point, and a run's many samples at rest cost nothing."""
+    largest.  NaN for a point that is not finite.  ``path`` and its grid: :func:`polyline`."""
     m = path.shape[0] - 1
     npts = pts.shape[0]
-    if m < 1 or not _all_finite(path):
-        out[:] = np.nan
-        return np.nan
-    count, members, xmin, ymin, cell, ncell = _grid(path, pts)
     s_prev = 0
     largest = 0.0
-    last_x = np.inf
-    last_y = np.inf
-    last_d = 0.0
     for n in range(npts):
         px = pts[n, 0]
         py = pts[n, 1]
         if not (math.isfinite(px) and math.isfinite(py)):
             out[n] = np.nan
             largest = np.nan
-            continue
-        bound = last_d + math.hypot(px - last_x, py - last_y)
-        if only_max and bound + 1e-13 * (abs(px) + abs(py) + bound) <= largest:
-            out[n] = -1.0
             continue
         # seed with the previous point's nearest segment (points move continuously) and the
         # segment at the same fraction of the run
@@ -288,7 +278,37 @@ def _path_deviation_kernel(path, pts, out, only_max):
                                 ncell)
         out[n] = best
         largest = _max_nan(largest, best)
-        last_x, last_y, last_d = px, py, best
+    return largest
+
+
+@jit
+def _max_deviation_kernel(path, count, members, xmin, ymin, cell, ncell, pts):
+    """The largest of :func:`_path_deviation_kernel`'s distances, searched exactly only for
+    the points that can hold it.  Pass 1 bounds every point's distance from above by a nearby
+    segment's (:func:`_descend` from the previous point's segment: cheap, and nearly always
+    the exact distance); pass 2 searches the point of the largest bound, then only the points
+    whose bound exceeds the largest distance found.  NaN if a point or a bound is."""
+    npts = pts.shape[0]
+    upper = np.empty(npts)
+    seg = np.empty(npts, np.int64)
+    s = 0
+    top = 0
+    for n in range(npts):
+        if not (math.isfinite(pts[n, 0]) and math.isfinite(pts[n, 1])):
+            return np.nan
+        upper[n], s = _descend(pts[n, 0], pts[n, 1], path, s)
+        seg[n] = s
+        if not upper[n] <= upper[top]:  # also NaN
+            top = n
+    largest = -1.0
+    for k in range(npts + 1):
+        n = top if k == 0 else k - 1  # the largest bound first
+        if upper[n] != upper[n]:
+            return np.nan
+        if upper[n] > largest:
+            best, _ = _nearest(pts[n, 0], pts[n, 1], path, seg[n], seg[n], count, members,
+                               xmin, ymin, cell, ncell)
+            largest = _max_nan(largest, best)
     return largest
 
 
@@ -309,30 +329,42 @@ def _thin(path, tol):
 def path_deviation(path_xy, pts) -> np.ndarray:
     """Distance of each point (N, 2) to the polyline path (M, 2), (N,): exact for the path
     with points closer than 1e-9 m to their predecessor merged, so within 1e-9 m."""
-    return _deviation(path_xy, pts, False)[0]
+    return _deviation(polyline(path_xy), pts, False)[0]
 
 
-def max_path_deviation(path_xy, pts) -> float:
+def max_path_deviation(path_xy, pts, prepared=None) -> float:
     """The largest of :func:`path_deviation` (the same number, NaN if any is), computed only for
-    the points that can hold it."""
-    return _deviation(path_xy, pts, True)[1]
+    the points that can hold it.  ``prepared``: :func:`polyline` of path_xy, made before (a
+    run's ideal path is the same for every run of its reference and robot)."""
+    return _deviation(polyline(path_xy) if prepared is None else prepared, pts, True)[1]
 
 
-def _deviation(path_xy, pts, only_max):
-    path_xy = np.asarray(path_xy, float)
-    pts = np.ascontiguousarray(pts, float)
-    for name, a in (("path", path_xy), ("points", pts)):  # the kernel reads columns 0 and 1
-        if a.ndim != 2 or a.shape[1] != 2:
-            raise ValueError(f"{name} must be (n, 2) coordinates; got shape {a.shape}")
-    out = np.empty(len(pts))
+def polyline(path_xy):
+    """The path (M, 2) ready for distance queries: points within 1e-9 m of the last one kept
+    dropped (a quintic's ends crowd its samples; the polyline moves by less than that), and
+    its grid of cells; None for an empty path or one that is not finite (NaN distances)."""
+    path_xy = _xy("path", np.asarray(path_xy, float))
     if len(path_xy) == 0 or not np.all(np.isfinite(path_xy)):
-        out[:] = np.nan  # no path, no distance
-        return out, np.nan
-    # drop path points within 1e-9 m of the last one kept (a quintic's ends crowd its samples);
-    # the polyline moves by less than that
-    keep = _thin(np.ascontiguousarray(path_xy), 1e-9)
-    path_xy = path_xy[keep]
+        return None
+    path_xy = path_xy[_thin(np.ascontiguousarray(path_xy), 1e-9)]
     if len(path_xy) == 1:  # a path of one point: the segment from it to itself
         path_xy = np.vstack([path_xy, path_xy])
-    largest = _path_deviation_kernel(np.ascontiguousarray(path_xy, float), pts, out, only_max)
-    return out, (float(largest) if len(pts) else np.nan)
+    path_xy = np.ascontiguousarray(path_xy, float)
+    return (path_xy,) + tuple(_grid(path_xy))
+
+
+def _xy(name: str, a: np.ndarray) -> np.ndarray:
+    if a.ndim != 2 or a.shape[1] != 2:  # the kernel reads columns 0 and 1
+        raise ValueError(f"{name} must be (n, 2) coordinates; got shape {a.shape}")
+    return a
+
+
+def _deviation(prepared, pts, only_max):
+    pts = _xy("points", np.ascontiguousarray(pts, float))
+    out = np.empty(0 if only_max else len(pts))
+    if prepared is None or len(pts) == 0:
+        out[:] = np.nan  # no path, no distance
+        return out, np.nan
+    if only_max:
+        return out, float(_max_deviation_kernel(*prepared, pts))
+    return out, float(_path_deviation_kernel(*prepared, pts, out))

@@ -9,6 +9,7 @@ reference exactly, and the drives' demand comes from the inverse drive model.
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -16,6 +17,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import checks, kernel
+from .run_columns import LazySummary, RunColumns, reference_samples
 from ..common.errors import InputError, SimulationError
 from ..motion.trajectory import Reference
 
@@ -144,7 +146,9 @@ class Result:
         return repr_html(self._headline(), metric_rows(self.summary, MAIN_METRICS))
 
 
-def _frozen(cols: dict[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+def _frozen(cols) -> Mapping[str, np.ndarray]:
+    if isinstance(cols, RunColumns):  # read-only already, in the documented order
+        return cols
     # the documented order; a plant run's extra columns after them
     cols = {name: cols[name] for name in COLUMNS + [n for n in cols if n not in COLUMNS]}
     for a in cols.values():
@@ -254,15 +258,16 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
         cols = servo_run.sampled_columns(reference, t, Y, V, P)
         cols.update(_tool_columns(robot, np.column_stack([cols[f"q{j}"] for j in range(1, 5)])))
     else:
-        cols = _closed_loop_columns(robot, reference, t, Y, P)
-    summary = summarize(robot, reference, cols, P)
-    summary.update(wall_time_s=wall, n_steps=int(n_acc), n_rejected=int(n_rej),
-                   success=success, message=message, rotor_coupling=rotor_coupling,
-                   reference=reference.kind, t_end_s=float(t[-1]))
+        cols = RunColumns(COLUMNS, robot, reference, t, Y, P)  # derived columns when asked
+    extra = dict(wall_time_s=wall, n_steps=int(n_acc), n_rejected=int(n_rej),
+                 success=success, message=message, rotor_coupling=rotor_coupling,
+                 reference=reference.kind, t_end_s=float(t[-1]))
     if sampled:
-        summary.update(servo_run.summary_keys(robot, controller))
-    return Result(columns=_frozen(cols), summary=MappingProxyType(_plain(summary)),
-                  success=success, message=message, kind="closed-loop")
+        extra.update(servo_run.summary_keys(robot, controller))
+    # the metrics when the summary is first read: a caller of the time series alone skips them
+    summary = LazySummary(lambda: _plain({**summarize(robot, reference, cols, P), **extra}))
+    return Result(columns=_frozen(cols), summary=summary, success=success, message=message,
+                  kind="closed-loop")
 
 
 def _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure) -> Result:
@@ -291,35 +296,13 @@ def failure_message(status: int, t_stop: float, x_stop, max_steps: int) -> str:
 
 
 def _closed_loop_columns(robot, reference, t, Y, P) -> dict[str, np.ndarray]:
-    """Time series from the state samples: voltages and drive forces recomputed exactly as
-    the right-hand side does."""
-    qr, qdr = _reference_samples(reference, t)
-    cols: dict[str, np.ndarray] = {"t": t.copy()}
-    q = np.column_stack([Y[:, 0], Y[:, 1], Y[:, 2], qr[:, 3]])
-    qd = np.column_stack([Y[:, 3], Y[:, 4], Y[:, 5], qdr[:, 3]])
-    for j in range(4):
-        cols[f"q{j + 1}"] = q[:, j].copy()
-        cols[f"qd{j + 1}"] = qd[:, j].copy()
-        cols[f"q{j + 1}_ref"] = qr[:, j].copy()
-    V, Q = kernel.outputs(np.ascontiguousarray(t), np.ascontiguousarray(Y), P,
-                          np.ascontiguousarray(reference.breaks, dtype=float),
-                          np.ascontiguousarray(reference.coefs, dtype=float))
-    for j in range(3):
-        cols[f"i{j + 1}"] = Y[:, 6 + j].copy()
-        cols[f"v{j + 1}"] = V[:, j].copy()
-        cols[f"tau{j + 1}"] = Q[:, j].copy()
-    cols.update(_tool_columns(robot, q))
-    return cols
+    """Time series from the state samples, each column its own array: voltages and drive
+    forces recomputed exactly as the right-hand side does (:class:`RunColumns`, all at once)."""
+    lazy = RunColumns(COLUMNS, robot, reference, t, Y, P)
+    return {name: np.array(lazy[name]) for name in COLUMNS}
 
 
-def _reference_samples(reference, t) -> tuple[np.ndarray, np.ndarray]:
-    """(q, qd) of the reference at the times t, (N, 4) each: Reference.evaluate's numbers, from
-    one compiled pass."""
-    q, qd = np.empty((len(t), 4)), np.empty((len(t), 4))
-    kernel.reference_into(np.ascontiguousarray(t, dtype=float),
-                          np.ascontiguousarray(reference.breaks, dtype=float),
-                          np.ascontiguousarray(reference.coefs, dtype=float), q, qd)
-    return q, qd
+_reference_samples = reference_samples  # the name the tests import
 
 
 def _ideal_path(reference) -> np.ndarray:
@@ -344,14 +327,12 @@ def _plain(value):
 def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> dict[str, Any]:
     """Summary numbers of a closed-loop run; keys carry their unit (``vs``: the three supply
     voltages, read from P of kernel.pack when None)."""
-    from ..model.kinematics import tool_pose, within_limits
+    from ..model.kinematics import tool_pose
     from .metrics import max_path_deviation, run_metrics
 
     t = cols["t"]
-    Y = np.column_stack([cols[n] for n in ("q1", "q2", "q3", "qd1", "qd2", "qd3",
-                                            "i1", "i2", "i3")])[None]
-    qr = np.column_stack([cols[f"q{j}_ref"] for j in range(1, 5)])
-    V = np.column_stack([cols[f"v{j}"] for j in (1, 2, 3)])[None]
+    Y, a = _summary_arrays(cols)
+    qr, V = a["qr"], a["V"][None]
     if vs is None:
         vs = [P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]
     vs = np.array([vs], dtype=float)
@@ -361,17 +342,60 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> d
     for j, (n, u) in enumerate(zip(("theta1", "theta2", "d3"), ("rad", "rad", "m"))):
         s[f"final_error_{n}_{u}"] = float(m["final_error"][0, j])
         s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][0, j])
-    xy = np.column_stack([cols["x"], cols["y"]])
-    path = tool_pose(robot, _ideal_path(reference))[:, :2]
-    s["max_path_deviation_mm"] = max_path_deviation(path, xy) * 1e3
+    s["max_path_deviation_mm"] = max_path_deviation(
+        None, a["pose"][:, :2], prepared=_ideal_polyline(robot, reference)) * 1e3
     for key in ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s"):
         s[key] = float(m[key][0])
-    s["final_depth_error_mm"] = float(cols["z"][-1] - tool_pose(robot, qr[-1])[2]) * 1e3
+    s["final_depth_error_mm"] = float(a["pose"][-1, 2] - tool_pose(robot, qr[-1])[2]) * 1e3
     for key in ("peak_current_a", "rms_current_a", "peak_voltage_v", "saturated_time_s"):
         s[key] = [float(x) for x in m[key][0]]
-    q = np.column_stack([cols[f"q{j}"] for j in range(1, 5)])
-    s["left_joint_limits"] = bool(not np.all(within_limits(robot, q)))
+    s["left_joint_limits"] = _left_limits(robot, a["q"])
     return s
+
+
+def _left_limits(robot, q) -> bool:
+    """not all(within_limits(robot, q)), from each joint's extremes (a NaN counts as out)."""
+    from ..model.ik_types import LIMIT_TOL
+
+    if len(q) == 0:
+        return False
+    lo, hi = np.asarray(robot.limits.lower), np.asarray(robot.limits.upper)
+    return not bool(np.all(q.min(axis=0) >= lo - LIMIT_TOL) and
+                    np.all(q.max(axis=0) <= hi + LIMIT_TOL))
+
+
+#: (id(reference), L1, L2) -> (weak reference to the Reference, its ideal x-y path prepared
+#: by metrics.polyline): the same for every run of a reference and robot geometry
+_POLYLINES: dict = {}
+
+
+def _ideal_polyline(robot, reference):
+    """The reference's ideal tool path, x-y, prepared for the path deviation; kept for the
+    next run of the same reference and geometry (a sweep's, a loop's)."""
+    from ..model.kinematics import tool_pose
+    from .metrics import polyline
+
+    key = (id(reference), robot.geometry.L1, robot.geometry.L2)
+    hit = _POLYLINES.get(key)
+    if hit is not None and hit[0]() is reference:
+        return hit[1]
+    prepared = polyline(tool_pose(robot, _ideal_path(reference))[:, :2])
+    if len(_POLYLINES) >= 16:  # a few references at a time: forget the oldest
+        del _POLYLINES[next(iter(_POLYLINES))]
+    _POLYLINES[key] = (weakref.ref(reference), prepared)
+    return prepared
+
+
+def _summary_arrays(cols) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """States (1, N, >= 9) and the whole run's qr, V, q and pose (:meth:`RunColumns.
+    summary_arrays`), without copies of a RunColumns' states."""
+    if isinstance(cols, RunColumns):
+        return cols.states[None], cols.summary_arrays()
+    stack = lambda names: np.column_stack([cols[n] for n in names])  # noqa: E731
+    Y = stack(("q1", "q2", "q3", "qd1", "qd2", "qd3", "i1", "i2", "i3"))[None]
+    return Y, {"qr": stack([f"q{j}_ref" for j in range(1, 5)]),
+               "V": stack(("v1", "v2", "v3")), "q": stack([f"q{j}" for j in range(1, 5)]),
+               "pose": stack(("x", "y", "z", "phi"))}
 
 
 def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,

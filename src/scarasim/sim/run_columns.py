@@ -1,0 +1,163 @@
+"""The time series of a closed-loop run, computed from its integrated states when asked for.
+
+A run holds only its output times and states ``[q | qd | i | z]``; the other columns (the
+reference, the voltages and drive forces, the tool pose) are derived from them by the same
+functions, with the same bits, on first access (and kept), or a block of rows at a time for
+writing (kept nowhere), so a long run never holds a second full table.
+"""
+
+from __future__ import annotations
+
+from typing import Iterator, Mapping
+
+import numpy as np
+
+from . import kernel
+
+#: Column -> (group, index in the group's array).  "state" columns are views of the states.
+_STATE = {"q1": 0, "q2": 1, "q3": 2, "qd1": 3, "qd2": 4, "qd3": 5, "i1": 6, "i2": 7, "i3": 8}
+_GROUPS = {
+    **{n: ("state", k) for n, k in _STATE.items()},
+    **{f"q{j}_ref": ("qr", j - 1) for j in range(1, 5)}, "q4": ("qr", 3), "qd4": ("qdr", 3),
+    **{f"v{j}": ("V", j - 1) for j in range(1, 4)},
+    **{f"tau{j}": ("Q", j - 1) for j in range(1, 4)},
+    **{n: ("pose", k) for k, n in enumerate(("x", "y", "z", "phi"))},
+}
+
+
+def reference_samples(reference, t) -> tuple[np.ndarray, np.ndarray]:
+    """(q, qd) of the reference at the times t, (N, 4) each: Reference.evaluate's numbers, from
+    one compiled pass."""
+    q, qd = np.empty((len(t), 4)), np.empty((len(t), 4))
+    kernel.reference_into(np.ascontiguousarray(t, dtype=float),
+                          np.ascontiguousarray(reference.breaks, dtype=float),
+                          np.ascontiguousarray(reference.coefs, dtype=float), q, qd)
+    return q, qd
+
+
+class RunColumns(Mapping):
+    """Read-only ``{name: (N,) array}`` of a closed-loop run in the order ``names``, derived
+    from the states ``Y`` (N, 12) at the times ``t`` on first access."""
+
+    def __init__(self, names, robot, reference, t: np.ndarray, Y: np.ndarray, P: np.ndarray):
+        self._names = tuple(names)
+        self._robot, self._reference, self._P = robot, reference, P
+        self.t = np.ascontiguousarray(t, dtype=float)
+        self.states = np.ascontiguousarray(Y, dtype=float)  # writable: numba's usual type
+        self._groups: dict[str, np.ndarray] = {}
+        self._views: dict[str, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ the Mapping
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._views:
+            if name != "t" and name not in _GROUPS or name not in self._names:
+                raise KeyError(name)
+            self._views[name] = _read_only(self._column(name))
+        return self._views[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def _column(self, name: str) -> np.ndarray:
+        if name == "t":
+            return self.t
+        group, k = _GROUPS[name]
+        if group == "state":
+            return self.states[:, k]
+        if group not in self._groups:
+            self._groups.update(self.derived(group))
+        return self._groups[group][:, k]
+
+    # ------------------------------------------------------------------ derived arrays
+    def derived(self, group: str, rows: slice = slice(None)) -> dict[str, np.ndarray]:
+        """The arrays of ``group`` ("qr", "qdr", "V", "Q", "pose") over ``rows``, with the
+        groups computed along with it, as new arrays (kept by no one)."""
+        if group in self._groups:
+            return {group: self._groups[group][rows]}
+        t, Y = self.t[rows], self.states[rows]
+        if group in ("qr", "qdr"):
+            qr, qdr = reference_samples(self._reference, t)
+            return {"qr": qr, "qdr": qdr}
+        if group in ("V", "Q"):
+            V, Q = kernel.outputs(t, Y, self._P,
+                                  np.ascontiguousarray(self._reference.breaks, dtype=float),
+                                  np.ascontiguousarray(self._reference.coefs, dtype=float))
+            return {"V": V, "Q": Q}
+        from ..model.kinematics import tool_pose
+
+        return {"pose": tool_pose(self._robot, self.joints(rows))}
+
+    def joints(self, rows: slice = slice(None), qr=None) -> np.ndarray:
+        """(n, 4) joint positions q1..q4 over ``rows`` (q4 follows its reference ``qr``)."""
+        qr = self.derived("qr", rows)["qr"] if qr is None else qr
+        Y = self.states[rows]
+        return np.column_stack([Y[:, 0], Y[:, 1], Y[:, 2], qr[:, 3]])
+
+    def summary_arrays(self) -> dict[str, np.ndarray]:
+        """The whole run's reference ``qr``, voltages ``V``, joints ``q`` and tool ``pose``,
+        each computed once (and kept only if a column of it was asked for before)."""
+        from ..model.kinematics import tool_pose
+
+        qr = self.derived("qr")["qr"]
+        q = self.joints(qr=qr)
+        pose = self._groups["pose"] if "pose" in self._groups else tool_pose(self._robot, q)
+        return {"qr": qr, "V": self.derived("V")["V"], "q": q, "pose": pose}
+
+    def block(self, names, start: int, stop: int) -> np.ndarray:
+        """Rows start..stop of the columns ``names`` as an (n, len(names)) array, each column
+        computed for those rows only: the same numbers as ``self[name][start:stop]``."""
+        rows = slice(start, stop)
+        found: dict[str, np.ndarray] = {}
+        out = np.empty((len(self.t[rows]), len(names)))
+        for c, name in enumerate(names):
+            if name in self._views or name == "t" or _GROUPS[name][0] == "state":
+                out[:, c] = self[name][rows]
+                continue
+            group, k = _GROUPS[name]
+            if group not in found:
+                found.update(self.derived(group, rows))
+            out[:, c] = found[group][:, k]
+        return out
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    view = a.view()
+    view.setflags(write=False)
+    return view
+
+
+def block_rows(columns: Mapping[str, np.ndarray], names, start: int, stop: int) -> np.ndarray:
+    """Rows start..stop of ``names`` as (n, len(names)) float64, from a RunColumns without
+    computing whole columns, else from the arrays."""
+    if isinstance(columns, RunColumns):
+        return columns.block(names, start, stop)
+    return np.stack([np.asarray(columns[c][start:stop], dtype=float) for c in names], axis=-1)
+
+
+class LazySummary(Mapping):
+    """A read-only summary computed by ``make()`` on first access (a caller that reads only
+    the time series does not pay for the metrics), then kept."""
+
+    def __init__(self, make):
+        self._make = make
+        self._data: dict | None = None
+
+    def _get(self) -> dict:
+        if self._data is None:
+            self._data, self._make = self._make(), None
+        return self._data
+
+    def __getitem__(self, key):
+        return self._get()[key]
+
+    def __iter__(self):
+        return iter(self._get())
+
+    def __len__(self) -> int:
+        return len(self._get())
+
+    def __repr__(self) -> str:
+        return repr(self._get())
