@@ -39,24 +39,43 @@ def optional_import(name: str, what: str):
 
 #: The CSV number format: 12 significant digits, as np.savetxt(fmt="%.12g") wrote before.
 CSV_FORMAT = "%.12g"
-CSV_CHUNK_ROWS = 8192  # rows formatted per call: one format string, a bounded piece of text
+CSV_CHUNK_ROWS = 8192  # rows formatted per call: a bounded piece of text
 
 
 def csv_text(names: Sequence[str], columns: Mapping[str, np.ndarray]) -> str:
     """A header line and one line per sample, byte for byte what ``np.savetxt(..., ",",
-    fmt="%.12g")`` writes, formatted a chunk of rows per ``%`` call (no per-row Python)."""
-    return "".join(csv_pieces(names, columns))
+    fmt="%.12g")`` writes (:func:`csv_pieces`)."""
+    return b"".join(csv_pieces(names, columns)).decode("ascii")
 
 
 def csv_pieces(names: Sequence[str], columns: Mapping[str, np.ndarray]):
-    """:func:`csv_text` in pieces of :data:`CSV_CHUNK_ROWS` rows (to stream them to a file)."""
-    yield ",".join(names) + "\n"
-    row = ",".join([CSV_FORMAT] * len(names)) + "\n"
+    """:func:`csv_text` as ASCII bytes in pieces of :data:`CSV_CHUNK_ROWS` rows (to stream
+    them to a file): each piece formatted by the compiled ``%.12g`` (sim/csv_format.py), or
+    by Python's ``%`` when it holds a value the compiled one leaves to Python.  The rows of
+    a run's derived columns are computed per piece (run_columns.block_rows)."""
+    from .csv_format import format_rows
+    from .run_columns import block_rows
+
+    yield (",".join(names) + "\n").encode("ascii")
     n = len(columns[names[0]]) if names else 0
     for start in range(0, n, CSV_CHUNK_ROWS):
-        block = np.stack([np.asarray(columns[c][start:start + CSV_CHUNK_ROWS], dtype=float)
-                          for c in names], axis=-1)
-        yield (row * len(block)) % tuple(block.ravel().tolist())
+        block = block_rows(columns, names, start, min(start + CSV_CHUNK_ROWS, n))
+        text = format_rows(block)
+        yield text if text is not None else _percent_rows(block).encode("ascii")
+
+
+def _percent_rows(block: np.ndarray) -> str:
+    """The rows as ``%.12g`` CSV lines by Python's formatting, one ``%`` call for the block."""
+    row = ",".join([CSV_FORMAT] * block.shape[1]) + "\n"
+    return (row * len(block)) % tuple(block.ravel().tolist())
+
+
+def write_csv(path, names: Sequence[str], columns: Mapping[str, np.ndarray]) -> None:
+    """Write :func:`csv_text` to ``path`` atomically, a piece at a time (a long run's text is
+    never held whole)."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        for piece in csv_pieces(names, columns):
+            fh.write(piece)
 
 
 def write_parquet(path, columns: Mapping[str, np.ndarray], units: Mapping[str, str],

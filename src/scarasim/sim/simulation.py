@@ -95,6 +95,12 @@ class Result:
 
         return csv_text(list(self.columns), self.columns)  # a plant run adds columns
 
+    def write_csv(self, path) -> None:
+        """Write :meth:`to_csv_text` to a file atomically, a block of rows at a time."""
+        from .frames import write_csv
+
+        write_csv(path, list(self.columns), self.columns)
+
     def to_parquet(self, path) -> None:
         """Write a Parquet file atomically: one float64 column per signal (exact), the units
         and the summary as JSON in its metadata (needs pyarrow: ``pip install pyarrow``)."""
