@@ -14,6 +14,8 @@ import numpy as np
 
 from . import kernel
 
+SUMMARY_ROWS = 16384  # rows per block of the summary's pass (about 3 MB of scratch)
+
 #: Column -> (group, index in the group's array).  "state" columns are views of the states.
 _STATE = {"q1": 0, "q2": 1, "q3": 2, "qd1": 3, "qd2": 4, "qd3": 5, "i1": 6, "i2": 7, "i3": 8}
 _GROUPS = {
@@ -86,9 +88,7 @@ class RunColumns(Mapping):
                                   np.ascontiguousarray(self._reference.breaks, dtype=float),
                                   np.ascontiguousarray(self._reference.coefs, dtype=float))
             return {"V": V, "Q": Q}
-        from ..model.kinematics import tool_pose
-
-        return {"pose": tool_pose(self._robot, self.joints(rows))}
+        return {"pose": _tool_pose(self._robot, self.joints(rows))}
 
     def joints(self, rows: slice = slice(None), qr=None) -> np.ndarray:
         """(n, 4) joint positions q1..q4 over ``rows`` (q4 follows its reference ``qr``)."""
@@ -97,14 +97,25 @@ class RunColumns(Mapping):
         return np.column_stack([Y[:, 0], Y[:, 1], Y[:, 2], qr[:, 3]])
 
     def summary_arrays(self) -> dict[str, np.ndarray]:
-        """The whole run's reference ``qr``, voltages ``V``, joints ``q`` and tool ``pose``,
-        each computed once (and kept only if a column of it was asked for before)."""
-        from ..model.kinematics import tool_pose
-
-        qr = self.derived("qr")["qr"]
-        q = self.joints(qr=qr)
-        pose = self._groups["pose"] if "pose" in self._groups else tool_pose(self._robot, q)
-        return {"qr": qr, "V": self.derived("V")["V"], "q": q, "pose": pose}
+        """What the summary reads of the whole run: the reference ``qr`` (N, 4), voltages
+        ``V`` (N, 3), tool ``xy`` (N, 2), final height ``z_last``, and each joint's extremes
+        ``q_min``, ``q_max`` (NaN if one is): computed :data:`SUMMARY_ROWS` rows at a time, so
+        no other (N, k) table exists at once, and kept by no one."""
+        n = len(self.t)
+        out = {"qr": np.empty((n, 4)), "V": np.empty((n, 3)), "xy": np.empty((n, 2)),
+               "q_min": np.full(4, np.inf), "q_max": np.full(4, -np.inf),
+               "z_last": np.array(np.nan)}
+        for start in range(0, n, SUMMARY_ROWS):
+            rows = slice(start, min(start + SUMMARY_ROWS, n))
+            qr, V = self.derived("qr", rows)["qr"], self.derived("V", rows)["V"]
+            q = self.joints(rows, qr=qr)
+            pose = self.derived("pose", rows)["pose"] if "pose" in self._groups else \
+                _tool_pose(self._robot, q)
+            out["qr"][rows], out["V"][rows], out["xy"][rows] = qr, V, pose[:, :2]
+            np.minimum(out["q_min"], q.min(axis=0), out=out["q_min"])
+            np.maximum(out["q_max"], q.max(axis=0), out=out["q_max"])
+            out["z_last"] = pose[-1, 2]
+        return out
 
     def block(self, names, start: int, stop: int) -> np.ndarray:
         """Rows start..stop of the columns ``names`` as an (n, len(names)) array, each column
@@ -121,6 +132,12 @@ class RunColumns(Mapping):
                 found.update(self.derived(group, rows))
             out[:, c] = found[group][:, k]
         return out
+
+
+def _tool_pose(robot, q) -> np.ndarray:
+    from ..model.kinematics import tool_pose
+
+    return tool_pose(robot, q)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -349,25 +349,23 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> d
         s[f"final_error_{n}_{u}"] = float(m["final_error"][0, j])
         s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][0, j])
     s["max_path_deviation_mm"] = max_path_deviation(
-        None, a["pose"][:, :2], prepared=_ideal_polyline(robot, reference)) * 1e3
+        None, a["xy"], prepared=_ideal_polyline(robot, reference)) * 1e3
     for key in ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s"):
         s[key] = float(m[key][0])
-    s["final_depth_error_mm"] = float(a["pose"][-1, 2] - tool_pose(robot, qr[-1])[2]) * 1e3
+    s["final_depth_error_mm"] = float(a["z_last"] - tool_pose(robot, qr[-1])[2]) * 1e3
     for key in ("peak_current_a", "rms_current_a", "peak_voltage_v", "saturated_time_s"):
         s[key] = [float(x) for x in m[key][0]]
-    s["left_joint_limits"] = _left_limits(robot, a["q"])
+    s["left_joint_limits"] = _left_limits(robot, a["q_min"], a["q_max"])
     return s
 
 
-def _left_limits(robot, q) -> bool:
-    """not all(within_limits(robot, q)), from each joint's extremes (a NaN counts as out)."""
+def _left_limits(robot, q_min, q_max) -> bool:
+    """not all(within_limits(robot, q)), from each joint's extremes over the run (a NaN
+    counts as out; an empty run, +-inf, stays in)."""
     from ..model.ik_types import LIMIT_TOL
 
-    if len(q) == 0:
-        return False
     lo, hi = np.asarray(robot.limits.lower), np.asarray(robot.limits.upper)
-    return not bool(np.all(q.min(axis=0) >= lo - LIMIT_TOL) and
-                    np.all(q.max(axis=0) <= hi + LIMIT_TOL))
+    return not bool(np.all(q_min >= lo - LIMIT_TOL) and np.all(q_max <= hi + LIMIT_TOL))
 
 
 #: (id(reference), L1, L2) -> (weak reference to the Reference, its ideal x-y path prepared
@@ -393,15 +391,19 @@ def _ideal_polyline(robot, reference):
 
 
 def _summary_arrays(cols) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """States (1, N, >= 9) and the whole run's qr, V, q and pose (:meth:`RunColumns.
+    """States (1, N, >= 9) and what the summary reads of the whole run (:meth:`RunColumns.
     summary_arrays`), without copies of a RunColumns' states."""
     if isinstance(cols, RunColumns):
         return cols.states[None], cols.summary_arrays()
     stack = lambda names: np.column_stack([cols[n] for n in names])  # noqa: E731
     Y = stack(("q1", "q2", "q3", "qd1", "qd2", "qd3", "i1", "i2", "i3"))[None]
+    q = stack([f"q{j}" for j in range(1, 5)])
+    empty = len(q) == 0
     return Y, {"qr": stack([f"q{j}_ref" for j in range(1, 5)]),
-               "V": stack(("v1", "v2", "v3")), "q": stack([f"q{j}" for j in range(1, 5)]),
-               "pose": stack(("x", "y", "z", "phi"))}
+               "V": stack(("v1", "v2", "v3")), "xy": stack(("x", "y")),
+               "q_min": np.full(4, np.inf) if empty else q.min(axis=0),
+               "q_max": np.full(4, -np.inf) if empty else q.max(axis=0),
+               "z_last": cols["z"][-1] if len(cols["z"]) else np.nan}
 
 
 def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
