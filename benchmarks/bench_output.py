@@ -1,8 +1,11 @@
-"""Output (issue 15): the CSV formatting of a run against np.savetxt (the peer: what
-to_csv_text used before), Parquet writing, and the peak memory of a long run written out.
+"""Output (issue 15): the CSV formatting of a run (the compiled %.12g) against np.savetxt
+and the chunked ``%`` formatting it replaced (same text), Parquet writing, and the peak
+memory of a long run written out.
 
 Rates are MB of CSV text per second, min over equal repeats, interleaved.  The long run
-(``--long-s``, default 600 s of paper-3's hold) runs in a child process: its peak RSS.
+(``--long-s``, default 600 s of paper-3's hold) runs in a child process: its peak RSS, the
+same process's RSS before the run (interpreter, numpy, numba and the loaded kernels), and
+the peak of Python's allocations during the run, its summary and the writing (tracemalloc).
 """
 
 from __future__ import annotations
@@ -19,23 +22,29 @@ import numpy as np
 
 import scarasim
 from scarasim.motion import scenarios
-from scarasim.sim import frames
+from scarasim.sim import frames, run_columns
 from scarasim.sim.simulation import COLUMNS, simulate
 
 from _machine import machine_line
 
 LONG_RUN = """
-import resource, sys, tempfile, time
+import resource, sys, tempfile, tracemalloc
 import scarasim
 from scarasim.motion import scenarios
 from scarasim.sim.simulation import simulate
 robot = scarasim.load_robot("paper")
 ref = scenarios.paper_reference(robot, "paper-3")
-res = simulate(robot, ref, t_end=float(sys.argv[1]))
+def write(res, d):  # as simulate --out writes a run (views/report.py)
+    res.to_parquet(d + "/run.parquet") if sys.argv[2] == "parquet" else res.write_csv(d + "/run.csv")
+    return dict(res.summary)
 with tempfile.TemporaryDirectory() as d:
-    res.to_parquet(d + "/run.parquet") if sys.argv[2] == "parquet" else \\
-        open(d + "/run.csv", "w").write(res.to_csv_text())
-print(len(res.t), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    write(simulate(robot, ref, t_end=0.1), d)  # kernels loaded, every code path warm
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    tracemalloc.start()
+    res = simulate(robot, ref, t_end=float(sys.argv[1]))
+    write(res, d)
+    traced = tracemalloc.get_traced_memory()[1] / 1e6
+print(len(res.t), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, base, traced)
 """
 
 
@@ -46,11 +55,20 @@ def savetxt(data) -> str:
     return buf.getvalue()
 
 
-def peak_rss_mb(code: str, *args) -> tuple[float, str]:
-    """The child's own peak RSS (it prints its sample count and ru_maxrss)."""
-    rows, mb = subprocess.run([sys.executable, "-c", code, *args], check=True,
-                              capture_output=True, text=True).stdout.split()
-    return float(mb), rows
+def peak_rss_mb(code: str, *args) -> tuple[str, float, float, float]:
+    """The child's sample count, peak RSS, RSS before the run and traced peak (MB)."""
+    rows, mb, base, traced = subprocess.run([sys.executable, "-c", code, *args], check=True,
+                                            capture_output=True, text=True).stdout.split()
+    return rows, float(mb), float(base), float(traced)
+
+
+def percent_chunks(names, columns) -> str:
+    """The formatting before: the rows of a chunk through one Python ``%`` call."""
+    parts = [",".join(names) + "\n"]
+    for start in range(0, len(columns[names[0]]), frames.CSV_CHUNK_ROWS):
+        parts.append(frames._percent_rows(run_columns.block_rows(
+            columns, names, start, start + frames.CSV_CHUNK_ROWS)))
+    return "".join(parts)
 
 
 def main(argv=None) -> int:
@@ -63,8 +81,9 @@ def main(argv=None) -> int:
     robot = scarasim.load_robot("paper")
     res = simulate(robot, scenarios.paper_reference(robot, "paper-3"), t_end=args.t_end)
     data = res.array(COLUMNS)
-    fns = {"csv_text (chunked %)": lambda: frames.csv_text(COLUMNS, res.columns),
-           "np.savetxt (the peer, before)": lambda: savetxt(data)}
+    fns = {"csv_text (compiled %.12g)": lambda: frames.csv_text(COLUMNS, res.columns),
+           "chunked % (before)": lambda: percent_chunks(COLUMNS, res.columns),
+           "np.savetxt (the peer)": lambda: savetxt(data)}
     best = dict.fromkeys(fns, float("inf"))
     for _ in range(args.repeats):
         for name, fn in fns.items():
@@ -72,12 +91,13 @@ def main(argv=None) -> int:
             text = fn()
             best[name] = min(best[name], time.perf_counter() - t0)
     size = len(text) / 1e6
-    assert fns["csv_text (chunked %)"]() == text, "the CSV text changed"
+    assert all(fn() == text for fn in fns.values()), "the CSV text changed"
     print(f"CSV of a {args.t_end:g} s run ({len(res.t)} rows, {size:.1f} MB), min of "
           f"{args.repeats}; identical text")
     for name, t in best.items():
         print(f"  {name:<32}{size / t:8.1f} MB/s")
-    print(f"  ratio {best['np.savetxt (the peer, before)'] / best['csv_text (chunked %)']:.2f}x")
+    for peer in list(fns)[1:]:
+        print(f"  ratio to {peer}: {best[peer] / best['csv_text (compiled %.12g)']:.2f}x")
     try:
         with tempfile.TemporaryDirectory() as d:
             t = min(_timed(lambda: res.to_parquet(Path(d) / "r.parquet"))
@@ -88,9 +108,10 @@ def main(argv=None) -> int:
         print(f"  Parquet: {exc}")
     if args.long_s > 0:
         for fmt in ("csv", "parquet"):
-            mb, rows = peak_rss_mb(LONG_RUN, str(args.long_s), fmt)
-            print(f"long run {args.long_s:g} s ({rows} samples) written as {fmt}: peak RSS "
-                  f"{mb:.0f} MB")
+            rows, mb, base, traced = peak_rss_mb(LONG_RUN, str(args.long_s), fmt)
+            print(f"long run {args.long_s:g} s ({rows} samples), summary read, written as "
+                  f"{fmt}: peak RSS {mb:.0f} MB (before the run {base:.0f} MB), Python's "
+                  f"allocations {traced:.0f} MB at most")
     print("targets: CSV >= 50 MB/s; a 600 s run within 200 MB peak")
     return 0
 
