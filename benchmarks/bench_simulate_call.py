@@ -18,7 +18,6 @@ import numpy as np
 import scarasim
 from scarasim.motion import scenarios
 from scarasim.sim import checks, kernel, simulation
-from scarasim.sim.run_columns import RunColumns
 
 from _machine import machine_line
 
@@ -39,6 +38,8 @@ def integration(robot, ref):
 
 def stages(robot, ref, run, P, Y) -> dict:
     """Each piece of a call beside the integration, as a function of no arguments."""
+    from scarasim.sim.run_columns import RunColumns
+
     cols = lambda: RunColumns(simulation.COLUMNS, robot, ref, run.t, Y, P)  # noqa: E731
     return {
         "settings + input checks": lambda: checks.settings(

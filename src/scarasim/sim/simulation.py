@@ -17,7 +17,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import checks, kernel
-from .run_columns import LazySummary, RunColumns, reference_samples
+from .run_columns import LazySummary, RunColumns, column_extremes, reference_samples
 from ..common.errors import InputError, SimulationError
 from ..motion.trajectory import Reference
 
@@ -397,12 +397,10 @@ def _summary_arrays(cols) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         return cols.states[None], cols.summary_arrays()
     stack = lambda names: np.column_stack([cols[n] for n in names])  # noqa: E731
     Y = stack(("q1", "q2", "q3", "qd1", "qd2", "qd3", "i1", "i2", "i3"))[None]
-    q = stack([f"q{j}" for j in range(1, 5)])
-    empty = len(q) == 0
+    q_min, q_max = column_extremes(stack([f"q{j}" for j in range(1, 5)]))
     return Y, {"qr": stack([f"q{j}_ref" for j in range(1, 5)]),
                "V": stack(("v1", "v2", "v3")), "xy": stack(("x", "y")),
-               "q_min": np.full(4, np.inf) if empty else q.min(axis=0),
-               "q_max": np.full(4, -np.inf) if empty else q.max(axis=0),
+               "q_min": q_min, "q_max": q_max,
                "z_last": cols["z"][-1] if len(cols["z"]) else np.nan}
 
 
