@@ -19,7 +19,7 @@ import scarasim
 from scarasim.motion import scenarios
 from scarasim.sim import checks, kernel, simulation
 
-from _machine import machine_line
+from _machine import best_of, machine_line
 
 
 def integration(robot, ref):
@@ -79,15 +79,9 @@ def main(argv=None) -> int:
     Y = integrate()[0]
     print("beside the integration (each stage alone, min of the repeats):")
     for name, fn in stages(robot, ref, run, P, Y).items():
-        t = min(_timed(fn) for _ in range(args.repeats))
+        t = best_of(fn, args.repeats)[0]
         print(f"  {name:<54}{t * 1e3:8.3f} ms")
     return 0
-
-
-def _timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
 
 
 if __name__ == "__main__":
