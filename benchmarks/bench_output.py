@@ -3,7 +3,9 @@ and the chunked ``%`` formatting it replaced (same text), Parquet writing, and t
 memory of a long run written out.
 
 Rates are MB of CSV text per second, min over equal repeats, interleaved.  The long run
-(``--long-s``, default 600 s of paper-3's hold) runs in a child process: its peak RSS, the
+(``--long-s``, default 600 s of paper-3's hold) runs in a child process, written as CSV by
+``Result.write_csv`` (streamed), as ``simulate --out`` writes it (``to_csv_text`` and one
+``write_text``), and as Parquet: its peak RSS, the
 same process's RSS before the run (interpreter, numpy, numba and the loaded kernels), and
 the peak of Python's allocations during the run, its summary and the writing (tracemalloc).
 """
@@ -29,22 +31,34 @@ from _machine import machine_line
 
 LONG_RUN = """
 import resource, sys, tempfile, tracemalloc
+def peak_mb():  # this process image's own peak (ru_maxrss keeps a forking parent's peak)
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(l.split()[1]) for l in f if l.startswith("VmHWM")) / 1024
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 import scarasim
 from scarasim.motion import scenarios
+from scarasim.common.fileio import write_text
 from scarasim.sim.simulation import simulate
 robot = scarasim.load_robot("paper")
 ref = scenarios.paper_reference(robot, "paper-3")
-def write(res, d):  # as simulate --out writes a run (views/report.py)
-    res.to_parquet(d + "/run.parquet") if sys.argv[2] == "parquet" else res.write_csv(d + "/run.csv")
+def write(res, d):
+    if sys.argv[2] == "parquet":
+        res.to_parquet(d + "/run.parquet")
+    elif sys.argv[2] == "csv text":  # as simulate --out writes it: one write_text a file
+        write_text(d + "/run.csv", res.to_csv_text())
+    else:
+        res.write_csv(d + "/run.csv")  # streamed
     return dict(res.summary)
 with tempfile.TemporaryDirectory() as d:
     write(simulate(robot, ref, t_end=0.1), d)  # kernels loaded, every code path warm
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    base = peak_mb()
     tracemalloc.start()
     res = simulate(robot, ref, t_end=float(sys.argv[1]))
     write(res, d)
     traced = tracemalloc.get_traced_memory()[1] / 1e6
-print(len(res.t), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, base, traced)
+print(len(res.t), peak_mb(), base, traced)
 """
 
 
@@ -107,7 +121,7 @@ def main(argv=None) -> int:
     except frames.MissingExtra as exc:
         print(f"  Parquet: {exc}")
     if args.long_s > 0:
-        for fmt in ("csv", "parquet"):
+        for fmt in ("csv", "csv text", "parquet"):
             rows, mb, base, traced = peak_rss_mb(LONG_RUN, str(args.long_s), fmt)
             print(f"long run {args.long_s:g} s ({rows} samples), summary read, written as "
                   f"{fmt}: peak RSS {mb:.0f} MB (before the run {base:.0f} MB), Python's "

@@ -156,3 +156,17 @@ def test_the_ideal_path_is_prepared_once_per_reference(paper):
     other = scenarios.paper_reference(paper, "paper-1")  # equal, but another object
     assert simulation._ideal_polyline(paper, other) is not first
     np.testing.assert_array_equal(simulation._ideal_polyline(paper, other)[0], first[0])
+
+
+def test_whole_columns_are_contiguous_copies_and_keep_nothing(run):
+    from scarasim.sim.run_columns import whole_columns
+
+    robot, ref, _ = run
+    res = simulate(robot, ref, t_end=3.0)
+    res["v2"]  # one group kept before: used as it is
+    got = whole_columns(res.columns)
+    assert list(got) == COLUMNS and set(res.columns._groups) == {"V", "Q"}
+    want = _eager(robot, ref, res)
+    for name in COLUMNS:
+        assert got[name].flags.c_contiguous
+        np.testing.assert_array_equal(got[name], want[name], err_msg=name)

@@ -52,7 +52,7 @@ class RunColumns(Mapping):
     # ------------------------------------------------------------------ the Mapping
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self._views:
-            if name != "t" and name not in _GROUPS or name not in self._names:
+            if name not in self._names or (name != "t" and name not in _GROUPS):
                 raise KeyError(name)
             self._views[name] = _read_only(self._column(name))
         return self._views[name]
@@ -76,7 +76,8 @@ class RunColumns(Mapping):
     # ------------------------------------------------------------------ derived arrays
     def derived(self, group: str, rows: slice = slice(None)) -> dict[str, np.ndarray]:
         """The arrays of ``group`` ("qr", "qdr", "V", "Q", "pose") over ``rows``, with the
-        groups computed along with it, as new arrays (kept by no one)."""
+        groups computed along with it: new arrays kept by no one, or views of the kept
+        group when a column of it was asked for before."""
         if group in self._groups:
             return {group: self._groups[group][rows]}
         t, Y = self.t[rows], self.states[rows]
@@ -133,6 +134,25 @@ class RunColumns(Mapping):
                 found.update(self.derived(group, rows))
             out[:, c] = found[group][:, k]
         return out
+
+
+def whole_columns(columns: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Each column as its own contiguous float64 array, in order (what the Parquet and MATLAB
+    writers take without a copy of their own); a RunColumns' derived groups are computed one
+    at a time and not kept, so the run holds no more afterwards."""
+    if not isinstance(columns, RunColumns):
+        return {name: np.ascontiguousarray(columns[name]) for name in columns}
+    out: dict[str, np.ndarray] = {}
+    last: dict[str, np.ndarray] = {}  # the latest derivation (qr and qdr, V and Q, or pose)
+    for name in columns:
+        group = "state" if name == "t" else _GROUPS[name][0]
+        if group == "state" or name in columns._views or group in columns._groups:
+            out[name] = np.ascontiguousarray(columns[name])
+            continue
+        if group not in last:
+            last = columns.derived(group)
+        out[name] = np.ascontiguousarray(last[group][:, _GROUPS[name][1]])
+    return out
 
 
 def column_extremes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import checks, kernel
-from .run_columns import LazySummary, RunColumns, column_extremes, reference_samples
+from .run_columns import (LazySummary, RunColumns, column_extremes, reference_samples,
+                          whole_columns)
 from ..common.errors import InputError, SimulationError
 from ..motion.trajectory import Reference
 
@@ -106,7 +107,7 @@ class Result:
         and the summary as JSON in its metadata (needs pyarrow: ``pip install pyarrow``)."""
         from .frames import write_parquet
 
-        write_parquet(path, dict(self.columns), self._units(), self.summary)
+        write_parquet(path, whole_columns(self.columns), self._units(), self.summary)
 
     def to_pandas(self):
         """A pandas DataFrame indexed by time ``t``, one column per signal; the units in
@@ -133,7 +134,7 @@ class Result:
         cell arrays, the summary as a struct."""
         from .frames import write_mat
 
-        write_mat(path, dict(self.columns), self._units(), self.summary)
+        write_mat(path, whole_columns(self.columns), self._units(), self.summary)
 
     def _headline(self) -> str:
         t = self.t
