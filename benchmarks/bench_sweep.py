@@ -1,8 +1,10 @@
-"""Sweeps (issue 15): a study of N paper-3 runs (random kp.1, kd.1) through `run_study`, on
-local processes and on a 2-worker Dask LocalCluster, against `simulate_batch` of the same
-variants (the peer); and `sweep --dry-run` as a fresh process against the bare interpreter.
+"""Sweeps (issue 15): a study of N paper-3 runs (random kp.1, kd.1) through `run_study`,
+in-process (the default), on 2 local processes and on a 2-worker Dask LocalCluster (loopback,
+1 thread each), against `simulate_batch` of the same variants (the peer); and `sweep
+--dry-run` as a fresh process against the bare interpreter.
 
-Each figure is the min over equal repeats; the ratio is sweep / simulate_batch.
+Each figure is the min over equal repeats, taken in rounds; the ratio is sweep / simulate_batch.
+The sweep also computes the study's path deviation, which the peer's metrics lack.
 """
 
 from __future__ import annotations
@@ -44,34 +46,58 @@ def run_sweep(study, **where) -> None:
     with tempfile.TemporaryDirectory() as d:
         outcome = sweep.run_study(study, Path(d) / "s", progress=False, **where)
         assert outcome.computed == len(sweep.plan_runs(study)), outcome
+        assert outcome.failed == 0, outcome
+
+
+def contenders(study, dask_address):
+    """name -> a call computing the study's runs; simulate_batch (the peer) first."""
+    runs = sweep.plan_runs(study)
+    table = {k: np.array([dict(r.values)[k] for r in runs]) for k in study.keys}
+    robot = scarasim.load_robot("paper")
+    ref = scenarios.paper_reference(robot, "paper-3")
+    calls = {"simulate_batch (the peer)":
+             lambda: scarasim.simulate_batch(robot, ref, table, keep="metrics"),
+             "sweep, local (default: in-process)": lambda: run_sweep(study),
+             "sweep, 2 local processes (--workers 2)": lambda: run_sweep(study, workers=2)}
+    if dask_address:
+        calls["sweep, 2-worker Dask LocalCluster"] = \
+            lambda: run_sweep(study, dask_address=dask_address)
+    return calls
+
+
+def compare(n: int, repeats: int, dask_address: str | None) -> None:
+    """Each contender once per round (so that a change of load hits them alike), after a
+    warm-up round of a small study (the kernels loaded here and on the Dask workers)."""
+    for fn in contenders(random_study(16), dask_address).values():
+        fn()
+    calls = contenders(random_study(n), dask_address)
+    best = dict.fromkeys(calls, float("inf"))
+    for _ in range(repeats):
+        for name, fn in calls.items():
+            best[name] = min(best[name], timed(fn))
+    peer = best.pop("simulate_batch (the peer)")
+    print(f"{n} runs of paper-3 (metrics max_path_deviation_mm, peak_current_a.1), min of "
+          f"{repeats} rounds: simulate_batch keep='metrics' (the peer) {peer:.2f} s")
+    for name, seconds in best.items():
+        print(f"  {name:40s} {seconds:7.2f} s  ({seconds / peer:.2f}x the peer)")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", type=int, default=1000, help="runs of the study")
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-dask", action="store_true")
     args = ap.parse_args(argv)
     print(machine_line())
-    study = random_study(args.n)
-    runs = sweep.plan_runs(study)
-    table = {k: np.array([dict(r.values)[k] for r in runs]) for k in study.keys}
-    robot = scarasim.load_robot("paper")
-    ref = scenarios.paper_reference(robot, "paper-3")
-    scarasim.simulate_batch(robot, ref, {k: v[:2] for k, v in table.items()})  # compiled
-    peer = min(timed(lambda: scarasim.simulate_batch(robot, ref, table, keep="metrics"))
-               for _ in range(args.repeats))
-    print(f"{args.n} runs of paper-3, min of {args.repeats}: simulate_batch (the peer) "
-          f"{peer:.2f} s")
-    local = min(timed(lambda: run_sweep(study, workers=2)) for _ in range(args.repeats))
-    print(f"  sweep on 2 local processes {local:8.2f} s  ({local / peer:.2f}x the peer)")
-    if not args.no_dask:
+    if args.no_dask:
+        compare(args.n, args.repeats, None)
+    else:
         from dask.distributed import LocalCluster
 
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster:
-            dask = min(timed(lambda: run_sweep(study, dask_address=cluster.scheduler_address))
-                       for _ in range(args.repeats))
-        print(f"  sweep on a 2-worker Dask LocalCluster {dask:8.2f} s  ({dask / peer:.2f}x)")
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                          dashboard_address=None, host="127.0.0.1") as cluster:
+            compare(args.n, args.repeats, cluster.scheduler_address)
+    print(machine_line().replace("machine:", "after:  "))
     exe = str(Path(sys.executable).parent / "scarasim")
     dry = min(timed(lambda: subprocess.run([exe, "sweep", str(STUDY), "--dry-run"], check=True,
                                            capture_output=True)) for _ in range(5))

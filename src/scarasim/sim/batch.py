@@ -209,23 +209,152 @@ def _metrics_in_chunks(robot, rows, reference: Reference, run, qr, rotor_couplin
 def _run_part(robot, rows, reference: Reference, run, qr, rotor_coupling: bool):
     """Integrate the variants ``rows`` together: (robots, Y, V, Q, status, metrics, seconds)."""
     robots = tuple(robot.with_values(o) if o else robot for o in rows)
+    Y, V, Q, status, _, _, _, integration = _integrate(robots, reference, run, rotor_coupling)
+    metrics = _batch_metrics(robots, run.t, Y, qr, V)
+    return robots, Y, V, Q, status, metrics, integration
+
+
+def _integrate(robots, reference: Reference, run, rotor_coupling: bool):
+    """The compiled loop of every robot on one reference: (Y, V, Q, status, accepted steps,
+    rejected steps, Ps, seconds)."""
     for r in robots:
         r.require_controller()
-    t = run.t
     Ps = np.stack([kernel.pack(r, rotor_coupling=rotor_coupling) for r in robots])
     checks.check_step_budget(Ps, reference, run)
-    X0 = np.zeros((len(rows), kernel.NX))
+    X0 = np.zeros((len(robots), kernel.NX))
     X0[:, :3] = reference.q_start[:3]
     t_int = time.perf_counter()
-    Y, status, _, _, _, V, Q = kernel.integrate_batch(
-        X0, t, Ps, np.ascontiguousarray(reference.breaks, dtype=float),
+    Y, status, _, n_acc, n_rej, V, Q = kernel.integrate_batch(
+        X0, run.t, Ps, np.ascontiguousarray(reference.breaks, dtype=float),
         np.ascontiguousarray(reference.coefs, dtype=float), run.rtol, run.atol, run.h_max,
         run.max_steps, STATE_BOUND)
-    integration = time.perf_counter() - t_int
+    return Y, V, Q, status, n_acc, n_rej, Ps, time.perf_counter() - t_int
+
+
+def _batch_metrics(robots, t, Y, qr, V, vs=None) -> dict[str, np.ndarray]:
     from .metrics import run_metrics
     from .simulation import SETTLE_TOL_MM
 
     geom = np.array([[r.geometry.L1, r.geometry.L2] for r in robots])
-    vs = np.array([[d.Vs for d in r.drives] for r in robots])
-    metrics = run_metrics(t, Y, qr, V, geom, vs, SETTLE_TOL_MM * 1e-3)
-    return robots, Y, V, Q, status, metrics, integration
+    if vs is None:
+        vs = np.array([[d.Vs for d in r.drives] for r in robots])
+    return run_metrics(t, Y, qr, V, geom, vs, SETTLE_TOL_MM * 1e-3)
+
+
+# --------------------------------------------------------------------------- for the sweep
+
+#: simulate()'s summary keys read off the tool's path, computed only when asked for
+TOOL_KEYS = ("max_path_deviation_mm", "final_depth_error_mm", "left_joint_limits")
+_JOINTS = (("theta1", "rad"), ("theta2", "rad"), ("d3", "m"))
+_PER_RUN = ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s")
+_PER_MOTOR = ("peak_current_a", "rms_current_a", "peak_voltage_v", "saturated_time_s")
+
+
+def simulate_summaries(robots: Sequence[Any], reference: Reference, *, tool_keys=TOOL_KEYS,
+                       dt_out: float = 1e-3, rotor_coupling: bool = True
+                       ) -> tuple[np.ndarray, list[dict[str, Any]]]:
+    """simulate()'s summary numbers for each of ``robots`` on one reference, integrated together
+    by simulate_batch's compiled loop (the sweep's batched runs: jobs/sweep/batched.py).
+
+    Each number equals that of ``simulate(robot, reference, dt_out=dt_out,
+    rotor_coupling=rotor_coupling)`` bit for bit: the same integration, and the same functions
+    on the same arrays as :func:`scarasim.sim.simulation.summarize`; ``tool_keys`` names the
+    :data:`TOOL_KEYS` wanted (they cost a pass over each run's tool path).  ``wall_time_s`` is
+    the integration's time shared out.  Returns (success (B,), summaries): a failed variant's
+    summary is empty (``simulate`` words the failure).  The robots must pass
+    :func:`scarasim.sim.checks.paper_loop_only`.
+    """
+    from .simulation import _ideal_path, _reference_samples
+
+    for r in robots:
+        checks.paper_loop_only(r, "simulate_summaries")
+    run = checks.settings(reference, t_end=None, dt_out=dt_out, rtol=DEFAULT_RTOL, atol=None,
+                          default_atol=DEFAULT_ATOL, h_max=None,
+                          max_steps=5_000_000)  # simulate()'s defaults
+    Y, V, _, status, n_acc, n_rej, Ps, seconds = _integrate(robots, reference, run,
+                                                            rotor_coupling)
+    qr = _reference_samples(reference, run.t)[0]  # as summarize reads the reference
+    vs = Ps[:, [kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS for j in range(3)]]
+    m = _batch_metrics(robots, run.t, Y, qr, V, vs)
+    tool = _ToolKeys(reference, qr, tool_keys, _ideal_path)
+    common = dict(wall_time_s=seconds / len(robots), success=True,
+                  rotor_coupling=rotor_coupling, t_end_s=float(run.t[-1]))
+    ok = status == kernel.OK
+
+    def summary(b: int) -> dict[str, Any]:
+        if not ok[b]:
+            return {}
+        s = _metric_keys(m, b)
+        s.update(tool.values(robots[b], Y[b]))
+        s.update(common, n_steps=int(n_acc[b]), n_rejected=int(n_rej[b]))
+        return s
+
+    return ok, _map_threads(summary, range(len(robots)), tool.wanted)
+
+
+def _map_threads(fn, items, parallel: bool) -> list:
+    """[fn(x) for x in items], over numba's threads if ``parallel``: the path deviation's
+    kernel releases the GIL, and it costs a quarter of a run's integration."""
+    threads = _numba_threads() if parallel else 1
+    if threads <= 1 or len(items) < 2:
+        return [fn(x) for x in items]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        return list(pool.map(fn, items))
+
+
+def _metric_keys(m: Mapping[str, np.ndarray], b: int) -> dict[str, Any]:
+    """Variant b's run_metrics as summarize names them."""
+    s: dict[str, Any] = {}
+    for j, (n, u) in enumerate(_JOINTS):
+        s[f"final_error_{n}_{u}"] = float(m["final_error"][b, j])
+        s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][b, j])
+    s.update({key: float(m[key][b]) for key in _PER_RUN})
+    s.update({key: [float(x) for x in m[key][b]] for key in _PER_MOTOR})
+    return s
+
+
+class _ToolKeys:
+    """The :data:`TOOL_KEYS` asked for, as summarize computes them from a run's states; the
+    ideal tool path once per arm geometry."""
+
+    def __init__(self, reference: Reference, qr: np.ndarray, wanted, ideal_path):
+        unknown = set(wanted) - set(TOOL_KEYS)
+        if unknown:
+            raise InputError(f"tool_keys {sorted(unknown)}: allowed {', '.join(TOOL_KEYS)}")
+        self.wanted = set(wanted)
+        self.qr = qr
+        self.joint_path = ideal_path(reference) if "max_path_deviation_mm" in wanted else None
+        self.paths: dict[tuple[float, float], np.ndarray] = {}
+
+    def values(self, robot, Yb: np.ndarray) -> dict[str, Any]:
+        from ..model.kinematics import tool_pose, within_limits
+        from .metrics import max_path_deviation
+
+        if not self.wanted:
+            return {}
+        qr = self.qr
+        q = np.column_stack([Yb[:, 0], Yb[:, 1], Yb[:, 2], qr[:, 3]])
+        p = tool_pose(robot, q)
+        s: dict[str, Any] = {}
+        if self.joint_path is not None:
+            g = robot.geometry
+            if (g.L1, g.L2) not in self.paths:
+                self.paths[g.L1, g.L2] = tool_pose(robot, self.joint_path)[:, :2]
+            xy = np.column_stack([p[:, 0], p[:, 1]])
+            s["max_path_deviation_mm"] = max_path_deviation(self.paths[g.L1, g.L2], xy) * 1e3
+        if "final_depth_error_mm" in self.wanted:
+            s["final_depth_error_mm"] = float(p[-1, 2] - tool_pose(robot, qr[-1])[2]) * 1e3
+        if "left_joint_limits" in self.wanted:
+            s["left_joint_limits"] = bool(not np.all(within_limits(robot, q)))
+        return s
+
+
+def _numba_threads() -> int:
+    """The threads numba's parallel loops use here (1 in a sweep's worker process)."""
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - NUMBA_DISABLE_JIT runs
+        return 1
+    return numba.get_num_threads()

@@ -10,7 +10,8 @@ named, with the way out; ``resume`` sets a damaged part file aside and computes 
 
 The modules: ``study`` (the study file and its checks), ``plan`` (the validated study and its
 runs), ``run`` (one run: the scenario simulated on a robot variant), ``execute`` (running the
-runs in-process, on local processes or on Dask), ``store`` (the study folder on disk, crash
+runs in-process, on local processes or on Dask), ``batched`` (a chunk of runs, those sharing a
+reference integrated together by the batch's compiled loop), ``store`` (the study folder on disk, crash
 safe), ``variants`` (the planned robot variants checked against the robot file before any run)
 and ``progress`` (the progress line).
 """
@@ -20,7 +21,8 @@ from __future__ import annotations
 from .execute import SweepOutcome, auto_workers, local_workers, run_study
 from .plan import Parameter, Study, default_chunk_size, plan_runs, planned_count, run_id
 from .progress import Progress
-from .run import (Outcome, Run, RunSetup, Scenario, metric_value, run_chunk, run_one,
+from .batched import MIN_BATCH, batchable, run_chunk
+from .run import (Outcome, Run, RunSetup, Scenario, metric_value, run_one,
                   scenario_reference, simulate_scenario)
 from .store import (LOCK_FILE, PARTS_DIR, RESULTS_FILE, STUDY_RECORD, DamagedFileError,
                     folder_lock,
@@ -38,7 +40,7 @@ __all__ = [
     "SCENARIO_KEYS", "DEFAULT_METRICS", "RUN_COLUMNS", "MAX_RUNS",
     "Parameter", "Study", "run_id", "planned_count", "plan_runs", "default_chunk_size",
     "Scenario", "Run", "RunSetup", "Outcome", "scenario_reference", "simulate_scenario",
-    "metric_value", "run_one", "run_chunk",
+    "metric_value", "run_one", "run_chunk", "batchable", "MIN_BATCH",
     "run_study", "SweepOutcome", "auto_workers", "local_workers", "Progress",
     "read_results", "read_study_record", "results_schema", "prepare_folder", "folder_lock",
     "pareto_front", "DamagedFileError", "RESULTS_FILE", "PARTS_DIR", "STUDY_RECORD", "LOCK_FILE",

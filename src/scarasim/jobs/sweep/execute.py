@@ -12,9 +12,11 @@ from pathlib import Path
 from typing import Callable
 
 from ...common.errors import InputError, ScarasimError
-from .plan import Study, _chunks, default_chunk_size, plan_runs, planned_count
+from .batched import MIN_BATCH, batchable, run_chunk
+from .plan import (Study, _chunks, batch_chunk_size, default_chunk_size, plan_runs,
+                   planned_count)
 from .progress import Progress
-from .run import RunSetup, run_chunk
+from .run import RunSetup
 from .store import (STUDY_COPY, STUDY_RECORD, _ResultStore, folder_lock, prepare_folder,
                     results_schema)
 
@@ -223,7 +225,11 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     else:
         n_workers = local_workers() if workers is None else workers
-    size = chunk_size or default_chunk_size(len(todo), n_workers)
+    batched = batchable(study.setup) and len(todo) >= MIN_BATCH
+    if batched and client is None and workers is None:
+        n_workers = 1  # the batch's compiled loop and path pass already use every core
+    size = chunk_size or (batch_chunk_size if batched else default_chunk_size)(len(todo),
+                                                                               n_workers)
     bar = Progress(len(todo), stream=stream, enabled=progress and bool(todo))
     counts = {"computed": 0, "failed": 0}
 
@@ -241,7 +247,9 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
             where = f"Dask scheduler {dask_address}"
         else:
             note = ""
-            if workers is None and n_workers > 1 and todo:
+            if batched and workers is None:
+                note = " (in-process: the batched runs use every core)"
+            elif workers is None and n_workers > 1 and todo:
                 # time a few runs here, then start processes only if they pay for themselves
                 head, todo = todo[:AUTO_PROBE_RUNS], todo[AUTO_PROBE_RUNS:]
                 clock = time.perf_counter()

@@ -146,3 +146,21 @@ def default_chunk_size(n_runs: int, workers: int) -> int:
     """
     return max(1, min(8, math.ceil(n_runs / max(1, 4 * workers))))
 
+
+
+#: Most runs in a task of a batched study: a task of paper-3 runs takes about 0.3 s of a
+#: core, so the progress line moves often and a killed study loses little in flight.
+BATCH_CHUNK = 64
+
+
+def batch_chunk_size(n_runs: int, workers: int) -> int:
+    """Runs per task of a study whose runs go through the batch (batched.py): about four tasks
+    per worker, at least :data:`~scarasim.jobs.sweep.batched.MIN_BATCH` (a smaller batch
+    runs one by one), at most :data:`BATCH_CHUNK`.
+
+    >>> batch_chunk_size(1000, 2), batch_chunk_size(100, 2), batch_chunk_size(20, 4)
+    (64, 13, 8)
+    """
+    from .batched import MIN_BATCH
+
+    return max(MIN_BATCH, min(BATCH_CHUNK, math.ceil(n_runs / max(1, 4 * workers))))

@@ -160,11 +160,13 @@ def run_one(setup: RunSetup, run: Run) -> dict[str, Any]:
         status, error = "failed", f"{type(exc).__name__}: {exc}"
     except Exception as exc:  # noqa: BLE001 - an engine failure must not stop the study
         status, error = "failed", f"unexpected {type(exc).__name__}: {exc}"
+    return result_row(run, metrics, status, error, time.perf_counter() - clock, started)
+
+
+def result_row(run: Run, metrics: Mapping[str, float], status: str, error: str,
+               wall_time_s: float, computed_at: float) -> dict[str, Any]:
+    """One row of the results table (the columns of store.results_schema)."""
     return {"run_id": run.run_id, "index": run.index, **run.as_dict(), **metrics,
-            "status": status, "error": error, "wall_time_s": time.perf_counter() - clock,
-            "computed_at": started, "worker": f"{socket.gethostname()}:{os.getpid()}"}
+            "status": status, "error": error, "wall_time_s": wall_time_s,
+            "computed_at": computed_at, "worker": f"{socket.gethostname()}:{os.getpid()}"}
 
-
-def run_chunk(runs: Sequence[Run], setup: RunSetup) -> list[dict[str, Any]]:
-    """Compute a chunk of runs (the unit of work sent to a process or a Dask worker)."""
-    return [run_one(setup, r) for r in runs]
