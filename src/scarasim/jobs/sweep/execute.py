@@ -114,13 +114,28 @@ def _dask_client(address: str):
                             f"{type(exc).__name__}: {exc}") from None
 
 
+def _dask_task(chunk, setup: RunSetup) -> list[dict]:
+    """A chunk on a Dask worker, on one core: the worker's task slots (and its fellow workers)
+    are the parallelism, as local worker processes run with one numba thread."""
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - NUMBA_DISABLE_JIT runs
+        return run_chunk(chunk, setup)
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)  # this thread's parallel loops only
+    try:
+        return run_chunk(chunk, setup)
+    finally:
+        numba.set_num_threads(before)
+
+
 def _execute_dask(chunks, setup: RunSetup, client,
                   on_rows: Callable[[list[dict]], None]) -> list[str]:
     from distributed import as_completed
 
     lost: list[str] = []
     shared = client.scatter(setup, broadcast=True)
-    futures = client.map(run_chunk, chunks, setup=shared, pure=False)
+    futures = client.map(_dask_task, chunks, setup=shared, pure=False)
     sizes = {f.key: len(c) for f, c in zip(futures, chunks)}
     try:
         for fut in as_completed(futures):
