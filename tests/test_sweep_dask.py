@@ -93,31 +93,18 @@ def test_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys, monkeypatch
     assert not (tmp_path / "o" / "results.parquet").exists()
 
 
-BATCHED = """
-[study]
-name = "dask-batched"
-metrics = ["max_path_deviation_mm", "peak_current_a", "n_steps"]
-[scenario]
-kind = "paper"
-case = "paper-2"
-dt_out = 5e-3
-[[parameter]]
-key = "controller.kp.1"
-range = [300, 1200]
-num = 16
-[[parameter]]
-key = "drives.1.R"
-values = [3.5, 0.0]
-"""
+BATCHED = {"study": {"name": "dask-batched",
+                     "metrics": ["max_path_deviation_mm", "peak_current_a", "n_steps"]},
+           "scenario": {"kind": "paper", "case": "paper-2", "dt_out": 5e-3},
+           "parameter": [{"key": "controller.kp.1", "range": [300.0, 1200.0], "num": 16},
+                         {"key": "drives.1.R", "values": [3.5, 0.0]}]}
 
 
 def test_dask_runs_one_batched_task_per_chunk(tmp_path, cluster):
     """32 runs in two chunks of 16 on the cluster: each chunk's 8 accepted runs in one batch
     (they share its start time and worker), the refused R = 0 runs recorded as failed, and
     every row equal to the one-by-one run's (run_one, through simulate)."""
-    path = tmp_path / "study.toml"
-    path.write_text(BATCHED)
-    study = sweep.load_study(path)
+    study = sweep.study_from_dict(BATCHED)
     outcome = sweep.run_study(study, tmp_path / "dask", dask_address=cluster.scheduler_address,
                               chunk_size=16, progress=False)
     assert (outcome.computed, outcome.failed) == (32, 16)

@@ -15,13 +15,16 @@ def register(subparsers) -> None:
         description="Run every run of a study file (TOML: [study] robot, method, metrics; "
         "[scenario]; [[parameter]] key with values or range) and stream one row per run "
         "(the varied values, the metrics, status, error) to DIR/results.parquet.  A failing "
-        "run is recorded and the study goes on; a killed study continues with --resume.  See "
-        "examples/study_gear_vs_gain.toml.")
+        "run is recorded and the study goes on; a killed study continues with --resume.  Runs "
+        "that share a joint reference go through simulate_batch's compiled loop together, "
+        "with the numbers of their one-by-one runs.  See examples/study_gear_vs_gain.toml.")
     p.add_argument("study", metavar="STUDY.toml", help="the study file")
     p.add_argument("--out", metavar="DIR", help="study folder for results.parquet, study.json "
                    "(required unless --dry-run)")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (default: every core; 1 runs in-process)")
+                   help="local worker processes (default: in-process for runs that go "
+                   "through the batch, which uses every core; else timed, then every core "
+                   "if processes pay; 1 runs in-process)")
     p.add_argument("--dask", metavar="ADDRESS",
                    help="submit to an existing Dask distributed scheduler, e.g. "
                    "tcp://10.0.0.5:8786 (its workers need scarasim installed)")
@@ -29,7 +32,8 @@ def register(subparsers) -> None:
                    help="continue the study in DIR: compute only the runs it lacks (a "
                    "damaged part file is set aside as *.corrupt and its runs computed again)")
     p.add_argument("--chunk-size", type=int, metavar="N",
-                   help="runs per task (default: about 4 tasks per worker, at most 8 runs)")
+                   help="runs per task (default: about 4 tasks per worker, at most 8 "
+                   "runs, or 8 to 64 where the runs go through the batch)")
     p.add_argument("--dry-run", action="store_true",
                    help="validate the study, build every planned variant's robot (warn of "
                    "values the robot file refuses) and print the plan; run nothing")
