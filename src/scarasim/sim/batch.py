@@ -264,19 +264,19 @@ def simulate_summaries(robots: Sequence[Any], reference: Reference, *, tool_keys
     summary is empty (``simulate`` words the failure).  The robots must pass
     :func:`scarasim.sim.checks.paper_loop_only`.
     """
-    from .simulation import _ideal_path, _reference_samples
+    from .simulation import _reference_samples
 
     for r in robots:
         checks.paper_loop_only(r, "simulate_summaries")
     run = checks.settings(reference, t_end=None, dt_out=dt_out, rtol=DEFAULT_RTOL, atol=None,
                           default_atol=DEFAULT_ATOL, h_max=None,
                           max_steps=5_000_000)  # simulate()'s defaults
+    qr = _reference_samples(reference, run.t)[0]  # as summarize reads the reference
+    tool = _ToolKeys(reference, qr, tool_keys)
     Y, V, _, status, n_acc, n_rej, Ps, seconds = _integrate(robots, reference, run,
                                                             rotor_coupling)
-    qr = _reference_samples(reference, run.t)[0]  # as summarize reads the reference
     vs = Ps[:, [kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS for j in range(3)]]
     m = _batch_metrics(robots, run.t, Y, qr, V, vs)
-    tool = _ToolKeys(reference, qr, tool_keys, _ideal_path)
     common = dict(wall_time_s=seconds / len(robots), success=True,
                   rotor_coupling=rotor_coupling, t_end_s=float(run.t[-1]))
     ok = status == kernel.OK
@@ -319,13 +319,16 @@ class _ToolKeys:
     """The :data:`TOOL_KEYS` asked for, as summarize computes them from a run's states; the
     ideal tool path once per arm geometry."""
 
-    def __init__(self, reference: Reference, qr: np.ndarray, wanted, ideal_path):
+    def __init__(self, reference: Reference, qr: np.ndarray, wanted):
+        from .simulation import _ideal_path
+
         unknown = set(wanted) - set(TOOL_KEYS)
         if unknown:
             raise InputError(f"tool_keys {sorted(unknown)}: allowed {', '.join(TOOL_KEYS)}")
         self.wanted = set(wanted)
         self.qr = qr
-        self.joint_path = ideal_path(reference) if "max_path_deviation_mm" in wanted else None
+        self.joint_path = _ideal_path(reference) if "max_path_deviation_mm" in wanted else None
+        # filled from several threads: a path computed twice is the same path
         self.paths: dict[tuple[float, float], np.ndarray] = {}
 
     def values(self, robot, Yb: np.ndarray) -> dict[str, Any]:

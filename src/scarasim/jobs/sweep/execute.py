@@ -179,12 +179,15 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
     ----------
     study : from :func:`scarasim.jobs.sweep.study.load_study`
     out_dir : the study folder (created); it also gets study.json and a copy of the study file
-    workers : local processes (1 runs in-process; default: the first runs are timed
-        in-process, then :func:`auto_workers` decides, up to every core this process may use)
+    workers : local processes (1 runs in-process; default: in-process for a study whose runs
+        go through the batch (batched.py), whose compiled loop uses every core; else the first
+        runs are timed in-process, then :func:`auto_workers` decides, up to every core this
+        process may use)
     dask_address : ``tcp://host:port`` of an existing Dask scheduler instead of local processes
         (its workers must have scarasim installed)
     resume : continue a study folder, computing only the runs it lacks
-    chunk_size : runs per task (default :func:`scarasim.jobs.sweep.plan.default_chunk_size`)
+    chunk_size : runs per task (default :func:`scarasim.jobs.sweep.plan.batch_chunk_size` for
+        a batched study, else :func:`scarasim.jobs.sweep.plan.default_chunk_size`)
 
     Returns
     -------
