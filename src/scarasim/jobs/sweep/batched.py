@@ -69,7 +69,7 @@ def _prepare(setup: RunSetup, run: Run):
         robot.require_controller()
         checks.paper_loop_only(robot, "a batch")
         return robot, scenario_reference(robot, setup.scenario)
-    except ScarasimError:
+    except Exception:  # noqa: BLE001 - run_one records why (an unexpected error too)
         return None
 
 
@@ -90,14 +90,21 @@ def _run_group(setup: RunSetup, reference, members) -> dict[int, dict[str, Any]]
             [robot for _, robot in members], reference, dt_out=scenario.dt_out,
             rotor_coupling=scenario.rotor_coupling,
             tool_keys=[m for m in setup.metrics if m in TOOL_KEYS])
-    except ScarasimError:  # e.g. the step budget: each run says so on its own
+    except Exception:  # noqa: BLE001 - e.g. the step budget: each run says so on its own
         return {run.index: run_one(setup, run) for run, _ in members}
     share = (time.perf_counter() - clock) / len(members)
     rows = {}
     for (run, _), good, summary in zip(members, ok, summaries):
-        if good:
-            metrics = {m: metric_value(summary, m) for m in setup.metrics}
-            rows[run.index] = result_row(run, metrics, "ok", "", share, started)
-        else:
-            rows[run.index] = run_one(setup, run)
+        metrics = _metrics_of(summary, setup.metrics) if good else None
+        rows[run.index] = (run_one(setup, run) if metrics is None
+                           else result_row(run, metrics, "ok", "", share, started))
     return rows
+
+
+def _metrics_of(summary, names) -> dict[str, float] | None:
+    """The metrics off a batched summary; None if it lacks one (simulate()'s summary has it:
+    a metric added there and not to simulate_summaries)."""
+    try:
+        return {m: metric_value(summary, m) for m in names}
+    except (KeyError, IndexError):
+        return None
