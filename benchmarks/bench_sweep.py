@@ -27,10 +27,16 @@ from _machine import machine_line
 STUDY = Path(scarasim.__file__).parent / "examples" / "study.toml"
 
 
-def random_study(n: int):
+#: The peer's metrics (simulate_batch computes them too) and, second, with the path deviation,
+#: which simulate_batch's metrics lack: its pass over each run's tool path is extra work.
+METRICS = {"the peer's metrics": ["max_tool_error_mm", "peak_current_a.1", "supply_energy_j"],
+           "+ path deviation": ["max_path_deviation_mm", "peak_current_a.1"]}
+
+
+def random_study(n: int, metrics=METRICS["+ path deviation"]):
     return sweep.study_from_dict({
         "study": {"name": "bench", "robot": "paper", "method": "random", "samples": n,
-                  "seed": 1, "metrics": ["max_path_deviation_mm", "peak_current_a.1"]},
+                  "seed": 1, "metrics": metrics},
         "scenario": {"kind": "paper", "case": "paper-3"},
         "parameter": [{"key": "controller.kp.1", "range": [300.0, 900.0]},
                       {"key": "controller.kd.1", "range": [5.0, 20.0]}]})
@@ -49,37 +55,47 @@ def run_sweep(study, **where) -> None:
         assert outcome.failed == 0, outcome
 
 
-def contenders(study, dask_address):
+def contenders(n: int, dask_address):
     """name -> a call computing the study's runs; simulate_batch (the peer) first."""
+    study = random_study(n)
     runs = sweep.plan_runs(study)
     table = {k: np.array([dict(r.values)[k] for r in runs]) for k in study.keys}
     robot = scarasim.load_robot("paper")
     ref = scenarios.paper_reference(robot, "paper-3")
     calls = {"simulate_batch (the peer)":
-             lambda: scarasim.simulate_batch(robot, ref, table, keep="metrics"),
-             "sweep, local (default: in-process)": lambda: run_sweep(study),
-             "sweep, 2 local processes (--workers 2)": lambda: run_sweep(study, workers=2)}
-    if dask_address:
-        calls["sweep, 2-worker Dask LocalCluster"] = \
-            lambda: run_sweep(study, dask_address=dask_address)
+             lambda: scarasim.simulate_batch(robot, ref, table, keep="metrics")}
+    for label, metrics in METRICS.items():
+        same_runs = random_study(n, metrics)
+        calls[f"sweep, in-process (default), {label}"] = \
+            lambda s=same_runs: run_sweep(s)
+        if dask_address:
+            calls[f"sweep, 2-worker Dask LocalCluster, {label}"] = \
+                lambda s=same_runs: run_sweep(s, dask_address=dask_address)
+    calls["sweep, 2 local processes (--workers 2), + path deviation"] = \
+        lambda: run_sweep(study, workers=2)
     return calls
 
 
 def compare(n: int, repeats: int, dask_address: str | None) -> None:
     """Each contender once per round (so that a change of load hits them alike), after a
     warm-up round of a small study (the kernels loaded here and on the Dask workers)."""
-    for fn in contenders(random_study(16), dask_address).values():
+    for fn in contenders(16, dask_address).values():
         fn()
-    calls = contenders(random_study(n), dask_address)
+    calls = contenders(n, dask_address)
     best = dict.fromkeys(calls, float("inf"))
+    cpu = dict.fromkeys(calls, float("inf"))  # this process's CPU seconds (all its threads)
     for _ in range(repeats):
         for name, fn in calls.items():
+            c0 = time.process_time()
             best[name] = min(best[name], timed(fn))
-    peer = best.pop("simulate_batch (the peer)")
-    print(f"{n} runs of paper-3 (metrics max_path_deviation_mm, peak_current_a.1), min of "
-          f"{repeats} rounds: simulate_batch keep='metrics' (the peer) {peer:.2f} s")
+            cpu[name] = min(cpu[name], time.process_time() - c0)
+    peer, peer_cpu = best.pop("simulate_batch (the peer)"), cpu.pop("simulate_batch (the peer)")
+    print(f"{n} random runs of paper-3, min of {repeats} rounds: simulate_batch "
+          f"keep='metrics' (the peer) {peer:.2f} s (CPU {peer_cpu:.2f} s)")
     for name, seconds in best.items():
-        print(f"  {name:40s} {seconds:7.2f} s  ({seconds / peer:.2f}x the peer)")
+        here = (f"; CPU {cpu[name]:.2f} s, {cpu[name] / peer_cpu:.2f}x"
+                if "in-process" in name else "")
+        print(f"  {name:62s} {seconds:6.2f} s  ({seconds / peer:.2f}x the peer{here})")
 
 
 def main(argv=None) -> int:
