@@ -12,9 +12,11 @@ from pathlib import Path
 from typing import Callable
 
 from ...common.errors import InputError, ScarasimError
-from .plan import Study, _chunks, default_chunk_size, plan_runs, planned_count
+from .batched import MIN_BATCH, batchable, run_chunk
+from .plan import (Study, _chunks, batch_chunk_size, default_chunk_size, plan_runs,
+                   planned_count)
 from .progress import Progress
-from .run import RunSetup, run_chunk
+from .run import RunSetup
 from .store import (STUDY_COPY, STUDY_RECORD, _ResultStore, folder_lock, prepare_folder,
                     results_schema)
 
@@ -112,13 +114,28 @@ def _dask_client(address: str):
                             f"{type(exc).__name__}: {exc}") from None
 
 
+def _dask_task(chunk, setup: RunSetup) -> list[dict]:
+    """A chunk on a Dask worker, on one core: the worker's task slots (and its fellow workers)
+    are the parallelism, as local worker processes run with one numba thread."""
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - NUMBA_DISABLE_JIT runs
+        return run_chunk(chunk, setup)
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)  # this thread's parallel loops only
+    try:
+        return run_chunk(chunk, setup)
+    finally:
+        numba.set_num_threads(before)
+
+
 def _execute_dask(chunks, setup: RunSetup, client,
                   on_rows: Callable[[list[dict]], None]) -> list[str]:
     from distributed import as_completed
 
     lost: list[str] = []
     shared = client.scatter(setup, broadcast=True)
-    futures = client.map(run_chunk, chunks, setup=shared, pure=False)
+    futures = client.map(_dask_task, chunks, setup=shared, pure=False)
     sizes = {f.key: len(c) for f, c in zip(futures, chunks)}
     try:
         for fut in as_completed(futures):
@@ -162,12 +179,15 @@ def run_study(study: Study, out_dir: str | os.PathLike, *, workers: int | None =
     ----------
     study : from :func:`scarasim.jobs.sweep.study.load_study`
     out_dir : the study folder (created); it also gets study.json and a copy of the study file
-    workers : local processes (1 runs in-process; default: the first runs are timed
-        in-process, then :func:`auto_workers` decides, up to every core this process may use)
+    workers : local processes (1 runs in-process; default: in-process for a study whose runs
+        go through the batch (batched.py), whose compiled loop uses every core; else the first
+        runs are timed in-process, then :func:`auto_workers` decides, up to every core this
+        process may use)
     dask_address : ``tcp://host:port`` of an existing Dask scheduler instead of local processes
         (its workers must have scarasim installed)
     resume : continue a study folder, computing only the runs it lacks
-    chunk_size : runs per task (default :func:`scarasim.jobs.sweep.plan.default_chunk_size`)
+    chunk_size : runs per task (default :func:`scarasim.jobs.sweep.plan.batch_chunk_size` for
+        a batched study, else :func:`scarasim.jobs.sweep.plan.default_chunk_size`)
 
     Returns
     -------
@@ -223,7 +243,11 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     else:
         n_workers = local_workers() if workers is None else workers
-    size = chunk_size or default_chunk_size(len(todo), n_workers)
+    batched = batchable(study.setup) and len(todo) >= MIN_BATCH
+    if batched and client is None and workers is None:
+        n_workers = 1  # the batch's compiled loop and path pass already use every core
+    size = chunk_size or (batch_chunk_size if batched else default_chunk_size)(len(todo),
+                                                                               n_workers)
     bar = Progress(len(todo), stream=stream, enabled=progress and bool(todo))
     counts = {"computed": 0, "failed": 0}
 
@@ -241,7 +265,9 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
             where = f"Dask scheduler {dask_address}"
         else:
             note = ""
-            if workers is None and n_workers > 1 and todo:
+            if batched and workers is None:
+                note = " (in-process: the batched runs use every core)"
+            elif workers is None and n_workers > 1 and todo:
                 # time a few runs here, then start processes only if they pay for themselves
                 head, todo = todo[:AUTO_PROBE_RUNS], todo[AUTO_PROBE_RUNS:]
                 clock = time.perf_counter()
