@@ -28,6 +28,7 @@ from ..common.jit import jit, jit_inline
 from ..model import rigid4
 from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED, EVENT_EDGE,
                      OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_piece)
+from .rodas import hermite
 
 #: a switch closer than this to the step's start is stepped over (the error control still
 #: judges the step): switches that chatter (an impact in the backlash) cannot stall the loop
@@ -380,15 +381,19 @@ def drive_forces(P, x, v, j, f_thrust, sw, M, dx):
 
 
 @jit
-def switch_at(t, h, th, x, K, P, breaks, coefs, m, xe, w, M, v, sw, dxe):
-    """Switching function m at t + th h on the step's dense output."""
-    dense_state(x, K, h, th, NX, w, xe, 0)
+def switch_at(t, h, th, x, xn, K, cubic, P, breaks, coefs, m, xe, w, M, v, sw, dxe):
+    """Switching function m at t + th h on the step's dense output: DP5's from its stages K,
+    or (``cubic``) the Hermite cubic of x, xn and the slopes K[0], K[1] (plant_rodas.py)."""
+    if cubic:
+        hermite(x, K[0], xn, K[1], h, th, NX, xe[0])
+    else:
+        dense_state(x, K, h, th, NX, w, xe, 0)
     rhs(t + th * h, xe[0], P, breaks, coefs, dxe, M, v, sw)
     return sw[m]
 
 
 @jit
-def first_switch(t, h, x, K, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe):
+def first_switch(t, h, x, xn, K, cubic, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe):
     """Fraction of the step (t, t + h] just past the first switch whose function changes
     sign inside it (Illinois method on the dense output); 1 when none does."""
     first = 1.0
@@ -402,7 +407,8 @@ def first_switch(t, h, x, K, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe):
             c = b - gb * (b - a) / (gb - ga)
             if not (a < c < b):
                 c = 0.5 * (a + b)
-            gc = switch_at(t, h, c, x, K, P, breaks, coefs, m, xe, w, M, v, sw, dxe)
+            gc = switch_at(t, h, c, x, xn, K, cubic, P, breaks, coefs, m, xe, w, M, v, sw,
+                           dxe)
             if (gc > 0.0) == (gb > 0.0):
                 b, gb = c, gc
                 ga = ga * 0.5 if kept == -1 else ga
@@ -431,6 +437,16 @@ def _stop_status(n_steps, max_steps, h, t):
 def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound):
     """Adaptive DP5(4) over the plant's state from t_out[0]; returns (Y (len(t_out), NX) off
     the dense output, NaN after a failure, status, t_stop, x_stop, n_accepted, n_rejected).
+    The first step is 1e-5 s (:func:`integrate_from` takes another)."""
+    return integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps,
+                          state_bound, min(1e-5, h_max))
+
+
+@jit
+def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound,
+                   h0):
+    """:func:`integrate` with the first step h0 (a sampled controller's interval, which the
+    error control shortens if it must: sim/plant_servo.py).
 
     A step inside which a switching function (voltage clamp, current limit, backlash edge)
     changes sign is redone up to just past the switch, so that no step straddles a corner.
@@ -455,7 +471,7 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
     Y[0] = x
     j_out = 1
     rhs(t, x, P, breaks, coefs, K[0], M, v, sw0)
-    h, h_resume, facold = min(1e-5, h_max), 0.0, 1e-4  # h_resume: the size after a cut step
+    h, h_resume, facold = h0, 0.0, 1e-4  # h_resume: the size after a cut step
     n_acc, n_rej, rejected = 0, 0, False
     while j_out < n_out:
         stop = _stop_status(n_acc + n_rej, max_steps, h, t)
@@ -498,7 +514,8 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
             n_rej += 1
             rejected = True
             continue
-        th = first_switch(t, h, x, K, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe)
+        th = first_switch(t, h, x, xn, K, False, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw,
+                          dxe)
         if EVENT_EDGE < th < 1.0 - EVENT_EDGE and th * h > EVENT_MIN_STEP:
             # redo the step, to end just past the switch
             h_resume = h

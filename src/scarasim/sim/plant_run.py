@@ -10,7 +10,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import checks, plant_kernel as pk
+from . import checks, plant_kernel as pk, servo_run
 from ..common.errors import InputError
 
 #: Default tolerances per state (x of plant_kernel): q | q' | p | p' | i | z (inf: unused).
@@ -47,10 +47,14 @@ class PlantRun(NamedTuple):
 def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_coupling=True,
               external_force=None, thrust=None, kp=None, kd=None, ki=None,
               gravity_feedforward=None, force_feedforward=None, rtol=None, atol=None,
-              h_max=None, max_steps=5_000_000) -> PlantRun:
+              h_max=None, max_steps=5_000_000, controller=None) -> PlantRun:
     """Integrate a robot with plant options (the arguments of simulation.simulate; ``atol``
-    a scalar or None, scaling :data:`BASE_ATOL`).  Columns: those of every Result plus i4, v4,
-    tau4, p1..p4 (motor-side angles of flexible drives), w1..w4 (motor speeds), limited1..4."""
+    a scalar or None, scaling :data:`BASE_ATOL`), its controller continuous or sampled
+    (sim/plant_servo.py).  Columns: those of every Result plus i4, v4, tau4, p1..p4
+    (motor-side angles of flexible drives), w1..w4 (motor speeds), limited1..4."""
+    from . import plant_servo
+
+    plant_servo.refuse_unsupported(robot, controller)
     checks.finite_inputs(kp=kp, kd=kd, ki=ki, external_force=external_force, thrust=thrust)
     P = pk.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
                 external_force=external_force, thrust=thrust,
@@ -66,19 +70,30 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
                           default_atol=base, h_max=h_max, max_steps=max_steps)
     breaks = np.ascontiguousarray(reference.breaks, dtype=float)
     coefs = np.ascontiguousarray(reference.coefs, dtype=float)
+    x0 = initial_state(reference, P)
+    sampled = robot.controller.servo is not None
     start = time.perf_counter()
-    Y, status, t_stop, x_stop, n_acc, n_rej = pk.integrate(
-        initial_state(reference, P), run.t, P, breaks, coefs, run.rtol, run.atol, run.h_max,
-        run.max_steps, state_bound)
+    if sampled:
+        Y, outs, status, t_stop, x_stop, n_acc, n_rej = plant_servo.integrate_sampled(
+            robot, x0, P, run, breaks, coefs, state_bound)
+    else:
+        Y, status, t_stop, x_stop, n_acc, n_rej = pk.integrate(
+            x0, run.t, P, breaks, coefs, run.rtol, run.atol, run.h_max, run.max_steps,
+            state_bound)
+        outs = None
     wall = time.perf_counter() - start
     t = run.t
     if status != pk.OK:
         keep = np.all(np.isfinite(Y[:, :8]), axis=1)
         t, Y = t[keep], Y[keep]
-    cols = plant_columns(robot, reference, t, Y, P, breaks, coefs)
+        outs = None if outs is None else tuple(a[keep] for a in outs)
+    cols = plant_columns(robot, reference, t, Y, P, breaks, coefs, outs)
     named = x_stop[[0, 1, 2, 4, 5, 6, 16, 17, 18, 20, 21, 22]]  # the paper loop's order
+    summary = plant_summary(robot, reference, cols)
+    if sampled:
+        summary.update(servo_run.summary_keys(robot, None))
     return PlantRun(cols, P, int(status), float(t_stop), named, int(n_acc), int(n_rej),
-                    wall, run.max_steps, plant_summary(robot, reference, cols))
+                    wall, run.max_steps, summary)
 
 
 def initial_state(reference, P) -> np.ndarray:
@@ -89,12 +104,15 @@ def initial_state(reference, P) -> np.ndarray:
     return x0
 
 
-def plant_columns(robot, reference, t, Y, P, breaks, coefs) -> dict[str, np.ndarray]:
+def plant_columns(robot, reference, t, Y, P, breaks, coefs, outs=None) -> dict[str, np.ndarray]:
+    """The columns of a plant run; outs: (V, TAU, LIM, W) as recorded by a sampled run (else
+    evaluated here from the states)."""
     from ..model.kinematics import tool_pose
 
     qr, qdr, _ = reference.evaluate(t)
-    V, TAU, LIM, W = pk.outputs(np.ascontiguousarray(t), np.ascontiguousarray(Y), P, breaks,
-                                coefs)
+    if outs is None:
+        outs = pk.outputs(np.ascontiguousarray(t), np.ascontiguousarray(Y), P, breaks, coefs)
+    V, TAU, LIM, W = outs
     driven4 = P[pk.P_DRIVEN4] != 0.0
     q = Y[:, 0:4].copy()
     qd = Y[:, 4:8].copy()

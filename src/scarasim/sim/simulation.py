@@ -16,7 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import checks, kernel
-from ..common.errors import InputError, SimulationError
+from ..common.errors import SimulationError
 from ..motion.trajectory import Reference
 
 #: Columns of every Result's time series, in this order (timeseries.csv header).
@@ -202,10 +202,6 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     tolerances <= 0, a reference with NaN) raise InputError naming the argument.
     """
     robot.require_controller()
-    if robot.plant is not None and (controller is not None or robot.controller.servo is not None):
-        raise InputError(f"{robot.name}: a sampled controller (sample_rate, cascade, "
-                         f"computed-torque, or a law of your own) runs on a plant without the "
-                         f"[drives.4], [spline], [payload] and per-drive plant options so far")
     if robot.plant is not None:  # a real plant (model/plant.py): its own loop
         from .plant_run import run_plant
 
@@ -213,7 +209,7 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
                        rotor_coupling=rotor_coupling, external_force=external_force,
                        thrust=thrust, kp=kp, kd=kd, ki=ki, gravity_feedforward=gravity_feedforward,
                        force_feedforward=force_feedforward, rtol=rtol, atol=atol, h_max=h_max,
-                       max_steps=max_steps)
+                       max_steps=max_steps, controller=controller)
         return _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure)
     rtol = DEFAULT_RTOL if rtol is None else rtol
     run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,

@@ -1,0 +1,209 @@
+"""A sampled PD/PID on a real plant (docs/control.md "On a real plant"): the robot file's
+``[controller]`` with ``sample_rate`` driving the plant kernel (sim/plant_kernel.py).
+
+At each instant t_k = k T the law reads each drive's motor encoder referred to its joint (the
+plant kernel's y_j: p_j of a flexible drive, (G q)_j / G_jj of the spline's screw, else q_j;
+quantized with ``encoder_counts``, its speed then by backward difference), computes the PD/PID
+voltage of the continuous plant loop (same gains, feed-forward, coupling compensation and
+anti-windup, the integral summed as z += e T) and holds it, clamped at +-Vs, until t_k+1 (one
+sample later with ``delay``).  Between the instants the plant kernel runs with its gains at zero,
+so its amplifier applies the held voltage, capped continuously at the current limit (the
+amplifier's current loop), and no integrator step crosses an instant.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import plant_kernel as pk
+from ..common.errors import InputError
+from ..common.jit import jit, jit_inline
+
+C_T, C_DELAY, C_ENC = 0, 1, 2  # cfg: period (s), delay flag, encoder steps at the joints (4)
+NCFG = C_ENC + 4
+
+
+def refuse_unsupported(robot, controller) -> None:
+    """One line for what does not run on a plant yet: a law of one's own, the cascade and
+    computed torque (they are written for the paper's three drives)."""
+    plant = "a robot with plant options ([drives.4], [spline], [payload], per-drive plant keys)"
+    if controller is not None:
+        raise InputError(f"{robot.name}: a control law of your own (controller=) runs on the "
+                         f"paper's plant only; {plant} takes its file's [controller]")
+    s = robot.controller.servo
+    if s is not None and (s.cascade is not None or s.feedforward != "none"):
+        raise InputError(f"{robot.name}: [controller] type = {robot.controller.type!r} runs on "
+                         f"the paper's plant only; on {plant} use type = \"pd\" or \"pid\" "
+                         f"(with sample_rate for a sampled one)")
+
+
+def loop_config(robot, P) -> np.ndarray:
+    """cfg of :func:`sampled_loop`: one encoder count of motor j seen at its joint."""
+    s = robot.controller.servo
+    cfg = np.zeros(NCFG)
+    cfg[C_T] = 1.0 / s.sample_rate
+    cfg[C_DELAY] = 1.0 if s.delay else 0.0
+    if s.encoder_counts is not None:
+        for j in range(4):
+            k = P[pk.P_G + 5 * j]
+            cfg[C_ENC + j] = 2.0 * math.pi / (k * s.encoder_counts) if k > 0 else 0.0
+    return cfg
+
+
+def plant_parameters(P: np.ndarray) -> np.ndarray:
+    """A copy of P with the controller off (gains 0, no thrust feed-forward): the amplifier's
+    demand is then P[D_VFF], which the loop sets to the held voltage."""
+    Pp = P.copy()
+    for j in range(4):
+        o = pk.P_DRIVE + j * pk.P_STRIDE
+        Pp[o + pk.D_KP] = Pp[o + pk.D_KD] = Pp[o + pk.D_KI] = Pp[o + pk.D_VFF] = 0.0
+    Pp[pk.P_FFT] = 0.0
+    return Pp
+
+
+@jit_inline
+def quantize(x, step):
+    return x if step == 0.0 else round(x / step) * step
+
+
+@jit_inline
+def encoder(P, x, r4, j):
+    """Drive j's motor encoder referred to its joint and its speed, as pk.drive reads them
+    (r4: theta4 and its speed when theta4 is not driven)."""
+    o = pk.P_DRIVE + j * pk.P_STRIDE
+    g = pk.P_G + 4 * j
+    if P[o + pk.D_FLEX] != 0.0:
+        return x[pk.X_P + j], x[pk.X_PD + j]
+    if P[o + pk.D_CPL] == 0.0:
+        return x[pk.X_Q + j], x[pk.X_QD + j]
+    y, yd = 0.0, 0.0
+    for m in range(4):
+        q, qd = (r4[0], r4[1]) if m == 3 and P[pk.P_DRIVEN4] == 0.0 else (x[m], x[4 + m])
+        y += P[g + m] * q
+        yd += P[g + m] * qd
+    return y / P[g + j], yd / P[g + j]
+
+
+@jit_inline
+def drive_reference(P, rv, j):
+    """Joint j's reference and its speed, mapped to the motor's (compensate) as pk.drive does;
+    rv (2, 4): the joints' references and speeds."""
+    o = pk.P_DRIVE + j * pk.P_STRIDE
+    if P[pk.P_COMP] == 0.0 or P[o + pk.D_CPL] == 0.0:
+        return rv[0, j], rv[1, j]
+    g = pk.P_G + 4 * j
+    r, rd = 0.0, 0.0
+    for m in range(4):
+        r += P[g + m] * rv[0, m]
+        rd += P[g + m] * rv[1, m]
+    return r / P[g + j], rd / P[g + j]
+
+
+@jit
+def law(t, x, P, cfg, breaks, coefs, y_old, z, u_out):
+    """The PD/PID voltage of every drive at instant t (clamped at +-Vs) into u_out; the
+    integrals z summed by the rectangle rule; y_old: the previous encoder readings."""
+    rv = np.zeros((2, 4))
+    kp, tau, hold = pk.ref_piece(t, breaks)
+    for j in range(4):
+        rv[0, j], rv[1, j], _ = pk.ref_joint3(coefs, kp, tau, hold, j)
+    f_thrust = 0.0
+    if x[2] > P[pk.P_SURF]:
+        f_thrust = -(P[pk.P_F0] + P[pk.P_FC] * max(x[6], 0.0))
+    for j in range(4):
+        o = pk.P_DRIVE + j * pk.P_STRIDE
+        if P[o + pk.D_ON] == 0.0:
+            continue
+        y, yd = encoder(P, x, rv[:, 3], j)
+        step = cfg[C_ENC + j]
+        if step != 0.0:
+            y = quantize(y, step)
+            yd = (y - y_old[j]) / cfg[C_T]
+            y_old[j] = y
+        r, rd = drive_reference(P, rv, j)
+        v_ff = P[o + pk.D_VFF]
+        if j == 2 and P[pk.P_FFT] != 0.0:
+            v_ff -= P[o + pk.D_RFF] * f_thrust
+        e = r - y
+        u = P[o + pk.D_KP] * e + P[o + pk.D_KD] * (rd - yd) + P[o + pk.D_KI] * z[j] + v_ff
+        u_out[j] = min(max(u, -P[o + pk.D_VS]), P[o + pk.D_VS])
+        z[j] += pk.windup(P, o, e, u, u_out[j]) * cfg[C_T]
+
+
+@jit
+def first_readings(t, x, P, cfg, breaks, coefs, y_old):
+    """The encoders' readings of the resting start (the first backward difference's base)."""
+    r4 = np.zeros(2)
+    kp, tau, hold = pk.ref_piece(t, breaks)
+    r4[0], r4[1], _ = pk.ref_joint3(coefs, kp, tau, hold, 3)
+    for j in range(4):
+        y_old[j] = quantize(encoder(P, x, r4, j)[0], cfg[C_ENC + j])
+
+
+@jit
+def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_steps,
+                 state_bound, Y, V, TAU, LIM, W):
+    """Integrate the sampled loop over t_out (t_out[0]: the first instant): states into Y,
+    per row the outputs of pk.outputs (held voltage, forces, limit flag, motor speeds) of the
+    interval that ends at or contains it.  Returns (status, t_stop, x_stop, n_acc, n_rej)."""
+    n_out = t_out.shape[0]
+    T = cfg[C_T]
+    t0, t_end = t_out[0], t_out[n_out - 1]
+    n_samples = max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
+    tl = np.empty(n_out + 2)
+    z, y_old, u, held = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
+    x = x0.copy()
+    first_readings(t0, x, P, cfg, breaks, coefs, y_old)
+    Y[0] = x
+    j_out, n_acc, n_rej = 1, 0, 0
+    for k in range(n_samples):
+        tk = t0 + k * T
+        tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
+        law(tk, x, P, cfg, breaks, coefs, y_old, z, u)
+        for j in range(4):
+            if k == 0 or cfg[C_DELAY] == 0.0:
+                held[j] = u[j]  # (delayed: the first value as if computed just before t0)
+            Pp[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_VFF] = held[j]
+            if cfg[C_DELAY] != 0.0:
+                held[j] = u[j]
+        first = j_out
+        if k == 0:
+            first = 0  # row 0's outputs: the first interval's voltage
+        n = 1
+        tl[0] = tk
+        while j_out < n_out and t_out[j_out] <= tk1:
+            tl[n] = t_out[j_out]
+            n += 1
+            j_out += 1
+        tl[n] = tk1
+        Yl, status, t_stop, x_stop, na, nr = pk.integrate_from(
+            x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, max_steps - n_acc - n_rej,
+            state_bound, min(tk1 - tk, h_max))
+        n_acc += na
+        n_rej += nr
+        rows = Yl[n - (j_out - first):n]  # with row 0 in the first interval
+        Vl, Tl, Ll, Wl = pk.outputs(tl[n - (j_out - first):n], rows, Pp, breaks, coefs)
+        for s in range(first, j_out):
+            r = s - first
+            Y[s] = rows[r]
+            V[s], TAU[s], LIM[s], W[s] = Vl[r], Tl[r], Ll[r], Wl[r]
+        if status != pk.OK:
+            for s in range(first, n_out):
+                Y[s] = np.nan
+            return status, t_stop, x_stop, n_acc, n_rej
+        x = x_stop.copy()
+    return pk.OK, t_end, x, n_acc, n_rej
+
+
+def integrate_sampled(robot, x0, P, run, breaks, coefs, state_bound):
+    """Run :func:`sampled_loop` for plant_run: (Y, (V, TAU, LIM, W), status, t_stop, x_stop,
+    n_acc, n_rej)."""
+    n = len(run.t)
+    Y = np.empty((n, pk.NX))
+    outs = tuple(np.zeros((n, 4)) for _ in range(4))
+    status, t_stop, x_stop, n_acc, n_rej = sampled_loop(
+        x0, run.t, P, plant_parameters(P), breaks, coefs, loop_config(robot, P), run.rtol,
+        run.atol, run.h_max, run.max_steps, state_bound, Y, *outs)
+    return Y, outs, status, t_stop, x_stop, n_acc, n_rej

@@ -1,0 +1,137 @@
+"""A sampled PD on a real plant (sim/plant_servo.py) against independent computations.
+
+* an independent sampled PD written here in numpy (the encoders as docs/control.md says: p of a
+  flexible drive, the screw motor's angle for the spline), its plant integrated between the same
+  instants by scipy DOP853 at rtol = atol = 1e-12 with the same held voltages: 1e-6 rad, 1e-8 m;
+* the steady state under a constant external torque by hand: encoder error -F R / (k eta KT kp),
+  gear twist -F / K - backlash / 2;
+* what stays refused (a law of one's own, the cascade, computed torque) gets one line.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from scarasim.common.errors import InputError
+from scarasim.model import rigid4
+from scarasim.motion.trajectory import step
+from scarasim.sim import plant_kernel as pk, plant_servo
+from scarasim.sim.plant_run import initial_state
+from scarasim.sim.simulation import simulate
+
+from test_plant_kernel import every_option_robot
+
+RATE = 2000.0  # Hz: few enough intervals for the scipy reference
+T_END = 0.2
+
+
+def _encoders(robot, P, G, x):
+    """Each drive's motor angle referred to its joint, and its speed (docs/model.md §12.3-4)."""
+    y, yd = x[0:4].copy(), x[4:8].copy()
+    for j, flex in enumerate(rigid4.flexible(robot)):
+        if flex:
+            y[j], yd[j] = x[8 + j], x[12 + j]
+        elif np.count_nonzero(G[j]) > 1:  # the spline's screw motor
+            y[j], yd[j] = G[j] @ x[0:4] / G[j, j], G[j] @ x[4:8] / G[j, j]
+    return y, yd
+
+
+def _reference_loop(robot, ref, delay=False, counts=None):
+    """The sampled PD written out in numpy; its plant (pk.rhs with the gains at zero: the
+    demand V = P[D_VFF]) integrated by DOP853 between the instants."""
+    P = pk.pack(robot)
+    Pp = plant_servo.plant_parameters(P)
+    G = rigid4.transmission(robot)
+    drive = [pk.P_DRIVE + j * pk.P_STRIDE for j in range(4)]
+    kp, kd, vs, v_ff = (np.array([P[o + key] for o in drive])
+                        for key in (pk.D_KP, pk.D_KD, pk.D_VS, pk.D_VFF))
+    counts_step = 2 * math.pi / (np.diag(G) * counts) if counts else None
+    T = 1.0 / RATE
+    x = initial_state(ref, P)
+    y_prev = np.round(_encoders(robot, P, G, x)[0] / counts_step) * counts_step if counts \
+        else None
+    held, states = None, [x.copy()]
+    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
+    for k in range(int(round(T_END / T))):
+        t = k * T
+        r, rd, _ = (a[0] for a in ref.evaluate(np.array([t])))
+        r, rd = G @ r / np.diag(G), G @ rd / np.diag(G)  # compensate = true
+        y, yd = _encoders(robot, P, G, x)
+        if counts:
+            y = np.round(y / counts_step) * counts_step
+            yd, y_prev = (y - y_prev) / T, y
+        v = np.clip(kp * (r - y) + kd * (rd - yd) + v_ff, -vs, vs)
+        applied = v if (held is None or not delay) else held
+        held = v
+        for j, o in enumerate(drive):
+            Pp[o + pk.D_VFF] = applied[j]
+
+        def f(tt, xx):
+            dx = np.empty(pk.NX)
+            pk.rhs(tt, xx, Pp, ref.breaks, ref.coefs, dx, *scratch)
+            return dx
+
+        x = solve_ivp(f, (t, t + T), x, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+        states.append(x.copy())
+    return np.array(states)
+
+
+@pytest.mark.parametrize("delay, counts", [(False, None), (True, 2 ** 16)])
+def test_sampled_pd_on_a_plant_matches_an_independent_loop(paper, delay, counts):
+    keys = {"controller.sample_rate": RATE, "controller.delay": delay}
+    if counts:
+        keys["controller.encoder_counts"] = counts
+    robot = every_option_robot(paper).with_values(keys)
+    ref = step(robot, [0.1, -0.5, 0.0, 0.0], [0.4, -0.2, 0.03, 1.0], t_final=T_END)
+    res = simulate(robot, ref, dt_out=1.0 / RATE)
+    assert res.success, res.message
+    assert res.summary["controller"] == "pd" and res.summary["sample_rate_hz"] == RATE
+    X = _reference_loop(robot, ref, delay=delay, counts=counts)
+    for j, col in enumerate(("q1", "q2", "q3", "q4")):
+        tol = 1e-8 if col == "q3" else 1e-6
+        assert np.max(np.abs(res[col] - X[:, j])) < tol, col
+    assert np.max(np.abs(res["p1"] - X[:, 8])) < 1e-6
+    # the loop was sampled: a held voltage changes only at the instants
+    assert np.ptp(res["v1"][1:]) > 1.0 and res.summary["current_limited_time_s"][0] > 0.0
+
+
+def test_steady_state_under_an_external_torque_is_the_hand_value():
+    """At rest the motor holds F through the gear: i = -F / (k eta KT), V = R i = kp e."""
+    import scarasim
+
+    robot = scarasim.load_robot("scara600").with_values({"controller.sample_rate": 1000.0})
+    ref = step(robot, [0.3, 0.5, 0.05, 0.0], [0.3, 0.5, 0.05, 0.0], t_final=2.0)
+    F = 3.0
+    res = simulate(robot, ref, external_force=(F, 0.0, 0.0), force_feedforward=False)
+    assert res.success, res.message
+    d = robot.drives[0]
+    extras = robot.plant.extras[0]
+    e_hand = -F * d.R / (d.k * d.efficiency * d.KT * robot.controller.kp[0])
+    twist_hand = -F / extras.stiffness - extras.backlash / 2
+    assert abs((0.3 - res["p1"][-1]) - e_hand) < 1e-9 * abs(e_hand) + 1e-12
+    assert abs((res["p1"][-1] - res["q1"][-1]) - twist_hand) < 1e-9
+    assert abs(res["i1"][-1] + F / (d.k * d.efficiency * d.KT)) < 1e-9
+
+
+@pytest.mark.parametrize("keys, controller, message", [
+    ({"type": "cascade"}, None, "type = 'cascade' runs on the paper's plant only"),
+    ({"type": "computed-torque", "feedback": "pd", "kp": [1.0] * 3, "kd": [0.1] * 3}, None,
+     "type = 'computed-torque' runs on the paper's plant only"),
+    ({"kp": [1.0] * 3, "kd": [0.1] * 3, "sample_rate": 1000.0}, lambda *a: (0.0, 0.0, 0.0),
+     "a control law of your own"),
+])
+def test_what_stays_refused_on_a_plant_says_so(keys, controller, message):
+    import scarasim
+    from scarasim.model.robot import robot_from_dict
+
+    data = scarasim.load_robot("scara600").to_dict()
+    data["controller"] = keys
+    robot = robot_from_dict(data, source="<test>")
+    ref = step(robot, [0.3, 0.5, 0.05, 0.0], [0.4, 0.5, 0.05, 0.0], t_final=0.1)
+    with pytest.raises(InputError, match=message) as err:
+        simulate(robot, ref, controller=controller)
+    assert "\n" not in str(err.value)
