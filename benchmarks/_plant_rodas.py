@@ -81,6 +81,16 @@ def stages(t, h, x, f0, ft, G, piv, idx, n, K, xs, fs, P, breaks, coefs, M, v, s
 
 
 @jit
+def w_factored(J, G, piv, n, h):
+    """G = W = I / (h gamma) - J, LU-factored in place; False when singular."""
+    for a in range(n):
+        for b in range(n):
+            G[a, b] = -J[a, b]
+        G[a, a] += 1.0 / (h * rodas.GAMMA)
+    return rodas.lu_factor(G, n, piv)
+
+
+@jit
 def error_norm(x, xn, e, idx, n, atol, rtol, state_bound):
     """(RMS of e over the used states in units of their tolerances, whether xn is finite and
     within the bound)."""
@@ -134,13 +144,8 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
             fd_jacobian(t, x, slopes[0], t_stop, P, breaks, coefs, idx, n, J, ft, xp, fp, M, v,
                         sw)
             fresh_jac = True
-        for a in range(n):
-            for b in range(n):
-                G[a, b] = -J[a, b]
-            G[a, a] += 1.0 / (h * rodas.GAMMA)
-        if not rodas.lu_factor(G, n, piv):
-            h *= 0.5
-            n_rej += 1
+        if not w_factored(J, G, piv, n, h):  # W singular: retry with another step
+            h, n_rej = 0.5 * h, n_rej + 1
             continue
         stages(t, h, x, slopes[0], ft, G, piv, idx, n, K, xs, fs, P, breaks, coefs, M, v, sw)
         xn[:] = x
@@ -150,9 +155,7 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
         if not finite:  # maybe only a too-large step: retry smaller before declaring divergence
             if h <= 1e-10:
                 return Y, DIVERGED, t, x, n_acc, n_rej
-            h *= 0.25
-            n_rej += 1
-            rejected = True
+            h, n_rej, rejected = 0.25 * h, n_rej + 1, True
             continue
         fac = 0.9 * err ** (-1.0 / rodas.ORDER) if err > 0.0 else 6.0
         if err > 1.0:
@@ -165,12 +168,9 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
         th = first_switch(t, h, x, xn, slopes, True, P, breaks, coefs, sw0, sw1, xe, w, M, v,
                           sw, dxe)
         if EVENT_EDGE < th < 1.0 - EVENT_EDGE and th * h > EVENT_MIN_STEP:
-            h_resume, h = h, th * h  # redo the step, to end just past the switch
-            n_rej += 1
+            h_resume, h, n_rej = h, th * h, n_rej + 1  # redo it, to end just past the switch
             continue
-        h_new = h * max(0.2, min(6.0, fac))
-        if rejected:
-            h_new = min(h_new, h)
+        h_new = min(h * max(0.2, min(6.0, fac)), h if rejected else math.inf)
         while j_out < n_out and t_out[j_out] <= t + h * (1.0 + 1e-13):
             rodas.hermite(x, slopes[0], xn, slopes[1], h, (t_out[j_out] - t) / h, NX, Y[j_out])
             j_out += 1
