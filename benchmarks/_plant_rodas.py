@@ -15,12 +15,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
-from scarasim.common.jit import jit
 from scarasim.sim import rodas
 from scarasim.sim.kernel import _next_break
 from scarasim.sim.plant_kernel import (DIVERGED, EVENT_EDGE, EVENT_MIN_STEP, NQ, NSW, NV, NX,
                                        OK, _stop_status, first_switch, rhs)
+
+#: compiled without numba's disk cache: no cache files beside the benchmarks (the sdist ships
+#: this folder)
+jit = njit(nogil=True)
 
 #: relative perturbation of a state in the finite-difference Jacobian (about sqrt(eps))
 FD_STEP = 1.5e-8

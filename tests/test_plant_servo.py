@@ -135,3 +135,37 @@ def test_what_stays_refused_on_a_plant_says_so(keys, controller, message):
     with pytest.raises(InputError, match=message) as err:
         simulate(robot, ref, controller=controller)
     assert "\n" not in str(err.value)
+
+
+def _scara600_file(tmp_path, controller: str):
+    """The scara600 preset's text with another [controller] section."""
+    from importlib import resources
+
+    text = (resources.files("scarasim.model.presets") / "scara600.toml").read_text()
+    path = tmp_path / "robot.toml"
+    path.write_text(text.split("[controller]")[0] + "[controller]\n" + controller)
+    return path
+
+
+@pytest.mark.parametrize("controller, code, says", [
+    ('kp = [3000.0, 1500.0, 8000.0]\nkd = [60.0, 20.0, 120.0]\nsample_rate = 1000.0\n', 0,
+     None),
+    ('type = "cascade"\n', 2, "type = 'cascade' runs on the paper's plant only"),
+])
+def test_cli_runs_a_sampled_pd_on_a_plant_and_refuses_the_cascade_in_one_line(
+        tmp_path, capsys, controller, code, says):
+    import json
+
+    from scarasim import cli
+
+    out = tmp_path / "run"
+    argv = ["simulate", "--robot", str(_scara600_file(tmp_path, controller)), "--from", "0",
+            "30", "0", "0", "--to", "10", "20", "0.02", "30", "--deg", "--t-move", "0.2",
+            "--settle", "0.1", "--out", str(out), "--no-figures"]
+    assert cli.main(argv) == code
+    err = capsys.readouterr().err
+    if says is None:
+        loop = json.loads((out / "summary.json").read_text())["closed_loop"]
+        assert loop["controller"] == "pd" and loop["sample_rate_hz"] == 1000.0
+    else:
+        assert says in err and len(err.strip().splitlines()) == 1, err

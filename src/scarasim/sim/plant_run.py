@@ -10,7 +10,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import checks, plant_kernel as pk, servo_run
+from . import checks, plant_kernel as pk, plant_servo, servo_run
 from ..common.errors import InputError
 
 #: Default tolerances per state (x of plant_kernel): q | q' | p | p' | i | z (inf: unused).
@@ -52,8 +52,6 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
     a scalar or None, scaling :data:`BASE_ATOL`), its controller continuous or sampled
     (sim/plant_servo.py).  Columns: those of every Result plus i4, v4, tau4, p1..p4
     (motor-side angles of flexible drives), w1..w4 (motor speeds), limited1..4."""
-    from . import plant_servo
-
     plant_servo.refuse_unsupported(robot, controller)
     checks.finite_inputs(kp=kp, kd=kd, ki=ki, external_force=external_force, thrust=thrust)
     P = pk.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
