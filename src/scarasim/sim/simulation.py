@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import checks, kernel
+from . import checks, kernel, thrust_kernel
 from ..common.errors import InputError, SimulationError
 from ..motion.trajectory import Reference
 
@@ -238,7 +238,7 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
             controller_params=controller_params, controller_memory=controller_memory,
             state_bound=STATE_BOUND)
     else:
-        Y, status, t_stop, x_stop, n_acc, n_rej = kernel.integrate(
+        Y, status, t_stop, x_stop, n_acc, n_rej = thrust_kernel.integrator(P)(
             x0, t, P, breaks, coefs, run.rtol, run.atol, run.h_max, run.max_steps, STATE_BOUND)
     wall = time.perf_counter() - start
     success = status == kernel.OK

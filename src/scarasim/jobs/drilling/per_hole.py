@@ -32,7 +32,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ...motion import trajectory
-from ...sim import checks, kernel
+from ...sim import checks, kernel, thrust_kernel
 from ...sim.metrics import run_metrics
 from .plan import join
 from ...sim.simulation import (DEFAULT_ATOL, SETTLE_TOL_MM, STATE_BOUND, Result,
@@ -50,7 +50,7 @@ def rest_state(job, P, q, rtol, atol) -> np.ndarray:
     x0 = np.zeros(kernel.NX)
     x0[:3] = q[:3]
     t = np.array([0.0, REST_HOLD_S])
-    Y, status, *_ = kernel.integrate(x0, t, P, np.ascontiguousarray(ref.breaks, dtype=float),
+    Y, status, *_ = thrust_kernel.integrator(P)(x0, t, P, np.ascontiguousarray(ref.breaks, dtype=float),
                                      np.ascontiguousarray(ref.coefs, dtype=float), rtol, atol,
                                      REST_HOLD_S / 20, 5_000_000, STATE_BOUND)
     x = Y[-1].copy()
@@ -98,7 +98,7 @@ class _Run:
         x0 = _start(self.rest[seg.start_thrust], ref.q_start)
         breaks = np.ascontiguousarray(ref.breaks, dtype=float)
         coefs = np.ascontiguousarray(ref.coefs, dtype=float)
-        Y, status, _, _, n_acc, n_rej = kernel.integrate(x0, run.t, P, breaks, coefs, run.rtol,
+        Y, status, _, _, n_acc, n_rej = thrust_kernel.integrator(P)(x0, run.t, P, breaks, coefs, run.rtol,
                                                          run.atol, run.h_max, run.max_steps,
                                                          STATE_BOUND)
         V, _ = kernel.outputs(run.t, Y, P, breaks, coefs)
