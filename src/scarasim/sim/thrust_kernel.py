@@ -194,10 +194,14 @@ def _factor(J, G, piv, h, nx):
 
 
 @_jit_inline
-def _write_outputs(t_out, j_out, t, h, x, f0, xn, fn, nx, Y):
-    """The output rows inside (t, t + h] from the step's Hermite interpolant; the next row."""
+def _write_outputs(t_out, j_out, t, h, x, f0, xn, fn, nx, Y, resting):
+    """The output rows inside (t, t + h] from the step's Hermite interpolant; the next row.
+    A resting quill's d3 and d3' are written as held (not rounded by the interpolant)."""
     while j_out < t_out.shape[0] and t_out[j_out] <= t + h * (1.0 + 1e-13):
         rodas.hermite(x, f0, xn, fn, h, (t_out[j_out] - t) / h, nx, Y[j_out])
+        if resting:
+            Y[j_out, 2] = x[2]
+            Y[j_out, 5] = 0.0
         Y[j_out, nx:] = 0.0  # z is not integrated without integral action
         j_out += 1
     return j_out
@@ -285,7 +289,7 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
         h_new = h * max(0.2, min(6.0, fac))
         if rejected:
             h_new = min(h_new, h)
-        j_out = _write_outputs(t_out, j_out, t, h, x, f0, xn, fn, nx, Y)
+        j_out = _write_outputs(t_out, j_out, t, h, x, f0, xn, fn, nx, Y, mode == RESTING)
         t = t_new
         j_out = kernel._fill_to_end(Y, j_out, t, t_end, xn, nx)
         x[:] = xn
