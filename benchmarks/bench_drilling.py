@@ -1,6 +1,8 @@
-"""Drilling at scale: hole ordering (new compiled NN + 2-opt + Or-opt against the old
-pure-Python NN + 2-opt, the same repeats, min of each) and a 2,000-hole Excellon job simulated
-end to end (per-hole, threads over the cores).  Prints figures, ratios, the CPU and the load.
+"""Drilling at scale: the drilling example's integration (the plate surface as a contact,
+sim/thrust_kernel.py, against the explicit DP5 stepping through the thrust's switch, as
+before: alternating, the same repeats, min of each), hole ordering (new compiled NN + 2-opt +
+Or-opt against the old pure-Python NN + 2-opt) and a 2,000-hole Excellon job simulated end to
+end (per-hole, threads over the cores).  Prints figures, ratios, the CPU and the load.
 
     PYTHONPATH=src python benchmarks/bench_drilling.py [--holes 2000] [--repeats 3]
 """
@@ -17,9 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from _machine import cpu_name  # noqa: E402  (benchmarks/ is the script's folder)
+from bench_stiff import drill_run  # noqa: E402  (the example's cycle, at the job's tolerances)
 
 from scarasim.jobs import drilling
 from scarasim.jobs.drilling import ordering
+from scarasim.sim import kernel, thrust_kernel
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "pcb_board_job.toml"
 
@@ -27,6 +31,29 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "pcb_board_job.toml
 def best_of(fn, repeats: int) -> float:
     """The quickest of ``repeats`` single calls, s."""
     return min(timeit.repeat(fn, number=1, repeat=repeats))
+
+
+def bench_integration(repeats: int) -> None:
+    """The example's whole cycle (examples/drill_job.toml), both integrators alternating."""
+    run = drill_run()
+    contenders = {"contact (thrust_kernel, RODAS4)": thrust_kernel.integrate_thrust,
+                  "DP5 through the switch (before)": kernel.integrate_dp5}
+    outs = {name: run.call(fn) for name, fn in contenders.items()}  # compile or load
+    times = {name: [] for name in contenders}
+    for _ in range(repeats):
+        for name, fn in contenders.items():
+            t0 = time.perf_counter()
+            run.call(fn)
+            times[name].append(time.perf_counter() - t0)
+    best = {name: (min(times[name]), outs[name]) for name in contenders}
+    print(f"drilling example: {run.t[-1]:.1f} s simulated, rtol {run.rtol:g}, best of {repeats}")
+    for name, (w, out) in best.items():
+        print(f"  {name:32s} {w * 1e3:9.1f} ms {out[4]:>8} steps {out[5]:>8} redone "
+              f"(status {out[1]})")
+    (w_new, new), (w_old, old) = best.values()
+    dev = np.max(np.abs(new[0][:, :3] - old[0][:, :3]), axis=0)
+    print(f"  before / now = {w_old / w_new:.1f}x; largest |now - before| q1, q2 [rad], d3 [m]: "
+          f"{dev[0]:.1e} {dev[1]:.1e} {dev[2]:.1e} (the bounces on the plate, now a contact)")
 
 
 def bench_ordering(sizes, repeats: int, old_up_to: int) -> None:
@@ -97,8 +124,13 @@ def main() -> None:
     ap.add_argument("--holes", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip-job", action="store_true")
+    ap.add_argument("--integration-only", action="store_true")
     args = ap.parse_args()
     print(f"CPU: {cpu_name()}, {os.cpu_count()} cores, load {os.getloadavg()} at start")
+    bench_integration(args.repeats)
+    if args.integration_only:
+        print(f"load {os.getloadavg()} at the end")
+        return
     bench_ordering([100, 400, args.holes], args.repeats, old_up_to=400)
     if not args.skip_job:
         bench_job(args.holes)
