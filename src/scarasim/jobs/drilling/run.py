@@ -16,11 +16,9 @@ from ...model.parameters import CONTROLLER_TYPES
 from .job_file import Job, JobError, _with_controller, check_job
 from .plan import CyclePlan, plan_cycle
 
-#: Integrator tolerances of the cycle simulation.  The thrust switches on where the tool
-#: meets the plate, and a PD quill that cannot yet push through rests on the surface there (a
-#: sliding mode): at simulate's default atol that costs some 10^5 steps per hole.  Ten times
-#: that atol keeps every per-hole error within 1e-6 mm of a run at rtol 1e-9 (tests) with a
-#: seventh of the steps.
+#: Integrator tolerances of the cycle simulation.  Ten times simulate's default atol keeps
+#: every per-hole error within 1e-6 mm of a run at rtol 1e-9 (tests) with half the steps (the
+#: example: 4,220 against 8,204; the plate surface is a contact, sim/thrust_kernel.py).
 CYCLE_RTOL = 1e-7
 CYCLE_ATOL_SCALE = 10.0
 
