@@ -110,6 +110,15 @@ def start_mode(t, x, Pm, breaks, coefs, dx):
     return mode_at_surface(t, x, Pm, breaks, coefs, dx)
 
 
+@_jit_inline
+def _illinois(a, ga, b, gb, c, gc, kept):
+    """The bracket [a, b] (gap >= 0 at a, < 0 at b) narrowed by the point c of gap gc; an end
+    kept twice in a row has its gap halved (the Illinois method's cure for a stuck end)."""
+    if gc < 0.0:
+        return a, ga * (0.5 if kept == -1 else 1.0), c, gc, -1
+    return c, gc, b, gb * (0.5 if kept == 1 else 1.0), 1
+
+
 @_jit
 def mode_event(t, h, x, xn, f0, fn, nx, Pm, mode, breaks, coefs, xe, dx):
     """Fraction of the step (t, t + h] just past the end of ``mode`` (located on the cubic
@@ -128,16 +137,7 @@ def mode_event(t, h, x, xn, f0, fn, nx, Pm, mode, breaks, coefs, xe, dx):
             c = 0.5 * (a + b)
         rodas.hermite(x, f0, xn, fn, h, c, nx, xe)
         gc = mode_gap(t + c * h, xe, Pm, mode, breaks, coefs, dx)
-        if gc < 0.0:
-            b, gb = c, gc
-            if kept == -1:
-                ga *= 0.5
-            kept = -1
-        else:
-            a, ga = c, gc
-            if kept == 1:
-                gb *= 0.5
-            kept = 1
+        a, ga, b, gb, kept = _illinois(a, ga, b, gb, c, gc, kept)
         if (b - a) * h <= 1e-14 * max(1.0, abs(t)):
             break
     return b
@@ -261,16 +261,11 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
         for m in range(nx):
             xn[m] = xs[m] + K[S - 1, m]  # stiffly accurate: the last stage's state
         err, finite = kernel._error_norm(x, xn, K[S - 1], nx, atol, rtol, state_bound)
-        if not finite:
-            if h <= 1e-10:
-                return DIVERGED, t, x.copy(), n_acc, n_rej
-            h *= 0.25
-            n_rej += 1
-            rejected = True
-            continue
+        if not finite and h <= 1e-10:
+            return DIVERGED, t, x.copy(), n_acc, n_rej
         fac = 0.9 * err ** (-1.0 / rodas.ORDER) if err > 0.0 else 6.0
-        if err > 1.0:
-            h *= max(0.2, min(1.0, fac)) if not rejected else 0.2
+        if not finite or err > 1.0:  # not finite: maybe only a too-large step, retry smaller
+            h *= 0.25 if not finite else (0.2 if rejected else max(0.2, min(1.0, fac)))
             h_resume, rejected, at_switch = 0.0, True, False
             n_rej += 1
             continue
@@ -321,9 +316,8 @@ def _switch(t, x, Pm, mode, breaks, coefs, dx):
 def integrate_thrust(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound):
     """:func:`integrate_thrust_into` with a new output array; same returns with Y first."""
     Y = np.empty((t_out.shape[0], NX))
-    status, t, x, n_acc, n_rej = integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol,
-                                                       h_max, max_steps, state_bound, Y)
-    return Y, status, t, x, n_acc, n_rej
+    return (Y,) + integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max,
+                                        max_steps, state_bound, Y)
 
 
 def integrator(P):
