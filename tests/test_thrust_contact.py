@@ -110,14 +110,15 @@ class Reference:
         return T, np.concatenate(Y)[idx], modes
 
 
-@pytest.fixture(scope="module")
-def first_hole():
-    """The drilling example up to just after its first hole's retract, at the cycle's
-    tolerances and at simulate()'s defaults."""
+@pytest.fixture(scope="module", params=[False, True], ids=["pid", "pid+thrust-feedforward"])
+def first_hole(request):
+    """The drilling example up to just after its first hole's retract, its reference solution;
+    also with the thrust fed forward (the contact force, while resting)."""
     job = drilling.load_job(EXAMPLE)
     plan = plan_cycle(job, order=None)
     ref = plan.reference
-    P = kernel.pack(job.robot, thrust=(job.d3_surface, job.thrust_force, job.thrust_per_feed))
+    P = kernel.pack(job.robot, thrust=(job.d3_surface, job.thrust_force, job.thrust_per_feed),
+                    force_feedforward=request.param)
     t = checks.time_grid(plan.holes[0].t_end + 0.2, job.dt_out)
     x0 = np.zeros(kernel.NX)
     x0[:3] = ref.q_start[:3]
@@ -125,12 +126,14 @@ def first_hole():
     coefs = np.ascontiguousarray(ref.coefs, float)
     T, Yref, modes = Reference(P, breaks, coefs).run(x0, t, kernel.NX)
     return dict(P=P, t=t, x0=x0, breaks=breaks, coefs=coefs, T=T, Yref=Yref, modes=modes,
-                h_max=checks.default_h_max(t))
+                h_max=checks.default_h_max(t), feedforward=request.param)
 
 
 def test_reference_sees_the_contact(first_hole):
     """The quill lands, rests, cuts and retracts: the reference goes through those modes."""
     assert first_hole["modes"] == [ABOVE, RESTING, BELOW, ABOVE]
+    if first_hole["feedforward"]:  # the voltage fed forward for the contact force cuts sooner
+        return
     assert np.array_equal(first_hole["T"], first_hole["t"])
 
 
@@ -149,7 +152,7 @@ def test_first_hole_matches_the_tight_reference(first_hole, rtol, atol, d3_tol):
     assert err[0] < 1e-6 and err[1] < 1e-6, err
     assert err[2] < d3_tol, err
     resting = np.abs(h["Yref"][:, 2] - h["P"][kernel.P_SURF]) < 1e-15
-    assert resting.sum() > 50  # some 0.1 s on the plate
+    assert resting.sum() > (3 if h["feedforward"] else 50)  # 5 ms, 0.1 s on the plate
     assert np.all(Y[resting, 2] == h["P"][kernel.P_SURF]) and np.all(Y[resting, 5] == 0.0)
 
 
@@ -228,3 +231,40 @@ def test_contact_force_holds_the_quill(paper, q2, i, w, t):
     assert abs(dx[5]) < 1e-12 * scale
     tk.field(t, x, Pm, tk.RESTING, breaks, coefs, dx)
     assert dx[2] == 0.0 and dx[5] == 0.0
+
+
+@pytest.mark.parametrize("feedforward", [False, True])
+def test_resting_jacobian_is_the_fields(paper, feedforward):
+    """The resting mode's Jacobian (loop.jacobian plus the contact force's own dependence on
+    the state: with the thrust fed forward, R/L in di3/di3) against central differences of its
+    right-hand side; d3, d3' rows and columns 0."""
+    ref = scenarios.paper_reference(paper, "paper-3")
+    breaks = np.ascontiguousarray(ref.breaks, float)
+    coefs = np.ascontiguousarray(ref.coefs, float)
+    t = 0.7
+    q = ref.evaluate(np.array([t]))[0][0]  # the quill near its reference: its drive unclamped
+    P = kernel.pack(paper, thrust=(q[2], 8.0, 200.0), ki=[0.0, 0.0, 500.0],
+                    force_feedforward=feedforward)
+    Pm = tk.mode_parameters(P)
+    x = np.array([q[0] + 1e-3, q[1] - 1e-3, q[2], 0.3, -0.2, 0.0, 0.5, -0.4, 1.1, 1e-3, -2e-3,
+                  1e-4])
+    f0, J, ft = np.empty(kernel.NX), np.empty((kernel.NX, kernel.NX)), np.empty(kernel.NX)
+    tk.field(t, x, Pm, tk.RESTING, breaks, coefs, f0)
+    tk._mode_jacobian(t, x, f0, Pm, tk.RESTING, breaks, coefs, kernel.NX, J, ft,
+                      np.empty((kernel.NX + 3, kernel.NX)))
+    fd = np.zeros_like(J)
+    for b in range(kernel.NX):
+        if b in (2, 5):
+            continue
+        e = 1e-6 * max(1.0, abs(x[b]))
+        hi, lo = x.copy(), x.copy()
+        hi[b] += e
+        lo[b] -= e
+        fh, fl = np.empty(kernel.NX), np.empty(kernel.NX)
+        tk.field(t, hi, Pm, tk.RESTING, breaks, coefs, fh)
+        tk.field(t, lo, Pm, tk.RESTING, breaks, coefs, fl)
+        fd[:, b] = (fh - fl) / (2 * e)
+    fd[[2, 5], :] = 0.0
+    scale = np.maximum(np.abs(fd), 1.0)
+    assert np.max(np.abs(J - fd) / scale) < 1e-5
+    assert np.all(J[[2, 5], :] == 0.0) and np.all(J[:, [2, 5]] == 0.0)

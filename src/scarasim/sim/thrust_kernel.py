@@ -168,19 +168,50 @@ def _stage(t, h, x, f0, K, s, ft, G, piv, nx, Pm, mode, breaks, coefs, xs, fs):
 
 
 @_jit
-def _mode_jacobian(t, x, f0, Pm, mode, breaks, coefs, nx, J, ft, dx):
-    """The Jacobian of the mode's right-hand side; RESTING: at the contact force of (t, x),
-    with d3 and d3' held (their rows and columns zero: the stages leave them unchanged)."""
-    if mode == RESTING:
-        field(t, x, Pm, mode, breaks, coefs, dx)
-    jacobian(t, x, f0, Pm[mode], breaks, coefs, nx, J, ft)
-    if mode == RESTING:
-        for a in range(nx):
-            for b in (2, 5):
-                J[a, b] = 0.0
-                J[b, a] = 0.0
-        ft[2] = 0.0
-        ft[5] = 0.0
+def _mode_jacobian(t, x, f0, Pm, mode, breaks, coefs, nx, J, ft, scratch):
+    """The Jacobian of the mode's right-hand side (f0 there at (t, x)) into J and ft.
+
+    RESTING: loop.jacobian at the contact force f(x), plus the field's change with f (one more
+    evaluation: it is affine in f) times the gradient of f (from the thrust-off Jacobian's d3''
+    row; ``scratch``: (NX + 3, NX)); d3 and d3' held: their rows and columns zero."""
+    if mode != RESTING:
+        jacobian(t, x, f0, Pm[mode], breaks, coefs, nx, J, ft)
+        return
+    dx, df, grad = scratch[NX], scratch[NX + 1], scratch[NX + 2]
+    f = contact_force(t, x, Pm, breaks, coefs, dx)  # dx: the field without thrust
+    jacobian(t, x, dx, Pm[ABOVE], breaks, coefs, nx, scratch[:NX], ft)
+    _contact_gradient(x, dx[5], Pm, scratch[5], nx, grad)
+    Pm[RESTING, P_F0] = -(f + 1.0)
+    rhs_sides(t, x, Pm[RESTING], breaks, coefs, df)
+    Pm[RESTING, P_F0] = -f
+    rhs_sides(t, x, Pm[RESTING], breaks, coefs, dx)
+    for a in range(nx):
+        df[a] -= dx[a]  # d(field)/df
+    for a in range(nx):
+        for b in range(nx):
+            scratch[a, b] = df[a] * grad[b]
+    jacobian(t, x, f0, Pm[RESTING], breaks, coefs, nx, J, ft)
+    for a in range(nx):
+        for b in range(nx):
+            held = a == 2 or a == 5 or b == 2 or b == 5
+            J[a, b] = 0.0 if held else J[a, b] + scratch[a, b]
+    ft[2] = 0.0
+    ft[5] = 0.0
+
+
+@_jit_inline
+def _contact_gradient(x, d3dd, Pm, row5, nx, grad):
+    """The gradient of the contact force f = -d3''(no thrust) / (M^-1)_33 into grad, from
+    row5 = d d3''/dx (no thrust); (M^-1)_33's dependence on q2 by a central difference."""
+    eps = 1e-6
+    hi = mass_adjugate(Pm[ABOVE], sincos(x[1] + eps)[1])
+    lo = mass_adjugate(Pm[ABOVE], sincos(x[1] - eps)[1])
+    dm = (1.0 / (hi[5] * hi[6]) - 1.0 / (lo[5] * lo[6])) / (2.0 * eps)
+    minv = mass_adjugate(Pm[ABOVE], sincos(x[1])[1])
+    m = 1.0 / (minv[5] * minv[6])
+    for b in range(nx):
+        grad[b] = -row5[b] * m
+    grad[1] -= d3dd * dm
 
 
 @_jit_inline
@@ -219,13 +250,14 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
     nx = kernel._integrated_states(P)
     Pm = mode_parameters(P)
     S = rodas.STAGES
-    work = np.zeros((S + 8 + 2 * NX, NX))
+    work = np.zeros((S + 8 + 3 * NX + 3, NX))
     K = work[:S]
     x, xn, xs, f0, fn, fs, ft, xe = (work[S], work[S + 1], work[S + 2], work[S + 3],
                                      work[S + 4], work[S + 5], work[S + 6], work[S + 7])
     slopes = work[S + 3:S + 5]  # f0, fn: the Hermite interpolant's slopes (clamp corners)
     J = work[S + 8:S + 8 + NX]
-    G = work[S + 8 + NX:]
+    G = work[S + 8 + NX:S + 8 + 2 * NX]
+    jac_scratch = work[S + 8 + 2 * NX:]
     piv = np.empty(NX, np.int64)
     x[:nx] = x0[:nx]
     t = t_out[0]
@@ -250,7 +282,7 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
         if t + h >= t_stop:
             h = t_stop - t
         if not fresh_jac:
-            _mode_jacobian(t, x, f0, Pm, mode, breaks, coefs, nx, J, ft, fs)
+            _mode_jacobian(t, x, f0, Pm, mode, breaks, coefs, nx, J, ft, jac_scratch)
             fresh_jac = True
         if not _factor(J, G, piv, h, nx):
             h *= 0.5
