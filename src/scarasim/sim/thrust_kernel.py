@@ -3,8 +3,9 @@ contact (docs/model.md §7.2, "At the plate surface").
 
 The thrust -(F0 + C max(d3', 0)) acts while the tool is below the surface (d3 > d3_surface).
 Stepped through as a discontinuous right-hand side, a quill whose drive cannot push through F0
-bounces on the surface for as long as it presses on it (every half millisecond, 10^5 steps per
-hole).  Here the quill is in one of three modes, each with a smooth right-hand side:
+bounces on the surface for as long as it presses on it (every half millisecond: 24,000 explicit
+steps per hole of the drilling example).  Here the quill is in one of three modes, each with a
+smooth right-hand side:
 
 - ABOVE: no thrust;  BELOW: the thrust on (cutting);
 - RESTING on the surface: d3 = d3_surface and d3' = 0 held, the plate pushing back with the
@@ -12,7 +13,7 @@ hole).  Here the quill is in one of three modes, each with a smooth right-hand s
 
 A step never crosses the surface nor the edges of the contact-force range: the crossing is
 located on the step's dense output and the step ends there; :func:`mode_at_surface` then picks
-the next mode.  The modes' steps are RODAS4's (rodas.py, the clamp corners and reference breaks
+the next mode (a tool arriving that cannot cut stops on the surface: an inelastic contact).  The modes' steps are RODAS4's (rodas.py, the clamp corners and reference breaks
 handled as in kernel.integrate_into).
 """
 
