@@ -66,6 +66,36 @@ def dense_state(x, K, h, th, nx, w, out, row):
 
 
 
+@_jit_inline
+def dp5_stage_state(x, K, h, s, nx, xs):
+    """The state of DP5's stage s (1..5) into xs[:nx], from the slopes K[:s]."""
+    for m in range(nx):
+        acc = 0.0
+        for l in range(s):
+            acc += _A[s, l] * K[l, m]
+        xs[m] = x[m] + h * acc
+
+
+@_jit_inline
+def dp5_solution(x, K, h, nx, xn):
+    """DP5's 5th-order solution at the step's end into xn[:nx]."""
+    for m in range(nx):
+        acc = 0.0
+        for l in range(6):
+            acc += _B[l] * K[l, m]
+        xn[m] = x[m] + h * acc
+
+
+@_jit_inline
+def dp5_error(K, h, nx, e):
+    """DP5's error estimate (5th - 4th order) into e[:nx]; K[6]: the slope at the end."""
+    for m in range(nx):
+        acc = 0.0
+        for l in range(7):
+            acc += _E[l] * K[l, m]
+        e[m] = h * acc
+
+
 #: A clamp corner within this fraction of a step's ends is left inside the step: the part of
 #: the step beyond it is too short to matter (a located corner that the redone step ends a
 #: hair short of would otherwise cut the next step to nothing).
@@ -249,23 +279,11 @@ def integrate_dp5_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps
         if t + h > t_end:
             h = t_end - t
         for s in range(1, 6):
-            for m in range(nx):
-                acc = 0.0
-                for l in range(s):
-                    acc += _A[s, l] * K[l, m]
-                xs[m] = x[m] + h * acc
+            dp5_stage_state(x, K, h, s, nx, xs)
             rhs(t + _C[s] * h, xs, P, breaks, coefs, K[s])
-        for m in range(nx):
-            acc = 0.0
-            for l in range(6):
-                acc += _B[l] * K[l, m]
-            xn[m] = x[m] + h * acc
+        dp5_solution(x, K, h, nx, xn)
         sides_new = rhs_sides(t + h, xn, P, breaks, coefs, K[6])
-        for m in range(nx):
-            e = 0.0
-            for l in range(7):
-                e += _E[l] * K[l, m]
-            xs[m] = h * e
+        dp5_error(K, h, nx, xs)
         err, finite = _error_norm(x, xn, xs, nx, atol, rtol, state_bound)
         if not finite:  # maybe only a too-large step: retry smaller before declaring divergence
             if h <= 1e-10:

@@ -174,11 +174,20 @@ def drive(t_ref, k, tau, hold, x, f_thrust, P, coefs, j):
     if j == 2 and P[P_FFT] != 0.0:
         v_ff -= P[o + D_RFF] * f_thrust
     v, dz, u = control(r - x[j], rd - x[3 + j], x[9 + j], v_ff, P, j)
+    di, Q = motor(v, x, P, j)
+    return di, dz, Q, v, u
+
+
+@_jit_inline
+def motor(v, x, P, j):
+    """(di/dt, generalized force Q_j) of driven joint j's motor and transmission at the
+    voltage v."""
+    o = P_DRIVE + j * P_STRIDE
     w = x[3 + j]
     i = x[6 + j]
     di = (v - P[o + D_R] * i - P[o + D_KEK] * w) * P[o + D_INVL]  # motor (45-46)
     Q = P[o + D_KETAKT] * i - P[o + D_BK2] * w + P[o + D_FEXT]  # transmission (47-51)
-    return di, dz, Q, v, u
+    return di, Q
 
 
 @_jit_inline
@@ -220,7 +229,15 @@ def rhs_sides(t, x, P, breaks, coefs, dx):
     dx[6], dx[9], Q0, v0, u0 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 0)
     dx[7], dx[10], Q1, v1, u1 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 1)
     dx[8], dx[11], Q2, v2, u2 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 2)
-    Q2 += f_thrust
+    rigid_body(x, P, Q0, Q1, Q2 + f_thrust, dx)
+    # clamp sides: +1 clamped at +Vs, -1 at -Vs, 0 in between (branch-free)
+    return (int(u0 > v0) - int(u0 < v0), int(u1 > v1) - int(u1 < v1),
+            int(u2 > v2) - int(u2 < v2))
+
+
+@_jit_inline
+def rigid_body(x, P, Q0, Q1, Q2, dx):
+    """dx[0:6] = (qd, qdd) of the rigid-body dynamics under the generalized forces Q."""
     s2, c2 = sincos(x[1])
     h = P[P_H] * s2
     w1, w2 = x[3], x[4]
@@ -235,9 +252,6 @@ def rhs_sides(t, x, P, breaks, coefs, dx):
     dx[3] = (A00 * r0 + A01 * r1 + A02 * r2) * inv
     dx[4] = (A01 * r0 + A11 * r1 + A12 * r2) * inv
     dx[5] = (A02 * r0 + A12 * r1 + A22 * r2) * inv
-    # clamp sides: +1 clamped at +Vs, -1 at -Vs, 0 in between (branch-free)
-    return (int(u0 > v0) - int(u0 < v0), int(u1 > v1) - int(u1 < v1),
-            int(u2 > v2) - int(u2 < v2))
 
 
 @_jit

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from . import kernel
+from .held import EXPLICIT_SPAN_TAUS, electrical_time, held_rhs, held_span, new_voltages
 from ..common.jit import jit as _jit, jit_inline as _jit_inline
 from ..model.fastkin import sincos
 
@@ -243,6 +244,11 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
     buf = np.zeros((8, 3))
     q, q_slow, qd, r, rd, rdd, v, held = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
         buf[6], buf[7]
+    K = np.zeros((7, kernel.NX))  # the explicit spans' stages; K[0]: the slope at x
+    W = np.zeros((4, kernel.NX))
+    slope_at_x = False  # K[0] holds the slope at x (FSAL), up to the new voltages
+    explicit_span = EXPLICIT_SPAN_TAUS * electrical_time(Pp)
+    h = T  # the explicit step's size
     x = x0.copy()
     for j in range(3):  # the encoder has read the resting start
         q_slow[j] = quantize(x[j], cfg[C_ENC + j])
@@ -275,9 +281,20 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
             n += 1
             j_out += 1
         tl[n] = tk1
-        status, t_stop, x_stop, na, nr = kernel.integrate_into(
-            x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, max_steps - n_acc - n_rej,
-            state_bound, Yl[:n + 1])
+        budget = max_steps - n_acc - n_rej
+        if tk1 - tk <= explicit_span:  # sim/held.py: a span short against L/R, explicitly
+            if slope_at_x:
+                new_voltages(x, Pp, K[0])
+            else:
+                held_rhs(x, Pp, K[0])
+            status, t_stop, h, na, nr = held_span(
+                tl[:n + 1], x, Pp, rtol, atol, h, h_max, budget, state_bound, K, W, Yl[:n + 1])
+            x_stop, slope_at_x = x, True
+        else:  # L-stable: the electrical mode does not bound the step
+            status, t_stop, x_stop, na, nr = kernel.integrate_into(
+                x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, budget, state_bound,
+                Yl[:n + 1])
+            slope_at_x = False
         n_acc += na
         n_rej += nr
         for s in range(first, j_out):

@@ -1,0 +1,119 @@
+"""The plant between two sample instants of a sampled controller (sim/servo.py), integrated by
+an explicit Dormand-Prince 5(4) step that spans the whole interval.
+
+Between instants the voltages are held, so the plant is the loop's right-hand side with its
+gains at zero (servo.plant_parameters): V_j = P[D_VFF], already clamped by the sampled loop.
+:func:`held_rhs` is that right-hand side without the reference and the clamp (the same blocks,
+loop.motor and loop.rigid_body, so the same numbers as kernel.rhs of the plant's parameters).
+An interval short against the electrical time constant L/R (at 8 kHz, 125 us = 0.34 L/R for the
+paper robot) lies well inside the explicit step's stability region: one DP5 step of six cheap
+right-hand sides there costs a fraction of a RODAS4 step (Jacobian, LU, six stages).  The last
+slope of an interval is the first of the next (FSAL): only the currents' slopes change with the
+new voltage, and they are recomputed from it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..common.jit import jit as _jit, jit_inline as _jit_inline
+from .kernel import (_C, D_L, D_R, D_VFF, DIVERGED, NX, OK, P_DRIVE, P_STRIDE, STEP_TOO_SMALL,
+                     TOO_MANY_STEPS, _error_norm, dense_state, dp5_error, dp5_solution,
+                     dp5_stage_state)
+from .loop import motor, rigid_body, thrust_force
+
+NXP = 9  # the plant's integrated states: q, qd, i (its ki = 0: z is not integrated)
+#: A span at most this many electrical time constants L/R long is integrated by the explicit
+#: step (a few steps at most); a longer one by RODAS4 (kernel.integrate_into), whose step the
+#: electrical mode does not bound.
+EXPLICIT_SPAN_TAUS = 3.0
+
+
+@_jit
+def electrical_time(P):
+    """The shortest electrical time constant L/R of the three drives (s)."""
+    tau = math.inf
+    for j in range(3):
+        o = P_DRIVE + j * P_STRIDE
+        tau = min(tau, P[o + D_L] / P[o + D_R])
+    return tau
+
+
+@_jit_inline
+def held_rhs(x, P, dx):
+    """dx[:9]/dt of the plant at x under the held voltages P[D_VFF]."""
+    di0, Q0 = motor(P[P_DRIVE + D_VFF], x, P, 0)
+    di1, Q1 = motor(P[P_DRIVE + 1 * P_STRIDE + D_VFF], x, P, 1)
+    di2, Q2 = motor(P[P_DRIVE + 2 * P_STRIDE + D_VFF], x, P, 2)
+    dx[6], dx[7], dx[8] = di0, di1, di2
+    rigid_body(x, P, Q0, Q1, Q2 + thrust_force(x, P), dx)
+
+
+@_jit_inline
+def new_voltages(x, P, dx):
+    """The currents' slopes dx[6:9] under new held voltages (the rest of dx, the mechanics,
+    does not depend on them): makes a slope at x one under the new voltages."""
+    for j in range(3):
+        dx[6 + j] = motor(P[P_DRIVE + j * P_STRIDE + D_VFF], x, P, j)[0]
+
+
+@_jit
+def held_span(tl, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
+    """Integrate the plant from tl[0] to tl[-1] by DP5 with error control (first step h, at
+    most h_max), x advanced in place; the states at tl[1:] into Y[1:] (from the quartic dense output, the
+    last one the step's end itself).  K (7, NX): K[0] the slope at (tl[0], x) on entry, the
+    slope at the end on return; W (4, NX): scratch.  Returns (status, the time reached, the
+    next step's size, n_accepted, n_rejected)."""
+    xs, xn, err_est, w = W[0], W[1], W[2], W[3, :7]
+    n = tl.shape[0]
+    t, t_end = tl[0], tl[n - 1]
+    j = 1
+    n_acc = 0
+    n_rej = 0
+    rejected = False
+    while j < n:
+        if n_acc + n_rej >= max_steps:
+            return TOO_MANY_STEPS, t, h, n_acc, n_rej
+        if h < 1e-14 * max(1.0, abs(t)):
+            return STEP_TOO_SMALL, t, h, n_acc, n_rej
+        h_wanted = h
+        last = t + h >= t_end
+        if last:  # land on the instant; the step size wanted goes on into the next span
+            h = t_end - t
+        for s in range(1, 6):
+            dp5_stage_state(x, K, h, s, NXP, xs)
+            held_rhs(xs, P, K[s])
+        dp5_solution(x, K, h, NXP, xn)
+        held_rhs(xn, P, K[6])
+        dp5_error(K, h, NXP, err_est)
+        err, finite = _error_norm(x, xn, err_est, NXP, atol, rtol, state_bound)
+        if not finite:  # maybe only a too-large step: retry smaller before declaring divergence
+            if h <= 1e-10:
+                return DIVERGED, t, h, n_acc, n_rej
+            h *= 0.25
+            n_rej += 1
+            rejected = True
+            continue
+        fac = 0.9 * err ** -0.2 if err > 0.0 else 5.0
+        if err > 1.0:
+            h *= max(0.2, fac)
+            n_rej += 1
+            rejected = True
+            continue
+        t_new = t_end if last else t + h
+        while j < n and tl[j] <= t_new:
+            if tl[j] == t_new:
+                Y[j, :NXP] = xn[:NXP]
+            else:
+                dense_state(x, K, h, (tl[j] - t) / h, NXP, w, Y, j)
+            Y[j, NXP:] = 0.0
+            j += 1
+        x[:NXP] = xn[:NXP]
+        K[0, :NXP] = K[6, :NXP]
+        t = t_new
+        n_acc += 1
+        h = min(h * (min(1.0, fac) if rejected else min(5.0, fac)), h_max)
+        if last:
+            h = max(h, min(h_wanted, h_max))
+        rejected = False
+    return OK, t, h, n_acc, n_rej
