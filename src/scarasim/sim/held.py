@@ -42,10 +42,15 @@ def electrical_time(P):
 @_jit_inline
 def held_rhs(x, P, dx):
     """dx[:9]/dt of the plant at x under the held voltages P[D_VFF]."""
-    di0, Q0 = motor(P[P_DRIVE + D_VFF], x, P, 0)
-    di1, Q1 = motor(P[P_DRIVE + 1 * P_STRIDE + D_VFF], x, P, 1)
-    di2, Q2 = motor(P[P_DRIVE + 2 * P_STRIDE + D_VFF], x, P, 2)
-    dx[6], dx[7], dx[8] = di0, di1, di2
+    Q0 = Q1 = Q2 = 0.0
+    for j in range(3):  # a loop, not three inlined copies (loop.rhs_sides)
+        dx[6 + j], Q = motor(P[P_DRIVE + j * P_STRIDE + D_VFF], x, P, j)
+        if j == 0:
+            Q0 = Q
+        elif j == 1:
+            Q1 = Q
+        else:
+            Q2 = Q
     rigid_body(x, P, Q0, Q1, Q2 + thrust_force(x, P), dx)
 
 

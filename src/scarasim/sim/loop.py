@@ -146,20 +146,24 @@ def control(e, ed, z, v_ff, P, j):
     Returns (V clamped, dz/dt, u unclamped) with the anti-windup rule applied to the
     integral."""
     o = P_DRIVE + j * P_STRIDE
-    u = P[o + D_KP] * e + P[o + D_KD] * ed + P[o + D_KI] * z + v_ff
-    vs = P[o + D_VS]
-    v = u
-    if v > vs:
-        v = vs
-    elif v < -vs:
-        v = -vs
+    return clamped_law(e, ed, z, v_ff, P[o + D_KP], P[o + D_KD], P[o + D_KI], P[o + D_VS],
+                       P[o + D_AW], P[o + D_KB])
+
+
+@_jit_inline
+def clamped_law(e, ed, z, v_ff, kp, kd, ki, vs, aw, kb):
+    """:func:`control` on its drive's gains.  Scalars only: a block with branches that is
+    handed the array P costs the compiled right-hand side a third of its time (its reference
+    counts are not pruned)."""
+    u = kp * e + kd * ed + ki * z + v_ff
+    v = min(max(u, -vs), vs)  # branch-free: the clamp's side changes often
     dz = e
-    if v != u and P[o + D_KI] > 0.0:
-        if P[o + D_AW] == AW_CLAMPING:
+    if v != u and ki > 0.0:
+        if aw == AW_CLAMPING:
             if e * u > 0.0:  # integrating would push deeper into saturation
                 dz = 0.0
-        elif P[o + D_AW] == AW_BACKCALC:
-            dz = e + P[o + D_KB] * (v - u) / P[o + D_KI]
+        elif aw == AW_BACKCALC:
+            dz = e + kb * (v - u) / ki
     return v, dz, u
 
 
@@ -170,9 +174,8 @@ def drive(t_ref, k, tau, hold, x, f_thrust, P, coefs, j):
     demand u)."""
     o = P_DRIVE + j * P_STRIDE
     r, rd = ref_joint(coefs, k, tau, hold, j)
-    v_ff = P[o + D_VFF]
-    if j == 2 and P[P_FFT] != 0.0:
-        v_ff -= P[o + D_RFF] * f_thrust
+    # the thrust's feed-forward on the quill (P_FFT = 1), branch-free: exactly v_ff without it
+    v_ff = P[o + D_VFF] - P[P_FFT] * (j == 2) * P[o + D_RFF] * f_thrust
     v, dz, u = control(r - x[j], rd - x[3 + j], x[9 + j], v_ff, P, j)
     di, Q = motor(v, x, P, j)
     return di, dz, Q, v, u
@@ -215,7 +218,7 @@ def mass_adjugate(P, c2):
     return A00, A01, A02, a * f - c * c, b * c - a * c, a * d - b * b, inv
 
 
-@_jit
+@_jit_inline
 def rhs(t, x, P, breaks, coefs, dx):
     """dx/dt of the closed loop at (t, x), written into dx (NX,).  Allocates nothing."""
     rhs_sides(t, x, P, breaks, coefs, dx)
@@ -226,13 +229,19 @@ def rhs_sides(t, x, P, breaks, coefs, dx):
     """:func:`rhs`; returns the three drives' clamp sides (+1 at +Vs, -1 at -Vs, 0 between)."""
     k, tau, hold = ref_piece(t, breaks)
     f_thrust = thrust_force(x, P)
-    dx[6], dx[9], Q0, v0, u0 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 0)
-    dx[7], dx[10], Q1, v1, u1 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 1)
-    dx[8], dx[11], Q2, v2, u2 = drive(t, k, tau, hold, x, f_thrust, P, coefs, 2)
+    Q0 = Q1 = Q2 = 0.0
+    s0 = s1 = s2 = 0
+    for j in range(3):  # a loop, not three inlined copies: 25 % faster compiled
+        dx[6 + j], dx[9 + j], Q, v, u = drive(t, k, tau, hold, x, f_thrust, P, coefs, j)
+        side = int(u > v) - int(u < v)  # +1 clamped at +Vs, -1 at -Vs, 0 in between
+        if j == 0:
+            Q0, s0 = Q, side
+        elif j == 1:
+            Q1, s1 = Q, side
+        else:
+            Q2, s2 = Q, side
     rigid_body(x, P, Q0, Q1, Q2 + f_thrust, dx)
-    # clamp sides: +1 clamped at +Vs, -1 at -Vs, 0 in between (branch-free)
-    return (int(u0 > v0) - int(u0 < v0), int(u1 > v1) - int(u1 < v1),
-            int(u2 > v2) - int(u2 < v2))
+    return s0, s1, s2
 
 
 @_jit_inline
