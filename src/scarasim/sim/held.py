@@ -62,14 +62,22 @@ def new_voltages(x, P, dx):
         dx[6 + j] = motor(P[P_DRIVE + j * P_STRIDE + D_VFF], x, P, j)[0]
 
 
+@_jit_inline
+def _into_row(f, K, s):
+    """K[s, :9] = f[:9], element by element: a view K[s] made inside the step loop costs
+    its reference counting every stage."""
+    for m in range(NXP):
+        K[s, m] = f[m]
+
+
 @_jit
 def held_span(tl, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
     """Integrate the plant from tl[0] to tl[-1] by DP5 with error control (first step h, at
     most h_max), x advanced in place; the states at tl[1:] into Y[1:] (from the quartic dense output, the
     last one the step's end itself).  K (7, NX): K[0] the slope at (tl[0], x) on entry, the
-    slope at the end on return; W (4, NX): scratch.  Returns (status, the time reached, the
+    slope at the end on return; W (5, NX): scratch.  Returns (status, the time reached, the
     next step's size, n_accepted, n_rejected)."""
-    xs, xn, err_est, w = W[0], W[1], W[2], W[3, :7]
+    xs, xn, err_est, f, w = W[0], W[1], W[2], W[3], W[4, :7]
     n = tl.shape[0]
     t, t_end = tl[0], tl[n - 1]
     j = 1
@@ -87,9 +95,11 @@ def held_span(tl, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
             h = t_end - t
         for s in range(1, 6):
             dp5_stage_state(x, K, h, s, NXP, xs)
-            held_rhs(xs, P, K[s])
+            held_rhs(xs, P, f)
+            _into_row(f, K, s)
         dp5_solution(x, K, h, NXP, xn)
-        held_rhs(xn, P, K[6])
+        held_rhs(xn, P, f)
+        _into_row(f, K, 6)
         dp5_error(K, h, NXP, err_est)
         err, finite = _error_norm(x, xn, err_est, NXP, atol, rtol, state_bound)
         if not finite:  # maybe only a too-large step: retry smaller before declaring divergence
@@ -108,13 +118,16 @@ def held_span(tl, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
         t_new = t_end if last else t + h
         while j < n and tl[j] <= t_new:
             if tl[j] == t_new:
-                Y[j, :NXP] = xn[:NXP]
+                for m in range(NXP):
+                    Y[j, m] = xn[m]
             else:
                 dense_state(x, K, h, (tl[j] - t) / h, NXP, w, Y, j)
-            Y[j, NXP:] = 0.0
+            for m in range(NXP, NX):
+                Y[j, m] = 0.0
             j += 1
-        x[:NXP] = xn[:NXP]
-        K[0, :NXP] = K[6, :NXP]
+        for m in range(NXP):  # (element loops: a slice copy allocates a temporary)
+            x[m] = xn[m]
+            K[0, m] = K[6, m]
         t = t_new
         n_acc += 1
         h = min(h * (min(1.0, fac) if rejected else min(5.0, fac)), h_max)

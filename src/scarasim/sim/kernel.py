@@ -22,9 +22,9 @@ from .loop import (  # noqa: F401  (the kernel's interface: layout, blocks, righ
     AW_BACKCALC, AW_CLAMPING, AW_NONE, D_AW, D_BK2, D_FEXT, D_INVL, D_K, D_KB, D_KD, D_KEK,
     D_KETAKT, D_KI, D_KP, D_L, D_R, D_RFF, D_VFF, D_VS, DIVERGED, NP, NX, OK, P_DRIVE, P_F0,
     P_FC, P_FFT, P_G3, P_H, P_M11_0, P_M11_C, P_M12_0, P_M13, P_M22, P_M33, P_STRIDE, P_SURF,
-    STEP_TOO_SMALL, TOO_MANY_STEPS, clamp_gap, control, drive, jacobian, outputs, outputs_into,
-    pack, ref_eval, ref_joint, ref_piece, ref_rates, reference_into, rhs, rhs_sides,
-    thrust_force)
+    STEP_TOO_SMALL, TOO_MANY_STEPS, clamp_gap, clamped_law, control, drive, jacobian, outputs,
+    outputs_into, pack, ref_eval, ref_joint, ref_piece, ref_rates, reference_into, rhs,
+    rhs_sides, thrust_force)
 from .rodas import hermite
 
 # Dormand-Prince 5(4) tableau, and Shampine's quartic dense output (as in scipy's RK45).

@@ -91,21 +91,16 @@ def model_forces(P, r, rd, rdd, tau):
 
 
 @_jit_inline
-def feedforward_current(S, j, r, rd, rdd, tau):
-    """The current command's feed-forward of drive j (A): the model's force (computed torque)
-    or the acceleration through the diagonal inertia, plus friction, over k eta KT."""
-    mode = S[S_FF]
+def feedforward_current(mode, model_force, inertia, rdd, rd, friction, force_per_amp):
+    """The current command's feed-forward of a drive (A): the model's force (computed torque)
+    or the acceleration through the diagonal inertia, plus friction, over k eta KT.
+
+    The law's blocks with branches take scalars only: one handed an array keeps its reference
+    counting in the compiled loop (a third of the law's cost)."""
     if mode == FF_NONE:
         return 0.0
-    o = S_PM + kernel.P_DRIVE + j * kernel.P_STRIDE
-    if mode == FF_INVERSE_DYNAMICS:
-        force = tau[j]
-    else:
-        s2, c2 = sincos(r[1])
-        diag = (S[S_PM + kernel.P_M11_0] + S[S_PM + kernel.P_M11_C] * c2,
-                S[S_PM + kernel.P_M22], S[S_PM + kernel.P_M33])
-        force = diag[j] * rdd[j]
-    return (force + S[o + kernel.D_BK2] * rd[j]) / S[o + kernel.D_KETAKT]
+    force = model_force if mode == FF_INVERSE_DYNAMICS else inertia * rdd
+    return (force + friction * rd) / force_per_amp
 
 
 @_jit
@@ -114,8 +109,15 @@ def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
     tau = mem[M_TAU:M_TAU + 3]
     if S[S_FF] == FF_INVERSE_DYNAMICS:
         model_forces(S[S_PM:S_G], r, rd, rdd, tau)
+    c2 = sincos(r[1])[1] if S[S_FF] == FF_ACCELERATION else 0.0
     for j in range(3):
-        i_ff = feedforward_current(S, j, r, rd, rdd, tau)
+        o = S_PM + kernel.P_DRIVE + j * kernel.P_STRIDE
+        if j == 0:  # the model's diagonal inertia
+            inertia = S[S_PM + kernel.P_M11_0] + S[S_PM + kernel.P_M11_C] * c2
+        else:
+            inertia = S[S_PM + kernel.P_M22] if j == 1 else S[S_PM + kernel.P_M33]
+        i_ff = feedforward_current(S[S_FF], tau[j], inertia, rdd[j], rd[j], S[o + kernel.D_BK2],
+                                   S[o + kernel.D_KETAKT])
         if S[S_MODE] == MODE_PD:
             if slow:  # (the PD has no faster loop)
                 v[j] = pd_voltage(S, mem, j, q, qd, r, rd, i_ff)
@@ -130,60 +132,85 @@ def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
 def pd_voltage(S, mem, j, q, qd, r, rd, i_ff):
     """kernel.control's PD/PID with its feed-forward at one instant, the integral summed by the
     rectangle rule; plus the model motor's R i_ff + back EMF under computed torque."""
-    Pr = S[S_P:S_PM]
     o = kernel.P_DRIVE + j * kernel.P_STRIDE
-    v_ff = Pr[o + kernel.D_VFF]
-    if S[S_FF] == FF_INVERSE_DYNAMICS:
-        v_ff += S[S_PM + o + kernel.D_R] * i_ff + S[S_PM + o + kernel.D_KEK] * rd[j]
-    if j == 2 and Pr[kernel.P_FFT] != 0.0:
-        v_ff -= Pr[o + kernel.D_RFF] * measured_thrust(Pr, q, qd)
+    pr, pm = S_P + o, S_PM + o  # the robot's and the model's drive j
+    thrust = measured_thrust(S[S_P + kernel.P_SURF], S[S_P + kernel.P_F0], S[S_P + kernel.P_FC],
+                             q[2], qd[2])
+    v_ff = pd_feedforward(S[pr + kernel.D_VFF], S[S_FF], S[pm + kernel.D_R] * i_ff,
+                          S[pm + kernel.D_KEK] * rd[j], (j == 2) * S[S_P + kernel.P_FFT],
+                          S[pr + kernel.D_RFF] * thrust)
     m = j * M_STRIDE
-    v, dz, _ = kernel.control(r[j] - q[j], rd[j] - qd[j], mem[m + M_Z], v_ff, Pr, j)
+    v, dz, _ = kernel.clamped_law(
+        r[j] - q[j], rd[j] - qd[j], mem[m + M_Z], v_ff, S[pr + kernel.D_KP],
+        S[pr + kernel.D_KD], S[pr + kernel.D_KI], S[pr + kernel.D_VS], S[pr + kernel.D_AW],
+        S[pr + kernel.D_KB])
     mem[m + M_Z] += dz * S[S_TSLOW]
     return v
 
 
 @_jit_inline
+def pd_feedforward(v_ff, mode, r_iff, emf, thrust_ff, thrust_v):
+    """The PD's feed-forward voltage: the robot's, plus the model motor's R i_ff + back EMF
+    under computed torque, minus the measured thrust's (thrust_ff: 1 on the quill with
+    force_feedforward)."""
+    if mode == FF_INVERSE_DYNAMICS:
+        v_ff += r_iff + emf
+    if thrust_ff != 0.0:
+        v_ff -= thrust_v
+    return v_ff
+
+
+@_jit_inline
+def pi_step(err, z, kp, ki, ff_a, ff_b, limit, T):
+    """(output clamped at +-limit, integral after the sample) of a PI controller at one sample,
+    with clamping anti-windup: no integrating deeper into the clamp."""
+    u = kp * err + ki * z + ff_a + ff_b
+    out = clamp(u, limit)
+    if out == u or err * u <= 0.0:
+        z += err * T
+    return out, z
+
+
+@_jit_inline
+def delayed(command, pending, delay, started):
+    """(the command in effect now, the one pending for the next sample): with the one-sample
+    delay the previous one, except at the first sample (the drive ran before t0)."""
+    if delay == 0.0:
+        return command, pending
+    return (pending if started != 0.0 else command), command
+
+
+@_jit_inline
 def cascade_current_command(S, mem, j, q, qd, r, rd, i_ff):
     """Position P and velocity PI of drive j: its current command (clamped, held one sample
-    later with the delay) into mem; the velocity integral with clamping anti-windup."""
+    later with the delay) into mem."""
     o = S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
     g = S_G + j * G_STRIDE
     m = j * M_STRIDE
     i_hold = S[o + kernel.D_VFF] / S[o + kernel.D_R]  # gravity / known force feed-forward
     ew = S[g + G_POS] * (r[j] - q[j]) + rd[j] - qd[j]
-    u = S[g + G_VEL] * ew + S[g + G_VELI] * mem[m + M_ZV] + i_ff + i_hold
-    ic = clamp(u, S[g + G_ILIM])
-    if ic == u or ew * u <= 0.0:  # anti-windup: no integrating deeper into the clamp
-        mem[m + M_ZV] += ew * S[S_TSLOW]
-    if S[S_DELAY] == 0.0:
-        mem[m + M_IC] = ic
-    else:  # the first command takes effect at once: the drive ran before t0
-        mem[m + M_IC] = mem[m + M_ICN] if mem[M_STARTED] != 0.0 else ic
-        mem[m + M_ICN] = ic
+    ic, mem[m + M_ZV] = pi_step(ew, mem[m + M_ZV], S[g + G_VEL], S[g + G_VELI], i_ff, i_hold,
+                                S[g + G_ILIM], S[S_TSLOW])
+    mem[m + M_IC], mem[m + M_ICN] = delayed(ic, mem[m + M_ICN], S[S_DELAY], mem[M_STARTED])
 
 
 @_jit_inline
 def cascade_voltage(S, mem, j, qd, i):
-    """Current PI of drive j with back-EMF feed-forward, clamped at +-Vs, clamping
-    anti-windup."""
+    """Current PI of drive j with back-EMF feed-forward, clamped at +-Vs."""
     o = S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
     g = S_G + j * G_STRIDE
     m = j * M_STRIDE
-    ei = mem[m + M_IC] - i[j]
-    u = S[g + G_CUR] * ei + S[g + G_CURI] * mem[m + M_ZI] + S[o + kernel.D_KEK] * qd[j]
-    v = clamp(u, S[o + kernel.D_VS])
-    if v == u or ei * u <= 0.0:
-        mem[m + M_ZI] += ei * S[S_TFAST]
+    v, mem[m + M_ZI] = pi_step(mem[m + M_IC] - i[j], mem[m + M_ZI], S[g + G_CUR], S[g + G_CURI],
+                               S[o + kernel.D_KEK] * qd[j], 0.0, S[o + kernel.D_VS], S[S_TFAST])
     return v
 
 
 @_jit_inline
-def measured_thrust(P, q, qd):
-    """kernel.thrust_force at the measured quill position and speed."""
-    if q[2] <= P[kernel.P_SURF]:
+def measured_thrust(surface, f0, per_feed, q3, qd3):
+    """kernel.thrust_force at the measured quill position q3 and speed qd3."""
+    if q3 <= surface:
         return 0.0
-    return -(P[kernel.P_F0] + P[kernel.P_FC] * max(qd[2], 0.0))
+    return -(f0 + per_feed * max(qd3, 0.0))
 
 
 @_jit
@@ -245,7 +272,7 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
     q, q_slow, qd, r, rd, rdd, v, held = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
         buf[6], buf[7]
     K = np.zeros((7, kernel.NX))  # the explicit spans' stages; K[0]: the slope at x
-    W = np.zeros((4, kernel.NX))
+    W = np.zeros((5, kernel.NX))
     slope_at_x = False  # K[0] holds the slope at x (FSAL), up to the new voltages
     explicit_span = EXPLICIT_SPAN_TAUS * electrical_time(Pp)
     h = T  # the explicit step's size
