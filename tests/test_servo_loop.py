@@ -14,12 +14,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 from scipy.integrate import solve_ivp
 
 from scarasim.common.jit import COMPILED
 from scarasim.model.robot import robot_from_dict
 from scarasim.motion import scenarios, trajectory
-from scarasim.sim import kernel, servo
+from scarasim.sim import held, kernel, servo, servo_run
 from scarasim.sim.simulation import simulate
 
 RATE = 2000.0  # Hz: few enough intervals for the scipy reference
@@ -206,3 +207,107 @@ def test_compiled_user_law_equals_the_built_in_sampled_pd(paper, paper3):
     user = simulate(robot, paper3, t_end=0.5, controller=pd, controller_params=gains)
     assert np.max(np.abs(user["q1"] - built["q1"])) < 1e-12
     assert np.max(np.abs(user["i3"] - built["i3"])) < 1e-9
+
+
+# --- the explicit span integrator (sim/held.py) ------------------------------------------------
+
+_held_states = st.lists(st.floats(-3.0, 3.0), min_size=9, max_size=9)
+_held_voltages = st.lists(st.floats(-24.0, 24.0), min_size=3, max_size=3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(state=_held_states, volts=_held_voltages, new_volts=_held_voltages)
+def test_held_rhs_is_the_plant_rhs_bit_for_bit(paper, state, volts, new_volts):
+    """held_rhs = kernel.rhs of the plant's parameters (gains zero, voltage P[D_VFF]), exactly;
+    after new voltages, new_voltages' slope equals a fresh evaluation, exactly (the FSAL
+    reuse across an instant is no approximation)."""
+    ref = scenarios.paper_reference(paper, "paper-3")
+    Pp = servo.plant_parameters(kernel.pack(paper))
+    x = np.zeros(kernel.NX)
+    x[:9] = state
+    x[2] = 0.1 * state[2]  # the quill within its travel
+
+    def set_volts(v):
+        for j in range(3):
+            Pp[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VFF] = v[j]
+
+    set_volts(volts)
+    full, lean = np.empty(kernel.NX), np.zeros(kernel.NX)
+    kernel.rhs(0.7, x, Pp, ref.breaks, ref.coefs, full)
+    held.held_rhs(x, Pp, lean)
+    np.testing.assert_array_equal(lean[:9], full[:9])
+    before = lean.copy()
+    set_volts(new_volts)
+    held.new_voltages(x, Pp, lean)
+    fresh = np.zeros(kernel.NX)
+    held.held_rhs(x, Pp, fresh)
+    np.testing.assert_array_equal(lean, fresh)
+    np.testing.assert_array_equal(lean[:6], before[:6])  # the mechanics ignore the voltages
+    for j in range(3):  # L di/dt = V - R i - Ke k qd: the slope moves by (V' - V) / L
+        L = paper.drives[j].L
+        assert lean[6 + j] - before[6 + j] == pytest.approx((new_volts[j] - volts[j]) / L,
+                                                            rel=1e-9, abs=1e-6)
+
+
+def _reference_cascade(robot, ref, t_end):
+    """The sampled cascade with its compiled law (builtin_law, called from here) and the plant
+    integrated between the same instants by DOP853 at rtol = atol = 1e-12."""
+    settings_ = robot.controller.servo
+    P = kernel.pack(robot)
+    Pp = servo.plant_parameters(P)
+    S = servo_run.builtin_parameters(robot, P, settings_, settings_.sample_rate, True)
+    mem = np.zeros(servo.NMEM)
+    T = 1.0 / settings_.sample_rate
+    x = np.zeros(kernel.NX)
+    x[:3] = ref.q_start[:3]
+    r, rd, rdd, v = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+    dx = np.empty(kernel.NX)
+
+    def f(t, y):
+        kernel.rhs(t, y, Pp, ref.breaks, ref.coefs, dx)
+        return dx.copy()
+
+    states = [x.copy()]
+    for k in range(int(round(t_end / T))):
+        servo.reference_at(k * T, ref.breaks, ref.coefs, r, rd, rdd)
+        servo.builtin_law(k * T, True, x[:3].copy(), x[3:6].copy(), x[6:9].copy(), r, rd, rdd,
+                          S, mem, v)
+        for j in range(3):
+            o = kernel.P_DRIVE + j * kernel.P_STRIDE
+            Pp[o + kernel.D_VFF] = min(max(v[j], -Pp[o + kernel.D_VS]), Pp[o + kernel.D_VS])
+        x = solve_ivp(f, (k * T, (k + 1) * T), x, method="DOP853", rtol=1e-12,
+                      atol=1e-12).y[:, -1].copy()
+        states.append(x.copy())
+    return np.array(states)
+
+
+def test_cascade_at_8khz_matches_dop853_between_the_same_samples(paper, paper3):
+    """The 8 kHz cascade (125 us = 0.34 L/R: one explicit step an interval) against DOP853
+    between the same instants: 1e-6 rad, 1e-8 m."""
+    data = paper.to_dict()
+    data["controller"] = {"type": "cascade"}  # 8 kHz, the documented tuning rule
+    robot = robot_from_dict(data, source="test")
+    t_end = 0.05  # 400 intervals, the start of paper-3's motion
+    res = simulate(robot, paper3, t_end=t_end, dt_out=1.0 / 8000.0)
+    X = _reference_cascade(robot, paper3, t_end)
+    assert len(res.t) == len(X)
+    for j, tol in enumerate((1e-6, 1e-6, 1e-8)):
+        assert np.max(np.abs(res[f"q{j + 1}"] - X[:, j])) < tol
+    assert np.max(np.abs(res["i1"] - X[:, 6])) < 1e-5
+    assert res.summary["n_steps"] == 400  # one explicit step per interval
+    assert np.ptp(res["i1"]) > 0.1  # the drive did work
+
+
+@pytest.mark.parametrize("rate, explicit", [(2000.0, True), (500.0, False)])
+def test_the_span_integrator_follows_the_span_against_l_over_r(paper, paper3, rate, explicit):
+    """A span up to EXPLICIT_SPAN_TAUS L/R goes to the explicit step, a longer one to RODAS4;
+    both match DOP853 between the same samples (the test above's 1e-6 rad)."""
+    tau = held.electrical_time(servo.plant_parameters(kernel.pack(paper)))
+    assert tau == pytest.approx(min(d.L / d.R for d in paper.drives), rel=1e-15)
+    assert (1.0 / rate <= held.EXPLICIT_SPAN_TAUS * tau) == explicit
+    robot = _sampled(paper, sample_rate=rate)
+    res = simulate(robot, paper3, t_end=T_END, dt_out=1.0 / rate)
+    _, X = _reference_pd(paper, paper3, rate, T_END)
+    for j in range(3):
+        assert np.max(np.abs(res[f"q{j + 1}"] - X[:, j])) < 1e-6
+    assert np.ptp(res["q1"]) > 0.1

@@ -27,6 +27,7 @@ NXP = 9  # the plant's integrated states: q, qd, i (its ki = 0: z is not integra
 #: step (a few steps at most); a longer one by RODAS4 (kernel.integrate_into), whose step the
 #: electrical mode does not bound.
 EXPLICIT_SPAN_TAUS = 3.0
+SMALL_ERROR = 1.8e-4  # below (0.9 / 5)^5 the step-size factor 0.9 err^-1/5 exceeds its cap 5
 
 
 @_jit
@@ -70,7 +71,7 @@ def _into_row(f, K, s):
         K[s, m] = f[m]
 
 
-@_jit
+@_jit_inline
 def held_span(tl, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
     """Integrate the plant from tl[0] to tl[-1] by DP5 with error control (first step h, at
     most h_max), x advanced in place; the states at tl[1:] into Y[1:] (from the quartic dense output, the
@@ -109,7 +110,8 @@ def held_span(tl, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
             n_rej += 1
             rejected = True
             continue
-        fac = 0.9 * err ** -0.2 if err > 0.0 else 5.0
+        # 0.9 err^-1/5, at most 5 (no pow for a small error: the common case)
+        fac = 0.9 * err ** -0.2 if err > SMALL_ERROR else 5.0
         if err > 1.0:
             h *= max(0.2, fac)
             n_rej += 1

@@ -67,7 +67,7 @@ def ref_acc(coefs, k, tau, hold, j):
     return a
 
 
-@_jit
+@_jit_inline
 def reference_at(t, breaks, coefs, r, rd, rdd):
     """r, rd, rdd (3,) of the reference at t."""
     k, tau, hold = kernel.ref_piece(t, breaks)
