@@ -88,6 +88,7 @@ def main() -> int:
     t_end = ref.t_final
     simulate(robot, ref)  # compile
     ours, res = _best(lambda: simulate(robot, ref), repeats)
+    loop = res.summary["wall_time_s"]  # the compiled loop alone (simulate's integration time)
     peer, x_peer = _best(lambda: scipy_peer(robot, ref, t_end), repeats)
     paper = scarasim.load_robot("paper")
     continuous, cont = _best(lambda: simulate(paper, ref), repeats)
@@ -96,7 +97,8 @@ def main() -> int:
           f"{repeats} repeats each (min)")
     print(f"cascade at 8 kHz on paper-3 ({t_end:g} s, {n_samples} samples, "
           f"{res.summary['n_steps']} plant steps): {ours * 1e3:.1f} ms = "
-          f"{t_end / ours:.0f}x real time (target >= 200x)")
+          f"{t_end / ours:.0f}x real time (target >= 200x); {ours / n_samples * 1e6:.2f} us "
+          f"an interval, of which the compiled loop itself (last repeat) {loop / n_samples * 1e6:.2f} us")
     print(f"peer, the same loop with solve_ivp between the samples: {peer:.2f} s; "
           f"ratio peer / scarasim {peer / ours:.0f}x; final q1 differs by "
           f"{abs(x_peer[0] - res['q1'][-1]):.1e} rad")

@@ -120,32 +120,43 @@ def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
                                    S[o + kernel.D_KETAKT])
         if S[S_MODE] == MODE_PD:
             if slow:  # (the PD has no faster loop)
-                v[j] = pd_voltage(S, mem, j, q, qd, r, rd, i_ff)
-        else:
-            if slow:
-                cascade_current_command(S, mem, j, q, qd, r, rd, i_ff)
-            v[j] = cascade_voltage(S, mem, j, qd, i)
+                v[j], mem[j * M_STRIDE + M_Z] = pd_voltage(S, j, q, qd, r, rd,
+                                                           mem[j * M_STRIDE + M_Z], i_ff)
+            continue
+        # the cascade, its array reads and writes here (the blocks take scalars)
+        g, m, o = S_G + j * G_STRIDE, j * M_STRIDE, S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
+        if slow:
+            i_hold = S[o + kernel.D_VFF] / S[o + kernel.D_R]  # gravity / known force ff
+            ic, mem[m + M_ZV] = cascade_current_command(
+                S[g + G_POS], S[g + G_VEL], S[g + G_VELI], S[g + G_ILIM], S[S_TSLOW],
+                r[j] - q[j], rd[j], qd[j], mem[m + M_ZV], i_ff, i_hold)
+            mem[m + M_IC], mem[m + M_ICN] = delayed(ic, mem[m + M_ICN], S[S_DELAY],
+                                                    mem[M_STARTED])
+        v[j], mem[m + M_ZI] = cascade_voltage(
+            S[g + G_CUR], S[g + G_CURI], S[o + kernel.D_VS], S[S_TFAST], mem[m + M_IC] - i[j],
+            mem[m + M_ZI], S[o + kernel.D_KEK] * qd[j])
     mem[M_STARTED] = 1.0
 
 
 @_jit_inline
-def pd_voltage(S, mem, j, q, qd, r, rd, i_ff):
-    """kernel.control's PD/PID with its feed-forward at one instant, the integral summed by the
-    rectangle rule; plus the model motor's R i_ff + back EMF under computed torque."""
+def pd_voltage(S, j, q, qd, r, rd, z, i_ff):
+    """(V, the integral after the sample) of kernel.control's PD/PID with its feed-forward at
+    one instant, the integral summed by the rectangle rule; plus the model motor's R i_ff +
+    back EMF under computed torque.  Every array is read before the first branch (an array
+    still in use after one costs its reference counting)."""
     o = kernel.P_DRIVE + j * kernel.P_STRIDE
     pr, pm = S_P + o, S_PM + o  # the robot's and the model's drive j
+    e, ed = r[j] - q[j], rd[j] - qd[j]
+    kp, kd, ki = S[pr + kernel.D_KP], S[pr + kernel.D_KD], S[pr + kernel.D_KI]
+    vs, aw, kb = S[pr + kernel.D_VS], S[pr + kernel.D_AW], S[pr + kernel.D_KB]
+    v_robot, mode, T = S[pr + kernel.D_VFF], S[S_FF], S[S_TSLOW]
+    r_iff, emf = S[pm + kernel.D_R] * i_ff, S[pm + kernel.D_KEK] * rd[j]
+    thrust_ff, per_newton = (j == 2) * S[S_P + kernel.P_FFT], S[pr + kernel.D_RFF]
     thrust = measured_thrust(S[S_P + kernel.P_SURF], S[S_P + kernel.P_F0], S[S_P + kernel.P_FC],
                              q[2], qd[2])
-    v_ff = pd_feedforward(S[pr + kernel.D_VFF], S[S_FF], S[pm + kernel.D_R] * i_ff,
-                          S[pm + kernel.D_KEK] * rd[j], (j == 2) * S[S_P + kernel.P_FFT],
-                          S[pr + kernel.D_RFF] * thrust)
-    m = j * M_STRIDE
-    v, dz, _ = kernel.clamped_law(
-        r[j] - q[j], rd[j] - qd[j], mem[m + M_Z], v_ff, S[pr + kernel.D_KP],
-        S[pr + kernel.D_KD], S[pr + kernel.D_KI], S[pr + kernel.D_VS], S[pr + kernel.D_AW],
-        S[pr + kernel.D_KB])
-    mem[m + M_Z] += dz * S[S_TSLOW]
-    return v
+    v_ff = pd_feedforward(v_robot, mode, r_iff, emf, thrust_ff, per_newton * thrust)
+    v, dz, _ = kernel.clamped_law(e, ed, z, v_ff, kp, kd, ki, vs, aw, kb)
+    return v, z + dz * T
 
 
 @_jit_inline
@@ -181,28 +192,18 @@ def delayed(command, pending, delay, started):
 
 
 @_jit_inline
-def cascade_current_command(S, mem, j, q, qd, r, rd, i_ff):
-    """Position P and velocity PI of drive j: its current command (clamped, held one sample
-    later with the delay) into mem."""
-    o = S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
-    g = S_G + j * G_STRIDE
-    m = j * M_STRIDE
-    i_hold = S[o + kernel.D_VFF] / S[o + kernel.D_R]  # gravity / known force feed-forward
-    ew = S[g + G_POS] * (r[j] - q[j]) + rd[j] - qd[j]
-    ic, mem[m + M_ZV] = pi_step(ew, mem[m + M_ZV], S[g + G_VEL], S[g + G_VELI], i_ff, i_hold,
-                                S[g + G_ILIM], S[S_TSLOW])
-    mem[m + M_IC], mem[m + M_ICN] = delayed(ic, mem[m + M_ICN], S[S_DELAY], mem[M_STARTED])
+def cascade_current_command(k_pos, k_vel, k_vel_i, i_limit, T, e, rd, qd, z_vel, i_ff, i_hold):
+    """Position P and velocity PI of a drive at a slow sample: (its current command, clamped
+    at +-i_limit; the velocity integral after the sample); e: the position error."""
+    e_vel = k_pos * e + rd - qd
+    return pi_step(e_vel, z_vel, k_vel, k_vel_i, i_ff, i_hold, i_limit, T)
 
 
 @_jit_inline
-def cascade_voltage(S, mem, j, qd, i):
-    """Current PI of drive j with back-EMF feed-forward, clamped at +-Vs."""
-    o = S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
-    g = S_G + j * G_STRIDE
-    m = j * M_STRIDE
-    v, mem[m + M_ZI] = pi_step(mem[m + M_IC] - i[j], mem[m + M_ZI], S[g + G_CUR], S[g + G_CURI],
-                               S[o + kernel.D_KEK] * qd[j], 0.0, S[o + kernel.D_VS], S[S_TFAST])
-    return v
+def cascade_voltage(k_cur, k_cur_i, vs, T, e_cur, z_cur, emf):
+    """Current PI of a drive with back-EMF feed-forward: (its voltage, clamped at +-Vs; the
+    current integral after the sample); e_cur: the current error."""
+    return pi_step(e_cur, z_cur, k_cur, k_cur_i, emf, 0.0, vs, T)
 
 
 @_jit_inline
@@ -268,10 +269,11 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
     rows = rows_per_interval(t_out, t0, T, n_samples)
     tl = np.empty(rows)
     Yl = np.empty((rows, kernel.NX))
-    buf = np.zeros((8, 3))
-    q, q_slow, qd, r, rd, rdd, v, held = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
-        buf[6], buf[7]
+    buf = np.zeros((9, 3))  # (rows, not views made per sample: those cost reference counting)
+    q, q_slow, qd, r, rd, rdd, v, held, i = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
+        buf[6], buf[7], buf[8]
     K = np.zeros((7, kernel.NX))  # the explicit spans' stages; K[0]: the slope at x
+    slope = K[0]
     W = np.zeros((5, kernel.NX))
     slope_at_x = False  # K[0] holds the slope at x (FSAL), up to the new voltages
     explicit_span = EXPLICIT_SPAN_TAUS * electrical_time(Pp)
@@ -289,7 +291,9 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
         slow = k % n_fast == 0
         measure(x, cfg, q, q_slow, qd, slow, T * n_fast)
         reference_at(tk, breaks, coefs, r, rd, rdd)
-        law(tk, slow, q, qd, x[6:9], r, rd, rdd, S, mem, v)
+        for j in range(3):
+            i[j] = x[6 + j]
+        law(tk, slow, q, qd, i, r, rd, rdd, S, mem, v)
         for j in range(3):
             o = kernel.P_DRIVE + j * kernel.P_STRIDE
             vj = clamp(v[j], Pp[o + kernel.D_VS])
@@ -311,11 +315,11 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
         budget = max_steps - n_acc - n_rej
         if tk1 - tk <= explicit_span:  # sim/held.py: a span short against L/R, explicitly
             if slope_at_x:
-                new_voltages(x, Pp, K[0])
+                new_voltages(x, Pp, slope)
             else:
-                held_rhs(x, Pp, K[0])
+                held_rhs(x, Pp, slope)
             status, t_stop, h, na, nr = held_span(
-                tl[:n + 1], x, Pp, rtol, atol, h, h_max, budget, state_bound, K, W, Yl[:n + 1])
+                tl, n + 1, x, Pp, rtol, atol, h, h_max, budget, state_bound, K, W, Yl)
             x_stop, slope_at_x = x, True
         else:  # L-stable: the electrical mode does not bound the step
             status, t_stop, x_stop, na, nr = kernel.integrate_into(
@@ -325,7 +329,8 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
         n_acc += na
         n_rej += nr
         for s in range(first, j_out):
-            Y[s, :] = Yl[s - first + 1]
+            for m in range(kernel.NX):
+                Y[s, m] = Yl[s - first + 1, m]
             for j in range(3):
                 V[s, j] = Pp[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VFF]
         if status != kernel.OK:
