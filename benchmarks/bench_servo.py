@@ -71,13 +71,13 @@ def scipy_peer(robot, ref, t_end):
     return x
 
 
-def _best(fn, repeats):
+def _best(fn, repeats, clock=time.perf_counter):
     best = np.inf
     out = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
 
 
@@ -89,6 +89,8 @@ def main() -> int:
     simulate(robot, ref)  # compile
     ours, res = _best(lambda: simulate(robot, ref), repeats)
     loop = res.summary["wall_time_s"]  # the compiled loop alone (simulate's integration time)
+    # CPU time (this thread's): what a loaded machine's waiting for a core leaves out
+    cpu, _ = _best(lambda: simulate(robot, ref), repeats, time.thread_time)
     peer, x_peer = _best(lambda: scipy_peer(robot, ref, t_end), repeats)
     paper = scarasim.load_robot("paper")
     continuous, cont = _best(lambda: simulate(paper, ref), repeats)
@@ -99,6 +101,7 @@ def main() -> int:
           f"{res.summary['n_steps']} plant steps): {ours * 1e3:.1f} ms = "
           f"{t_end / ours:.0f}x real time (target >= 200x); {ours / n_samples * 1e6:.2f} us "
           f"an interval, of which the compiled loop itself (last repeat) {loop / n_samples * 1e6:.2f} us")
+    print(f"  its CPU time {cpu * 1e3:.1f} ms = {t_end / cpu:.0f}x real time")
     print(f"peer, the same loop with solve_ivp between the samples: {peer:.2f} s; "
           f"ratio peer / scarasim {peer / ours:.0f}x; final q1 differs by "
           f"{abs(x_peer[0] - res['q1'][-1]):.1e} rad")

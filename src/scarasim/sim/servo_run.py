@@ -132,7 +132,10 @@ def summary_keys(robot, controller) -> dict:
 def sampled_columns(reference, t, Y, V, P) -> dict[str, np.ndarray]:
     """Time series of a sampled run (the tool columns added by the caller): the held voltages
     as recorded, the drive forces k eta KT i - B k^2 qd (kernel.drive's, without f_ext)."""
-    qr, qdr, _ = reference.evaluate(t)
+    qr, qdr = np.empty((len(t), 4)), np.empty((len(t), 4))  # Reference.evaluate's numbers
+    kernel.reference_into(np.ascontiguousarray(t, dtype=float),
+                          np.ascontiguousarray(reference.breaks, dtype=float),
+                          np.ascontiguousarray(reference.coefs, dtype=float), qr, qdr)
     cols: dict[str, np.ndarray] = {"t": t.copy()}
     for j in range(4):
         cols[f"q{j + 1}"] = (Y[:, j] if j < 3 else qr[:, 3]).copy()
