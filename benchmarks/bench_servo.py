@@ -100,7 +100,8 @@ def main() -> int:
     print(f"cascade at 8 kHz on paper-3 ({t_end:g} s, {n_samples} samples, "
           f"{res.summary['n_steps']} plant steps): {ours * 1e3:.1f} ms = "
           f"{t_end / ours:.0f}x real time (target >= 200x); {ours / n_samples * 1e6:.2f} us "
-          f"an interval, of which the compiled loop itself (last repeat) {loop / n_samples * 1e6:.2f} us")
+          f"an interval, of which the compiled loop itself (last repeat) "
+          f"{loop / n_samples * 1e6:.2f} us")
     print(f"  its CPU time {cpu * 1e3:.1f} ms = {t_end / cpu:.0f}x real time")
     print(f"peer, the same loop with solve_ivp between the samples: {peer:.2f} s; "
           f"ratio peer / scarasim {peer / ours:.0f}x; final q1 differs by "

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -86,31 +87,100 @@ def compare(name, run: Run, repeats, peer_repeats, with_radau=True):
 
 
 def rhs_cost(run: Run, repeats):
-    """ns per right-hand-side evaluation: a compiled loop over the states a run visits."""
+    """ns per right-hand-side evaluation, kernel.rhs and the lean peer (the same equations
+    written out as one function), interleaved in one compiled loop each over the states a run
+    visits; they must agree bit for bit.  Returns (kernel ns, peer ns)."""
     Y = run.call(kernel.integrate)[0]
     T = np.ascontiguousarray(run.t)
-    evals = _rhs_loop(T, Y, run.P, run.breaks, run.coefs, 1)  # compile / warm
-    w, _ = best(lambda: _rhs_loop(T, Y, run.P, run.breaks, run.coefs, 20), repeats)
-    return w / (20 * len(T)) * 1e9, evals
+    args = (T, Y, run.P, run.breaks, run.coefs)
+    assert not _rhs_loops[2](*args), "kernel.rhs and its lean peer differ"
+    for loop in _rhs_loops[:2]:
+        loop(*args, 1)  # compile / warm
+    times = [np.inf, np.inf]
+    for _ in range(3 * repeats):  # this thread's CPU time: a shared machine's waits left out
+        for k, loop in enumerate(_rhs_loops[:2]):
+            t0 = time.thread_time()
+            loop(*args, 20)
+            times[k] = min(times[k], time.thread_time() - t0)
+    return [w / (20 * len(T)) * 1e9 for w in times]
 
 
-def _make_rhs_loop():
+def _make_rhs_loops():
     import numba  # compiled here, not cached: no cache files beside the benchmark
 
+    from scarasim.model.fastkin import sincos
+    from scarasim.sim.loop import P_DRIVE as O, P_STRIDE as STRIDE
+
+    @numba.njit(inline="always")
+    def lean_rhs(t, x, P, breaks, coefs, dx):
+        """The paper loop with the helpers written out (PD/PID, clamp, motor, M qdd = r)."""
+        k, tau, hold = kernel.ref_piece(t, breaks)
+        f_thrust = kernel.thrust_force(x, P)
+        Q0 = Q1 = Q2 = 0.0
+        for j in range(3):
+            o = O + j * STRIDE
+            p = dp = 0.0
+            for n in range(5, 0, -1):
+                p = p * tau + coefs[k, n, j]
+                dp = dp * tau + n * coefs[k, n, j]
+            p = p * tau + coefs[k, 0, j]
+            dp = 0.0 if hold else dp
+            v_ff = P[o + kernel.D_VFF] - P[kernel.P_FFT] * (j == 2) * P[o + kernel.D_RFF] * f_thrust
+            e, z, ki = p - x[j], x[9 + j], P[o + kernel.D_KI]
+            u = P[o + kernel.D_KP] * e + P[o + kernel.D_KD] * (dp - x[3 + j]) + ki * z + v_ff
+            v = min(max(u, -P[o + kernel.D_VS]), P[o + kernel.D_VS])
+            dx[9 + j] = e
+            if v != u and ki > 0.0 and P[o + kernel.D_AW] == kernel.AW_CLAMPING and e * u > 0:
+                dx[9 + j] = 0.0
+            elif v != u and ki > 0.0 and P[o + kernel.D_AW] == kernel.AW_BACKCALC:
+                dx[9 + j] = e + P[o + kernel.D_KB] * (v - u) / ki
+            w, i = x[3 + j], x[6 + j]
+            dx[6 + j] = (v - P[o + kernel.D_R] * i - P[o + kernel.D_KEK] * w) * P[o + kernel.D_INVL]
+            q = P[o + kernel.D_KETAKT] * i - P[o + kernel.D_BK2] * w + P[o + kernel.D_FEXT]
+            Q0, Q1, Q2 = (q, Q1, Q2) if j == 0 else ((Q0, q, Q2) if j == 1 else (Q0, Q1, q))
+        s2, c2 = sincos(x[1])
+        h, w1, w2 = P[kernel.P_H] * s2, x[3], x[4]
+        r = (Q0 + 2.0 * h * w1 * w2 + h * w2 * w2, Q1 - h * w1 * w1,
+             Q2 + f_thrust + P[kernel.P_G3])
+        a = P[kernel.P_M11_0] + P[kernel.P_M11_C] * c2
+        b = P[kernel.P_M12_0] + P[kernel.P_H] * c2
+        c, d, f = P[kernel.P_M13], P[kernel.P_M22], P[kernel.P_M33]
+        m = (d * f - c * c, c * c - b * f, b * c - c * d, a * f - c * c, b * c - a * c,
+             a * d - b * b)
+        inv = 1.0 / (a * m[0] + b * m[1] + c * m[2])
+        dx[0], dx[1], dx[2] = w1, w2, x[5]
+        dx[3] = (m[0] * r[0] + m[1] * r[1] + m[2] * r[2]) * inv
+        dx[4] = (m[1] * r[0] + m[3] * r[1] + m[4] * r[2]) * inv
+        dx[5] = (m[2] * r[0] + m[4] * r[1] + m[5] * r[2]) * inv
+
+    def make(fn):
+        @numba.njit
+        def loop(T, Y, P, breaks, coefs, rounds):
+            dx = np.empty(kernel.NX)
+            acc = 0.0
+            for _ in range(rounds):
+                for n in range(T.shape[0]):
+                    fn(T[n], Y[n], P, breaks, coefs, dx)
+                    acc += dx[3]
+            return acc
+        return loop
+
     @numba.njit
-    def loop(T, Y, P, breaks, coefs, rounds):
-        dx = np.empty(kernel.NX)
-        acc = 0.0
-        for _ in range(rounds):
-            for n in range(T.shape[0]):
-                kernel.rhs(T[n], Y[n], P, breaks, coefs, dx)
-                acc += dx[3]
-        return acc
+    def differ(T, Y, P, breaks, coefs):
+        """Whether kernel.rhs and the peer differ in any bit at any of the states."""
+        a, b = np.empty(kernel.NX), np.empty(kernel.NX)
+        for n in range(T.shape[0]):
+            kernel.rhs(T[n], Y[n], P, breaks, coefs, a)
+            lean_rhs(T[n], Y[n], P, breaks, coefs, b)
+            for m in range(kernel.NX):
+                if a[m] != b[m]:
+                    return True
+        return False
 
-    return loop
+    return make(kernel.rhs), make(lean_rhs), differ
 
 
-_rhs_loop = _make_rhs_loop()
+_rhs_loops = _make_rhs_loops()
 
 
 def drill_run():
@@ -142,9 +212,10 @@ def main(argv=None) -> int:
     compare("250 s hold (paper-3 then at rest, output every 0.1 s)", hold, n, n)
     if not args.skip_drill:
         drill(drill_run(), max(1, n // 2))
-    ns, _ = rhs_cost(p3, n)
+    ns, lean = rhs_cost(p3, n)
     print(f"\nright-hand side: {ns:.0f} ns an evaluation (paper-3's output states, "
-          f"{len(p3.t)} evaluations x 20)")
+          f"{len(p3.t)} evaluations x 20, CPU time); the lean peer (the same equations as one "
+          f"function, the same bits) {lean:.0f} ns: kernel / peer = {ns / lean:.2f}")
     w_sim, _ = best(lambda: simulate(robot, ref), n)
     print(f"simulate() on paper-3: {w_sim * 1e3:.3f} ms, its integration {w_p3 * 1e3:.3f} ms: "
           f"{w_sim / w_p3:.2f}x")

@@ -252,20 +252,16 @@ def test_held_rhs_is_the_plant_rhs_bit_for_bit(paper, state, volts, new_volts):
 def _reference_cascade(robot, ref, t_end):
     """The sampled cascade with its compiled law (builtin_law, called from here) and the plant
     integrated between the same instants by DOP853 at rtol = atol = 1e-12."""
-    settings_ = robot.controller.servo
-    P = kernel.pack(robot)
-    Pp = servo.plant_parameters(P)
-    S = servo_run.builtin_parameters(robot, P, settings_, settings_.sample_rate, True)
-    mem = np.zeros(servo.NMEM)
-    T = 1.0 / settings_.sample_rate
-    x = np.zeros(kernel.NX)
-    x[:3] = ref.q_start[:3]
-    r, rd, rdd, v = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
-    dx = np.empty(kernel.NX)
+    rate, P = robot.controller.servo.sample_rate, kernel.pack(robot)
+    S = servo_run.builtin_parameters(robot, P, robot.controller.servo, rate, True)
+    Pp, mem, T = servo.plant_parameters(P), np.zeros(servo.NMEM), 1.0 / rate
+    x = np.concatenate([ref.q_start[:3], np.zeros(kernel.NX - 3)])
+    r, rd, rdd, v = np.zeros((4, 3))
 
     def f(t, y):
+        dx = np.empty(kernel.NX)
         kernel.rhs(t, y, Pp, ref.breaks, ref.coefs, dx)
-        return dx.copy()
+        return dx
 
     states = [x.copy()]
     for k in range(int(round(t_end / T))):

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 from ..common.jit import jit as _jit, jit_inline as _jit_inline
-from .kernel import (_C, D_L, D_R, D_VFF, DIVERGED, NX, OK, P_DRIVE, P_STRIDE, STEP_TOO_SMALL,
+from .kernel import (D_L, D_R, D_VFF, DIVERGED, NX, OK, P_DRIVE, P_STRIDE, STEP_TOO_SMALL,
                      TOO_MANY_STEPS, _error_norm, dense_state, dp5_error, dp5_solution,
                      dp5_stage_state)
 from .loop import motor, rigid_body, thrust_force
@@ -72,23 +72,27 @@ def _into_row(f, K, s):
 
 
 @_jit_inline
+def _step_status(steps, max_steps, h, t):
+    """OK, or why no further step is taken: the step budget spent, or a step too small."""
+    if steps >= max_steps:
+        return TOO_MANY_STEPS
+    return STEP_TOO_SMALL if h < 1e-14 * max(1.0, abs(t)) else OK
+
+
+@_jit_inline
 def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
-    """Integrate the plant from tl[0] to tl[n - 1] by DP5 with error control (first step h, at
-    most h_max), x advanced in place; the states at tl[1:n] into Y[1:n] (from the quartic dense output, the
-    last one the step's end itself).  K (7, NX): K[0] the slope at (tl[0], x) on entry, the
-    slope at the end on return; W (5, NX): scratch.  Returns (status, the time reached, the
-    next step's size, n_accepted, n_rejected)."""
+    """Integrate the plant from tl[0] to tl[n - 1] by DP5 with error control (first step h,
+    at most h_max), x advanced in place; the states at tl[1:n] into Y[1:n] (from the quartic
+    dense output, the last one the step's end itself).  K (7, NX): K[0] the slope at (tl[0], x)
+    on entry, the slope at the end on return; W (5, NX): scratch.  Returns (status, the time
+    reached, the next step's size, n_accepted, n_rejected)."""
     xs, xn, err_est, f, w = W[0], W[1], W[2], W[3], W[4, :7]
     t, t_end = tl[0], tl[n - 1]
-    j = 1
-    n_acc = 0
-    n_rej = 0
-    rejected = False
+    j, n_acc, n_rej, rejected = 1, 0, 0, False
     while j < n:
-        if n_acc + n_rej >= max_steps:
-            return TOO_MANY_STEPS, t, h, n_acc, n_rej
-        if h < 1e-14 * max(1.0, abs(t)):
-            return STEP_TOO_SMALL, t, h, n_acc, n_rej
+        status = _step_status(n_acc + n_rej, max_steps, h, t)
+        if status != OK:
+            return status, t, h, n_acc, n_rej
         h_wanted = h
         last = t + h >= t_end
         if last:  # land on the instant; the step size wanted goes on into the next span
@@ -102,17 +106,12 @@ def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y
         _into_row(f, K, 6)
         dp5_error(K, h, NXP, err_est)
         err, finite = _error_norm(x, xn, err_est, NXP, atol, rtol, state_bound)
-        if not finite:  # maybe only a too-large step: retry smaller before declaring divergence
-            if h <= 1e-10:
-                return DIVERGED, t, h, n_acc, n_rej
-            h *= 0.25
-            n_rej += 1
-            rejected = True
-            continue
         # 0.9 err^-1/5, at most 5 (no pow for a small error: the common case)
         fac = 0.9 * err ** -0.2 if err > SMALL_ERROR else 5.0
-        if err > 1.0:
-            h *= max(0.2, fac)
+        if err > 1.0 or not finite:  # redo smaller (not finite: maybe only too long a step)
+            if not finite and h <= 1e-10:
+                return DIVERGED, t, h, n_acc, n_rej
+            h *= max(0.2, fac) if finite else 0.25
             n_rej += 1
             rejected = True
             continue

@@ -5,8 +5,9 @@ is the kernel's right-hand side with its PD gains at zero, whose voltage is then
 clamp(P[D_VFF], +-Vs) (kernel.control, kernel.drive).  :func:`sampled_loop` walks the sample
 instants in compiled code: it measures (encoder quantization, velocity by backward difference),
 calls the control law, holds its clamped voltages (one sample later with ``delay``) and
-integrates the plant with ``kernel.integrate_into`` from one instant to the next, so that no
-integrator step crosses an instant; output times inside an interval come from its dense output.
+integrates the plant from one instant to the next, so that no integrator step crosses an
+instant: an interval short against L/R by the explicit step of sim/held.py, a longer one by
+``kernel.integrate_into`` (RODAS4); output times inside an interval come from the dense output.
 
 A control law is a compiled function (numba ``@njit``) of the signature of :data:`LAW_DOC`; the
 built-in :func:`builtin_law` (PD/PID or cascade, with the inverse-dynamics feed-forward) is one.
