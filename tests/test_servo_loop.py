@@ -294,7 +294,7 @@ def test_cascade_at_8khz_matches_dop853_between_the_same_samples(paper, paper3):
     assert np.ptp(res["i1"]) > 0.1  # the drive did work
 
 
-@pytest.mark.parametrize("rate, explicit", [(2000.0, True), (500.0, False)])
+@pytest.mark.parametrize("rate, explicit", [(2000.0, True), (50.0, False)])
 def test_the_span_integrator_follows_the_span_against_l_over_r(paper, paper3, rate, explicit):
     """A span up to EXPLICIT_SPAN_TAUS L/R goes to the explicit step, a longer one to RODAS4;
     both match DOP853 between the same samples (the test above's 1e-6 rad)."""

@@ -24,9 +24,10 @@ from .loop import motor, rigid_body, thrust_force
 
 NXP = 9  # the plant's integrated states: q, qd, i (its ki = 0: z is not integrated)
 #: A span at most this many electrical time constants L/R long is integrated by the explicit
-#: step (a few steps at most); a longer one by RODAS4 (kernel.integrate_into), whose step the
-#: electrical mode does not bound.
-EXPLICIT_SPAN_TAUS = 3.0
+#: step; a longer one by RODAS4 (kernel.integrate_into), whose step the electrical mode does not
+#: bound.  Measured on paper-3 (sampled PD, CPU time, one run): explicit 5.5 / 4.3 / 3.8 / 4.9 ms
+#: at 1000 / 500 / 200 / 100 Hz (2.7 to 37 L/R), RODAS4 34 / 26 / 16 / 30 ms.
+EXPLICIT_SPAN_TAUS = 30.0
 SMALL_ERROR = 1.8e-4  # below (0.9 / 5)^5 the step-size factor 0.9 err^-1/5 exceeds its cap 5
 
 
