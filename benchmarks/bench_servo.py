@@ -87,8 +87,10 @@ def main() -> int:
     ref = scenarios.paper_reference(robot, "paper-3")
     t_end = ref.t_final
     simulate(robot, ref)  # compile
-    ours, res = _best(lambda: simulate(robot, ref), repeats)
-    loop = res.summary["wall_time_s"]  # the compiled loop alone (simulate's integration time)
+    runs = []
+    ours, res = _best(lambda: runs.append(simulate(robot, ref)) or runs[-1], repeats)
+    # the compiled loop alone (simulate's integration time), the best of the same repeats
+    loop = min(r.summary["wall_time_s"] for r in runs)
     # CPU time (this thread's): what a loaded machine's waiting for a core leaves out
     cpu, _ = _best(lambda: simulate(robot, ref), repeats, time.thread_time)
     peer, x_peer = _best(lambda: scipy_peer(robot, ref, t_end), repeats)
@@ -100,7 +102,7 @@ def main() -> int:
     print(f"cascade at 8 kHz on paper-3 ({t_end:g} s, {n_samples} samples, "
           f"{res.summary['n_steps']} plant steps): {ours * 1e3:.1f} ms = "
           f"{t_end / ours:.0f}x real time (target >= 200x); {ours / n_samples * 1e6:.2f} us "
-          f"an interval, of which the compiled loop itself (last repeat) "
+          f"an interval, of which the compiled loop itself "
           f"{loop / n_samples * 1e6:.2f} us")
     print(f"  its CPU time {cpu * 1e3:.1f} ms = {t_end / cpu:.0f}x real time")
     print(f"peer, the same loop with solve_ivp between the samples: {peer:.2f} s; "
