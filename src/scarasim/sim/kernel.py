@@ -349,9 +349,10 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
     return Y, status, t, x, n_acc, n_rej
 
 
-#: A call spanning at most this long (a sampled controller's interval, sim/servo.py) starts
-#: with one step over the whole span: the L-stable step is not bound by the electrical mode,
-#: and the error control shortens it if it must.  Longer runs start at 1e-5 s.
+#: A call spanning at most this long starts with one step over the whole span: the L-stable
+#: step is not bound by the electrical mode, and the error control shortens it if it must.
+#: Longer runs start at 1e-5 s.  (A sampled controller's intervals up to 30 L/R go to the
+#: explicit step of sim/held.py instead.)
 SHORT_SPAN_S = 1e-3
 
 
