@@ -22,9 +22,9 @@ from .loop import (  # noqa: F401  (the kernel's interface: layout, blocks, righ
     AW_BACKCALC, AW_CLAMPING, AW_NONE, D_AW, D_BK2, D_FEXT, D_INVL, D_K, D_KB, D_KD, D_KEK,
     D_KETAKT, D_KI, D_KP, D_L, D_R, D_RFF, D_VFF, D_VS, DIVERGED, NP, NX, OK, P_DRIVE, P_F0,
     P_FC, P_FFT, P_G3, P_H, P_M11_0, P_M11_C, P_M12_0, P_M13, P_M22, P_M33, P_STRIDE, P_SURF,
-    STEP_TOO_SMALL, TOO_MANY_STEPS, clamp_gap, control, drive, jacobian, outputs, outputs_into,
-    pack, ref_eval, ref_joint, ref_piece, ref_rates, reference_into, rhs, rhs_sides,
-    thrust_force)
+    STEP_TOO_SMALL, TOO_MANY_STEPS, clamp_gap, clamped_law, control, drive, jacobian, outputs,
+    outputs_into, pack, ref_eval, ref_joint, ref_piece, ref_rates, reference_into, rhs,
+    rhs_sides, thrust_force)
 from .rodas import hermite
 
 # Dormand-Prince 5(4) tableau, and Shampine's quartic dense output (as in scipy's RK45).
@@ -64,6 +64,36 @@ def dense_state(x, K, h, th, nx, w, out, row):
             acc += K[l, m] * w[l]
         out[row, m] = x[m] + h * acc
 
+
+
+@_jit_inline
+def dp5_stage_state(x, K, h, s, nx, xs):
+    """The state of DP5's stage s (1..5) into xs[:nx], from the slopes K[:s]."""
+    for m in range(nx):
+        acc = 0.0
+        for l in range(s):
+            acc += _A[s, l] * K[l, m]
+        xs[m] = x[m] + h * acc
+
+
+@_jit_inline
+def dp5_solution(x, K, h, nx, xn):
+    """DP5's 5th-order solution at the step's end into xn[:nx]."""
+    for m in range(nx):
+        acc = 0.0
+        for l in range(6):
+            acc += _B[l] * K[l, m]
+        xn[m] = x[m] + h * acc
+
+
+@_jit_inline
+def dp5_error(K, h, nx, e):
+    """DP5's error estimate (5th - 4th order) into e[:nx]; K[6]: the slope at the end."""
+    for m in range(nx):
+        acc = 0.0
+        for l in range(7):
+            acc += _E[l] * K[l, m]
+        e[m] = h * acc
 
 
 #: A clamp corner within this fraction of a step's ends is left inside the step: the part of
@@ -249,23 +279,11 @@ def integrate_dp5_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps
         if t + h > t_end:
             h = t_end - t
         for s in range(1, 6):
-            for m in range(nx):
-                acc = 0.0
-                for l in range(s):
-                    acc += _A[s, l] * K[l, m]
-                xs[m] = x[m] + h * acc
+            dp5_stage_state(x, K, h, s, nx, xs)
             rhs(t + _C[s] * h, xs, P, breaks, coefs, K[s])
-        for m in range(nx):
-            acc = 0.0
-            for l in range(6):
-                acc += _B[l] * K[l, m]
-            xn[m] = x[m] + h * acc
+        dp5_solution(x, K, h, nx, xn)
         sides_new = rhs_sides(t + h, xn, P, breaks, coefs, K[6])
-        for m in range(nx):
-            e = 0.0
-            for l in range(7):
-                e += _E[l] * K[l, m]
-            xs[m] = h * e
+        dp5_error(K, h, nx, xs)
         err, finite = _error_norm(x, xn, xs, nx, atol, rtol, state_bound)
         if not finite:  # maybe only a too-large step: retry smaller before declaring divergence
             if h <= 1e-10:
@@ -331,9 +349,10 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
     return Y, status, t, x, n_acc, n_rej
 
 
-#: A call spanning at most this long (a sampled controller's interval, sim/servo.py) starts
-#: with one step over the whole span: the L-stable step is not bound by the electrical mode,
-#: and the error control shortens it if it must.  Longer runs start at 1e-5 s.
+#: A call spanning at most this long starts with one step over the whole span: the L-stable
+#: step is not bound by the electrical mode, and the error control shortens it if it must.
+#: Longer runs start at 1e-5 s.  (A sampled controller's intervals up to 30 L/R go to the
+#: explicit step of sim/held.py instead.)
 SHORT_SPAN_S = 1e-3
 
 

@@ -5,8 +5,9 @@ is the kernel's right-hand side with its PD gains at zero, whose voltage is then
 clamp(P[D_VFF], +-Vs) (kernel.control, kernel.drive).  :func:`sampled_loop` walks the sample
 instants in compiled code: it measures (encoder quantization, velocity by backward difference),
 calls the control law, holds its clamped voltages (one sample later with ``delay``) and
-integrates the plant with ``kernel.integrate_into`` from one instant to the next, so that no
-integrator step crosses an instant; output times inside an interval come from its dense output.
+integrates the plant from one instant to the next, so that no integrator step crosses an
+instant: an interval short against L/R by the explicit step of sim/held.py, a longer one by
+``kernel.integrate_into`` (RODAS4); output times inside an interval come from the dense output.
 
 A control law is a compiled function (numba ``@njit``) of the signature of :data:`LAW_DOC`; the
 built-in :func:`builtin_law` (PD/PID or cascade, with the inverse-dynamics feed-forward) is one.
@@ -19,6 +20,7 @@ import math
 import numpy as np
 
 from . import kernel
+from .held import EXPLICIT_SPAN_TAUS, electrical_time, held_rhs, held_span, new_voltages
 from ..common.jit import jit as _jit, jit_inline as _jit_inline
 from ..model.fastkin import sincos
 
@@ -66,7 +68,7 @@ def ref_acc(coefs, k, tau, hold, j):
     return a
 
 
-@_jit
+@_jit_inline
 def reference_at(t, breaks, coefs, r, rd, rdd):
     """r, rd, rdd (3,) of the reference at t."""
     k, tau, hold = kernel.ref_piece(t, breaks)
@@ -90,21 +92,16 @@ def model_forces(P, r, rd, rdd, tau):
 
 
 @_jit_inline
-def feedforward_current(S, j, r, rd, rdd, tau):
-    """The current command's feed-forward of drive j (A): the model's force (computed torque)
-    or the acceleration through the diagonal inertia, plus friction, over k eta KT."""
-    mode = S[S_FF]
+def feedforward_current(mode, model_force, inertia, rdd, rd, friction, force_per_amp):
+    """The current command's feed-forward of a drive (A): the model's force (computed torque)
+    or the acceleration through the diagonal inertia, plus friction, over k eta KT.
+
+    The law's blocks with branches take scalars only: one handed an array keeps its reference
+    counting in the compiled loop (a third of the law's cost)."""
     if mode == FF_NONE:
         return 0.0
-    o = S_PM + kernel.P_DRIVE + j * kernel.P_STRIDE
-    if mode == FF_INVERSE_DYNAMICS:
-        force = tau[j]
-    else:
-        s2, c2 = sincos(r[1])
-        diag = (S[S_PM + kernel.P_M11_0] + S[S_PM + kernel.P_M11_C] * c2,
-                S[S_PM + kernel.P_M22], S[S_PM + kernel.P_M33])
-        force = diag[j] * rdd[j]
-    return (force + S[o + kernel.D_BK2] * rd[j]) / S[o + kernel.D_KETAKT]
+    force = model_force if mode == FF_INVERSE_DYNAMICS else inertia * rdd
+    return (force + friction * rd) / force_per_amp
 
 
 @_jit
@@ -113,76 +110,109 @@ def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
     tau = mem[M_TAU:M_TAU + 3]
     if S[S_FF] == FF_INVERSE_DYNAMICS:
         model_forces(S[S_PM:S_G], r, rd, rdd, tau)
+    c2 = sincos(r[1])[1] if S[S_FF] == FF_ACCELERATION else 0.0
     for j in range(3):
-        i_ff = feedforward_current(S, j, r, rd, rdd, tau)
+        o = S_PM + kernel.P_DRIVE + j * kernel.P_STRIDE
+        if j == 0:  # the model's diagonal inertia
+            inertia = S[S_PM + kernel.P_M11_0] + S[S_PM + kernel.P_M11_C] * c2
+        else:
+            inertia = S[S_PM + kernel.P_M22] if j == 1 else S[S_PM + kernel.P_M33]
+        i_ff = feedforward_current(S[S_FF], tau[j], inertia, rdd[j], rd[j], S[o + kernel.D_BK2],
+                                   S[o + kernel.D_KETAKT])
         if S[S_MODE] == MODE_PD:
             if slow:  # (the PD has no faster loop)
-                v[j] = pd_voltage(S, mem, j, q, qd, r, rd, i_ff)
-        else:
-            if slow:
-                cascade_current_command(S, mem, j, q, qd, r, rd, i_ff)
-            v[j] = cascade_voltage(S, mem, j, qd, i)
+                v[j], mem[j * M_STRIDE + M_Z] = pd_voltage(S, j, q, qd, r, rd,
+                                                           mem[j * M_STRIDE + M_Z], i_ff)
+            continue
+        # the cascade, its array reads and writes here (the blocks take scalars)
+        g, m, o = S_G + j * G_STRIDE, j * M_STRIDE, S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
+        if slow:
+            i_hold = S[o + kernel.D_VFF] / S[o + kernel.D_R]  # gravity / known force ff
+            ic, mem[m + M_ZV] = cascade_current_command(
+                S[g + G_POS], S[g + G_VEL], S[g + G_VELI], S[g + G_ILIM], S[S_TSLOW],
+                r[j] - q[j], rd[j], qd[j], mem[m + M_ZV], i_ff, i_hold)
+            mem[m + M_IC], mem[m + M_ICN] = delayed(ic, mem[m + M_ICN], S[S_DELAY],
+                                                    mem[M_STARTED])
+        v[j], mem[m + M_ZI] = cascade_voltage(
+            S[g + G_CUR], S[g + G_CURI], S[o + kernel.D_VS], S[S_TFAST], mem[m + M_IC] - i[j],
+            mem[m + M_ZI], S[o + kernel.D_KEK] * qd[j])
     mem[M_STARTED] = 1.0
 
 
 @_jit_inline
-def pd_voltage(S, mem, j, q, qd, r, rd, i_ff):
-    """kernel.control's PD/PID with its feed-forward at one instant, the integral summed by the
-    rectangle rule; plus the model motor's R i_ff + back EMF under computed torque."""
-    Pr = S[S_P:S_PM]
+def pd_voltage(S, j, q, qd, r, rd, z, i_ff):
+    """(V, the integral after the sample) of kernel.control's PD/PID with its feed-forward at
+    one instant, the integral summed by the rectangle rule; plus the model motor's R i_ff +
+    back EMF under computed torque.  Every array is read before the first branch (an array
+    still in use after one costs its reference counting)."""
     o = kernel.P_DRIVE + j * kernel.P_STRIDE
-    v_ff = Pr[o + kernel.D_VFF]
-    if S[S_FF] == FF_INVERSE_DYNAMICS:
-        v_ff += S[S_PM + o + kernel.D_R] * i_ff + S[S_PM + o + kernel.D_KEK] * rd[j]
-    if j == 2 and Pr[kernel.P_FFT] != 0.0:
-        v_ff -= Pr[o + kernel.D_RFF] * measured_thrust(Pr, q, qd)
-    m = j * M_STRIDE
-    v, dz, _ = kernel.control(r[j] - q[j], rd[j] - qd[j], mem[m + M_Z], v_ff, Pr, j)
-    mem[m + M_Z] += dz * S[S_TSLOW]
-    return v
+    pr, pm = S_P + o, S_PM + o  # the robot's and the model's drive j
+    e, ed = r[j] - q[j], rd[j] - qd[j]
+    kp, kd, ki = S[pr + kernel.D_KP], S[pr + kernel.D_KD], S[pr + kernel.D_KI]
+    vs, aw, kb = S[pr + kernel.D_VS], S[pr + kernel.D_AW], S[pr + kernel.D_KB]
+    v_robot, mode, T = S[pr + kernel.D_VFF], S[S_FF], S[S_TSLOW]
+    r_iff, emf = S[pm + kernel.D_R] * i_ff, S[pm + kernel.D_KEK] * rd[j]
+    thrust_ff, per_newton = (j == 2) * S[S_P + kernel.P_FFT], S[pr + kernel.D_RFF]
+    thrust = measured_thrust(S[S_P + kernel.P_SURF], S[S_P + kernel.P_F0], S[S_P + kernel.P_FC],
+                             q[2], qd[2])
+    v_ff = pd_feedforward(v_robot, mode, r_iff, emf, thrust_ff, per_newton * thrust)
+    v, dz, _ = kernel.clamped_law(e, ed, z, v_ff, kp, kd, ki, vs, aw, kb)
+    return v, z + dz * T
 
 
 @_jit_inline
-def cascade_current_command(S, mem, j, q, qd, r, rd, i_ff):
-    """Position P and velocity PI of drive j: its current command (clamped, held one sample
-    later with the delay) into mem; the velocity integral with clamping anti-windup."""
-    o = S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
-    g = S_G + j * G_STRIDE
-    m = j * M_STRIDE
-    i_hold = S[o + kernel.D_VFF] / S[o + kernel.D_R]  # gravity / known force feed-forward
-    ew = S[g + G_POS] * (r[j] - q[j]) + rd[j] - qd[j]
-    u = S[g + G_VEL] * ew + S[g + G_VELI] * mem[m + M_ZV] + i_ff + i_hold
-    ic = clamp(u, S[g + G_ILIM])
-    if ic == u or ew * u <= 0.0:  # anti-windup: no integrating deeper into the clamp
-        mem[m + M_ZV] += ew * S[S_TSLOW]
-    if S[S_DELAY] == 0.0:
-        mem[m + M_IC] = ic
-    else:  # the first command takes effect at once: the drive ran before t0
-        mem[m + M_IC] = mem[m + M_ICN] if mem[M_STARTED] != 0.0 else ic
-        mem[m + M_ICN] = ic
+def pd_feedforward(v_ff, mode, r_iff, emf, thrust_ff, thrust_v):
+    """The PD's feed-forward voltage: the robot's, plus the model motor's R i_ff + back EMF
+    under computed torque, minus the measured thrust's (thrust_ff: 1 on the quill with
+    force_feedforward)."""
+    if mode == FF_INVERSE_DYNAMICS:
+        v_ff += r_iff + emf
+    if thrust_ff != 0.0:
+        v_ff -= thrust_v
+    return v_ff
 
 
 @_jit_inline
-def cascade_voltage(S, mem, j, qd, i):
-    """Current PI of drive j with back-EMF feed-forward, clamped at +-Vs, clamping
-    anti-windup."""
-    o = S_P + kernel.P_DRIVE + j * kernel.P_STRIDE
-    g = S_G + j * G_STRIDE
-    m = j * M_STRIDE
-    ei = mem[m + M_IC] - i[j]
-    u = S[g + G_CUR] * ei + S[g + G_CURI] * mem[m + M_ZI] + S[o + kernel.D_KEK] * qd[j]
-    v = clamp(u, S[o + kernel.D_VS])
-    if v == u or ei * u <= 0.0:
-        mem[m + M_ZI] += ei * S[S_TFAST]
-    return v
+def pi_step(err, z, kp, ki, ff_a, ff_b, limit, T):
+    """(output clamped at +-limit, integral after the sample) of a PI controller at one sample,
+    with clamping anti-windup: no integrating deeper into the clamp."""
+    u = kp * err + ki * z + ff_a + ff_b
+    out = clamp(u, limit)
+    if out == u or err * u <= 0.0:
+        z += err * T
+    return out, z
 
 
 @_jit_inline
-def measured_thrust(P, q, qd):
-    """kernel.thrust_force at the measured quill position and speed."""
-    if q[2] <= P[kernel.P_SURF]:
+def delayed(command, pending, delay, started):
+    """(the command in effect now, the one pending for the next sample): with the one-sample
+    delay the previous one, except at the first sample (the drive ran before t0)."""
+    if delay == 0.0:
+        return command, pending
+    return (pending if started != 0.0 else command), command
+
+
+@_jit_inline
+def cascade_current_command(k_pos, k_vel, k_vel_i, i_limit, T, e, rd, qd, z_vel, i_ff, i_hold):
+    """Position P and velocity PI of a drive at a slow sample: (its current command, clamped
+    at +-i_limit; the velocity integral after the sample); e: the position error."""
+    e_vel = k_pos * e + rd - qd
+    return pi_step(e_vel, z_vel, k_vel, k_vel_i, i_ff, i_hold, i_limit, T)
+
+
+@_jit_inline
+def cascade_voltage(k_cur, k_cur_i, vs, T, e_cur, z_cur, emf):
+    """Current PI of a drive with back-EMF feed-forward: (its voltage, clamped at +-Vs; the
+    current integral after the sample); e_cur: the current error."""
+    return pi_step(e_cur, z_cur, k_cur, k_cur_i, emf, 0.0, vs, T)
+
+
+@_jit_inline
+def measured_thrust(surface, f0, per_feed, q3, qd3):
+    """kernel.thrust_force at the measured quill position q3 and speed qd3."""
+    if q3 <= surface:
         return 0.0
-    return -(P[kernel.P_F0] + P[kernel.P_FC] * max(qd[2], 0.0))
+    return -(f0 + per_feed * max(qd3, 0.0))
 
 
 @_jit
@@ -240,9 +270,15 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
     rows = rows_per_interval(t_out, t0, T, n_samples)
     tl = np.empty(rows)
     Yl = np.empty((rows, kernel.NX))
-    buf = np.zeros((8, 3))
-    q, q_slow, qd, r, rd, rdd, v, held = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
-        buf[6], buf[7]
+    buf = np.zeros((9, 3))  # (rows, not views made per sample: those cost reference counting)
+    q, q_slow, qd, r, rd, rdd, v, held, i = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
+        buf[6], buf[7], buf[8]
+    K = np.zeros((7, kernel.NX))  # the explicit spans' stages; K[0]: the slope at x
+    slope = K[0]
+    W = np.zeros((5, kernel.NX))
+    slope_at_x = False  # K[0] holds the slope at x (FSAL), up to the new voltages
+    explicit_span = EXPLICIT_SPAN_TAUS * electrical_time(Pp)
+    h = T  # the explicit step's size
     x = x0.copy()
     for j in range(3):  # the encoder has read the resting start
         q_slow[j] = quantize(x[j], cfg[C_ENC + j])
@@ -256,7 +292,9 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
         slow = k % n_fast == 0
         measure(x, cfg, q, q_slow, qd, slow, T * n_fast)
         reference_at(tk, breaks, coefs, r, rd, rdd)
-        law(tk, slow, q, qd, x[6:9], r, rd, rdd, S, mem, v)
+        for j in range(3):
+            i[j] = x[6 + j]
+        law(tk, slow, q, qd, i, r, rd, rdd, S, mem, v)
         for j in range(3):
             o = kernel.P_DRIVE + j * kernel.P_STRIDE
             vj = clamp(v[j], Pp[o + kernel.D_VS])
@@ -275,13 +313,25 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
             n += 1
             j_out += 1
         tl[n] = tk1
-        status, t_stop, x_stop, na, nr = kernel.integrate_into(
-            x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, max_steps - n_acc - n_rej,
-            state_bound, Yl[:n + 1])
+        budget = max_steps - n_acc - n_rej
+        if tk1 - tk <= explicit_span:  # sim/held.py: a span short against L/R, explicitly
+            if slope_at_x:
+                new_voltages(x, Pp, slope)
+            else:
+                held_rhs(x, Pp, slope)
+            status, t_stop, h, na, nr = held_span(
+                tl, n + 1, x, Pp, rtol, atol, h, h_max, budget, state_bound, K, W, Yl)
+            x_stop, slope_at_x = x, True
+        else:  # L-stable: the electrical mode does not bound the step
+            status, t_stop, x_stop, na, nr = kernel.integrate_into(
+                x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, budget, state_bound,
+                Yl[:n + 1])
+            slope_at_x = False
         n_acc += na
         n_rej += nr
         for s in range(first, j_out):
-            Y[s, :] = Yl[s - first + 1]
+            for m in range(kernel.NX):
+                Y[s, m] = Yl[s - first + 1, m]
             for j in range(3):
                 V[s, j] = Pp[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VFF]
         if status != kernel.OK:
