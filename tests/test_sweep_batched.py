@@ -221,3 +221,19 @@ def test_killed_batched_study_resumes_without_recomputing(tmp_path):
     for i in (0, first_new, n_runs - 1):
         one = sweep.run_one(study.setup, runs[i])
         assert [final[i][m] for m in study.metrics] == [one[m] for m in study.metrics]
+
+
+def test_the_study_runs_in_process_only_when_most_of_its_runs_batch(tmp_path):
+    """mostly_batched decides from a sample of the planned runs: a gain sweep batches; an arm
+    length swept under pose targets (a reference per run) goes one by one, so the study keeps
+    its worker processes (a plant robot's runs: batchable says no already)."""
+    gains = study_of(tmp_path, PAPER_1, f'[[parameter]]\nkey = "controller.kp.1"\n'
+                     f"values = {KP}\n")
+    assert batched.mostly_batched(gains.setup, sweep.plan_runs(gains))
+    lengths = [0.13 + 0.002 * k for k in range(10)]
+    arm = study_of(tmp_path, 'kind = "motion"\nfrom_pose = [0.30, 0.10, 0.0, 0.0]\n'
+                   'to_pose = [0.10, 0.30, 0.0, 0.0]\nt_move = 1.0\ndt_out = 5e-3',
+                   f'[[parameter]]\nkey = "geometry.L2"\nvalues = {lengths}\n')
+    assert batched.batchable(arm.setup)  # the base robot alone would say yes
+    assert not batched.mostly_batched(arm.setup, sweep.plan_runs(arm))
+    assert not batched.mostly_batched(gains.setup, sweep.plan_runs(gains)[:batched.MIN_BATCH - 1])

@@ -12,6 +12,7 @@ controller), a drilling job, a group too small to batch, and a batched variant t
 
 from __future__ import annotations
 
+import collections
 import time
 from typing import Any, Sequence
 
@@ -35,6 +36,22 @@ def batchable(setup: RunSetup) -> bool:
     except ScarasimError:
         return False
     return True
+
+
+def mostly_batched(setup: RunSetup, runs: Sequence[Run], sample: int = 32) -> bool:
+    """Whether most of ``runs`` would go through the batch (so the study runs in-process): an
+    evenly spaced sample of them is prepared and grouped by reference; a variant the batch
+    refuses (a swept plant key) or whose reference no other sampled run shares (a swept arm
+    length under pose targets) counts as one by one."""
+    if len(runs) < MIN_BATCH or not batchable(setup):
+        return False
+    picked = list(runs[::max(1, len(runs) // sample)])[:sample]
+    keys = []
+    for run in picked:
+        prepared = _prepare(setup, run)
+        keys.append(None if prepared is None else _reference_key(prepared[1]))
+    shared = sum(n for k, n in collections.Counter(keys).items() if k is not None and n >= 2)
+    return 2 * shared >= len(picked)
 
 
 def run_chunk(runs: Sequence[Run], setup: RunSetup) -> list[dict[str, Any]]:

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Callable
 
 from ...common.errors import InputError, ScarasimError
-from .batched import MIN_BATCH, batchable, run_chunk
+from .batched import mostly_batched, run_chunk
 from .plan import (Study, _chunks, batch_chunk_size, default_chunk_size, plan_runs,
                    planned_count)
 from .progress import Progress
@@ -243,7 +243,7 @@ def _run_study(study: Study, out_dir: Path, had: bool, client, dask_address, wor
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     else:
         n_workers = local_workers() if workers is None else workers
-    batched = batchable(study.setup) and len(todo) >= MIN_BATCH
+    batched = mostly_batched(study.setup, todo)
     if batched and client is None and workers is None:
         n_workers = 1  # the batch's compiled loop and path pass already use every core
     size = chunk_size or (batch_chunk_size if batched else default_chunk_size)(len(todo),
