@@ -190,11 +190,27 @@ def test_cycle_prints_the_datasheet_time_and_the_ratio(capsys):
     assert main(["cycle", "--robot", "scara600", "--payload", "0.5"]) == 0
     text = capsys.readouterr().out
     line = next(s for s in text.splitlines() if "datasheet cycle" in s)
-    cyc = float(next(s for s in text.splitlines() if "cycle time" in s).split()[2])
-    ratio = float(line.rsplit("=", 1)[1])
-    assert line.startswith("  datasheet cycle     0.4000 s at 2 kg (this run carries 2.5 kg)")
-    assert ratio == pytest.approx(cyc / 0.4, abs=1e-3)
+    # another payload than the datasheet's: quoted, not compared
+    assert line == ("  datasheet cycle     0.4000 s at 2 kg (this run carries 2.5 kg); not "
+                    "compared: another payload")
     assert "source: Epson LS6-B602 class" in text
+    assert main(["cycle", "--robot", "scara600"]) == 0
+    text = capsys.readouterr().out
+    line = next(s for s in text.splitlines() if "datasheet cycle" in s)
+    cyc = float(next(s for s in text.splitlines() if "cycle time" in s).split()[2])
+    assert line.startswith("  datasheet cycle     0.4000 s at 2 kg (this run carries 2 kg); "
+                           "simulated / datasheet = ")
+    assert float(line.rsplit("=", 1)[1]) == pytest.approx(cyc / 0.4, abs=1e-3)
+    assert main(["cycle", "--robot", "scara600", "--payload", "0.5", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["payloads_match"] is False and d["cycle_time_over_datasheet"] is None
+
+
+def test_a_dwell_is_checked_as_a_time(capsys):
+    from scarasim.cli.main import main
+
+    assert main(["cycle", "--robot", "scara600", "--dwell", "0"]) == 2
+    assert "dwell must be a time in (0, 60] s; got 0.0" in capsys.readouterr().err
 
 
 def test_no_datasheet_no_line(capsys):

@@ -78,7 +78,8 @@ def _print_datasheet(c) -> None:
     carried = c.payload_kg + c.file_payload_kg
     print(f"  datasheet cycle     {sheet.standard_cycle_s:.4f} s at {sheet.payload_kg:g} kg "
           f"(this run carries {carried:g} kg)"
-          + (f"; simulated / datasheet = {ratio:.3f}" if ratio is not None else ""))
+          + (f"; simulated / datasheet = {ratio:.3f}" if ratio is not None else
+             "; not compared: another payload" if not c.payloads_match else ""))
     if sheet.source:
         print(f"    source: {sheet.source}")
 

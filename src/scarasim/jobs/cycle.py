@@ -78,9 +78,16 @@ class CycleResult:
                 **self._datasheet_dict(plain)}
 
     @property
+    def payloads_match(self) -> bool:
+        """Whether this run carries the payload the datasheet quotes its cycle at (1 g)."""
+        carried = self.payload_kg + self.file_payload_kg
+        return self.datasheet is not None and abs(carried - self.datasheet.payload_kg) <= 1e-3
+
+    @property
     def datasheet_ratio(self) -> float | None:
-        """Simulated cycle time over the datasheet's (None: no datasheet, or not settled)."""
-        if self.datasheet is None or not math.isfinite(self.cycle_time_s):
+        """Simulated cycle time over the datasheet's (None: no datasheet, not settled, or
+        another payload than the datasheet's: the two would not be the same cycle)."""
+        if not self.payloads_match or not math.isfinite(self.cycle_time_s):
             return None
         return self.cycle_time_s / self.datasheet.standard_cycle_s
 
@@ -91,12 +98,14 @@ class CycleResult:
         return {"datasheet_cycle_time_s": sheet.standard_cycle_s,
                 "datasheet_payload_kg": sheet.payload_kg, "datasheet_source": sheet.source,
                 "carried_payload_kg": self.payload_kg + self.file_payload_kg,
+                "payloads_match": self.payloads_match,
                 "cycle_time_over_datasheet": self.datasheet_ratio}
 
 
-def _check_length(value, name: str, low: float, high: float) -> float:
+def _check_length(value, name: str, low: float, high: float, what: str = "a length",
+                  unit: str = "m") -> float:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and low < value <= high):
-        raise InputError(f"{name} must be a length in ({low:g}, {high:g}] m; got {value!r}")
+        raise InputError(f"{name} must be {what} in ({low:g}, {high:g}] {unit}; got {value!r}")
     return float(value)
 
 
@@ -184,7 +193,7 @@ def standard_cycle(robot, *, payload: float = 0.0, height: float = HEIGHT_M,
     stroke = robot.limits.d3[1] - robot.limits.d3[0]
     height = _check_length(height, "height", 0.0, stroke)
     width = _check_length(width, "width", 0.0, 2 * kinematics.workspace(robot).r_max)
-    dwell = _check_length(dwell, "dwell", 0.0, 60.0)
+    dwell = _check_length(dwell, "dwell", 0.0, 60.0, "a time", "s")
     if payload:
         robot = robot.with_values({"links.quill.mass": robot.links.quill.mass + payload})
     ends, ends_q = cycle_ends(robot, width, center, elbow)
