@@ -119,36 +119,39 @@ def rotor_mass(robot, *, rotor_coupling: bool = True, rigid: bool = False) -> np
 def body_mass_bias(q, qd, C, M, b):
     """The bodies' M (4, 4) = S^T W S and bias b (4,) (tau = M q'' + b, gravity included),
     written into M and b; no rotors."""
-    s2, c2 = sincos(q[1])
-    s24, c24 = sincos(q[1] + q[3] + C[ALPHA])
-    s4, c4 = sincos(q[3] + C[ALPHA])
-    w12, w13, w23 = C[W12C] * c2, C[W13C] * c24, C[W23C] * c4
+    b[0], b[1], b[2], b[3] = mass_bias_at(q[1], q[3], qd[0], qd[1], qd[3], C, 0, M)
+
+
+@jit_inline
+def mass_bias_at(theta2, theta4, qd1, qd2, qd4, C, o, M):
+    """:func:`body_mass_bias` from scalars, the coefficients at C[o:o + NC]: M into M[:4, :4],
+    returns the bias (b1, b2, b3, b4).  No branch, no slice (compiled callers stay cheap)."""
+    s2, c2 = sincos(theta2)
+    s24, c24 = sincos(theta2 + theta4 + C[o + ALPHA])
+    s4, c4 = sincos(theta4 + C[o + ALPHA])
+    w12, w13, w23 = C[o + W12C] * c2, C[o + W13C] * c24, C[o + W23C] * c4
     # M = S^T W S with S's rows (1 0 0 0), (1 1 0 0), (1 1 0 1), (0 0 1 0)
-    m_phi = C[W33]
-    m_12 = C[W22] + 2.0 * w23 + m_phi
+    m_phi = C[o + W33]
+    m_12 = C[o + W22] + 2.0 * w23 + m_phi
     M[3, 3] = m_phi
     M[1, 1] = m_12
     M[1, 3] = M[3, 1] = w23 + m_phi
     M[0, 3] = M[3, 0] = w13 + w23 + m_phi
     M[0, 1] = M[1, 0] = w12 + w13 + m_12
-    M[0, 0] = C[W11] + 2.0 * (w12 + w13) + m_12
-    M[2, 2] = C[W44]
-    for j in (0, 1, 3):
-        M[2, j] = M[j, 2] = 0.0
+    M[0, 0] = C[o + W11] + 2.0 * (w12 + w13) + m_12
+    M[2, 2] = C[o + W44]
+    M[2, 0] = M[0, 2] = M[2, 1] = M[1, 2] = M[2, 3] = M[3, 2] = 0.0
     # bias = S^T (dW/dt w) - 1/2 (w^T dW/dq_i w)_i - (0, 0, m g, 0)
-    w1, wf, wp = qd[0], qd[0] + qd[1], qd[0] + qd[1] + qd[3]
-    d12 = -C[W12C] * s2 * qd[1]
-    d13 = -C[W13C] * s24 * (qd[1] + qd[3])
-    d23 = -C[W23C] * s4 * qd[3]
+    w1, wf, wp = qd1, qd1 + qd2, qd1 + qd2 + qd4
+    d12 = -C[o + W12C] * s2 * qd2
+    d13 = -C[o + W13C] * s24 * (qd2 + qd4)
+    d23 = -C[o + W23C] * s4 * qd4
     e1 = d12 * wf + d13 * wp  # (dW/dt w) in the absolute speeds
     e2 = d12 * w1 + d23 * wp
     e3 = d13 * w1 + d23 * wf
-    g2 = -C[W12C] * s2 * w1 * wf - C[W13C] * s24 * w1 * wp
-    g4 = -C[W13C] * s24 * w1 * wp - C[W23C] * s4 * wf * wp
-    b[0] = e1 + e2 + e3
-    b[1] = e2 + e3 - g2
-    b[2] = -C[MG]
-    b[3] = e3 - g4
+    g2 = -C[o + W12C] * s2 * w1 * wf - C[o + W13C] * s24 * w1 * wp
+    g4 = -C[o + W13C] * s24 * w1 * wp - C[o + W23C] * s4 * wf * wp
+    return e1 + e2 + e3, e2 + e3 - g2, -C[o + MG], e3 - g4
 
 
 def _q4(x, name: str) -> np.ndarray:

@@ -42,7 +42,8 @@ P_G = P_MR + 64
 P_DRIVEN4, P_COMP, P_SURF, P_F0, P_FC, P_FFT, P_NACT = range(P_G + 16, P_G + 23)
 P_ACT = P_NACT + 1  # the coordinates solved for: q1..q4, then p_j of the flexible drives
 P_POS = P_ACT + NQ  # p_j's row in that compressed system (flexible drives)
-P_DRIVE, P_STRIDE = P_POS + 4, 30
+P_MRA = P_POS + 4  # the rotors' inertia over the active coordinates (NQ x NQ)
+P_DRIVE, P_STRIDE = P_MRA + NQ * NQ, 30
 (D_ON, D_FLEX, D_ETAKT, D_B, D_R, D_INVL, D_KE, D_VS, D_KP, D_KD, D_KI, D_AW, D_KB, D_VFF,
  D_RFF, D_FEXT, D_K, D_KD_G, D_GAP, D_FC, D_FS, D_VST, D_VREG, D_ILIM, D_HASLIM, D_HASGAP,
  D_RATED_I, D_RATED_W, D_STIFF, D_CPL) = range(30)
@@ -67,6 +68,9 @@ def pack(robot, *, rotor_coupling: bool = True, kp=None, kd=None, ki=None,
     P[P_ACT:P_ACT + len(active)] = active
     for row, m in enumerate(active[4:], 4):
         P[P_POS + m - 4] = row
+    MR = P[P_MR:P_MR + 64].reshape(NQ, NQ)
+    for r, m in enumerate(active):
+        P[P_MRA + NQ * r:P_MRA + NQ * r + len(active)] = MR[m, active]
     P[P_SURF], P[P_F0], P[P_FC] = (np.inf, 0.0, 0.0) if thrust is None else thrust
     ctl = robot.controller
     g4 = opts.gains4
@@ -149,112 +153,63 @@ def ref_joint3(coefs, k, tau, hold, j):
 V_F, V_R, V_RD, V_Q, V_QD, V_V, V_LIM, V_W, V_TAU, NV = 0, 8, 12, 16, 20, 24, 28, 32, 36, 40
 
 
+# The blocks below take scalars, not arrays: numba keeps an atomic reference count on every
+# array handed to an inlined block that branches (measured: it was most of rhs()'s cost).
 @jit_inline
-def friction(P, o, w):
+def friction(fc, fs, v_st, v_reg, w):
     """Coulomb + Stribeck friction at the motor shaft (N m), its sign regularized by
     tanh(w / friction_velocity)."""
-    fc = P[o + D_FC]
-    fs = P[o + D_FS]
     if fs == 0.0 and fc == 0.0:
         return 0.0
-    level = fc + (fs - fc) * math.exp(-(w / P[o + D_VST]) ** 2)
-    return level * math.tanh(w / P[o + D_VREG])
+    level = fc + (fs - fc) * math.exp(-(w / v_st) ** 2)
+    return level * math.tanh(w / v_reg)
 
 
 @jit_inline
-def gear_spring(P, o, x, j, sw):
+def spring_force(d, dd, gap, stiffness, damping):
     """Force of a flexible drive's gear on its link (N m or N): stiffness and damping on the
-    twist p - q, with the backlash as a dead zone; writes the gap edges' switches."""
-    d = x[X_P + j] - x[X_Q + j]
-    dd = x[X_PD + j] - x[X_QD + j]
-    gap = P[o + D_GAP]
-    if P[o + D_HASGAP] != 0.0:
-        sw[6 * j + 4] = d - gap
-        sw[6 * j + 5] = d + gap
+    twist d = p - q, with the backlash as a dead zone of half-width gap."""
     # a damped impact may bounce on the gap's edge: EVENT_MIN_STEP keeps that chatter from
     # stalling the integrator
     if d > gap:
-        return P[o + D_STIFF] * (d - gap) + P[o + D_KD_G] * dd
+        return stiffness * (d - gap) + damping * dd
     if d < -gap:
-        return P[o + D_STIFF] * (d + gap) + P[o + D_KD_G] * dd
+        return stiffness * (d + gap) + damping * dd
     return 0.0
 
 
 @jit_inline
-def amplifier(P, o, u, w, i, j, sw):
+def amplifier(u, w, vs, has_limit, ke, r, i_lim):
     """Applied voltage: the demand u clamped at +-Vs, then (with a current limit) capped at
-    the voltage R I_lim + Ke w whose current is the limit.  Returns (V, limited)."""
-    vs = P[o + D_VS]
+    the voltage R I_lim + Ke w whose current is the limit.  Returns (V, limited) and the
+    four switching functions (clamp high, low; limit high, low: 1 without a limit)."""
     vc = min(max(u, -vs), vs)
-    sw[6 * j] = u - vs
-    sw[6 * j + 1] = u + vs
-    if P[o + D_HASLIM] == 0.0:
-        return vc, 0.0
-    emf = P[o + D_KE] * w
-    hi = P[o + D_R] * P[o + D_ILIM] + emf
-    lo = -P[o + D_R] * P[o + D_ILIM] + emf
-    sw[6 * j + 2] = vc - hi
-    sw[6 * j + 3] = vc - lo
+    if has_limit == 0.0:
+        return vc, 0.0, u - vs, u + vs, 1.0, 1.0
+    emf = ke * w
+    hi = r * i_lim + emf
+    lo = -r * i_lim + emf
     v = min(max(vc, lo), hi)
     v = min(max(v, -vs), vs)
-    return v, (1.0 if v != vc else 0.0)
+    return v, (1.0 if v != vc else 0.0), u - vs, u + vs, vc - hi, vc - lo
 
 
 @jit_inline
-def windup(P, o, e, u, v):
+def windup_rate(e, u, v, ki, aw, kb):
     """dz/dt of the error integral with the anti-windup rule (as kernel.control)."""
-    if v == u or P[o + D_KI] <= 0.0:
+    if v == u or ki <= 0.0:
         return e
-    if P[o + D_AW] == AW_CLAMPING:
+    if aw == AW_CLAMPING:
         return 0.0 if e * u > 0.0 else e
-    if P[o + D_AW] == AW_BACKCALC:
-        return e + P[o + D_KB] * (v - u) / P[o + D_KI]
+    if aw == AW_BACKCALC:
+        return e + kb * (v - u) / ki
     return e
 
 
 @jit_inline
-def drive(P, x, v, j, f_thrust, sw):
-    """Drive j: encoder coordinate and its reference -> PD(+I) -> amplifier -> motor.
-    Returns (di/dt, dz/dt, motor torque at the shaft); V, limited, motor speed into v."""
-    o = P_DRIVE + j * P_STRIDE
-    g = P_G + 4 * j
-    k = P[g + j]
-    if P[o + D_FLEX] != 0.0:
-        y, yd = x[X_P + j], x[X_PD + j]
-        w = k * yd
-    elif P[o + D_CPL] == 0.0:
-        y, yd = v[V_Q + j], v[V_QD + j]
-        w = k * yd
-    else:
-        w = 0.0
-        for m in range(4):
-            w += P[g + m] * v[V_QD + m]
-        y = 0.0
-        for m in range(4):
-            y += P[g + m] * v[V_Q + m]
-        y /= k
-        yd = w / k
-    r, rd = v[V_R + j], v[V_RD + j]
-    if P[P_COMP] != 0.0 and P[o + D_CPL] != 0.0:  # the references mapped to the motor's
-        r, rd = 0.0, 0.0
-        for m in range(4):
-            r += P[g + m] * v[V_R + m]
-            rd += P[g + m] * v[V_RD + m]
-        r /= k
-        rd /= k
-    e = r - y
-    v_ff = P[o + D_VFF]
-    if j == 2 and P[P_FFT] != 0.0:
-        v_ff -= P[o + D_RFF] * f_thrust
-    u = P[o + D_KP] * e + P[o + D_KD] * (rd - yd) + P[o + D_KI] * x[X_Z + j] + v_ff
-    i = x[X_I + j]
-    volt, limited = amplifier(P, o, u, w, i, j, sw)
-    v[V_V + j] = volt
-    v[V_LIM + j] = limited
-    v[V_W + j] = w
-    di = (volt - P[o + D_R] * i - P[o + D_KE] * w) * P[o + D_INVL]
-    tau_m = P[o + D_ETAKT] * i - P[o + D_B] * w - friction(P, o, w)
-    return di, windup(P, o, e, u, volt), tau_m
+def windup(P, o, e, u, v):
+    """:func:`windup_rate` with drive o's parameters."""
+    return windup_rate(e, u, v, P[o + D_KI], P[o + D_AW], P[o + D_KB])
 
 
 @jit_inline
@@ -324,23 +279,21 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
         sw[m] = 1.0
     # generalized force F = -bias (then + drives) and M = bodies + rotors, both over the
     # active coordinates only (q1..q4 first, so the bodies' block is M[:4, :4])
-    rigid4.body_mass_bias(v[V_Q:V_Q + 4], v[V_QD:V_QD + 4], P[P_C:P_C + rigid4.NC], M,
-                          v[V_TAU:V_TAU + 4])
+    b0, b1, b2, b3 = rigid4.mass_bias_at(v[V_Q + 1], v[V_Q + 3], v[V_QD], v[V_QD + 1],
+                                         v[V_QD + 3], P, P_C, M)
+    v[V_F], v[V_F + 1], v[V_F + 2], v[V_F + 3] = -b0, -b1, -b2, -b3
     n = int(P[P_NACT])
     for r in range(n):
-        ar = NQ * int(P[P_ACT + r])
-        v[V_F + r] = -v[V_TAU + r] if r < 4 else 0.0
+        if r >= 4:
+            v[V_F + r] = 0.0
         for c in range(n):
-            rot = P[P_MR + ar + int(P[P_ACT + c])]
+            rot = P[P_MRA + NQ * r + c]
             M[r, c] = M[r, c] + rot if r < 4 and c < 4 else rot
     f_thrust = 0.0
     if x[2] > P[P_SURF]:
         f_thrust = -(P[P_F0] + P[P_FC] * max(x[6], 0.0))
     v[V_F + 2] += f_thrust
-    for j in range(4):
-        v[V_TAU + j] = 0.0
-    for j in range(4):
-        drive_forces(P, x, v, j, f_thrust, sw, M, dx)
+    drives(x, P, v, sw, dx, f_thrust)
     if P[P_DRIVEN4] == 0.0:
         prescribe_theta4(M, v, a4, P)
     cholesky_solve(M, v, n)
@@ -351,33 +304,81 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
             dx[X_PD + j] = v[V_F + int(P[P_POS + j])]
 
 
-@jit_inline
-def drive_forces(P, x, v, j, f_thrust, sw, M, dx):
-    """Drive j's current and integral rates into dx, its forces into F (v): on the links
-    through G when rigid, through the gear spring when flexible (the motor side then has
-    its own coordinate p_j)."""
-    o = P_DRIVE + j * P_STRIDE
-    dx[X_P + j] = 0.0
-    dx[X_PD + j] = 0.0
-    if P[o + D_ON] == 0.0:
-        dx[X_I + j] = 0.0
-        dx[X_Z + j] = 0.0
-        return
-    dx[X_I + j], dx[X_Z + j], tau_m = drive(P, x, v, j, f_thrust, sw)
-    v[V_F + j] += P[o + D_FEXT]
-    if P[o + D_FLEX] != 0.0:
-        f = gear_spring(P, o, x, j, sw)
-        v[V_F + int(P[P_POS + j])] += P[P_G + 5 * j] * tau_m - f
-        v[V_F + j] += f
-        v[V_TAU + j] += f
-        dx[X_P + j] = x[X_PD + j]
-    elif P[o + D_CPL] == 0.0:
-        v[V_F + j] += P[P_G + 5 * j] * tau_m
-        v[V_TAU + j] += P[P_G + 5 * j] * tau_m
-    else:
-        for m in range(4):
-            v[V_F + m] += P[P_G + 4 * j + m] * tau_m
-            v[V_TAU + m] += P[P_G + 4 * j + m] * tau_m
+@jit
+def drives(x, P, v, sw, dx, f_thrust):
+    """The four drives: currents' and integrals' rates into dx, V, limited, motor speed and
+    joint-side force into v, their forces into F (v): on the links through G when rigid,
+    through the gear spring when flexible (the motor side then has its own coordinate p_j).
+    One compiled call, not inlined: its arrays are reference-counted once, not per branch."""
+    for j in range(4):
+        v[V_TAU + j] = 0.0
+    for j in range(4):
+        o = P_DRIVE + j * P_STRIDE
+        g = P_G + 4 * j
+        dx[X_P + j] = 0.0
+        dx[X_PD + j] = 0.0
+        if P[o + D_ON] == 0.0:
+            dx[X_I + j] = 0.0
+            dx[X_Z + j] = 0.0
+            continue
+        k = P[g + j]
+        if P[o + D_FLEX] != 0.0:  # encoder on the motor
+            y, yd = x[X_P + j], x[X_PD + j]
+            w = k * yd
+        elif P[o + D_CPL] == 0.0:
+            y, yd = v[V_Q + j], v[V_QD + j]
+            w = k * yd
+        else:  # the motor turns with another joint too: its angle referred to joint j
+            w = 0.0
+            y = 0.0
+            for m in range(4):
+                w += P[g + m] * v[V_QD + m]
+            for m in range(4):
+                y += P[g + m] * v[V_Q + m]
+            y /= k
+            yd = w / k
+        r, rd = v[V_R + j], v[V_RD + j]
+        if P[P_COMP] != 0.0 and P[o + D_CPL] != 0.0:  # the references mapped to the motor's
+            r, rd = 0.0, 0.0
+            for m in range(4):
+                r += P[g + m] * v[V_R + m]
+                rd += P[g + m] * v[V_RD + m]
+            r /= k
+            rd /= k
+        e = r - y
+        v_ff = P[o + D_VFF]
+        if j == 2 and P[P_FFT] != 0.0:
+            v_ff -= P[o + D_RFF] * f_thrust
+        u = P[o + D_KP] * e + P[o + D_KD] * (rd - yd) + P[o + D_KI] * x[X_Z + j] + v_ff
+        i = x[X_I + j]
+        volt, limited, sw[6 * j], sw[6 * j + 1], s2, s3 = amplifier(
+            u, w, P[o + D_VS], P[o + D_HASLIM], P[o + D_KE], P[o + D_R], P[o + D_ILIM])
+        if P[o + D_HASLIM] != 0.0:
+            sw[6 * j + 2], sw[6 * j + 3] = s2, s3
+        v[V_V + j], v[V_LIM + j], v[V_W + j] = volt, limited, w
+        dx[X_I + j] = (volt - P[o + D_R] * i - P[o + D_KE] * w) * P[o + D_INVL]
+        dx[X_Z + j] = windup_rate(e, u, volt, P[o + D_KI], P[o + D_AW], P[o + D_KB])
+        tau_m = P[o + D_ETAKT] * i - P[o + D_B] * w - friction(
+            P[o + D_FC], P[o + D_FS], P[o + D_VST], P[o + D_VREG], w)
+        v[V_F + j] += P[o + D_FEXT]
+        if P[o + D_FLEX] != 0.0:
+            d = x[X_P + j] - x[X_Q + j]
+            if P[o + D_HASGAP] != 0.0:
+                sw[6 * j + 4] = d - P[o + D_GAP]
+                sw[6 * j + 5] = d + P[o + D_GAP]
+            f = spring_force(d, x[X_PD + j] - x[X_QD + j], P[o + D_GAP], P[o + D_STIFF],
+                             P[o + D_KD_G])
+            v[V_F + int(P[P_POS + j])] += P[g + j] * tau_m - f
+            v[V_F + j] += f
+            v[V_TAU + j] += f
+            dx[X_P + j] = x[X_PD + j]
+        elif P[o + D_CPL] == 0.0:
+            v[V_F + j] += P[g + j] * tau_m
+            v[V_TAU + j] += P[g + j] * tau_m
+        else:
+            for m in range(4):
+                v[V_F + m] += P[g + m] * tau_m
+                v[V_TAU + m] += P[g + m] * tau_m
 
 
 @jit
