@@ -209,3 +209,21 @@ def test_batch_and_per_hole_drilling_refuse_what_only_simulate_runs(tmp_path):
     sampled = paper.with_values({"controller.sample_rate": 1000.0})
     with pytest.raises(InputError, match="sampled controller.*simulate_batch"):
         simulate_batch(sampled, ref, {"controller.kp.1": [100.0]})
+
+
+@pytest.mark.parametrize("flex, spline", [((), 0.02), (("2",), 0.02), (("1", "2"), 0.02),
+                                          (("2", "4"), None), (("1", "2", "3", "4"), None)])
+def test_the_packed_rotor_block_is_the_rotor_mass_over_the_active_coordinates(paper, flex,
+                                                                               spline):
+    """rhs() reads the rotors' inertia from a block packed once: rows and columns q1..q4, then
+    the motor sides p_j of the flexible drives in order, zero elsewhere."""
+    robot = plant_robot(paper, spline=spline).with_values(
+        {f"drives.{j}.stiffness": 1000.0 * int(j) for j in flex})
+    P = pk.pack(robot)
+    active = [0, 1, 2, 3] + [3 + int(j) for j in sorted(flex)]
+    want = np.zeros((pk.NQ, pk.NQ))
+    n = len(active)
+    want[:n, :n] = rigid4.rotor_mass(robot)[np.ix_(active, active)]
+    assert P[pk.P_NACT] == n
+    assert np.array_equal(P[pk.P_MRA:pk.P_MRA + pk.NQ * pk.NQ].reshape(pk.NQ, pk.NQ), want)
+    assert np.count_nonzero(want[n - 1, :n]) > 0  # the last active row is filled
