@@ -70,7 +70,7 @@ def quantize(x, step):
 
 @jit_inline
 def encoder(P, x, r4, j):
-    """Drive j's motor encoder referred to its joint and its speed, as pk.drive reads them
+    """Drive j's motor encoder referred to its joint and its speed, as pk.drives reads them
     (r4: theta4 and its speed when theta4 is not driven)."""
     o = pk.P_DRIVE + j * pk.P_STRIDE
     g = pk.P_G + 4 * j
@@ -88,7 +88,7 @@ def encoder(P, x, r4, j):
 
 @jit_inline
 def drive_reference(P, rv, j):
-    """Joint j's reference and its speed, mapped to the motor's (compensate) as pk.drive does;
+    """Joint j's reference and its speed, mapped to the motor's (compensate) as pk.drives does;
     rv (2, 4): the joints' references and speeds."""
     o = pk.P_DRIVE + j * pk.P_STRIDE
     if P[pk.P_COMP] == 0.0 or P[o + pk.D_CPL] == 0.0:
