@@ -81,13 +81,14 @@ def _step_status(steps, max_steps, h, t):
 
 
 @_jit_inline
-def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
+def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, xs, xn, err_est,
+              f, w, Y):
     """Integrate the plant from tl[0] to tl[n - 1] by DP5 with error control (first step h,
     at most h_max), x advanced in place; the states at tl[1:n] into Y[1:n] (from the quartic
     dense output, the last one the step's end itself).  K (7, NX): K[0] the slope at (tl[0], x)
-    on entry, the slope at the end on return; W (5, NX): scratch.  Returns (status, the time
+    on entry, the slope at the end on return; xs, xn, err_est, f (NX,), w (7,): scratch (own
+    arrays, not rows of one: a view made every span costs its reference counting).  Returns (status, the time
     reached, the next step's size, n_accepted, n_rejected)."""
-    xs, xn, err_est, f, w = W[0], W[1], W[2], W[3], W[4, :7]
     t, t_end = tl[0], tl[n - 1]
     j, n_acc, n_rej, rejected = 1, 0, 0, False
     while j < n:

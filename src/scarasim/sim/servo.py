@@ -107,9 +107,8 @@ def feedforward_current(mode, model_force, inertia, rdd, rd, friction, force_per
 @_jit
 def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
     """PD/PID or the cascade, each with its feed-forward; :data:`LAW_DOC` for the arguments."""
-    tau = mem[M_TAU:M_TAU + 3]
-    if S[S_FF] == FF_INVERSE_DYNAMICS:
-        model_forces(S[S_PM:S_G], r, rd, rdd, tau)
+    if S[S_FF] == FF_INVERSE_DYNAMICS:  # (views made only here: each costs reference counting)
+        model_forces(S[S_PM:S_G], r, rd, rdd, mem[M_TAU:M_TAU + 3])
     c2 = sincos(r[1])[1] if S[S_FF] == FF_ACCELERATION else 0.0
     for j in range(3):
         o = S_PM + kernel.P_DRIVE + j * kernel.P_STRIDE
@@ -117,8 +116,8 @@ def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
             inertia = S[S_PM + kernel.P_M11_0] + S[S_PM + kernel.P_M11_C] * c2
         else:
             inertia = S[S_PM + kernel.P_M22] if j == 1 else S[S_PM + kernel.P_M33]
-        i_ff = feedforward_current(S[S_FF], tau[j], inertia, rdd[j], rd[j], S[o + kernel.D_BK2],
-                                   S[o + kernel.D_KETAKT])
+        i_ff = feedforward_current(S[S_FF], mem[M_TAU + j], inertia, rdd[j], rd[j],
+                                   S[o + kernel.D_BK2], S[o + kernel.D_KETAKT])
         if S[S_MODE] == MODE_PD:
             if slow:  # (the PD has no faster loop)
                 v[j], mem[j * M_STRIDE + M_Z] = pd_voltage(S, j, q, qd, r, rd,
@@ -275,7 +274,8 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
         buf[6], buf[7], buf[8]
     K = np.zeros((7, kernel.NX))  # the explicit spans' stages; K[0]: the slope at x
     slope = K[0]
-    W = np.zeros((5, kernel.NX))
+    xs, xn, err_est, f, w = np.zeros(kernel.NX), np.zeros(kernel.NX), np.zeros(kernel.NX), \
+        np.zeros(kernel.NX), np.zeros(7)  # held_span's scratch
     slope_at_x = False  # K[0] holds the slope at x (FSAL), up to the new voltages
     explicit_span = EXPLICIT_SPAN_TAUS * electrical_time(Pp)
     h = T  # the explicit step's size
@@ -320,7 +320,8 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
             else:
                 held_rhs(x, Pp, slope)
             status, t_stop, h, na, nr = held_span(
-                tl, n + 1, x, Pp, rtol, atol, h, h_max, budget, state_bound, K, W, Yl)
+                tl, n + 1, x, Pp, rtol, atol, h, h_max, budget, state_bound, K, xs, xn, err_est,
+                f, w, Yl)
             x_stop, slope_at_x = x, True
         else:  # L-stable: the electrical mode does not bound the step
             status, t_stop, x_stop, na, nr = kernel.integrate_into(
