@@ -81,6 +81,23 @@ def _step_status(steps, max_steps, h, t):
 
 
 @_jit_inline
+def _step_factor(err):
+    """0.9 err^-1/5, at most 5 (no pow for a small error)."""
+    return 0.9 * err ** -0.2 if err > SMALL_ERROR else 5.0
+
+
+@_jit_inline
+def _next_step(h, err, rejected, last, h_wanted, h_max):
+    """The size of the step after an accepted one of size h and error err; after a span's last
+    step at least the size wanted before it was cut to land on the instant."""
+    if last and not rejected and 5.0 * h <= h_wanted:  # the factor cannot matter: no pow
+        return min(h_wanted, h_max)  # (the common case: a span shorter than the step wanted)
+    fac = _step_factor(err)
+    h = min(h * (min(1.0, fac) if rejected else min(5.0, fac)), h_max)
+    return max(h, min(h_wanted, h_max)) if last else h
+
+
+@_jit_inline
 def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, xs, xn, err_est,
               f, w, Y):
     """Integrate the plant from tl[0] to tl[n - 1] by DP5 with error control (first step h,
@@ -108,12 +125,10 @@ def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, xs, 
         _into_row(f, K, 6)
         dp5_error(K, h, NXP, err_est)
         err, finite = _error_norm(x, xn, err_est, NXP, atol, rtol, state_bound)
-        # 0.9 err^-1/5, at most 5 (no pow for a small error: the common case)
-        fac = 0.9 * err ** -0.2 if err > SMALL_ERROR else 5.0
         if err > 1.0 or not finite:  # redo smaller (not finite: maybe only too long a step)
             if not finite and h <= 1e-10:
                 return DIVERGED, t, h, n_acc, n_rej
-            h *= max(0.2, fac) if finite else 0.25
+            h *= max(0.2, _step_factor(err)) if finite else 0.25
             n_rej += 1
             rejected = True
             continue
@@ -132,8 +147,6 @@ def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, xs, 
             K[0, m] = K[6, m]
         t = t_new
         n_acc += 1
-        h = min(h * (min(1.0, fac) if rejected else min(5.0, fac)), h_max)
-        if last:
-            h = max(h, min(h_wanted, h_max))
+        h = _next_step(h, err, rejected, last, h_wanted, h_max)
         rejected = False
     return OK, t, h, n_acc, n_rej
