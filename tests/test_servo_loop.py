@@ -307,3 +307,18 @@ def test_the_span_integrator_follows_the_span_against_l_over_r(paper, paper3, ra
     for j in range(3):
         assert np.max(np.abs(res[f"q{j + 1}"] - X[:, j])) < 1e-6
     assert np.ptp(res["q1"]) > 0.1
+
+
+@settings(max_examples=200, deadline=None)  # (the first call compiles)
+@given(h=st.floats(1e-7, 1e-2), err=st.floats(0.0, 1.0), wanted=st.floats(1.0, 1e3),
+       h_max=st.floats(1e-6, 1.0), last=st.booleans(), rejected=st.booleans())
+def test_next_step_without_pow_is_the_full_formula(h, err, wanted, h_max, last, rejected):
+    """held._next_step skips the pow when the factor cannot matter: the same step size as the
+    whole rule, min(h min(cap, 0.9 err^-1/5), h_max), after a span's last step at least the
+    step wanted (capped), written out here."""
+    h_wanted = h * wanted  # (the shortcut's case: 5 h <= h_wanted, and its neighbours)
+    fac = 0.9 * err ** -0.2 if err > held.SMALL_ERROR else 5.0
+    expected = min(h * min(1.0 if rejected else 5.0, fac), h_max)
+    if last:
+        expected = max(expected, min(h_wanted, h_max))
+    assert held._next_step(h, err, rejected, last, h_wanted, h_max) == expected

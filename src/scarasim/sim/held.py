@@ -9,7 +9,9 @@ An interval short against the electrical time constant L/R (at 8 kHz, 125 us = 0
 paper robot) lies well inside the explicit step's stability region: one DP5 step of six cheap
 right-hand sides there costs a fraction of a RODAS4 step (Jacobian, LU, six stages).  The last
 slope of an interval is the first of the next (FSAL): only the currents' slopes change with the
-new voltage, and they are recomputed from it.
+new voltage, and they are recomputed from it.  A cheaper third-order pair (Bogacki-Shampine
+3(2)) was measured and left out: too inaccurate on the electrical mode (docs/control.md
+"Performance").
 """
 
 from __future__ import annotations
