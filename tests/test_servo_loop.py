@@ -310,13 +310,14 @@ def test_the_span_integrator_follows_the_span_against_l_over_r(paper, paper3, ra
 
 
 @settings(max_examples=200, deadline=None)  # (the first call compiles)
-@given(h=st.floats(1e-7, 1e-2), err=st.floats(0.0, 1.0), wanted=st.floats(1.0, 1e3),
-       h_max=st.floats(1e-6, 1.0), last=st.booleans(), rejected=st.booleans())
-def test_next_step_without_pow_is_the_full_formula(h, err, wanted, h_max, last, rejected):
+@given(h=st.floats(1e-7, 1e-2), err=st.one_of(st.floats(0.0, 0.02), st.floats(0.0, 1.0)),
+       wanted=st.floats(1.0, 8.0), cap=st.floats(0.5, 1e4), last=st.booleans(),
+       rejected=st.booleans())
+def test_next_step_without_pow_is_the_full_formula(h, err, wanted, cap, last, rejected):
     """held._next_step skips the pow when the factor cannot matter: the same step size as the
     whole rule, min(h min(cap, 0.9 err^-1/5), h_max), after a span's last step at least the
     step wanted (capped), written out here."""
-    h_wanted = h * wanted  # (the shortcut's case: 5 h <= h_wanted, and its neighbours)
+    h_wanted, h_max = h * wanted, h * cap  # (around the shortcut's edge 5 h = h_wanted)
     fac = 0.9 * err ** -0.2 if err > held.SMALL_ERROR else 5.0
     expected = min(h * min(1.0 if rejected else 5.0, fac), h_max)
     if last:
