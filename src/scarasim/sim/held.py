@@ -9,7 +9,9 @@ An interval short against the electrical time constant L/R (at 8 kHz, 125 us = 0
 paper robot) lies well inside the explicit step's stability region: one DP5 step of six cheap
 right-hand sides there costs a fraction of a RODAS4 step (Jacobian, LU, six stages).  The last
 slope of an interval is the first of the next (FSAL): only the currents' slopes change with the
-new voltage, and they are recomputed from it.
+new voltage, and they are recomputed from it.  A cheaper third-order pair (Bogacki-Shampine
+3(2)) was measured and left out: too inaccurate on the electrical mode (docs/control.md
+"Performance").
 """
 
 from __future__ import annotations
@@ -81,13 +83,31 @@ def _step_status(steps, max_steps, h, t):
 
 
 @_jit_inline
-def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y):
+def _step_factor(err):
+    """0.9 err^-1/5, at most 5 (no pow for a small error)."""
+    return 0.9 * err ** -0.2 if err > SMALL_ERROR else 5.0
+
+
+@_jit_inline
+def _next_step(h, err, rejected, last, h_wanted, h_max):
+    """The size of the step after an accepted one of size h and error err; after a span's last
+    step at least the size wanted before it was cut to land on the instant."""
+    if last and not rejected and 5.0 * h <= h_wanted:  # the factor cannot matter: no pow
+        return min(h_wanted, h_max)  # (the common case: a span shorter than the step wanted)
+    fac = _step_factor(err)
+    h = min(h * (min(1.0, fac) if rejected else min(5.0, fac)), h_max)
+    return max(h, min(h_wanted, h_max)) if last else h
+
+
+@_jit_inline
+def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, xs, xn, err_est,
+              f, w, Y):
     """Integrate the plant from tl[0] to tl[n - 1] by DP5 with error control (first step h,
     at most h_max), x advanced in place; the states at tl[1:n] into Y[1:n] (from the quartic
     dense output, the last one the step's end itself).  K (7, NX): K[0] the slope at (tl[0], x)
-    on entry, the slope at the end on return; W (5, NX): scratch.  Returns (status, the time
+    on entry, the slope at the end on return; xs, xn, err_est, f (NX,), w (7,): scratch (own
+    arrays, not rows of one: a view made every span costs its reference counting).  Returns (status, the time
     reached, the next step's size, n_accepted, n_rejected)."""
-    xs, xn, err_est, f, w = W[0], W[1], W[2], W[3], W[4, :7]
     t, t_end = tl[0], tl[n - 1]
     j, n_acc, n_rej, rejected = 1, 0, 0, False
     while j < n:
@@ -107,12 +127,10 @@ def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y
         _into_row(f, K, 6)
         dp5_error(K, h, NXP, err_est)
         err, finite = _error_norm(x, xn, err_est, NXP, atol, rtol, state_bound)
-        # 0.9 err^-1/5, at most 5 (no pow for a small error: the common case)
-        fac = 0.9 * err ** -0.2 if err > SMALL_ERROR else 5.0
         if err > 1.0 or not finite:  # redo smaller (not finite: maybe only too long a step)
             if not finite and h <= 1e-10:
                 return DIVERGED, t, h, n_acc, n_rej
-            h *= max(0.2, fac) if finite else 0.25
+            h *= max(0.2, _step_factor(err)) if finite else 0.25
             n_rej += 1
             rejected = True
             continue
@@ -131,8 +149,6 @@ def held_span(tl, n, x, P, rtol, atol, h, h_max, max_steps, state_bound, K, W, Y
             K[0, m] = K[6, m]
         t = t_new
         n_acc += 1
-        h = min(h * (min(1.0, fac) if rejected else min(5.0, fac)), h_max)
-        if last:
-            h = max(h, min(h_wanted, h_max))
+        h = _next_step(h, err, rejected, last, h_wanted, h_max)
         rejected = False
     return OK, t, h, n_acc, n_rej
