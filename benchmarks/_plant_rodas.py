@@ -85,16 +85,6 @@ def stages(t, h, x, f0, ft, G, piv, idx, n, K, xs, fs, P, breaks, coefs, M, v, s
 
 
 @jit
-def w_factored(J, G, piv, n, h):
-    """G = W = I / (h gamma) - J, LU-factored in place; False when singular."""
-    for a in range(n):
-        for b in range(n):
-            G[a, b] = -J[a, b]
-        G[a, a] += 1.0 / (h * rodas.GAMMA)
-    return rodas.lu_factor(G, n, piv)
-
-
-@jit
 def error_norm(x, xn, e, idx, n, atol, rtol, state_bound):
     """(RMS of e over the used states in units of their tolerances, whether xn is finite and
     within the bound)."""
@@ -148,7 +138,7 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
             fd_jacobian(t, x, slopes[0], t_stop, P, breaks, coefs, idx, n, J, ft, xp, fp, M, v,
                         sw)
             fresh_jac = True
-        if not w_factored(J, G, piv, n, h):  # W singular: retry with another step
+        if not rodas.w_factor(J, G, piv, h, n):  # W singular: retry with another step
             h, n_rej = 0.5 * h, n_rej + 1
             continue
         stages(t, h, x, slopes[0], ft, G, piv, idx, n, K, xs, fs, P, breaks, coefs, M, v, sw)

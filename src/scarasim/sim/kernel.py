@@ -23,7 +23,7 @@ from .loop import (  # noqa: F401  (the kernel's interface: layout, blocks, righ
     D_KETAKT, D_KI, D_KP, D_L, D_R, D_RFF, D_VFF, D_VS, DIVERGED, NP, NX, OK, P_DRIVE, P_F0,
     P_FC, P_FFT, P_G3, P_H, P_M11_0, P_M11_C, P_M12_0, P_M13, P_M22, P_M33, P_STRIDE, P_SURF,
     STEP_TOO_SMALL, TOO_MANY_STEPS, clamp_gap, clamped_law, control, drive, jacobian, outputs,
-    outputs_into, pack, ref_eval, ref_joint, ref_piece, ref_rates, reference_into, rhs,
+    outputs_into, pack, ref_acc, ref_eval, ref_joint, ref_piece, ref_rates, reference_into, rhs,
     rhs_sides, thrust_force)
 from .rodas import hermite
 
@@ -420,11 +420,7 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         if not fresh_jac:
             jacobian(t, x, f0, P, breaks, coefs, nx, J, ft)
             fresh_jac = True
-        for a in range(nx):
-            for b in range(nx):
-                G[a, b] = -J[a, b]
-            G[a, a] += 1.0 / (h * rodas.GAMMA)
-        if not rodas.lu_factor(G, nx, piv):
+        if not rodas.w_factor(J, G, piv, h, nx):
             h *= 0.5
             n_rej += 1
             continue

@@ -123,6 +123,17 @@ def ref_joint(coefs, k, tau, hold, j):
     return p, (0.0 if hold else dp)
 
 
+@_jit_inline
+def ref_acc(coefs, k, tau, hold, j):
+    """Reference acceleration of joint j on piece k at local time tau (0 when holding)."""
+    if hold:
+        return 0.0
+    a = 0.0
+    for n in range(5, 1, -1):
+        a = a * tau + n * (n - 1) * coefs[k, n, j]
+    return a
+
+
 @_jit
 def ref_eval(t, breaks, coefs, r, rd):
     """Reference position r[0:3] and velocity rd[0:3] at time t (hold outside the breaks)."""
@@ -295,11 +306,9 @@ def ref_rates(coefs, k, tau, hold, j):
     if hold:
         return 0.0, 0.0
     dp = 0.0
-    ddp = 0.0
     for n in range(5, 1, -1):
         dp = dp * tau + n * coefs[k, n, j]
-        ddp = ddp * tau + n * (n - 1) * coefs[k, n, j]
-    return dp * tau + coefs[k, 1, j], ddp
+    return dp * tau + coefs[k, 1, j], ref_acc(coefs, k, tau, hold, j)
 
 
 @_jit_inline

@@ -27,7 +27,8 @@ import numpy as np
 from ..common.jit import jit, jit_inline
 from ..model import rigid4
 from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED, EVENT_EDGE,
-                     OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_piece)
+                     OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_acc, ref_joint,
+                     ref_piece)
 from .rodas import hermite
 
 #: a switch closer than this to the step's start is stepped over (the error control still
@@ -134,19 +135,9 @@ def _mark_coupled(P, G) -> None:
 
 @jit_inline
 def ref_joint3(coefs, k, tau, hold, j):
-    """Reference position, velocity and acceleration of joint j (Horner)."""
-    p = 0.0
-    dp = 0.0
-    ddp = 0.0
-    for n in range(5, 1, -1):
-        ddp = ddp * tau + n * (n - 1) * coefs[k, n, j]
-    for n in range(5, 0, -1):
-        p = p * tau + coefs[k, n, j]
-        dp = dp * tau + n * coefs[k, n, j]
-    p = p * tau + coefs[k, 0, j]
-    if hold:
-        return p, 0.0, 0.0
-    return p, dp, ddp
+    """Reference position, velocity and acceleration of joint j (Horner; 0, 0 when holding)."""
+    p, dp = ref_joint(coefs, k, tau, hold, j)
+    return p, dp, ref_acc(coefs, k, tau, hold, j)
 
 
 # scratch vector v of rhs(): its slices

@@ -73,6 +73,17 @@ def lu_factor(G, n, piv):
 
 
 @_jit_inline
+def w_factor(J, G, piv, h, n):
+    """W = I / (h gamma) - J of J[:n, :n] into G, LU-factored in place (:func:`lu_factor`);
+    False when W is singular."""
+    for a in range(n):
+        for b in range(n):
+            G[a, b] = -J[a, b]
+        G[a, a] += 1.0 / (h * GAMMA)
+    return lu_factor(G, n, piv)
+
+
+@_jit_inline
 def lu_solve(G, n, piv, b):
     """Solve (LU) y = b in place, with G and piv from :func:`lu_factor`."""
     for k in range(n):

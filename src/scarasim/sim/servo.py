@@ -58,23 +58,12 @@ def clamp(u, lim):
 
 
 @_jit_inline
-def ref_acc(coefs, k, tau, hold, j):
-    """Reference acceleration of joint j on piece k at local time tau (0 when holding)."""
-    if hold:
-        return 0.0
-    a = 0.0
-    for n in range(5, 1, -1):
-        a = a * tau + n * (n - 1) * coefs[k, n, j]
-    return a
-
-
-@_jit_inline
 def reference_at(t, breaks, coefs, r, rd, rdd):
     """r, rd, rdd (3,) of the reference at t."""
     k, tau, hold = kernel.ref_piece(t, breaks)
     for j in range(3):
         r[j], rd[j] = kernel.ref_joint(coefs, k, tau, hold, j)
-        rdd[j] = ref_acc(coefs, k, tau, hold, j)
+        rdd[j] = kernel.ref_acc(coefs, k, tau, hold, j)
 
 
 @_jit

@@ -216,16 +216,6 @@ def _contact_gradient(x, d3dd, Pm, row5, nx, grad):
 
 
 @_jit_inline
-def _factor(J, G, piv, h, nx):
-    """W = I / (h gamma) - J into G, LU-factored; False when singular."""
-    for a in range(nx):
-        for b in range(nx):
-            G[a, b] = -J[a, b]
-        G[a, a] += 1.0 / (h * rodas.GAMMA)
-    return rodas.lu_factor(G, nx, piv)
-
-
-@_jit_inline
 def _write_outputs(t_out, j_out, t, h, x, f0, xn, fn, nx, Y, resting):
     """The output rows inside (t, t + h] from the step's Hermite interpolant; the next row.
     A resting quill's d3 and d3' are written as held (not rounded by the interpolant)."""
@@ -285,7 +275,7 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
         if not fresh_jac:
             _mode_jacobian(t, x, f0, Pm, mode, breaks, coefs, nx, J, ft, jac_scratch)
             fresh_jac = True
-        if not _factor(J, G, piv, h, nx):
+        if not rodas.w_factor(J, G, piv, h, nx):
             h *= 0.5
             n_rej += 1
             continue
