@@ -366,3 +366,24 @@ def test_cobra600_has_no_drive_data(call):
     with pytest.raises(scarasim.MissingDataError) as info:
         call(load_robot("cobra600"))
     assert "[links]" in str(info.value) and "[drives]" in str(info.value)
+
+
+def test_joint_drive_limits_follow_a_plants_transmission(paper, capsys):
+    """With a ball-screw spline drive 3 turns n3 2 pi / lead per metre of stroke (not its
+    gear's k): its stall force and no-load speed scale by that reduction over k; drive 4 is
+    listed; a paper-like robot's limits are drive_limits'.  `scarasim drives` prints them."""
+    from scarasim.cli.main import main
+
+    assert drives.joint_drive_limits(paper) == drives.drive_limits(paper)
+    r = load_robot("scara600")
+    lims, plain = drives.joint_drive_limits(r), drives.drive_limits(r)
+    assert [d.joint for d in lims] == [1, 2, 3, 4]
+    d3 = r.drives[2]
+    ratio = d3.gear_ratio * 2 * math.pi / r.plant.spline.lead / d3.k
+    assert lims[2].stall_force == pytest.approx(plain[2].stall_force * ratio, rel=1e-12)
+    assert lims[2].no_load_speed == pytest.approx(plain[2].no_load_speed / ratio, rel=1e-12)
+    assert lims[:2] == plain[:2]
+    assert main(["drives", "scara600"]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()[2:6]]
+    assert [row[0] for row in rows] == ["1", "2", "3", "4"]
+    assert float(rows[2][3]) == pytest.approx(lims[2].stall_force, rel=1e-3)

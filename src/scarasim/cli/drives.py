@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 
-
 def register(subparsers) -> None:
     p = subparsers.add_parser("drives", help="each drive's limits at its joint (no-load speed, stall)")
     p.add_argument("robot", metavar="NAME|FILE", help="preset name or robot TOML file")
@@ -15,15 +14,7 @@ def cmd_drives(args) -> int:
     from ..model.robot import load_robot
 
     robot = load_robot(args.robot)
-    lims = drives.drive_limits(robot)
-    if robot.plant is not None:
-        from ..model.rigid4 import transmission
-
-        G = transmission(robot)
-        lims = [drives.one_drive_limits(d, j, G[j - 1, j - 1]) for j, d in
-                enumerate(robot.drives, 1)]
-        if robot.plant.drive4 is not None:
-            lims.append(drives.one_drive_limits(robot.plant.drive4, 4, G[3, 3]))
+    lims = drives.joint_drive_limits(robot)
     i_hold, v_hold = drives.quill_holding(robot)
     print(f"robot {robot.name}: drive limits at the joints (from the robot file)")
     print(f"  {'drive':<7}{'no-load speed':>18}{'stall force':>16}{'stall current':>16}")

@@ -53,7 +53,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from ..common.errors import InputError, MissingDataError
-from ..model.drives import drive_constants, drive_limits
+from ..model.drives import drive_constants, drive_limits, joint_drive_limits
 from ..model.dynamics import rotor_armature
 from ..model import rigid4
 from . import export_plant
@@ -174,7 +174,7 @@ def urdf(robot, *, transmissions: bool = True) -> str:
     if plant:
         bodies = export_plant.plant_bodies(robot, bodies)
         n_driven = export_plant.driven_joints(robot)
-        limits, damping = export_plant.joint_drive_limits(robot), export_plant.joint_damping(robot)
+        limits, damping = joint_drive_limits(robot), export_plant.joint_damping(robot)
     elif dyn:
         n_driven, limits, damping = 3, drive_limits(robot), [d["damping"] for d in drives]
     vel = robot.limits.velocity

@@ -23,7 +23,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import rigid4
-from ..model.drives import one_drive_limits
 
 
 def is_plant(robot) -> bool:
@@ -36,13 +35,6 @@ def is_plant(robot) -> bool:
 def driven_joints(robot) -> int:
     """3, or 4 with [drives.4]."""
     return 4 if robot.plant is not None and robot.plant.drive4 is not None else 3
-
-
-def joint_drive_limits(robot) -> list:
-    """Per driven joint: DriveLimits with the motor turning G_jj per unit of its own joint."""
-    G = rigid4.transmission(robot)
-    drives = rigid4.all_drives(robot)[:driven_joints(robot)]
-    return [one_drive_limits(d, j + 1, G[j, j]) for j, d in enumerate(drives)]
 
 
 def joint_damping(robot) -> list[float]:

@@ -30,11 +30,11 @@ HARDWARE_PLACEHOLDER = "mock_components/GenericSystem"
 
 
 def _command_range(robot, j: int, command: str) -> tuple[float, float]:
-    from ..model.drives import drive_limits
+    from ..model.drives import drive_limits, joint_drive_limits
 
     if command == "position":
         return tuple(export._limits(robot)[j])
-    lim = (export_plant.joint_drive_limits(robot) if export_plant.is_plant(robot)
+    lim = (joint_drive_limits(robot) if export_plant.is_plant(robot)
            else drive_limits(robot))[j]
     if command == "velocity":
         vel = robot.limits.velocity
@@ -96,7 +96,7 @@ def side_file(robot) -> str:
     """YAML with each drive's rotor, transmission and motor constants, its joint-side
     armature and damping, and the controller gains."""
     from ..common.version import __version__
-    from ..model.drives import drive_constants, drive_limits
+    from ..model.drives import drive_constants, drive_limits, joint_drive_limits
     from ..model.dynamics import rotor_armature
 
     _require_drives(robot)
@@ -108,7 +108,7 @@ def side_file(robot) -> str:
              f"robot: {_yaml_value(robot.name)}", "drives:"]
     ctl = robot.controller
     plant = export_plant.is_plant(robot)
-    limits = export_plant.joint_drive_limits(robot) if plant else drive_limits(robot)
+    limits = joint_drive_limits(robot) if plant else drive_limits(robot)
     drives = list(robot.drives) + ([robot.plant.drive4] if len(limits) == 4 else [])
     for j, (d, lim) in enumerate(zip(drives, limits)):
         c = drive_constants(d)

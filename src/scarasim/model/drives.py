@@ -125,6 +125,19 @@ def drive_limits(robot) -> list[DriveLimits]:
     return [one_drive_limits(d, j, d.k) for j, d in enumerate(robot.drives, 1)]
 
 
+def joint_drive_limits(robot) -> list[DriveLimits]:
+    """:func:`drive_limits` through a real plant's transmission (model/rigid4.py: drive 3's
+    screw reduction with a spline), with drive 4 when the robot file has [drives.4]; the same
+    as drive_limits for a robot without plant options."""
+    if robot.plant is None:
+        return drive_limits(robot)
+    from .rigid4 import all_drives, transmission
+
+    G = transmission(robot)
+    drives = [d for d in all_drives(robot) if d is not None]
+    return [one_drive_limits(d, j, G[j - 1, j - 1]) for j, d in enumerate(drives, 1)]
+
+
 def one_drive_limits(d, joint: int, k: float) -> DriveLimits:
     """:class:`DriveLimits` of one drive whose motor turns k rad per unit of its joint
     (``Drive.k``; with a spline, the motor speed per unit of its own joint alone)."""
