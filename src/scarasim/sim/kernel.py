@@ -24,7 +24,7 @@ from .loop import (  # noqa: F401  (the kernel's interface: layout, blocks, righ
     P_FC, P_FFT, P_G3, P_H, P_M11_0, P_M11_C, P_M12_0, P_M13, P_M22, P_M33, P_STRIDE, P_SURF,
     STEP_TOO_SMALL, TOO_MANY_STEPS, clamp_gap, clamped_law, control, drive, jacobian, outputs,
     outputs_into, pack, ref_acc, ref_eval, ref_joint, ref_piece, ref_rates, reference_into, rhs,
-    rhs_sides, thrust_force)
+    rhs_sides, thrust_at, thrust_force, windup_rate)
 from .rodas import hermite
 
 # Dormand-Prince 5(4) tableau, and Shampine's quartic dense output (as in scipy's RK45).

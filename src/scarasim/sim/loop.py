@@ -147,7 +147,16 @@ def thrust_force(x, P):
     """Drilling thrust on the quill (N, negative: it pushes the tool up), 0 above the plate."""
     if x[2] <= P[P_SURF]:
         return 0.0
-    return -(P[P_F0] + P[P_FC] * max(x[5], 0.0))
+    return thrust_at(P[P_SURF], P[P_F0], P[P_FC], x[2], x[5])
+
+
+@_jit_inline
+def thrust_at(surface, f0, per_feed, d3, d3_dot):
+    """:func:`thrust_force` of the quill at d3 moving at d3_dot (a sampled controller's
+    measurement, say), on scalars."""
+    if d3 <= surface:
+        return 0.0
+    return -(f0 + per_feed * max(d3_dot, 0.0))
 
 
 @_jit_inline
@@ -168,14 +177,21 @@ def clamped_law(e, ed, z, v_ff, kp, kd, ki, vs, aw, kb):
     counts are not pruned)."""
     u = kp * e + kd * ed + ki * z + v_ff
     v = min(max(u, -vs), vs)  # branch-free: the clamp's side changes often
-    dz = e
-    if v != u and ki > 0.0:
-        if aw == AW_CLAMPING:
-            if e * u > 0.0:  # integrating would push deeper into saturation
-                dz = 0.0
-        elif aw == AW_BACKCALC:
-            dz = e + kb * (v - u) / ki
-    return v, dz, u
+    return v, windup_rate(e, u, v, ki, aw, kb), u
+
+
+@_jit_inline
+def windup_rate(e, u, v, ki, aw, kb):
+    """dz/dt of the error integral under the anti-windup rule: e, unless the clamp holds
+    (v != u) with an integral on, where clamping stops it while integrating would push deeper
+    into saturation and back-calculation adds kb (v - u) / ki."""
+    if v == u or ki <= 0.0:
+        return e
+    if aw == AW_CLAMPING:
+        return 0.0 if e * u > 0.0 else e
+    if aw == AW_BACKCALC:
+        return e + kb * (v - u) / ki
+    return e
 
 
 @_jit_inline

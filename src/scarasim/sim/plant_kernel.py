@@ -28,7 +28,7 @@ from ..common.jit import jit, jit_inline
 from ..model import rigid4
 from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED, EVENT_EDGE,
                      OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_acc, ref_joint,
-                     ref_piece)
+                     ref_piece, windup_rate)
 from .rodas import hermite
 
 #: a switch closer than this to the step's start is stepped over (the error control still
@@ -183,18 +183,6 @@ def amplifier(u, w, vs, has_limit, ke, r, i_lim):
     v = min(max(vc, lo), hi)
     v = min(max(v, -vs), vs)
     return v, (1.0 if v != vc else 0.0), u - vs, u + vs, vc - hi, vc - lo
-
-
-@jit_inline
-def windup_rate(e, u, v, ki, aw, kb):
-    """dz/dt of the error integral with the anti-windup rule (as kernel.control)."""
-    if v == u or ki <= 0.0:
-        return e
-    if aw == AW_CLAMPING:
-        return 0.0 if e * u > 0.0 else e
-    if aw == AW_BACKCALC:
-        return e + kb * (v - u) / ki
-    return e
 
 
 @jit_inline

@@ -141,8 +141,8 @@ def pd_voltage(S, j, q, qd, r, rd, z, i_ff):
     v_robot, mode, T = S[pr + kernel.D_VFF], S[S_FF], S[S_TSLOW]
     r_iff, emf = S[pm + kernel.D_R] * i_ff, S[pm + kernel.D_KEK] * rd[j]
     thrust_ff, per_newton = (j == 2) * S[S_P + kernel.P_FFT], S[pr + kernel.D_RFF]
-    thrust = measured_thrust(S[S_P + kernel.P_SURF], S[S_P + kernel.P_F0], S[S_P + kernel.P_FC],
-                             q[2], qd[2])
+    thrust = kernel.thrust_at(S[S_P + kernel.P_SURF], S[S_P + kernel.P_F0],
+                              S[S_P + kernel.P_FC], q[2], qd[2])
     v_ff = pd_feedforward(v_robot, mode, r_iff, emf, thrust_ff, per_newton * thrust)
     v, dz, _ = kernel.clamped_law(e, ed, z, v_ff, kp, kd, ki, vs, aw, kb)
     return v, z + dz * T
@@ -193,14 +193,6 @@ def cascade_voltage(k_cur, k_cur_i, vs, T, e_cur, z_cur, emf):
     """Current PI of a drive with back-EMF feed-forward: (its voltage, clamped at +-Vs; the
     current integral after the sample); e_cur: the current error."""
     return pi_step(e_cur, z_cur, k_cur, k_cur_i, emf, 0.0, vs, T)
-
-
-@_jit_inline
-def measured_thrust(surface, f0, per_feed, q3, qd3):
-    """kernel.thrust_force at the measured quill position q3 and speed qd3."""
-    if q3 <= surface:
-        return 0.0
-    return -(f0 + per_feed * max(qd3, 0.0))
 
 
 @_jit
