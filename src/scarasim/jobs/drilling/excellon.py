@@ -19,9 +19,8 @@ from __future__ import annotations
 
 import re
 
-from .program import INCH, MM, LineReader, Program, ProgramHole
+from .program import INCH, MM, NUMBER, WORD, LineReader, Program, ProgramHole
 
-_WORD = re.compile(r"([A-Z])([+-]?[0-9]*\.?[0-9]*)")
 _UNITS = re.compile(r"^(METRIC|INCH)((?:,[A-Z0-9.]+)*)$")
 _TOOL_DEF = re.compile(r"^T(\d+)((?:[CFSBHZ][+-]?[0-9.]+)*)$")
 _DEFAULT_DIGITS = {"mm": (3, 3), "inch": (2, 4)}
@@ -48,7 +47,7 @@ class _State:
 
     def number(self, text: str, letter: str) -> float:
         """A coordinate word's value in m."""
-        if not re.fullmatch(r"[+-]?(\d+\.?\d*|\.\d+)", text):
+        if not NUMBER.fullmatch(text):
             raise self.rd.error(f"{letter}{text}: not a number")
         if "." in text:
             return float(text) * self.scale
@@ -129,7 +128,7 @@ def _header_line(st: _State, line: str) -> bool:
 
 def _tool_definition(st: _State, tool: int, words: str, line: str) -> None:
     diameter = None
-    for letter, value in _WORD.findall(words):
+    for letter, value in WORD.findall(words):
         if letter == "C":
             diameter = float(value) * st.scale
     if diameter is None or not diameter > 0:
@@ -140,7 +139,7 @@ def _tool_definition(st: _State, tool: int, words: str, line: str) -> None:
 
 
 def _body_line(st: _State, line: str) -> None:
-    words = _WORD.findall(line)
+    words = WORD.findall(line)
     if "".join(a + b for a, b in words) != line:
         raise st.rd.error(f"{line!r}: not a sequence of code words (letter and number)")
     coords: dict[str, str] = {}

@@ -24,9 +24,8 @@ from __future__ import annotations
 
 import re
 
-from .program import INCH, MM, LineReader, Program, ProgramHole
+from .program import INCH, MM, NUMBER, WORD, LineReader, Program, ProgramHole
 
-_WORD = re.compile(r"([A-Z])([+-]?[0-9]*\.?[0-9]*)")
 _COMMENT = re.compile(r"\([^)]*\)")
 _NOOP_G = {17, 40, 49, 54, 94, 98, 99}
 _NOOP_M = {0, 1, 3, 4, 5, 8, 9}
@@ -67,11 +66,11 @@ def parse(text: str, *, source: str = "<gcode>", initial_z: float | None = None)
 
 
 def _words(st: _State, line: str) -> list[tuple[str, str]]:
-    words = _WORD.findall(line)
+    words = WORD.findall(line)
     if "".join(a + b for a, b in words) != line:
         raise st.rd.error(f"{line!r}: not a sequence of code words (letter and number)")
     for letter, value in words:
-        if not re.fullmatch(r"[+-]?(\d+\.?\d*|\.\d+)", value):
+        if not NUMBER.fullmatch(value):
             raise st.rd.error(f"{letter}{value}: not a number")
     return words
 

@@ -8,12 +8,17 @@ Readers: :mod:`.excellon` (``.drl``, ``.xln``, ``.exc``) and :mod:`.gcode` (``.n
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 from ...common.errors import InputError
 
 INCH = 0.0254  # m
 MM = 1e-3  # m
+#: A word of either format: its letter and the text of its number (checked by NUMBER).
+WORD = re.compile(r"([A-Z])([+-]?[0-9]*\.?[0-9]*)")
+#: A number as both formats write it: a sign, digits, at most one decimal point.
+NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)")
 
 
 class ProgramError(InputError):
