@@ -502,10 +502,14 @@ def test_killed_study_resumes_without_recomputing(tmp_path):
     out = tmp_path / "out"
     args = [SCARASIM, "sweep", str(path), "--out", str(out), "--workers", "2",
             "--chunk-size", "1"]
+    import pyarrow.parquet  # noqa: F401  (loaded now: loading it in the watch took long
+    # enough for a fast study to finish every run)
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
-        if (out / "parts").is_dir() and len(sweep.read_results(out)) >= 2:
+        # count the part files (a fold every few seconds moves them into results.parquet)
+        if len(list((out / "parts").glob("part-*.parquet"))) >= 2 or \
+                ((out / "results.parquet").exists() and len(sweep.read_results(out)) >= 2):
             break
         time.sleep(0.003)
     assert proc.poll() is None, "the study finished before it could be killed: " + \
