@@ -492,12 +492,12 @@ def test_pareto_front_is_exactly_the_non_dominated_points(points):
 def test_killed_study_resumes_without_recomputing(tmp_path):
     """SIGKILL the study process after some runs; the folder stays readable, the workers go,
     and --resume computes exactly the missing runs."""
-    # 90 runs of some tens of ms each; the kill follows the second finished chunk within
-    # milliseconds, leaving most runs to the resumed study (with 30 a loaded machine once
-    # finished them all before the watcher saw two)
+    # 600 runs of a few ms each; the kill follows the second finished chunk within
+    # milliseconds, leaving most runs to the resumed study (with 30 or 90 runs a loaded
+    # machine finished them all before the watcher saw two)
     text = PAPER_STUDY.replace('values = [60, 120]', 'values = [30, 60, 120]').replace(
-        'values = [300, 1200]', 'range = [150, 2400]\nnum = 30').replace("5e-3", "1e-3")
-    n_runs = 90
+        'values = [300, 1200]', 'range = [150, 2400]\nnum = 200').replace("5e-3", "1e-3")
+    n_runs = 600
     path = write(tmp_path, text)
     out = tmp_path / "out"
     args = [SCARASIM, "sweep", str(path), "--out", str(out), "--workers", "2",
