@@ -144,12 +144,22 @@ class _ResultStore:
         self.last_fold = time.monotonic()
 
     def load_existing(self) -> list[str]:
-        """Take in the folder's recorded runs; returns warnings (the part files set aside)."""
+        """Take in the folder's recorded runs, each file read once; returns warnings (the part
+        files set aside).  The folder is locked, so nothing changes it while it is read."""
         self._remove_temporaries()
-        warnings = self._set_aside_damaged_parts()
+        warnings = []
         names = set(self.schema.names)
-        for row in read_results(self.out_dir):
-            self.rows[row["run_id"]] = {k: row.get(k) for k in names}
+        results = self.out_dir / RESULTS_FILE
+        for path in ([results] if results.is_file() else []) + _part_files(self.out_dir):
+            try:
+                rows = _read_rows(path)
+            except DamagedFileError as exc:
+                if path == results:  # the folded runs of a whole study: not set aside
+                    raise
+                warnings.append(self._set_aside(path, exc.reason))
+                continue
+            for row in rows:
+                self.rows.setdefault(row["run_id"], {k: row.get(k) for k in names})
         self.unfolded = _part_files(self.out_dir)
         return warnings
 
@@ -163,19 +173,13 @@ class _ResultStore:
         for tmp in stale:
             tmp.unlink(missing_ok=True)
 
-    def _set_aside_damaged_parts(self) -> list[str]:
+    @staticmethod
+    def _set_aside(part: Path, reason: str) -> str:
         # a damaged part holds a few runs at most, which are computed again: rename it (kept
         # for a look, out of the part-*.parquet pattern) rather than stop the study
-        warnings = []
-        for part in _part_files(self.out_dir):
-            try:
-                _read_rows(part)
-            except DamagedFileError as exc:
-                aside = part.with_name(part.name + ".corrupt")
-                part.replace(aside)
-                warnings.append(f"{part}: {exc.reason}; set aside as {aside.name}: the runs "
-                                "it held are computed again")
-        return warnings
+        aside = part.with_name(part.name + ".corrupt")
+        part.replace(aside)
+        return f"{part}: {reason}; set aside as {aside.name}: the runs it held are computed again"
 
     def add(self, rows: list[dict]) -> None:
         self.seq += 1
