@@ -272,27 +272,6 @@ def test_nan_in_a_batch_override_or_the_start_is_named(paper, paper3):
 # --------------------------------------------------------------------------- step budget
 
 
-def test_the_stable_step_matches_long_runs(paper, paper3):
-    """The stability-bounded step estimate against the explicit integrator's average over a
-    long hold (the integrator of a run with a thrust): an upper bound of the step, within 3 %."""
-    from scarasim.sim import checks, kernel
-    from scarasim.sim.simulation import DEFAULT_ATOL, DEFAULT_RTOL
-
-    h = checks.stable_step(kernel.pack(paper), paper3, 2.5)
-    # real-axis limit of Dormand-Prince 5(4): R(z) = 1 + z + ... + z^5/120 + z^6/600 = -1
-    # at z = -3.3066; the electrical mode is a little slower than R / L = 2692 1/s
-    assert 3.3066 / (3.5 / 1.3e-3) < h < 1.05 * 3.3066 / (3.5 / 1.3e-3)
-    x0 = np.zeros(kernel.NX)
-    x0[:3] = paper3.q_start[:3]
-    out = kernel.integrate_dp5(x0, np.linspace(0.0, 50.0, 1001), kernel.pack(paper),
-                               paper3.breaks, paper3.coefs, DEFAULT_RTOL, DEFAULT_ATOL, 2.5,
-                               10**7, 1e6)
-    mean = 50.0 / out[4]
-    assert 0.97 * h < mean <= h, (mean, h)
-    # the stiff integrator (simulate's, without a thrust) is not bounded by it
-    assert simulate(paper, paper3, t_end=50.0, dt_out=0.05).summary["n_steps"] < out[4] / 50
-
-
 def test_a_run_that_cannot_fit_the_step_cap_is_refused_at_once(paper, paper3):
     from scarasim.sim import kernel
 
@@ -307,8 +286,9 @@ def test_a_run_that_cannot_fit_the_step_cap_is_refused_at_once(paper, paper3):
     try:
         with pytest.raises(InputError) as info:
             simulate(paper, paper3, t_end=1e3, dt_out=1.0, h_max=1e-4)
-        with pytest.raises(InputError) as thrust:  # explicit steps: the electrical mode
-            simulate(paper, paper3, t_end=1e5, dt_out=1.0, thrust=(0.05, 8.0, 200.0))
+        with pytest.raises(InputError) as thrust:  # the same bound with a thrust
+            simulate(paper, paper3, t_end=1e3, dt_out=1.0, h_max=1e-4,
+                     thrust=(0.05, 8.0, 200.0))
     finally:
         kernel.integrate = real
     assert not calls  # refused before integrating
@@ -316,13 +296,13 @@ def test_a_run_that_cannot_fit_the_step_cap_is_refused_at_once(paper, paper3):
     # 1e3 s / 1e-4 s = 1e7 steps; the cap 5e6 steps covers 5e6 * 1e-4 s = 500 s
     assert "t_end = 1000 s needs about 1e+07 integrator steps (h_max = 0.0001 s)" in text, text
     assert "max_steps = 5000000" in text and "at most 500 s" in text, text
-    # 1e5 s / 1.27 ms = 7.9e7 steps; the cap covers 5e6 * 1.27 ms = 6.3e3 s
-    text = str(thrust.value)
-    assert "needs about 7.9e+07 integrator steps (the explicit step" in text, text
-    assert "at most 6.3" in text, text
+    assert str(thrust.value) == text
     with pytest.raises(InputError, match="needs about"):
         scarasim.simulate_batch(paper, paper3, [{}, {"drives.2.L": 2e-3}], t_end=1e3,
                                  dt_out=1.0, h_max=1e-4)
-    # long runs fit now: 1e6 s at rest take some hundred steps
+    # long runs fit now: 1e6 s at rest take some hundred steps; with a thrust too (its
+    # contact modes are RODAS4 steps, not bounded by the electrical mode)
     res = simulate(paper, paper3, t_end=1e6, dt_out=1e3)
+    assert res.success and res.summary["n_steps"] < 5000
+    res = simulate(paper, paper3, t_end=1e4, dt_out=10.0, thrust=(0.05, 8.0, 200.0))
     assert res.success and res.summary["n_steps"] < 5000

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel
 from ..common.errors import InputError
 from ..motion.reference import Reference, check_arrays, check_time
 
@@ -141,61 +140,6 @@ def finite_inputs(**values) -> None:
 
 # --------------------------------------------------------------------------- step budget
 
-def _dp5_stability(z: np.ndarray) -> np.ndarray:
-    """|R(z)| of Dormand-Prince 5(4) (the 5th-order solution that the integrator keeps)."""
-    return np.abs(1 + z * (1 + z * (1 / 2 + z * (1 / 6 + z * (1 / 24 + z * (1 / 120
-                                                                         + z / 600))))))
-
-
-def _stable_steps(lam: np.ndarray) -> np.ndarray:
-    """Largest h with h * lam inside the stability region (from the origin outwards), for
-    each decaying mode lam: a scan for the first exit, then bisection."""
-    hi = 4.0 / np.abs(lam)  # the region lies within |z| < 3.6 in the left half-plane
-    frac = np.arange(1, 65) / 64
-    outside = _dp5_stability(frac[:, None] * hi * lam) > 1.0  # (64, n)
-    first = np.where(outside.any(axis=0), outside.argmax(axis=0), len(frac) - 1)
-    lo, hi = np.where(first > 0, frac[first - 1], 0.0) * hi, frac[first] * hi
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        inside = _dp5_stability(mid * lam) <= 1.0
-        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
-    return lo
-
-
-def stable_step(P, reference: Reference, t: float) -> float:
-    """Largest step the explicit integrator (kernel.integrate_dp5_into, which integrates a
-    run with a drilling thrust) can keep up on the loop (parameter vector P)
-    held at rest at the reference's start or end configuration (the larger of the two: a
-    long run's step count is at least t_end / this).  Bounded by the fastest decaying mode,
-    the armature's electrical one: about 3.4 L/R, 1.27 ms at the end of paper-3, where 50 s
-    runs average 1.25 ms per step."""
-    h = []
-    for q in (reference.q_start, reference.q_end):
-        x = np.zeros(kernel.NX)
-        x[:3] = q[:3]
-        lam = np.linalg.eigvals(_jacobian(P, reference, x, t))
-        lam = lam[lam.real < -1e-9 * np.abs(lam)]  # decaying modes only bound the step
-        h.append(float(np.min(_stable_steps(lam))) if lam.size else math.inf)
-    return max(h)
-
-
-def _jacobian(P, reference, x, t) -> np.ndarray:
-    """d(dx/dt)/dx of the physical states (q, qd, i) by central differences."""
-    breaks = np.ascontiguousarray(reference.breaks, dtype=float)
-    coefs = np.ascontiguousarray(reference.coefs, dtype=float)
-    J = np.empty((9, 9))
-    fp, fm = np.empty(kernel.NX), np.empty(kernel.NX)
-    for m in range(9):
-        d = 1e-7 * max(1.0, abs(x[m]))
-        xp, xm = x.copy(), x.copy()
-        xp[m] += d
-        xm[m] -= d
-        kernel.rhs(t, xp, P, breaks, coefs, fp)
-        kernel.rhs(t, xm, P, breaks, coefs, fm)
-        J[:, m] = (fp[:9] - fm[:9]) / (2 * d)
-    return J
-
-
 #: A cap below this many steps is a deliberate short run (a probe, a test): running into it
 #: takes well under a second, and the run returns its partial result as a failure.
 CHECKED_CAP = 100_000
@@ -203,24 +147,18 @@ CHECKED_CAP = 100_000
 
 def check_step_budget(Ps, reference: Reference, run: Settings) -> None:
     """Refuse a run whose step count exceeds max_steps before it starts, unless the cap is
-    small (:data:`CHECKED_CAP`).  The stiff integrator's step is bounded by h_max only, so a run
-    needs at least t_end / h_max steps; with a drilling thrust (explicit steps) by the
-    electrical mode too (:func:`stable_step`, for the variant with the most steps)."""
+    small (:data:`CHECKED_CAP`).  The integrators' steps (RODAS4, with or without a drilling
+    thrust) are bounded by h_max only, not by the electrical mode, so a run needs at least
+    t_end / h_max steps.  Ps: the parameter vectors of the variants (one per run)."""
     if run.max_steps < CHECKED_CAP:
         return
-    h, why = run.h_max, f"h_max = {run.h_max:.3g} s"
-    if any(np.isfinite(P[kernel.P_SURF]) for P in Ps):
-        h_stable = min(stable_step(P, reference, run.t_end) for P in Ps)
-        if h_stable < h:
-            h, why = h_stable, ("the explicit step of a run with a thrust stays below "
-                                f"{h_stable * 1e3:.3g} ms, bounded by the drives' electrical mode")
-    needed = run.t_end / h
+    needed = run.t_end / run.h_max
     if needed <= run.max_steps:
         return
     raise InputError(
-        f"t_end = {run.t_end:g} s needs about {needed:.2g} integrator steps ({why}), more than "
-        f"max_steps = {run.max_steps}: shorten t_end to at most {run.max_steps * h:.3g} s, or "
-        f"raise h_max or max_steps above {needed:.2g}")
+        f"t_end = {run.t_end:g} s needs about {needed:.2g} integrator steps (h_max = "
+        f"{run.h_max:.3g} s), more than max_steps = {run.max_steps}: shorten t_end to at most "
+        f"{run.max_steps * run.h_max:.3g} s, or raise h_max or max_steps above {needed:.2g}")
 
 
 def paper_loop_only(robot, what: str) -> None:

@@ -197,7 +197,7 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
         rtol None is DEFAULT_RTOL (a plant run's: plant_run.PLANT_RTOL)
     h_max : largest integrator step, s (default t_end / 20, at most 20 dt_out)
     max_steps : integrator steps (accepted and rejected) before the run gives up.  A run whose
-        step count, bounded by the drives' electrical mode, exceeds it is refused at once.
+        step count, at least t_end / h_max, exceeds it is refused at once.
     controller : a user's control law, run sampled (docs/control.md): a Python callable
         ``f(t, q, qd, i, (r, rd, rdd)) -> 3 voltages`` or a numba ``@njit`` law of the
         signature of ``sim.servo.LAW_DOC`` (which keeps the loop compiled), with its
