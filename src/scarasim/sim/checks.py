@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernel
 from ..common.errors import InputError
 from ..motion.reference import Reference, check_arrays, check_time
 
