@@ -165,6 +165,34 @@ def test_rapid_times_by_hand():
     assert np.all(np.diag(t) == 0) and np.array_equal(t, t.T)
 
 
+@pytest.mark.parametrize("profile", ["trapezoidal", "quintic"])
+def test_rapid_times_along_a_route_are_the_matrix_entries(profile):
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1, 1, (40, 2))
+    q[7] = q[6]  # a move of zero length
+    route = [0, *rng.permutation(np.arange(1, 40)), 0]
+    limits = ([1.0, 1.5], [2.0, 3.0], profile)
+    cost = ordering.rapid_time_matrix(q, *limits)
+    along = ordering.rapid_times_along(q, route, *limits)
+    assert np.array_equal(along, cost[route[:-1], route[1:]])
+    assert ordering.rapid_times_along(q, [4], *limits).shape == (0,)
+
+
+def test_the_given_order_plans_without_the_matrix_of_all_moves(monkeypatch):
+    job = drilling.load_job(EXAMPLES / "drill_job.toml")
+    want = drilling.plan_cycle(job, order="given")
+
+    def refuse(*args):
+        raise AssertionError("the given order built the (n, n) matrix")
+
+    monkeypatch.setattr(ordering, "rapid_time_matrix", refuse)
+    plan = drilling.plan_cycle(job, order="given")
+    assert plan.order == want.order == tuple(h.number for h in job.holes)
+    assert plan.given_rapid_time_s == want.given_rapid_time_s > 0
+    with pytest.raises(AssertionError, match="matrix"):
+        drilling.plan_cycle(job, order="shortest")
+
+
 @pytest.mark.parametrize("n, end", [(30, None), (30, 5), (300, None), (300, 7)])
 def test_ordering_is_a_permutation_never_worse_than_nn_and_beats_old_2opt(n, end):
     rng = np.random.default_rng(n)

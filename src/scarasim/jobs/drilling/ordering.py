@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...common.jit import jit
+from ...common.jit import jit, jit_inline
 from ...motion import trajectory
 
 K_NEIGHBOURS = 12
@@ -20,51 +20,67 @@ FULL_NEIGHBOURS_UP_TO = 200
 _EPS = 1e-12  # s: a move must gain more than this (rounding never loops)
 
 
+def _limits(q12, velocity, acceleration):
+    v = np.ascontiguousarray(velocity, dtype=float)[:2].copy()
+    a = np.ascontiguousarray(acceleration, dtype=float)[:2].copy()
+    return np.ascontiguousarray(q12, dtype=float), v, a
+
+
 def rapid_time_matrix(q12: np.ndarray, velocity, acceleration, profile: str) -> np.ndarray:
     """Times (s) of the rapid moves between all pairs of (theta1, theta2) configurations,
     (n, n): the closed forms of trajectory.point_to_point for the profile and limits (the
     move is synchronized: each joint's time at its limits, the slowest one sets it)."""
-    v = np.ascontiguousarray(velocity, dtype=float)[:2].copy()
-    a = np.ascontiguousarray(acceleration, dtype=float)[:2].copy()
-    q = np.ascontiguousarray(q12, dtype=float)
-    if profile == "quintic":
-        return _quintic_times(q, v, a, trajectory.QUINTIC_PEAK_VELOCITY,
-                              trajectory.QUINTIC_PEAK_ACCELERATION)
-    return _trapezoid_times(q, v, a)
+    q, v, a = _limits(q12, velocity, acceleration)
+    return _time_matrix(q, v, a, profile == "quintic", trajectory.QUINTIC_PEAK_VELOCITY,
+                        trajectory.QUINTIC_PEAK_ACCELERATION)
+
+
+def rapid_times_along(q12: np.ndarray, route, velocity, acceleration,
+                      profile: str) -> np.ndarray:
+    """Times (s) of the rapid moves route[k] -> route[k + 1] only, (len(route) - 1,): the
+    given order's cost without the (n, n) matrix (10,000 holes: 800 MB)."""
+    q, v, a = _limits(q12, velocity, acceleration)
+    return _times_along(q, np.asarray(route, dtype=np.int64), v, a, profile == "quintic",
+                        trajectory.QUINTIC_PEAK_VELOCITY, trajectory.QUINTIC_PEAK_ACCELERATION)
+
+
+@jit_inline
+def _move_time(q, r, c, v, a, quintic, kv, ka):
+    """Synchronized move r -> c.  Trapezoid: the joint scale factors v_j / d_j and a_j / d_j,
+    the smallest of each sets the move; a triangle when the peak speed is not reached.
+    Quintic: the slowest joint's time at its peak speed and acceleration."""
+    if quintic:
+        t = 0.0
+        for j in range(q.shape[1]):
+            d = abs(q[r, j] - q[c, j])
+            t = max(t, kv * d / v[j], np.sqrt(ka * d / a[j]))
+        return t
+    v_s, a_s = np.inf, np.inf
+    for j in range(q.shape[1]):
+        d = abs(q[r, j] - q[c, j])
+        if d > 0:
+            v_s = min(v_s, v[j] / d)
+            a_s = min(a_s, a[j] / d)
+    if v_s == np.inf:
+        return 0.0
+    return 2.0 / np.sqrt(a_s) if v_s * v_s / a_s >= 1.0 else 1.0 / v_s + v_s / a_s
 
 
 @jit
-def _trapezoid_times(q, v, a):
-    """Synchronized trapezoid: the joint scale factors v_j / d_j and a_j / d_j, the smallest
-    of each sets the move; a triangle when the peak speed is not reached."""
+def _time_matrix(q, v, a, quintic, kv, ka):
     n = q.shape[0]
     out = np.zeros((n, n))
     for r in range(n):
         for c in range(r + 1, n):
-            v_s, a_s = np.inf, np.inf
-            for j in range(q.shape[1]):
-                d = abs(q[r, j] - q[c, j])
-                if d > 0:
-                    v_s = min(v_s, v[j] / d)
-                    a_s = min(a_s, a[j] / d)
-            t = 0.0
-            if v_s < np.inf:
-                t = 2.0 / np.sqrt(a_s) if v_s * v_s / a_s >= 1.0 else 1.0 / v_s + v_s / a_s
-            out[r, c] = out[c, r] = t
+            out[r, c] = out[c, r] = _move_time(q, r, c, v, a, quintic, kv, ka)
     return out
 
 
 @jit
-def _quintic_times(q, v, a, kv, ka):
-    n = q.shape[0]
-    out = np.zeros((n, n))
-    for r in range(n):
-        for c in range(r + 1, n):
-            t = 0.0
-            for j in range(q.shape[1]):
-                d = abs(q[r, j] - q[c, j])
-                t = max(t, kv * d / v[j], np.sqrt(ka * d / a[j]))
-            out[r, c] = out[c, r] = t
+def _times_along(q, route, v, a, quintic, kv, ka):
+    out = np.zeros(max(route.shape[0] - 1, 0))
+    for k in range(out.shape[0]):
+        out[k] = _move_time(q, route[k], route[k + 1], v, a, quintic, kv, ka)
     return out
 
 

@@ -110,14 +110,13 @@ class CyclePlan:
 PHASES = ("rapid", "settle", "plunge", "dwell", "retract", "tool_change")
 
 
-def _visit_order(job: Job, cost: np.ndarray, order: str, end: int | None) -> list[int]:
-    """Nodes (1..n) in drilling order.  "shortest": tool by tool in the order the tools
-    first appear, each tool's holes routed from where the previous tool ended."""
+def _visit_order(job: Job, cost: np.ndarray, end: int | None) -> list[int]:
+    """Nodes (1..n) in the "shortest" order: tool by tool in the order the tools first
+    appear, each tool's holes routed from where the previous tool ended; the given order
+    where that is not longer."""
     from . import ordering  # numba: loaded only when an order is planned
 
     given = list(range(1, len(cost)))
-    if order != "shortest":
-        return given
     groups: dict[int, list[int]] = {}
     for node in given:
         groups.setdefault(job.holes[node - 1].tool, []).append(node)
@@ -214,11 +213,13 @@ def plan_cycle(job: Job, *, order: str | None = None) -> CyclePlan:
     home_xy = (job.home if job.home is not None else (job.holes[0].x, job.holes[0].y))
     q_home = hole_xy_configuration(job, *home_xy, what="home")
     nodes = np.vstack([q_home[None, :], q12])  # node 0 is home
-    cost = ordering.rapid_time_matrix(nodes, job.rapid_velocity, job.rapid_acceleration,
-                                      job.rapid_profile)
     end = 0 if job.return_home else None
-    visit = _visit_order(job, cost, order, end)
-    given = ordering.path_cost(cost, [0, *range(1, len(nodes))] + ([0] if end == 0 else []))
+    limits = (job.rapid_velocity, job.rapid_acceleration, job.rapid_profile)
+    given_route = [0, *range(1, len(nodes))] + ([0] if end == 0 else [])
+    given = float(np.sum(ordering.rapid_times_along(nodes, given_route, *limits)))
+    visit = list(range(1, len(nodes)))
+    if order == "shortest":  # (the given order needs no (n, n) matrix of all the moves)
+        visit = _visit_order(job, ordering.rapid_time_matrix(nodes, *limits), end)
     d3_safe = job.d3_at(job.safe_z)
 
     def q_at(node: int, d3: float) -> np.ndarray:
