@@ -6,6 +6,7 @@ import contextlib
 import os
 import tempfile
 from pathlib import Path
+from typing import Iterable
 
 
 @contextlib.contextmanager
@@ -35,10 +36,16 @@ def _umask() -> int:
     return mask
 
 
-def write_text(path: str | os.PathLike, text: str) -> None:
-    """Write a text file atomically."""
+def write_text(path: str | os.PathLike, text: str | Iterable[bytes]) -> None:
+    """Write a text file atomically: ``text`` whole, or an iterable of its UTF-8 encoded
+    pieces written one after the other (a long text, such as a run's CSV, never held whole)."""
     with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        if isinstance(text, str):
+            tmp.write_text(text, encoding="utf-8")
+            return
+        with open(tmp, "wb") as fh:
+            for piece in text:
+                fh.write(piece)
 
 
 def save_figure(fig, path: str | os.PathLike, **kwargs) -> None:

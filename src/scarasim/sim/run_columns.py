@@ -97,22 +97,26 @@ class RunColumns(Mapping):
         Y = self.states[rows]
         return np.column_stack([Y[:, 0], Y[:, 1], Y[:, 2], qr[:, 3]])
 
-    def summary_arrays(self) -> dict[str, np.ndarray]:
-        """What the summary reads of the whole run: the reference ``qr`` (N, 4), voltages
-        ``V`` (N, 3), tool ``xy`` (N, 2), final height ``z_last``, and each joint's extremes
-        ``q_min``, ``q_max`` (NaN if one is): computed :data:`SUMMARY_ROWS` rows at a time, so
-        no other (N, k) table exists at once, and kept by no one."""
+    def summary_arrays(self, path=None) -> dict[str, np.ndarray]:
+        """What the summary reads of the whole run: the reference ``qr`` (N, 3) of the
+        integrated joints and its last row ``qr_last`` (4,), voltages ``V`` (N, 3), the tool's
+        largest distance ``path_deviation`` (m) to the polyline ``path`` (metrics.polyline;
+        NaN if None), final height ``z_last``, and each joint's extremes ``q_min``, ``q_max``
+        (NaN if one is): computed :data:`SUMMARY_ROWS` rows at a time, so no other (N, k)
+        table exists at once, and kept by no one."""
         n = len(self.t)
-        out = {"qr": np.empty((n, 4)), "V": np.empty((n, 3)), "xy": np.empty((n, 2)),
+        out = {"qr": np.empty((n, 3)), "V": np.empty((n, 3)), "qr_last": np.full(4, np.nan),
                "q_min": np.full(4, np.inf), "q_max": np.full(4, -np.inf),
-               "z_last": np.array(np.nan)}
+               "path_deviation": np.nan if n == 0 else 0.0, "z_last": np.array(np.nan)}
         for start in range(0, n, SUMMARY_ROWS):
             rows = slice(start, min(start + SUMMARY_ROWS, n))
             qr, V = self.derived("qr", rows)["qr"], self.derived("V", rows)["V"]
             q = self.joints(rows, qr=qr)
             pose = self.derived("pose", rows)["pose"] if "pose" in self._groups else \
                 _tool_pose(self._robot, q)
-            out["qr"][rows], out["V"][rows], out["xy"][rows] = qr, V, pose[:, :2]
+            out["qr"][rows], out["V"][rows], out["qr_last"] = qr[:, :3], V, qr[-1]
+            out["path_deviation"] = _max_keeping_nan(
+                out["path_deviation"], _path_deviation(path, pose[:, :2]))
             lo, hi = column_extremes(q)
             np.minimum(out["q_min"], lo, out=out["q_min"])
             np.maximum(out["q_max"], hi, out=out["q_max"])
@@ -162,6 +166,19 @@ def column_extremes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if rows.shape[1] == 0:
         return np.full(len(rows), np.inf), np.full(len(rows), -np.inf)
     return rows.min(axis=1), rows.max(axis=1)
+
+
+def _path_deviation(path, xy: np.ndarray) -> float:
+    """The largest distance of the points xy to the prepared polyline (a block's share of the
+    run's: the distances are each point's own, so the blocks' largest is the run's)."""
+    from .metrics import max_path_deviation
+
+    return max_path_deviation(None, xy, prepared=path)
+
+
+def _max_keeping_nan(a: float, b: float) -> float:
+    """max(a, b), NaN if either is (as the whole run's maximum is when one point is NaN)."""
+    return a if a != a or b <= a else b
 
 
 def _tool_pose(robot, q) -> np.ndarray:

@@ -96,11 +96,18 @@ class Result:
 
         return csv_text(list(self.columns), self.columns)  # a plant run adds columns
 
+    def csv_pieces(self):
+        """:meth:`to_csv_text` as ASCII bytes, a block of rows at a time (the derived columns
+        computed per block): ``fileio.write_text(path, result.csv_pieces())`` streams it."""
+        from .frames import csv_pieces
+
+        return csv_pieces(list(self.columns), self.columns)
+
     def write_csv(self, path) -> None:
         """Write :meth:`to_csv_text` to a file atomically, a block of rows at a time."""
-        from .frames import write_csv
+        from ..common.fileio import write_text
 
-        write_csv(path, list(self.columns), self.columns)
+        write_text(path, self.csv_pieces())
 
     def to_parquet(self, path) -> None:
         """Write a Parquet file atomically: one float64 column per signal (exact), the units
@@ -331,10 +338,10 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> d
     """Summary numbers of a closed-loop run; keys carry their unit (``vs``: the three supply
     voltages, read from P of kernel.pack when None)."""
     from ..model.kinematics import tool_pose
-    from .metrics import max_path_deviation, run_metrics
+    from .metrics import run_metrics
 
     t = cols["t"]
-    Y, a = _summary_arrays(cols)
+    Y, a = _summary_arrays(cols, _ideal_polyline(robot, reference))
     qr, V = a["qr"], a["V"][None]
     if vs is None:
         vs = [P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]
@@ -345,11 +352,10 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> d
     for j, (n, u) in enumerate(zip(("theta1", "theta2", "d3"), ("rad", "rad", "m"))):
         s[f"final_error_{n}_{u}"] = float(m["final_error"][0, j])
         s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][0, j])
-    s["max_path_deviation_mm"] = max_path_deviation(
-        None, a["xy"], prepared=_ideal_polyline(robot, reference)) * 1e3
+    s["max_path_deviation_mm"] = a["path_deviation"] * 1e3
     for key in ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s"):
         s[key] = float(m[key][0])
-    s["final_depth_error_mm"] = float(a["z_last"] - tool_pose(robot, qr[-1])[2]) * 1e3
+    s["final_depth_error_mm"] = float(a["z_last"] - tool_pose(robot, a["qr_last"])[2]) * 1e3
     for key in ("peak_current_a", "rms_current_a", "peak_voltage_v", "saturated_time_s"):
         s[key] = [float(x) for x in m[key][0]]
     s["left_joint_limits"] = _left_limits(robot, a["q_min"], a["q_max"])
@@ -387,17 +393,21 @@ def _ideal_polyline(robot, reference):
     return prepared
 
 
-def _summary_arrays(cols) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def _summary_arrays(cols, path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """States (1, N, >= 9) and what the summary reads of the whole run (:meth:`RunColumns.
-    summary_arrays`), without copies of a RunColumns' states."""
+    summary_arrays`, ``path`` the prepared ideal path), without copies of a RunColumns'
+    states."""
+    from .metrics import max_path_deviation
+
     if isinstance(cols, RunColumns):
-        return cols.states[None], cols.summary_arrays()
+        return cols.states[None], cols.summary_arrays(path)
     stack = lambda names: np.column_stack([cols[n] for n in names])  # noqa: E731
     Y = stack(("q1", "q2", "q3", "qd1", "qd2", "qd3", "i1", "i2", "i3"))[None]
     q_min, q_max = column_extremes(stack([f"q{j}" for j in range(1, 5)]))
-    return Y, {"qr": stack([f"q{j}_ref" for j in range(1, 5)]),
-               "V": stack(("v1", "v2", "v3")), "xy": stack(("x", "y")),
-               "q_min": q_min, "q_max": q_max,
+    qr = stack([f"q{j}_ref" for j in range(1, 5)])
+    return Y, {"qr": qr, "qr_last": qr[-1] if len(qr) else np.full(4, np.nan),
+               "V": stack(("v1", "v2", "v3")), "q_min": q_min, "q_max": q_max,
+               "path_deviation": max_path_deviation(None, stack(("x", "y")), prepared=path),
                "z_last": cols["z"][-1] if len(cols["z"]) else np.nan}
 
 
