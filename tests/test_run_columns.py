@@ -170,3 +170,99 @@ def test_whole_columns_are_contiguous_copies_and_keep_nothing(run):
     for name in COLUMNS:
         assert got[name].flags.c_contiguous
         np.testing.assert_array_equal(got[name], want[name], err_msg=name)
+
+
+def test_the_summary_of_small_blocks_is_the_whole_runs(run, monkeypatch):
+    """The summary's pass a few rows at a time (path deviation a block at a time, the
+    reference and voltages filled block by block) gives the metrics of the whole columns."""
+    from scarasim.sim import run_columns
+
+    robot, ref, res = run
+    P = kernel.pack(robot, rotor_coupling=True)
+    whole = simulation.summarize(robot, ref, _eager(robot, ref, res), P)
+    monkeypatch.setattr(run_columns, "SUMMARY_ROWS", 97)  # 3001 rows: 31 blocks, one short
+    fresh = RunColumns(COLUMNS, robot, ref, res.t, res.columns.states, P)
+    assert simulation.summarize(robot, ref, fresh, P) == whole
+    xy = np.column_stack([res["x"], res["y"]])
+    by_hand = max(np.max(metrics.path_deviation(tool_pose(robot, ref.ideal_path())[:, :2],
+                                                xy[rows]))
+                  for rows in (slice(0, 1500), slice(1500, None)))
+    assert abs(whole["max_path_deviation_mm"] - by_hand * 1e3) < 1e-6  # 1e-9 m: the thinning
+
+
+def test_a_blocks_nan_makes_the_path_deviation_nan():
+    from scarasim.sim.run_columns import _max_keeping_nan
+
+    assert _max_keeping_nan(0.0, 2.0) == 2.0 and _max_keeping_nan(3.0, 2.0) == 3.0
+    assert np.isnan(_max_keeping_nan(np.nan, 2.0)) and np.isnan(_max_keeping_nan(2.0, np.nan))
+
+
+def _kinematic_eager(robot, ref, t) -> dict[str, np.ndarray]:
+    """A kinematic run's columns as the code before computed them, whole."""
+    from scarasim.model.drives import drive_demand
+
+    q, qd, qdd = ref.evaluate(t)
+    dem = drive_demand(robot, t, q, qd, qdd)
+    pose = tool_pose(robot, q)
+    cols = {"t": t}
+    for j in range(4):
+        cols[f"q{j + 1}"] = cols[f"q{j + 1}_ref"] = q[:, j]
+        cols[f"qd{j + 1}"] = qd[:, j]
+    for j in range(3):
+        cols[f"i{j + 1}"], cols[f"v{j + 1}"] = dem.current[:, j], dem.voltage[:, j]
+        cols[f"tau{j + 1}"] = dem.tau[:, j]
+    cols.update({n: pose[:, k] for k, n in enumerate(("x", "y", "z", "phi"))})
+    return cols
+
+
+@settings(max_examples=30, deadline=None)
+@given(t_end=st.sampled_from([0.001, 0.002, 0.003, 0.05, 2.5]), start=st.integers(0, 2600),
+       length=st.integers(0, 40), names=st.lists(st.sampled_from(COLUMNS), min_size=1,
+                                                   max_size=6))
+def test_a_kinematic_block_is_the_whole_runs_rows(paper, t_end, start, length, names):
+    """A kinematic run's block, from its rows and their neighbours alone (the demand's di/dt
+    differences them), equals the whole run's rows: at both ends, across the quintic's end,
+    and for runs of 2 to 4 samples."""
+    from scarasim.sim.run_columns import KinematicColumns
+
+    ref = scenarios.paper_reference(paper, "paper-3")
+    kin = simulation.kinematic_run(paper, ref, t_end=t_end)
+    cols = kin.columns
+    assert isinstance(cols, KinematicColumns)
+    n = len(kin.t)
+    start = min(start, n)
+    block = cols.block(names, start, min(n, start + length))
+    assert cols._whole is None  # a block keeps nothing
+    want = _kinematic_eager(paper, ref, np.array(kin.t)) if n >= 3 else {
+        c: np.asarray(kin[c]) for c in COLUMNS}
+    np.testing.assert_array_equal(block, np.column_stack(
+        [want[c][start:start + length] for c in names]).reshape(block.shape))
+    assert list(kin.columns) == COLUMNS and not kin["v1"].flags.writeable
+    np.testing.assert_array_equal(kin["tau3"], want["tau3"])
+    assert kin["x"] is kin["x"]  # computed once, then kept
+
+
+def test_writing_a_long_run_allocates_a_block_not_the_run(paper, tmp_path):
+    """Memory (issue 15): writing a run's CSV, closed loop or kinematic, allocates about a
+    block's text and arrays, the same for a run 4x as long; the derived columns stay uncomputed."""
+    from scarasim.sim import frames
+    from scarasim.sim.csv_format import BYTES_PER_VALUE
+
+    ref = scenarios.paper_reference(paper, "paper-3")
+    simulate(paper, ref, t_end=0.1).write_csv(tmp_path / "warm.csv")
+    block = frames.CSV_CHUNK_ROWS * (len(COLUMNS) * (BYTES_PER_VALUE + 8) + 1)  # text, floats
+    peaks = []
+    for t_end in (50.0, 200.0):
+        runs = (simulate(paper, ref, t_end=t_end), simulation.kinematic_run(paper, ref, t_end=t_end))
+        for res in runs:
+            gc.collect()
+            tracemalloc.start()
+            try:
+                res.write_csv(tmp_path / "run.csv")
+                peaks.append(tracemalloc.get_traced_memory()[1])
+            finally:
+                tracemalloc.stop()
+            assert (tmp_path / "run.csv").stat().st_size > 60 * len(res.t)
+        assert runs[0].columns._groups == {} and runs[1].columns._whole is None
+    assert max(peaks) < 2 * block, (peaks, block)
+    assert peaks[2] < 1.2 * peaks[0] and peaks[3] < 1.2 * peaks[1], peaks

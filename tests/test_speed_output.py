@@ -139,3 +139,39 @@ def test_a_plant_runs_parquet_carries_the_units_of_its_extra_columns(tmp_path):
     units = _json.loads(pq.read_schema(tmp_path / "r.parquet").metadata[b"units"])
     assert units == res.to_pandas().attrs["units"] | {"t": "s"} or "i4" in units
     assert units["i4"] == "A"
+
+
+def test_write_text_streams_pieces_atomically(tmp_path):
+    """fileio.write_text of byte pieces writes their concatenation; a failure on the way
+    leaves the old file and no temporary."""
+    from scarasim.common.fileio import write_text
+
+    path = tmp_path / "out.csv"
+    write_text(path, "old\n")
+
+    def pieces():
+        yield b"a,b\n"
+        yield b"1,2\n"
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError, match="No space"):
+        write_text(path, pieces())
+    assert path.read_text() == "old\n" and [p.name for p in tmp_path.iterdir()] == ["out.csv"]
+    write_text(path, iter([b"a,b\n", b"1,2\n"]))
+    assert path.read_bytes() == b"a,b\n1,2\n"
+
+
+def test_streamed_csv_is_the_whole_text_byte_for_byte(paper, tmp_path, monkeypatch):
+    """Result.csv_pieces streamed by write_text, closed loop and kinematic, blocks of 7 rows:
+    the bytes of to_csv_text, and np.savetxt's text of the whole columns."""
+    from scarasim.common.fileio import write_text
+    from scarasim.motion import scenarios
+    from scarasim.sim.simulation import COLUMNS, kinematic_run, simulate
+
+    ref = scenarios.paper_reference(paper, "paper-3")
+    monkeypatch.setattr(frames, "CSV_CHUNK_ROWS", 7)
+    for res in (simulate(paper, ref, t_end=0.2), kinematic_run(paper, ref, t_end=0.2)):
+        write_text(tmp_path / "run.csv", res.csv_pieces())
+        streamed = (tmp_path / "run.csv").read_bytes()
+        assert streamed == res.to_csv_text().encode("ascii")
+        assert streamed.decode("ascii") == _savetxt(COLUMNS, res.array(COLUMNS))

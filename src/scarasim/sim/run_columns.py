@@ -1,9 +1,10 @@
-"""The time series of a closed-loop run, computed from its integrated states when asked for.
+"""The time series of a run, computed when asked for.
 
-A run holds only its output times and states ``[q | qd | i | z]``; the other columns (the
-reference, the voltages and drive forces, the tool pose) are derived from them by the same
-functions, with the same bits, on first access (and kept), or a block of rows at a time for
-writing (kept nowhere), so a long run never holds a second full table.
+A closed-loop run holds only its output times and states ``[q | qd | i | z]``; the other
+columns (the reference, the voltages and drive forces, the tool pose) are derived from them by
+the same functions, with the same bits, on first access (and kept), or a block of rows at a
+time for writing (kept nowhere), so a long run never holds a second full table.  A kinematic
+run holds only its times until a column is read (:class:`KinematicColumns`).
 """
 
 from __future__ import annotations
@@ -140,6 +141,48 @@ class RunColumns(Mapping):
         return out
 
 
+class KinematicColumns(Mapping):
+    """Read-only ``{name: (N,) array}`` of a kinematic run in the order ``names``: ``make(t)``
+    gives every column at the times t; the whole run on first access (and kept), or a block of
+    rows at a time for writing (kept nowhere), from the block and its neighbouring rows: the
+    demand's di/dt is a difference of the neighbours (three rows at either end), so a block's
+    rows get the same bits as the whole run's."""
+
+    def __init__(self, names, make, t: np.ndarray):
+        self._names, self._make, self.t = tuple(names), make, _read_only(t)
+        self._whole: dict[str, np.ndarray] | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._names:
+            raise KeyError(name)
+        if name == "t":  # the times alone: no other column computed
+            return self.t
+        if self._whole is None:
+            made = self._make(self.t)
+            self._whole = {n: made[n] for n in self._names}
+            for a in self._whole.values():
+                a.setflags(write=False)
+        return self._whole[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def block(self, names, start: int, stop: int) -> np.ndarray:
+        """Rows start..stop of ``names`` as (n, len(names)): the same numbers as
+        ``self[name][start:stop]``, computed from rows start - 1 .. stop + 1 (at least 3)."""
+        if self._whole is not None:
+            return np.stack([self._whole[c][start:stop] for c in names], axis=-1)
+        n = len(self.t)
+        hi = min(n, stop + 1)
+        lo = max(0, min(start - 1, hi - 3))
+        hi = min(n, max(hi, lo + 3))
+        made = self._make(self.t[lo:hi])
+        return np.stack([made[c][start - lo:stop - lo] for c in names], axis=-1)
+
+
 def whole_columns(columns: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Each column as its own contiguous float64 array, in order (what the Parquet and MATLAB
     writers take without a copy of their own); a RunColumns' derived groups are computed one
@@ -196,7 +239,7 @@ def _read_only(a: np.ndarray) -> np.ndarray:
 def block_rows(columns: Mapping[str, np.ndarray], names, start: int, stop: int) -> np.ndarray:
     """Rows start..stop of ``names`` as (n, len(names)) float64, from a RunColumns without
     computing whole columns, else from the arrays."""
-    if isinstance(columns, RunColumns):
+    if isinstance(columns, (RunColumns, KinematicColumns)):
         return columns.block(names, start, stop)
     return np.stack([np.asarray(columns[c][start:stop], dtype=float) for c in names], axis=-1)
 

@@ -11,14 +11,15 @@ from __future__ import annotations
 import time
 import weakref
 from dataclasses import dataclass, field
+from functools import partial
 from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
 
 from . import checks, kernel, thrust_kernel
-from .run_columns import (LazySummary, RunColumns, column_extremes, reference_samples,
-                          whole_columns)
+from .run_columns import (KinematicColumns, LazySummary, RunColumns, column_extremes,
+                          reference_samples, whole_columns)
 from ..common.errors import SimulationError
 from ..motion.trajectory import Reference
 
@@ -424,20 +425,37 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
     """
     t_end = reference.t_final if t_end is None else float(t_end)
     t = _time_grid(t_end, dt_out)
-    q, qd, qdd = reference.evaluate(t)
+    summary = {"reference": reference.kind}
+    if robot.plant is not None and robot.plant.changes_dynamics and len(t) >= 3:
+        from . import kinematic4
+
+        q, qd, qdd = reference.evaluate(t)
+        cols = _joint_columns(t, q, qd)
+        cols.update(kinematic4.plant_demand(robot, t, q, qd, qdd))
+        cols.update(_tool_columns(robot, q))
+        summary["motor_turns_rad"] = kinematic4.motor_turns(robot, q[0], q[-1])
+        columns = _frozen(cols)
+    else:  # computed when first read, or a block of rows at a time for writing
+        columns = KinematicColumns(COLUMNS, partial(_kinematic_columns, robot, reference), t)
+    return Result(columns=columns, summary=MappingProxyType(summary), kind="kinematic")
+
+
+def _joint_columns(t, q, qd) -> dict[str, np.ndarray]:
+    """t and the joints of a kinematic run: q, qd and the reference (= q), each its own array."""
     cols: dict[str, np.ndarray] = {"t": t.copy()}
     for j in range(4):
         cols[f"q{j + 1}"] = q[:, j].copy()
         cols[f"qd{j + 1}"] = qd[:, j].copy()
         cols[f"q{j + 1}_ref"] = q[:, j].copy()
-    summary = {"reference": reference.kind}
-    plant = robot.plant is not None and robot.plant.changes_dynamics
-    if plant and len(t) >= 3:
-        from . import kinematic4
+    return cols
 
-        cols.update(kinematic4.plant_demand(robot, t, q, qd, qdd))
-        summary["motor_turns_rad"] = kinematic4.motor_turns(robot, q[0], q[-1])
-    elif robot.links is not None and robot.drives is not None and len(t) >= 3:
+
+def _kinematic_columns(robot, reference, t) -> dict[str, np.ndarray]:
+    """The columns of a kinematic run without a plant at the times t: the joints on the
+    reference, the drives' demand (NaN for a robot without dynamics or under 3 samples)."""
+    q, qd, qdd = reference.evaluate(t)
+    cols = _joint_columns(t, q, qd)
+    if robot.links is not None and robot.drives is not None and len(t) >= 3:
         from ..model.drives import drive_demand
 
         dem = drive_demand(robot, t, q, qd, qdd)
@@ -450,5 +468,4 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
             for n in ("i", "v", "tau"):
                 cols[f"{n}{j + 1}"] = np.full(len(t), np.nan)
     cols.update(_tool_columns(robot, q))
-    return Result(columns=_frozen(cols), summary=MappingProxyType(summary), kind="kinematic")
-
+    return cols
