@@ -3,11 +3,14 @@ and the chunked ``%`` formatting it replaced (same text), Parquet writing, and t
 memory of a long run written out.
 
 Rates are MB of CSV text per second, min over equal repeats, interleaved.  The long run
-(``--long-s``, default 600 s of paper-3's hold) runs in a child process, written as CSV by
-``Result.write_csv`` (streamed), as ``simulate --out`` writes it (``to_csv_text`` and one
-``write_text``), and as Parquet: its peak RSS, the
-same process's RSS before the run (interpreter, numpy, numba and the loaded kernels), and
+(``--long-s``, default 600 s of paper-3's hold) runs in a child process, its summary read and
+written: as CSV by ``Result.write_csv`` (streamed), as ``simulate --out`` writes the closed-loop
+and the kinematic run (each ``to_csv_text`` handed to one ``write_text``: "csv text", or their
+``csv_pieces`` streamed by ``write_text``: "csv pieces"), and as Parquet: its peak RSS (VmHWM),
+the same process's RSS before the run (interpreter, numpy, numba and the loaded kernels), and
 the peak of Python's allocations during the run, its summary and the writing (tracemalloc).
+The floor: a process that has only numba load one trivial compiled function, and the run's
+states (N x 12 float64) and times that any Result of the run holds.
 """
 
 from __future__ import annotations
@@ -43,13 +46,17 @@ from scarasim.common.fileio import write_text
 from scarasim.sim.simulation import simulate
 robot = scarasim.load_robot("paper")
 ref = scenarios.paper_reference(robot, "paper-3")
+from scarasim.sim.simulation import kinematic_run
 def write(res, d):
-    if sys.argv[2] == "parquet":
+    fmt = sys.argv[2]
+    if fmt == "parquet":
         res.to_parquet(d + "/run.parquet")
-    elif sys.argv[2] == "csv text":  # as simulate --out writes it: one write_text a file
-        write_text(d + "/run.csv", res.to_csv_text())
-    else:
+    elif fmt == "csv":
         res.write_csv(d + "/run.csv")  # streamed
+    else:  # as simulate --out writes its two files: whole texts, or streamed pieces
+        kin = kinematic_run(robot, ref, t_end=float(res.t[-1]))
+        for name, r in (("/run.csv", res), ("/kin.csv", kin)):
+            write_text(d + name, r.to_csv_text() if fmt == "csv text" else r.csv_pieces())
     return dict(res.summary)
 with tempfile.TemporaryDirectory() as d:
     write(simulate(robot, ref, t_end=0.1), d)  # kernels loaded, every code path warm
@@ -59,6 +66,17 @@ with tempfile.TemporaryDirectory() as d:
     write(res, d)
     traced = tracemalloc.get_traced_memory()[1] / 1e6
 print(len(res.t), peak_mb(), base, traced)
+"""
+
+
+NUMBA_FLOOR = """
+import numba
+@numba.njit
+def one(x):
+    return x + 1.0
+one(1.0)
+with open("/proc/self/status") as f:
+    print(next(int(l.split()[1]) for l in f if l.startswith("VmHWM")) / 1024)
 """
 
 
@@ -121,13 +139,28 @@ def main(argv=None) -> int:
     except frames.MissingExtra as exc:
         print(f"  Parquet: {exc}")
     if args.long_s > 0:
-        for fmt in ("csv", "csv text", "parquet"):
-            rows, mb, base, traced = peak_rss_mb(LONG_RUN, str(args.long_s), fmt)
-            print(f"long run {args.long_s:g} s ({rows} samples), summary read, written as "
-                  f"{fmt}: peak RSS {mb:.0f} MB (before the run {base:.0f} MB), Python's "
-                  f"allocations {traced:.0f} MB at most")
-    print("targets: CSV >= 50 MB/s; a 600 s run within 200 MB peak")
+        long_run(args.long_s)
     return 0
+
+
+def long_run(seconds: float, target_mb: float = 200.0) -> None:
+    """Peak RSS of a child running a long run and writing it, each way; the floor."""
+    peaks = {}
+    for fmt in ("csv", "csv pieces", "csv text", "parquet"):
+        rows, mb, base, traced = peak_rss_mb(LONG_RUN, str(seconds), fmt)
+        peaks[fmt] = mb
+        print(f"long run {seconds:g} s ({rows} samples), summary read, written as {fmt}: peak "
+              f"RSS {mb:.0f} MB (before the run {base:.0f} MB), Python's allocations "
+              f"{traced:.0f} MB at most")
+    floor = float(subprocess.run([sys.executable, "-c", NUMBA_FLOOR], check=True,
+                                 capture_output=True, text=True).stdout)
+    states = (int(rows) * 13 * 8) / 1e6
+    print(f"floor: numba with one trivial compiled function {floor:.0f} MB; the run's states and "
+          f"times {states:.0f} MB; together {floor + states:.0f} MB")
+    for fmt in ("csv", "csv pieces"):
+        verdict = "met" if peaks[fmt] <= target_mb else "NOT met"
+        print(f"target: a {seconds:g} s run within {target_mb:.0f} MB peak, written as {fmt}: "
+              f"{peaks[fmt]:.0f} MB, {verdict}")
 
 
 def _timed(fn) -> float:
