@@ -1,9 +1,10 @@
-"""The time series of a closed-loop run, computed from its integrated states when asked for.
+"""The time series of a run, computed when asked for.
 
-A run holds only its output times and states ``[q | qd | i | z]``; the other columns (the
-reference, the voltages and drive forces, the tool pose) are derived from them by the same
-functions, with the same bits, on first access (and kept), or a block of rows at a time for
-writing (kept nowhere), so a long run never holds a second full table.
+A closed-loop run holds only its output times and states ``[q | qd | i | z]``; the other
+columns (the reference, the voltages and drive forces, the tool pose) are derived from them by
+the same functions, with the same bits, on first access (and kept), or a block of rows at a
+time for writing (kept nowhere), so a long run never holds a second full table.  A kinematic
+run holds only its times until a column is read (:class:`KinematicColumns`).
 """
 
 from __future__ import annotations
@@ -97,22 +98,26 @@ class RunColumns(Mapping):
         Y = self.states[rows]
         return np.column_stack([Y[:, 0], Y[:, 1], Y[:, 2], qr[:, 3]])
 
-    def summary_arrays(self) -> dict[str, np.ndarray]:
-        """What the summary reads of the whole run: the reference ``qr`` (N, 4), voltages
-        ``V`` (N, 3), tool ``xy`` (N, 2), final height ``z_last``, and each joint's extremes
-        ``q_min``, ``q_max`` (NaN if one is): computed :data:`SUMMARY_ROWS` rows at a time, so
-        no other (N, k) table exists at once, and kept by no one."""
+    def summary_arrays(self, path=None) -> dict[str, np.ndarray]:
+        """What the summary reads of the whole run: the reference ``qr`` (N, 3) of the
+        integrated joints and its last row ``qr_last`` (4,), voltages ``V`` (N, 3), the tool's
+        largest distance ``path_deviation`` (m) to the polyline ``path`` (metrics.polyline;
+        NaN if None), final height ``z_last``, and each joint's extremes ``q_min``, ``q_max``
+        (NaN if one is): computed :data:`SUMMARY_ROWS` rows at a time, so no other (N, k)
+        table exists at once, and kept by no one."""
         n = len(self.t)
-        out = {"qr": np.empty((n, 4)), "V": np.empty((n, 3)), "xy": np.empty((n, 2)),
+        out = {"qr": np.empty((n, 3)), "V": np.empty((n, 3)), "qr_last": np.full(4, np.nan),
                "q_min": np.full(4, np.inf), "q_max": np.full(4, -np.inf),
-               "z_last": np.array(np.nan)}
+               "path_deviation": np.nan if n == 0 else 0.0, "z_last": np.array(np.nan)}
         for start in range(0, n, SUMMARY_ROWS):
             rows = slice(start, min(start + SUMMARY_ROWS, n))
             qr, V = self.derived("qr", rows)["qr"], self.derived("V", rows)["V"]
             q = self.joints(rows, qr=qr)
             pose = self.derived("pose", rows)["pose"] if "pose" in self._groups else \
                 _tool_pose(self._robot, q)
-            out["qr"][rows], out["V"][rows], out["xy"][rows] = qr, V, pose[:, :2]
+            out["qr"][rows], out["V"][rows], out["qr_last"] = qr[:, :3], V, qr[-1]
+            out["path_deviation"] = _max_keeping_nan(
+                out["path_deviation"], _path_deviation(path, pose[:, :2]))
             lo, hi = column_extremes(q)
             np.minimum(out["q_min"], lo, out=out["q_min"])
             np.maximum(out["q_max"], hi, out=out["q_max"])
@@ -134,6 +139,48 @@ class RunColumns(Mapping):
                 found.update(self.derived(group, rows))
             out[:, c] = found[group][:, k]
         return out
+
+
+class KinematicColumns(Mapping):
+    """Read-only ``{name: (N,) array}`` of a kinematic run in the order ``names``: ``make(t)``
+    gives every column at the times t; the whole run on first access (and kept), or a block of
+    rows at a time for writing (kept nowhere), from the block and its neighbouring rows: the
+    demand's di/dt is a difference of the neighbours (three rows at either end), so a block's
+    rows get the same bits as the whole run's."""
+
+    def __init__(self, names, make, t: np.ndarray):
+        self._names, self._make, self.t = tuple(names), make, _read_only(t)
+        self._whole: dict[str, np.ndarray] | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._names:
+            raise KeyError(name)
+        if name == "t":  # the times alone: no other column computed
+            return self.t
+        if self._whole is None:
+            made = self._make(self.t)
+            self._whole = {n: made[n] for n in self._names}
+            for a in self._whole.values():
+                a.setflags(write=False)
+        return self._whole[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def block(self, names, start: int, stop: int) -> np.ndarray:
+        """Rows start..stop of ``names`` as (n, len(names)): the same numbers as
+        ``self[name][start:stop]``, computed from rows start - 1 .. stop + 1 (at least 3)."""
+        if self._whole is not None:
+            return np.stack([self._whole[c][start:stop] for c in names], axis=-1)
+        n = len(self.t)
+        hi = min(n, stop + 1)
+        lo = max(0, min(start - 1, hi - 3))
+        hi = min(n, max(hi, lo + 3))
+        made = self._make(self.t[lo:hi])
+        return np.stack([made[c][start - lo:stop - lo] for c in names], axis=-1)
 
 
 def whole_columns(columns: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -164,6 +211,19 @@ def column_extremes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rows.min(axis=1), rows.max(axis=1)
 
 
+def _path_deviation(path, xy: np.ndarray) -> float:
+    """The largest distance of the points xy to the prepared polyline (a block's share of the
+    run's: the distances are each point's own, so the blocks' largest is the run's)."""
+    from .metrics import max_path_deviation
+
+    return max_path_deviation(None, xy, prepared=path)
+
+
+def _max_keeping_nan(a: float, b: float) -> float:
+    """max(a, b), NaN if either is (as the whole run's maximum is when one point is NaN)."""
+    return a if a != a or b <= a else b
+
+
 def _tool_pose(robot, q) -> np.ndarray:
     from ..model.kinematics import tool_pose
 
@@ -179,7 +239,7 @@ def _read_only(a: np.ndarray) -> np.ndarray:
 def block_rows(columns: Mapping[str, np.ndarray], names, start: int, stop: int) -> np.ndarray:
     """Rows start..stop of ``names`` as (n, len(names)) float64, from a RunColumns without
     computing whole columns, else from the arrays."""
-    if isinstance(columns, RunColumns):
+    if isinstance(columns, (RunColumns, KinematicColumns)):
         return columns.block(names, start, stop)
     return np.stack([np.asarray(columns[c][start:stop], dtype=float) for c in names], axis=-1)
 

@@ -11,14 +11,15 @@ from __future__ import annotations
 import time
 import weakref
 from dataclasses import dataclass, field
+from functools import partial
 from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
 
 from . import checks, kernel, thrust_kernel
-from .run_columns import (LazySummary, RunColumns, column_extremes, reference_samples,
-                          whole_columns)
+from .run_columns import (KinematicColumns, LazySummary, RunColumns, column_extremes,
+                          reference_samples, whole_columns)
 from ..common.errors import SimulationError
 from ..motion.trajectory import Reference
 
@@ -96,11 +97,18 @@ class Result:
 
         return csv_text(list(self.columns), self.columns)  # a plant run adds columns
 
+    def csv_pieces(self):
+        """:meth:`to_csv_text` as ASCII bytes, a block of rows at a time (the derived columns
+        computed per block): ``fileio.write_text(path, result.csv_pieces())`` streams it."""
+        from .frames import csv_pieces
+
+        return csv_pieces(list(self.columns), self.columns)
+
     def write_csv(self, path) -> None:
         """Write :meth:`to_csv_text` to a file atomically, a block of rows at a time."""
-        from .frames import write_csv
+        from ..common.fileio import write_text
 
-        write_csv(path, list(self.columns), self.columns)
+        write_text(path, self.csv_pieces())
 
     def to_parquet(self, path) -> None:
         """Write a Parquet file atomically: one float64 column per signal (exact), the units
@@ -331,10 +339,10 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> d
     """Summary numbers of a closed-loop run; keys carry their unit (``vs``: the three supply
     voltages, read from P of kernel.pack when None)."""
     from ..model.kinematics import tool_pose
-    from .metrics import max_path_deviation, run_metrics
+    from .metrics import run_metrics
 
     t = cols["t"]
-    Y, a = _summary_arrays(cols)
+    Y, a = _summary_arrays(cols, _ideal_polyline(robot, reference))
     qr, V = a["qr"], a["V"][None]
     if vs is None:
         vs = [P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]
@@ -345,11 +353,10 @@ def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> d
     for j, (n, u) in enumerate(zip(("theta1", "theta2", "d3"), ("rad", "rad", "m"))):
         s[f"final_error_{n}_{u}"] = float(m["final_error"][0, j])
         s[f"max_tracking_error_{n}_{u}"] = float(m["max_tracking_error"][0, j])
-    s["max_path_deviation_mm"] = max_path_deviation(
-        None, a["xy"], prepared=_ideal_polyline(robot, reference)) * 1e3
+    s["max_path_deviation_mm"] = a["path_deviation"] * 1e3
     for key in ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s"):
         s[key] = float(m[key][0])
-    s["final_depth_error_mm"] = float(a["z_last"] - tool_pose(robot, qr[-1])[2]) * 1e3
+    s["final_depth_error_mm"] = float(a["z_last"] - tool_pose(robot, a["qr_last"])[2]) * 1e3
     for key in ("peak_current_a", "rms_current_a", "peak_voltage_v", "saturated_time_s"):
         s[key] = [float(x) for x in m[key][0]]
     s["left_joint_limits"] = _left_limits(robot, a["q_min"], a["q_max"])
@@ -387,17 +394,21 @@ def _ideal_polyline(robot, reference):
     return prepared
 
 
-def _summary_arrays(cols) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def _summary_arrays(cols, path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """States (1, N, >= 9) and what the summary reads of the whole run (:meth:`RunColumns.
-    summary_arrays`), without copies of a RunColumns' states."""
+    summary_arrays`, ``path`` the prepared ideal path), without copies of a RunColumns'
+    states."""
+    from .metrics import max_path_deviation
+
     if isinstance(cols, RunColumns):
-        return cols.states[None], cols.summary_arrays()
+        return cols.states[None], cols.summary_arrays(path)
     stack = lambda names: np.column_stack([cols[n] for n in names])  # noqa: E731
     Y = stack(("q1", "q2", "q3", "qd1", "qd2", "qd3", "i1", "i2", "i3"))[None]
     q_min, q_max = column_extremes(stack([f"q{j}" for j in range(1, 5)]))
-    return Y, {"qr": stack([f"q{j}_ref" for j in range(1, 5)]),
-               "V": stack(("v1", "v2", "v3")), "xy": stack(("x", "y")),
-               "q_min": q_min, "q_max": q_max,
+    qr = stack([f"q{j}_ref" for j in range(1, 5)])
+    return Y, {"qr": qr, "qr_last": qr[-1] if len(qr) else np.full(4, np.nan),
+               "V": stack(("v1", "v2", "v3")), "q_min": q_min, "q_max": q_max,
+               "path_deviation": max_path_deviation(None, stack(("x", "y")), prepared=path),
                "z_last": cols["z"][-1] if len(cols["z"]) else np.nan}
 
 
@@ -414,20 +425,37 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
     """
     t_end = reference.t_final if t_end is None else float(t_end)
     t = _time_grid(t_end, dt_out)
-    q, qd, qdd = reference.evaluate(t)
+    summary = {"reference": reference.kind}
+    if robot.plant is not None and robot.plant.changes_dynamics and len(t) >= 3:
+        from . import kinematic4
+
+        q, qd, qdd = reference.evaluate(t)
+        cols = _joint_columns(t, q, qd)
+        cols.update(kinematic4.plant_demand(robot, t, q, qd, qdd))
+        cols.update(_tool_columns(robot, q))
+        summary["motor_turns_rad"] = kinematic4.motor_turns(robot, q[0], q[-1])
+        columns = _frozen(cols)
+    else:  # computed when first read, or a block of rows at a time for writing
+        columns = KinematicColumns(COLUMNS, partial(_kinematic_columns, robot, reference), t)
+    return Result(columns=columns, summary=MappingProxyType(summary), kind="kinematic")
+
+
+def _joint_columns(t, q, qd) -> dict[str, np.ndarray]:
+    """t and the joints of a kinematic run: q, qd and the reference (= q), each its own array."""
     cols: dict[str, np.ndarray] = {"t": t.copy()}
     for j in range(4):
         cols[f"q{j + 1}"] = q[:, j].copy()
         cols[f"qd{j + 1}"] = qd[:, j].copy()
         cols[f"q{j + 1}_ref"] = q[:, j].copy()
-    summary = {"reference": reference.kind}
-    plant = robot.plant is not None and robot.plant.changes_dynamics
-    if plant and len(t) >= 3:
-        from . import kinematic4
+    return cols
 
-        cols.update(kinematic4.plant_demand(robot, t, q, qd, qdd))
-        summary["motor_turns_rad"] = kinematic4.motor_turns(robot, q[0], q[-1])
-    elif robot.links is not None and robot.drives is not None and len(t) >= 3:
+
+def _kinematic_columns(robot, reference, t) -> dict[str, np.ndarray]:
+    """The columns of a kinematic run without a plant at the times t: the joints on the
+    reference, the drives' demand (NaN for a robot without dynamics or under 3 samples)."""
+    q, qd, qdd = reference.evaluate(t)
+    cols = _joint_columns(t, q, qd)
+    if robot.links is not None and robot.drives is not None and len(t) >= 3:
         from ..model.drives import drive_demand
 
         dem = drive_demand(robot, t, q, qd, qdd)
@@ -440,5 +468,4 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
             for n in ("i", "v", "tau"):
                 cols[f"{n}{j + 1}"] = np.full(len(t), np.nan)
     cols.update(_tool_columns(robot, q))
-    return Result(columns=_frozen(cols), summary=MappingProxyType(summary), kind="kinematic")
-
+    return cols
