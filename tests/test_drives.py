@@ -387,3 +387,34 @@ def test_joint_drive_limits_follow_a_plants_transmission(paper, capsys):
     rows = [line.split() for line in capsys.readouterr().out.splitlines()[2:6]]
     assert [row[0] for row in rows] == ["1", "2", "3", "4"]
     assert float(rows[2][3]) == pytest.approx(lims[2].stall_force, rel=1e-3)
+
+
+@pytest.mark.parametrize("even", [False, True])
+@pytest.mark.parametrize("ndim", [1, 2])
+def test_time_derivative_is_numpys_gradient_bit_for_bit(even, ndim):
+    from scarasim.model.drives import time_derivative
+
+    rng = np.random.default_rng(ndim)
+    t = np.arange(40) * 1e-3 if even else np.cumsum(rng.uniform(0.5e-3, 2e-3, 40))
+    f = rng.normal(size=(40, 3) if ndim == 2 else 40)
+    assert np.array_equal(time_derivative(f, t), np.gradient(f, t, axis=0, edge_order=2))
+
+
+def test_a_blocks_time_derivative_is_its_runs_where_only_the_block_is_evenly_spaced():
+    """A kinematic run written a block at a time (sim/run_columns.py): the block's own spacing
+    can be exactly even where the run's is not, and np.gradient would then take its even-
+    spacing formula for the block only (1 ulp apart); with the run's choice it does not."""
+    from scarasim.model.drives import time_derivative
+
+    t = np.append(np.arange(0.0, 1.0, 0.1), 1.0)[:-1]  # arange drifts: uneven in the last bit
+    dt = np.diff(t)
+    assert not (dt == dt[0]).all()
+    f = np.cos(7.0 * t) * 1e3
+    whole = time_derivative(f, t)
+    starts = [k for k in range(len(t) - 3) if (np.diff(t[k:k + 4]) == dt[k]).all()]
+    assert starts  # some 4-sample block of it is exactly even, where numpy's own differs:
+    assert any(not np.array_equal(np.gradient(f[k:k + 4], t[k:k + 4], edge_order=2)[1:-1],
+                                  whole[k + 1:k + 3]) for k in starts)
+    for k in starts:
+        block = time_derivative(f[k:k + 4], t[k:k + 4], uniform=False)
+        assert np.array_equal(block[1:-1], whole[k + 1:k + 3])

@@ -190,8 +190,35 @@ class DriveDemand:
         return not self.exceeds
 
 
+def time_derivative(f: np.ndarray, t: np.ndarray, *, uniform: bool | None = None) -> np.ndarray:
+    """df/dt along axis 0 by second-order differences (one-sided at the ends), bit for bit
+    np.gradient(f, t, axis=0, edge_order=2).  ``uniform``: whether to take its formula for
+    evenly spaced times (None: whether t is, as np.gradient decides).  A block of a longer run
+    passes the run's choice, so that its rows equal the run's: a short block's spacing can be
+    exactly even where the whole run's is not."""
+    dx = np.diff(t)
+    if uniform is None:
+        uniform = bool((dx == dx[0]).all())
+    if uniform:
+        return np.gradient(f, dx[0], axis=0, edge_order=2)
+    shape = (-1,) + (1,) * (f.ndim - 1)
+    out = np.empty_like(f, dtype=float)
+    dx1, dx2 = dx[:-1], dx[1:]  # np.gradient's uneven formulas, term for term
+    a = (-(dx2) / (dx1 * (dx1 + dx2))).reshape(shape)
+    b = ((dx2 - dx1) / (dx1 * dx2)).reshape(shape)
+    c = (dx1 / (dx2 * (dx1 + dx2))).reshape(shape)
+    out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+    dx1, dx2 = dx[0], dx[1]
+    out[0] = (-(2. * dx1 + dx2) / (dx1 * (dx1 + dx2)) * f[0] + (dx1 + dx2) / (dx1 * dx2) * f[1]
+              + -dx1 / (dx2 * (dx1 + dx2)) * f[2])
+    dx1, dx2 = dx[-2], dx[-1]
+    out[-1] = ((dx2) / (dx1 * (dx1 + dx2)) * f[-3] + -(dx2 + dx1) / (dx1 * dx2) * f[-2]
+               + (2. * dx2 + dx1) / (dx2 * (dx1 + dx2)) * f[-1])
+    return out
+
+
 def drive_demand(robot, t, q, qd, qdd, *, rotor_coupling: bool = True,
-                 external_force=None) -> DriveDemand:
+                 external_force=None, uniform_spacing: bool | None = None) -> DriveDemand:
     """Inverse drive model: torques, currents, motor speeds and voltages a trajectory needs.
 
     For each sample, tau = M qdd + bias - f_ext; the current from Q = tau,
@@ -202,6 +229,7 @@ def drive_demand(robot, t, q, qd, qdd, *, rotor_coupling: bool = True,
     ----------
     t : (N,) strictly increasing, s;  q, qd, qdd : (N, 3) or (N, 4)
     external_force : (N, 3) or (3,), optional, generalized force applied by the environment
+    uniform_spacing : di/dt's formula for evenly spaced t or not (:func:`time_derivative`)
     """
     robot.require_dynamics()
     t = np.asarray(t, dtype=float)
@@ -238,7 +266,7 @@ def drive_demand(robot, t, q, qd, qdd, *, rotor_coupling: bool = True,
     Vs = np.array([d.Vs for d in robot.drives])
     current = (tau + damping * qd) / force_per_amp
     omega = k * qd
-    di = np.gradient(current, t, axis=0, edge_order=2)
+    di = time_derivative(current, t, uniform=uniform_spacing)
     V = R * current + L * di + Ke * omega
     exceeds = []
     for j in range(3):

@@ -436,7 +436,10 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
         summary["motor_turns_rad"] = kinematic4.motor_turns(robot, q[0], q[-1])
         columns = _frozen(cols)
     else:  # computed when first read, or a block of rows at a time for writing
-        columns = KinematicColumns(COLUMNS, partial(_kinematic_columns, robot, reference), t)
+        dt = np.diff(t)  # di/dt's formula for the whole run, which its blocks then share
+        even = bool(dt.size and (dt == dt[0]).all())
+        columns = KinematicColumns(COLUMNS, partial(_kinematic_columns, robot, reference,
+                                                    uniform_spacing=even), t)
     return Result(columns=columns, summary=MappingProxyType(summary), kind="kinematic")
 
 
@@ -450,7 +453,7 @@ def _joint_columns(t, q, qd) -> dict[str, np.ndarray]:
     return cols
 
 
-def _kinematic_columns(robot, reference, t) -> dict[str, np.ndarray]:
+def _kinematic_columns(robot, reference, t, *, uniform_spacing=None) -> dict[str, np.ndarray]:
     """The columns of a kinematic run without a plant at the times t: the joints on the
     reference, the drives' demand (NaN for a robot without dynamics or under 3 samples)."""
     q, qd, qdd = reference.evaluate(t)
@@ -458,7 +461,7 @@ def _kinematic_columns(robot, reference, t) -> dict[str, np.ndarray]:
     if robot.links is not None and robot.drives is not None and len(t) >= 3:
         from ..model.drives import drive_demand
 
-        dem = drive_demand(robot, t, q, qd, qdd)
+        dem = drive_demand(robot, t, q, qd, qdd, uniform_spacing=uniform_spacing)
         for j in range(3):
             cols[f"i{j + 1}"] = dem.current[:, j].copy()
             cols[f"v{j + 1}"] = dem.voltage[:, j].copy()
