@@ -5,7 +5,8 @@
   instants by scipy DOP853 at rtol = atol = 1e-12 with the same held voltages: 1e-6 rad, 1e-8 m;
 * the steady state under a constant external torque by hand: encoder error -F R / (k eta KT kp),
   gear twist -F / K - backlash / 2;
-* what stays refused (a law of one's own, the cascade, computed torque) gets one line.
+* what stays refused (a law of one's own, computed torque) gets one line; the CLI runs the PD
+  and the cascade on scara-600.
 """
 
 from __future__ import annotations
@@ -118,7 +119,6 @@ def test_steady_state_under_an_external_torque_is_the_hand_value():
 
 
 @pytest.mark.parametrize("keys, controller, message", [
-    ({"type": "cascade"}, None, "type = 'cascade' runs on the paper's plant only"),
     ({"type": "computed-torque", "feedback": "pd", "kp": [1.0] * 3, "kd": [0.1] * 3}, None,
      "type = 'computed-torque' runs on the paper's plant only"),
     ({"kp": [1.0] * 3, "kd": [0.1] * 3, "sample_rate": 1000.0}, lambda *a: (0.0, 0.0, 0.0),
@@ -147,13 +147,16 @@ def _scara600_file(tmp_path, controller: str):
     return path
 
 
-@pytest.mark.parametrize("controller, code, says", [
+@pytest.mark.parametrize("controller, code, says, tool_mm", [
     ('kp = [3000.0, 1500.0, 8000.0]\nkd = [60.0, 20.0, 120.0]\nsample_rate = 1000.0\n', 0,
-     None),
-    ('type = "cascade"\n', 2, "type = 'cascade' runs on the paper's plant only"),
+     "pd", 0.02),
+    # the default tuning, its flexible drives' bandwidth capped (sim/plant_cascade.py): slower
+    ('type = "cascade"\ngravity_feedforward = true\n', 0, "cascade", 1.0),
+    ('type = "computed-torque"\nkp = [3000.0, 1500.0, 8000.0]\nkd = [60.0, 20.0, 120.0]\n', 2,
+     "type = 'computed-torque' runs on the paper's plant only", None),
 ])
-def test_cli_runs_a_sampled_pd_on_a_plant_and_refuses_the_cascade_in_one_line(
-        tmp_path, capsys, controller, code, says):
+def test_cli_runs_a_sampled_pd_and_the_cascade_on_a_plant_and_refuses_the_rest_in_one_line(
+        tmp_path, capsys, controller, code, says, tool_mm):
     import json
 
     from scarasim import cli
@@ -164,8 +167,10 @@ def test_cli_runs_a_sampled_pd_on_a_plant_and_refuses_the_cascade_in_one_line(
             "--settle", "0.1", "--out", str(out), "--no-figures"]
     assert cli.main(argv) == code
     err = capsys.readouterr().err
-    if says is None:
+    if code == 0:
         loop = json.loads((out / "summary.json").read_text())["closed_loop"]
-        assert loop["controller"] == "pd" and loop["sample_rate_hz"] == 1000.0
+        assert loop["controller"] == says
+        assert loop["sample_rate_hz"] == (1000.0 if says == "pd" else 8000.0)
+        assert loop["final_tool_error_mm"] < tool_mm
     else:
         assert says in err and len(err.strip().splitlines()) == 1, err

@@ -26,17 +26,17 @@ NCFG = C_ENC + 4
 
 
 def refuse_unsupported(robot, controller) -> None:
-    """One line for what does not run on a plant yet: a law of one's own, the cascade and
-    computed torque (they are written for the paper's three drives)."""
+    """One line for what does not run on a plant yet: a law of one's own and computed torque
+    (they are written for the paper's three drives)."""
     plant = "a robot with plant options ([drives.4], [spline], [payload], per-drive plant keys)"
     if controller is not None:
         raise InputError(f"{robot.name}: a control law of your own (controller=) runs on the "
                          f"paper's plant only; {plant} takes its file's [controller]")
     s = robot.controller.servo
-    if s is not None and (s.cascade is not None or s.feedforward != "none"):
+    if s is not None and s.feedforward != "none":
         raise InputError(f"{robot.name}: [controller] type = {robot.controller.type!r} runs on "
-                         f"the paper's plant only; on {plant} use type = \"pd\" or \"pid\" "
-                         f"(with sample_rate for a sampled one)")
+                         f"the paper's plant only; on {plant} use type = \"pd\", \"pid\" "
+                         f"(with sample_rate for a sampled one) or \"cascade\"")
 
 
 def loop_config(robot, P) -> np.ndarray:
@@ -143,6 +143,48 @@ def first_readings(t, x, P, cfg, breaks, coefs, y_old):
 
 
 @jit
+def hold_voltages(u, held, Pp, delay, first):
+    """The voltages u (4,) of an instant held for its interval (P[D_VFF] of Pp): with the
+    one-sample delay the previous instant's (the first one's as if computed just before t0)."""
+    for j in range(4):
+        if first or delay == 0.0:
+            held[j] = u[j]
+        Pp[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_VFF] = held[j]
+        if delay != 0.0:
+            held[j] = u[j]
+
+
+@jit
+def interval(x, tk, tk1, first_interval, t_out, j_out, Pp, breaks, coefs, rtol, atol, h_max,
+             budget, state_bound, tl, Y, V, TAU, LIM, W):
+    """Integrate the plant with its held voltages from instant tk to tk1, its rows of t_out
+    (from j_out) into Y and the outputs of pk.outputs; row 0's outputs in the first interval.
+    Returns (status, t_stop, x_stop, n_acc, n_rej, the next j_out); NaN rows after a failure."""
+    n_out = t_out.shape[0]
+    first = 0 if first_interval else j_out
+    n = 1
+    tl[0] = tk
+    while j_out < n_out and t_out[j_out] <= tk1:
+        tl[n] = t_out[j_out]
+        n += 1
+        j_out += 1
+    tl[n] = tk1
+    Yl, status, t_stop, x_stop, na, nr = pk.integrate_from(
+        x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, budget, state_bound,
+        min(tk1 - tk, h_max))
+    rows = Yl[n - (j_out - first):n]  # with row 0 in the first interval
+    Vl, Tl, Ll, Wl = pk.outputs(tl[n - (j_out - first):n], rows, Pp, breaks, coefs)
+    for s in range(first, j_out):
+        r = s - first
+        Y[s] = rows[r]
+        V[s], TAU[s], LIM[s], W[s] = Vl[r], Tl[r], Ll[r], Wl[r]
+    if status != pk.OK:
+        for s in range(first, n_out):
+            Y[s] = np.nan
+    return status, t_stop, x_stop, na, nr, j_out
+
+
+@jit
 def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_steps,
                  state_bound, Y, V, TAU, LIM, W):
     """Integrate the sampled loop over t_out (t_out[0]: the first instant): states into Y,
@@ -162,44 +204,25 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
         tk = t0 + k * T
         tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
         law(tk, x, P, cfg, breaks, coefs, y_old, z, u)
-        for j in range(4):
-            if k == 0 or cfg[C_DELAY] == 0.0:
-                held[j] = u[j]  # (delayed: the first value as if computed just before t0)
-            Pp[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_VFF] = held[j]
-            if cfg[C_DELAY] != 0.0:
-                held[j] = u[j]
-        first = j_out
-        if k == 0:
-            first = 0  # row 0's outputs: the first interval's voltage
-        n = 1
-        tl[0] = tk
-        while j_out < n_out and t_out[j_out] <= tk1:
-            tl[n] = t_out[j_out]
-            n += 1
-            j_out += 1
-        tl[n] = tk1
-        Yl, status, t_stop, x_stop, na, nr = pk.integrate_from(
-            x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, max_steps - n_acc - n_rej,
-            state_bound, min(tk1 - tk, h_max))
+        hold_voltages(u, held, Pp, cfg[C_DELAY], k == 0)
+        status, t_stop, x_stop, na, nr, j_out = interval(
+            x, tk, tk1, k == 0, t_out, j_out, Pp, breaks, coefs, rtol, atol, h_max,
+            max_steps - n_acc - n_rej, state_bound, tl, Y, V, TAU, LIM, W)
         n_acc += na
         n_rej += nr
-        rows = Yl[n - (j_out - first):n]  # with row 0 in the first interval
-        Vl, Tl, Ll, Wl = pk.outputs(tl[n - (j_out - first):n], rows, Pp, breaks, coefs)
-        for s in range(first, j_out):
-            r = s - first
-            Y[s] = rows[r]
-            V[s], TAU[s], LIM[s], W[s] = Vl[r], Tl[r], Ll[r], Wl[r]
         if status != pk.OK:
-            for s in range(first, n_out):
-                Y[s] = np.nan
             return status, t_stop, x_stop, n_acc, n_rej
         x = x_stop.copy()
     return pk.OK, t_end, x, n_acc, n_rej
 
 
 def integrate_sampled(robot, x0, P, run, breaks, coefs, state_bound):
-    """Run :func:`sampled_loop` for plant_run: (Y, (V, TAU, LIM, W), status, t_stop, x_stop,
-    n_acc, n_rej)."""
+    """Run :func:`sampled_loop` (the cascade: sim/plant_cascade.py) for plant_run: (Y,
+    (V, TAU, LIM, W), status, t_stop, x_stop, n_acc, n_rej)."""
+    if robot.controller.servo.cascade is not None:
+        from .plant_cascade import integrate_cascade  # (it imports this module's blocks)
+
+        return integrate_cascade(robot, x0, P, run, breaks, coefs, state_bound)
     n = len(run.t)
     Y = np.empty((n, pk.NX))
     outs = tuple(np.zeros((n, 4)) for _ in range(4))
