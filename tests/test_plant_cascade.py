@@ -20,7 +20,6 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import scarasim
-from scarasim.common.errors import InputError
 from scarasim.model import rigid4
 from scarasim.model.robot import robot_from_dict
 from scarasim.motion.reference import step
@@ -29,7 +28,7 @@ from scarasim.sim.plant_run import initial_state
 from scarasim.sim.servo import G_CUR, G_CURI, G_ILIM, G_POS, G_VEL, G_VELI
 from scarasim.sim.simulation import simulate
 
-from test_plant_servo import _encoders
+from test_plant_servo import _encoders, model_currents
 
 RATE, FAST = 1000.0, 4000.0  # Hz: few enough intervals for the scipy reference
 T_END = 0.1
@@ -49,17 +48,7 @@ def _pi(err, z, kp, ki, ff, limit, T):
     return out, np.where((out == u) | (err * u <= 0.0), z + err * T, z)
 
 
-def _friction(P, drive, w):
-    """Viscous + regularized Coulomb/Stribeck friction at the motor (docs/model.md §12)."""
-    B, fc, fs, vst, vreg = (np.array([P[o + key] for o in drive]) for key in
-                            (pk.D_B, pk.D_FC, pk.D_FS, pk.D_VST, pk.D_VREG))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        level = fc + (fs - fc) * np.exp(-(w / vst) ** 2)
-        coulomb = np.where((fc == 0) & (fs == 0), 0.0, level * np.tanh(w / vreg))
-    return B * w + coulomb
-
-
-def _reference_cascade(robot, ref, delay=False, counts=None):
+def _reference_cascade(robot, ref, delay=False, counts=None, inverse_dynamics=False):
     """The cascade written out in numpy; its plant (pk.rhs with the gains at zero) integrated
     by DOP853 between the current loop's instants."""
     P = pk.pack(robot)
@@ -67,8 +56,8 @@ def _reference_cascade(robot, ref, delay=False, counts=None):
     G = rigid4.transmission(robot)
     k = np.diag(G)
     drive = [pk.P_DRIVE + j * pk.P_STRIDE for j in range(4)]
-    R, ketakt, ke, vs, v_hold = (np.array([P[o + key] for o in drive]) for key in
-                                 (pk.D_R, pk.D_ETAKT, pk.D_KE, pk.D_VS, pk.D_VFF))
+    R, ke, vs, v_hold = (np.array([P[o + key] for o in drive]) for key in
+                         (pk.D_R, pk.D_KE, pk.D_VS, pk.D_VFF))
     gains = pc.drive_gains(robot, P)  # (the rule's values: test_tuning_rule_on_the_plant)
     kpos, kv, kvi, kc, kci, ilim = (gains[:, c] for c in
                                     (G_POS, G_VEL, G_VELI, G_CUR, G_CURI, G_ILIM))
@@ -88,9 +77,9 @@ def _reference_cascade(robot, ref, delay=False, counts=None):
                 y = np.round(y / step_enc) * step_enc
                 yd, y_prev = (y - y_prev) * RATE, y
             rm, rdm = G @ r / k, G @ rd / k  # compensate = true
-            tau = np.diag(rigid4.mass_matrix(robot, r)) * rdd  # the diagonal inertia at r
-            tm = np.linalg.solve(G.T, tau)  # motor torques (every drive is driven here)
-            i_ff = (tm + _friction(P, drive, k * rdm)) / ketakt + v_hold / R
+            # (computed torque: the model holds gravity; no known force here)
+            hold = 0.0 if inverse_dynamics else v_hold / R
+            i_ff = model_currents(robot, P, r, rd, rdd, inverse_dynamics) + hold
             ic, zv = _pi(kpos * (rm - y) + rdm - yd, zv, kv, kvi, i_ff, ilim, 1.0 / RATE)
             command = ic if (pending is None or not delay) else pending
             pending = ic
@@ -113,19 +102,24 @@ def _reference_cascade(robot, ref, delay=False, counts=None):
 # (delay: at the default rtol = 1e-8 the saturating step flips a clamping anti-windup branch
 # (out == u) at one sample, 4e-6 rad apart; at rtol = 1e-10 it does not, and the loops agree
 # to 1e-8 rad)
-@pytest.mark.parametrize("delay, counts, rtol", [(False, None, None), (False, 2 ** 14, None),
-                                                 (True, None, 1e-10), (True, 2 ** 14, 1e-10)])
-def test_cascade_on_a_plant_matches_an_independent_loop(delay, counts, rtol):
+@pytest.mark.parametrize("delay, counts, rtol, computed_torque", [
+    (False, None, None, False), (False, 2 ** 14, None, False), (True, None, 1e-10, False),
+    (True, 2 ** 14, 1e-10, False), (False, 2 ** 14, None, True), (True, None, 1e-10, True)])
+def test_cascade_on_a_plant_matches_an_independent_loop(delay, counts, rtol, computed_torque):
     keys = {"sample_rate": RATE, "current_sample_rate": FAST, "delay": delay}
     if counts:
         keys["encoder_counts"] = counts
+    if computed_torque:
+        keys.update(type="computed-torque", feedback="cascade")
     robot = cascade_robot(**keys)
     ref = step(robot, [0.1, -0.5, 0.0, 0.0], [0.13, -0.47, 0.003, 0.2], t_final=T_END)
     tight = {} if rtol is None else {"rtol": rtol, "atol": rtol / 10}
     res = simulate(robot, ref, dt_out=1.0 / FAST, **tight)
     assert res.success, res.message
-    assert res.summary["controller"] == "cascade" and res.summary["sample_rate_hz"] == RATE
-    X = _reference_cascade(robot, ref, delay=delay, counts=counts)
+    assert res.summary["controller"] == robot.controller.type
+    assert res.summary["sample_rate_hz"] == RATE
+    X = _reference_cascade(robot, ref, delay=delay, counts=counts,
+                           inverse_dynamics=computed_torque)
     rad = 1e-6 if rtol is None else 1e-8
     for j, col in enumerate(("q1", "q2", "q3", "q4")):
         tol = rad / 100 if col == "q3" else rad
@@ -273,3 +267,20 @@ def test_cascade_runs_without_a_driven_theta4():
     assert np.all(res["i4"] == 0.0) and np.array_equal(res["q4"], res["q4_ref"])
     assert abs(res["q3"][-1] - 0.01) < 1e-6  # settled (joint 1, flexible: 6e-6 rad left)
     assert abs(res["q1"][-1] - 0.1) < 1e-5
+
+
+def test_computed_torque_under_the_cascade_tracks_closer_than_the_cascade_alone():
+    """The plant's inverse dynamics (M(r) r'' + bias, the coupling of the joints included) in
+    place of the diagonal inertia: on a 0.6 s move theta2's error is 2.4 x smaller."""
+    from scarasim.motion.trajectory import point_to_point
+
+    errors = []
+    for keys in ({}, {"type": "computed-torque", "feedback": "cascade"}):
+        robot = cascade_robot(**keys)
+        ref = point_to_point(robot, [0.0, 0.5, 0.0, 0.0], [0.2, 0.3, 0.02, 0.5], t_move=0.6)
+        res = simulate(robot, ref, t_end=0.7)
+        assert res.success, res.message
+        errors.append((res.summary["max_tracking_error_theta2_rad"],
+                       res.summary["final_tool_error_mm"]))
+    (cascade_e2, cascade_tool), (ct_e2, ct_tool) = errors
+    assert ct_e2 < cascade_e2 / 2 and ct_tool < cascade_tool / 2

@@ -19,6 +19,7 @@ from scipy.integrate import solve_ivp
 
 from scarasim.common.errors import InputError
 from scarasim.model import rigid4
+from scarasim.model.robot import robot_from_dict
 from scarasim.motion.trajectory import step
 from scarasim.sim import plant_kernel as pk, plant_servo
 from scarasim.sim.plant_run import initial_state
@@ -41,9 +42,32 @@ def _encoders(robot, P, G, x):
     return y, yd
 
 
-def _reference_loop(robot, ref, delay=False, counts=None):
+def _friction(P, drive, w):
+    """Viscous + regularized Coulomb/Stribeck friction at the motor (docs/model.md §12)."""
+    B, fc, fs, vst, vreg = (np.array([P[o + key] for o in drive]) for key in
+                            (pk.D_B, pk.D_FC, pk.D_FS, pk.D_VST, pk.D_VREG))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        level = fc + (fs - fc) * np.exp(-(w / vst) ** 2)
+        coulomb = np.where((fc == 0) & (fs == 0), 0.0, level * np.tanh(w / vreg))
+    return B * w + coulomb
+
+
+def model_currents(robot, P, r, rd, rdd, inverse_dynamics):
+    """The feed-forward currents of every drive (all four driven): G^-T tau (tau: the diagonal
+    of rigid4.mass_matrix times r'', or the whole inverse dynamics M r'' + bias) plus the motor
+    friction at the reference's motor speed G r', over eta KT."""
+    G = rigid4.transmission(robot)
+    drive = [pk.P_DRIVE + j * pk.P_STRIDE for j in range(4)]
+    M = rigid4.mass_matrix(robot, r)
+    tau = M @ rdd + rigid4.bias(robot, r, rd) if inverse_dynamics else np.diag(M) * rdd
+    eta_kt = np.array([P[o + pk.D_ETAKT] for o in drive])
+    return (np.linalg.solve(G.T, tau) + _friction(P, drive, G @ rd)) / eta_kt
+
+
+def _reference_loop(robot, ref, delay=False, counts=None, inverse_dynamics=False):
     """The sampled PD written out in numpy; its plant (pk.rhs with the gains at zero: the
-    demand V = P[D_VFF]) integrated by DOP853 between the instants."""
+    demand V = P[D_VFF]) integrated by DOP853 between the instants (computed torque: the
+    feed-forward R i_ff + Ke G r' in place of the holding voltage)."""
     P = pk.pack(robot)
     Pp = plant_servo.plant_parameters(P)
     G = rigid4.transmission(robot)
@@ -60,11 +84,17 @@ def _reference_loop(robot, ref, delay=False, counts=None):
     for k in range(int(round(T_END / T))):
         t = k * T
         r, rd, _ = (a[0] for a in ref.evaluate(np.array([t])))
+        rd_joint = rd
         r, rd = G @ r / np.diag(G), G @ rd / np.diag(G)  # compensate = true
         y, yd = _encoders(robot, P, G, x)
         if counts:
             y = np.round(y / counts_step) * counts_step
             yd, y_prev = (y - y_prev) / T, y
+        if inverse_dynamics:
+            R, ke = (np.array([P[o + key] for o in drive]) for key in (pk.D_R, pk.D_KE))
+            rdd = ref.evaluate(np.array([t]))[2][0]
+            v_ff = R * model_currents(robot, P, ref.evaluate(np.array([t]))[0][0], rd_joint,
+                                      rdd, True) + ke * np.diag(G) * rd
         v = np.clip(kp * (r - y) + kd * (rd - yd) + v_ff, -vs, vs)
         applied = v if (held is None or not delay) else held
         held = v
@@ -81,17 +111,25 @@ def _reference_loop(robot, ref, delay=False, counts=None):
     return np.array(states)
 
 
-@pytest.mark.parametrize("delay, counts", [(False, None), (True, 2 ** 16)])
-def test_sampled_pd_on_a_plant_matches_an_independent_loop(paper, delay, counts):
+@pytest.mark.parametrize("delay, counts, computed_torque", [
+    (False, None, False), (True, 2 ** 16, False), (False, None, True), (True, 2 ** 16, True)])
+def test_sampled_pd_on_a_plant_matches_an_independent_loop(paper, delay, counts,
+                                                           computed_torque):
     keys = {"controller.sample_rate": RATE, "controller.delay": delay}
     if counts:
         keys["controller.encoder_counts"] = counts
     robot = every_option_robot(paper).with_values(keys)
+    if computed_torque:
+        data = robot.to_dict()
+        data["controller"]["type"] = "computed-torque"
+        robot = robot_from_dict(data, source="<test>")
     ref = step(robot, [0.1, -0.5, 0.0, 0.0], [0.4, -0.2, 0.03, 1.0], t_final=T_END)
     res = simulate(robot, ref, dt_out=1.0 / RATE)
     assert res.success, res.message
-    assert res.summary["controller"] == "pd" and res.summary["sample_rate_hz"] == RATE
-    X = _reference_loop(robot, ref, delay=delay, counts=counts)
+    assert res.summary["controller"] == robot.controller.type
+    assert res.summary["sample_rate_hz"] == RATE
+    X = _reference_loop(robot, ref, delay=delay, counts=counts,
+                        inverse_dynamics=computed_torque)
     for j, col in enumerate(("q1", "q2", "q3", "q4")):
         tol = 1e-8 if col == "q3" else 1e-6
         assert np.max(np.abs(res[col] - X[:, j])) < tol, col
@@ -119,8 +157,8 @@ def test_steady_state_under_an_external_torque_is_the_hand_value():
 
 
 @pytest.mark.parametrize("keys, controller, message", [
-    ({"type": "computed-torque", "feedback": "pd", "kp": [1.0] * 3, "kd": [0.1] * 3}, None,
-     "type = 'computed-torque' runs on the paper's plant only"),
+    ({"type": "computed-torque", "feedback": "pd", "kp": [1.0] * 3, "kd": [0.1] * 3,
+      "model_error": {"scale": 1.1}}, None, "model_error runs on the paper's plant only"),
     ({"kp": [1.0] * 3, "kd": [0.1] * 3, "sample_rate": 1000.0}, lambda *a: (0.0, 0.0, 0.0),
      "a control law of your own"),
 ])
@@ -152,8 +190,8 @@ def _scara600_file(tmp_path, controller: str):
      "pd", 0.02),
     # the default tuning, its flexible drives' bandwidth capped (sim/plant_cascade.py): slower
     ('type = "cascade"\ngravity_feedforward = true\n', 0, "cascade", 1.0),
-    ('type = "computed-torque"\nkp = [3000.0, 1500.0, 8000.0]\nkd = [60.0, 20.0, 120.0]\n', 2,
-     "type = 'computed-torque' runs on the paper's plant only", None),
+    ('type = "computed-torque"\nfeedback = "cascade"\nmodel_error = {mass = 1.2}\n', 2,
+     "model_error runs on the paper's plant only", None),
 ])
 def test_cli_runs_a_sampled_pd_and_the_cascade_on_a_plant_and_refuses_the_rest_in_one_line(
         tmp_path, capsys, controller, code, says, tool_mm):

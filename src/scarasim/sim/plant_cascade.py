@@ -24,8 +24,9 @@ from types import SimpleNamespace
 import numpy as np
 
 from . import plant_kernel as pk
-from .plant_servo import (C_DELAY, C_ENC, drive_reference, encoder, first_readings,
-                          hold_voltages, interval)
+from .plant_servo import (C_DELAY, C_ENC, C_FF, F_IHOLD, NFF, drive_reference, encoder,
+                          encoder_steps, feedforward_block, feedforward_currents, first_readings,
+                          hold_voltages, interval, rigid_rotor_inertia)
 from .servo import (G_CURI, G_CUR, G_ILIM, G_POS, G_STRIDE, G_VEL, G_VELI,
                     cascade_current_command, cascade_voltage, delayed, quantize)
 from ..common.jit import jit
@@ -33,13 +34,12 @@ from ..model import rigid4
 from ..model.controller_file import (POSITION_PER_VELOCITY, CascadeGains,
                                      default_cascade_gains)
 
-# cfg: C_T, C_DELAY, C_ENC as plant_servo's (its first_readings reads them), then the cascade's
+# cfg: C_T, C_DELAY, C_ENC and the feed-forward block C_FF as plant_servo's (its blocks read
+# them), then the cascade's
 C_T = 0  # the current loop's period (s)
-C_TSLOW, C_NFAST = C_ENC + 4, C_ENC + 5  # the slow period (s), fast instants per slow one
-C_GAIN = C_ENC + 6  # per drive the gains G_POS..G_ILIM of servo.py
-C_JR = C_GAIN + 4 * G_STRIDE  # the rotors' inertia on each joint, gears rigid (4)
-C_GINVT = C_JR + 4  # G^-T (4 x 4) over the driven drives: motor torques from joint forces
-NCFG = C_GINVT + 16
+C_TSLOW, C_NFAST = C_FF + NFF, C_FF + NFF + 1  # the slow period (s), fast instants per slow one
+C_GAIN = C_NFAST + 1  # per drive the gains G_POS..G_ILIM of servo.py
+NCFG = C_GAIN + 4 * G_STRIDE
 # mem per drive: velocity and current integrals, the current command in effect and pending,
 # the encoder's reading and speed at the last slow instant; then the started flag
 M_ZV, M_ZI, M_IC, M_ICN, M_Y, M_YD = (4 * m for m in range(6))
@@ -100,13 +100,6 @@ def below_antiresonance(P, gains) -> None:
         gains[j, G_VELI] *= scale ** 2
 
 
-def rigid_rotor_inertia(P) -> np.ndarray:
-    """(4, 4): the rotors' inertia over q1..q4 with every gear rigid (p = q folded onto q)."""
-    MR = P[pk.P_MR:pk.P_MR + 64].reshape(8, 8)
-    fold = np.vstack([np.eye(4), np.eye(4)])
-    return fold.T @ MR @ fold
-
-
 def largest_inertia(P) -> np.ndarray:
     """(4,): each joint's largest inertia, rotors included: the arm stretched (q2 = 0), over
     theta4 (an offset payload turns with it)."""
@@ -119,15 +112,6 @@ def largest_inertia(P) -> np.ndarray:
     return most + np.diag(rigid_rotor_inertia(P))
 
 
-def motor_torques_of_joint_forces(P) -> np.ndarray:
-    """(4, 4) G^-T over the driven drives (zero elsewhere): tau_m = G^-T tau_joint."""
-    G = P[pk.P_G:pk.P_G + 16].reshape(4, 4)
-    used = np.flatnonzero(np.diag(G) > 0)
-    out = np.zeros((4, 4))
-    out[np.ix_(used, used)] = np.linalg.inv(G[np.ix_(used, used)].T)
-    return out
-
-
 def loop_config(robot, P) -> np.ndarray:
     """cfg of :func:`cascade_loop`."""
     s = robot.controller.servo
@@ -136,25 +120,10 @@ def loop_config(robot, P) -> np.ndarray:
     cfg[C_TSLOW] = 1.0 / s.sample_rate
     cfg[C_NFAST] = s.current_per_sample
     cfg[C_DELAY] = 1.0 if s.delay else 0.0
-    if s.encoder_counts is not None:
-        for j in range(4):
-            k = P[pk.P_G + 5 * j]
-            cfg[C_ENC + j] = 2.0 * math.pi / (k * s.encoder_counts) if k > 0 else 0.0
-    cfg[C_GAIN:C_JR] = drive_gains(robot, P).ravel()
-    cfg[C_JR:C_GINVT] = np.diag(rigid_rotor_inertia(P))
-    cfg[C_GINVT:NCFG] = motor_torques_of_joint_forces(P).ravel()
+    cfg[C_ENC:C_ENC + 4] = encoder_steps(s, P)
+    cfg[C_FF:C_FF + NFF] = feedforward_block(robot, P)
+    cfg[C_GAIN:NCFG] = drive_gains(robot, P).ravel()
     return cfg
-
-
-@jit
-def feedforward_torques(P, cfg, rv, M, tm):
-    """Motor torques tm (4,) that give the reference's acceleration rv[2] through each drive's
-    inertia at the reference rv[0] (bodies and rotors, gears rigid): G^-T diag(M(r)) r''."""
-    rigid4.mass_bias_at(rv[0, 1], rv[0, 3], rv[1, 0], rv[1, 1], rv[1, 3], P, pk.P_C, M)
-    for j in range(4):
-        tm[j] = 0.0
-        for m in range(4):
-            tm[j] += cfg[C_GINVT + 4 * j + m] * (M[m, m] + cfg[C_JR + m]) * rv[2, m]
 
 
 @jit
@@ -176,11 +145,11 @@ def read_encoders(t, x, P, cfg, breaks, coefs, rv, mem):
 
 
 @jit
-def current_commands(t, x, P, cfg, breaks, coefs, mem, M, rv, tm):
+def current_commands(t, x, P, cfg, breaks, coefs, mem, M, rv, i_ff):
     """Position P and velocity PI of every driven drive at a slow instant: the current
     commands (in effect and pending, with ``delay``) into mem."""
     read_encoders(t, x, P, cfg, breaks, coefs, rv, mem)
-    feedforward_torques(P, cfg, rv, M, tm)
+    feedforward_currents(P, cfg[C_FF:C_FF + NFF], rv, M, i_ff)
     f_thrust = 0.0
     if x[2] > P[pk.P_SURF]:
         f_thrust = -(P[pk.P_F0] + P[pk.P_FC] * max(x[6], 0.0))
@@ -190,16 +159,12 @@ def current_commands(t, x, P, cfg, breaks, coefs, mem, M, rv, tm):
             continue
         g = C_GAIN + j * G_STRIDE
         r, rd = drive_reference(P, rv, j)
-        w_ref = P[pk.P_G + 5 * j] * rd
-        friction = P[o + pk.D_B] * w_ref + pk.friction(
-            P[o + pk.D_FC], P[o + pk.D_FS], P[o + pk.D_VST], P[o + pk.D_VREG], w_ref)
-        i_ff = (tm[j] + friction) / P[o + pk.D_ETAKT]
-        i_hold = P[o + pk.D_VFF] / P[o + pk.D_R]  # gravity / the known force, as the PD's
+        i_hold = cfg[C_FF + F_IHOLD + j]  # gravity / the known force, as the PD's
         if j == 2 and P[pk.P_FFT] != 0.0:
             i_hold -= P[o + pk.D_RFF] * f_thrust / P[o + pk.D_R]
         ic, mem[M_ZV + j] = cascade_current_command(
             cfg[g + G_POS], cfg[g + G_VEL], cfg[g + G_VELI], cfg[g + G_ILIM], cfg[C_TSLOW],
-            r - mem[M_Y + j], rd, mem[M_YD + j], mem[M_ZV + j], i_ff, i_hold)
+            r - mem[M_Y + j], rd, mem[M_YD + j], mem[M_ZV + j], i_ff[j], i_hold)
         mem[M_IC + j], mem[M_ICN + j] = delayed(ic, mem[M_ICN + j], cfg[C_DELAY],
                                                 mem[M_STARTED])
 
@@ -231,7 +196,7 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     t0, t_end = t_out[0], t_out[n_out - 1]
     n_samples = max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
     tl = np.empty(n_out + 2)
-    u, held, tm, rv, M = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros((3, 4)), \
+    u, held, i_ff, rv, M = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros((3, 4)), \
         np.zeros((4, 4))
     x = x0.copy()
     first_readings(t0, x, P, cfg, breaks, coefs, mem[M_Y:M_Y + 4])
@@ -241,7 +206,7 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
         tk = t0 + k * T
         tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
         if k % n_fast == 0:
-            current_commands(tk, x, P, cfg, breaks, coefs, mem, M, rv, tm)
+            current_commands(tk, x, P, cfg, breaks, coefs, mem, M, rv, i_ff)
         voltages(x, P, cfg, mem, u)
         mem[M_STARTED] = 1.0
         hold_voltages(u, held, Pp, cfg[C_DELAY], k == 0)

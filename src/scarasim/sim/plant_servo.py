@@ -18,25 +18,109 @@ import math
 import numpy as np
 
 from . import plant_kernel as pk
+from .servo import FF_ACCELERATION, FF_INVERSE_DYNAMICS, FF_NONE
 from ..common.errors import InputError
 from ..common.jit import jit, jit_inline
+from ..model import rigid4
+from ..model.controller_file import ModelError
 
 C_T, C_DELAY, C_ENC = 0, 1, 2  # cfg: period (s), delay flag, encoder steps at the joints (4)
-NCFG = C_ENC + 4
+C_FF = C_ENC + 4  # the reference's feed-forward (F_* below), the PD's and the cascade's
+# its block: mode, holding currents (4), the rotors' inertia with rigid gears (4 x 4), G^-T
+F_MODE, F_IHOLD, F_MR, F_GINVT, NFF = 0, 1, 5, 21, 37
+NCFG = C_FF + NFF
 
 
 def refuse_unsupported(robot, controller) -> None:
-    """One line for what does not run on a plant yet: a law of one's own and computed torque
-    (they are written for the paper's three drives)."""
+    """One line for what does not run on a plant yet: a law of one's own (its signature is the
+    paper's three drives') and computed torque with a model error."""
     plant = "a robot with plant options ([drives.4], [spline], [payload], per-drive plant keys)"
     if controller is not None:
         raise InputError(f"{robot.name}: a control law of your own (controller=) runs on the "
                          f"paper's plant only; {plant} takes its file's [controller]")
     s = robot.controller.servo
-    if s is not None and s.feedforward != "none":
-        raise InputError(f"{robot.name}: [controller] type = {robot.controller.type!r} runs on "
-                         f"the paper's plant only; on {plant} use type = \"pd\", \"pid\" "
-                         f"(with sample_rate for a sampled one) or \"cascade\"")
+    if s is not None and s.model_error != ModelError():
+        raise InputError(f"{robot.name}: [controller] model_error runs on the paper's plant "
+                         f"only; on {plant} computed torque uses the plant's own model")
+
+
+def feedforward_block(robot, P) -> np.ndarray:
+    """The F_* block of cfg: none for a PD, the acceleration through each drive's inertia for
+    the cascade, the plant's inverse dynamics for computed torque (the holding currents then
+    carry the known external force only: the model holds gravity)."""
+    s = robot.controller.servo
+    ff = np.zeros(NFF)
+    ff[F_MODE] = (FF_INVERSE_DYNAMICS if s.feedforward == "inverse-dynamics" else
+                  FF_ACCELERATION if s.cascade is not None else FF_NONE)
+    ff[F_MR:F_GINVT] = rigid_rotor_inertia(P).ravel()
+    ff[F_GINVT:NFF] = motor_torques_of_joint_forces(P).ravel()
+    drive = [pk.P_DRIVE + j * pk.P_STRIDE for j in range(4)]
+    on = np.array([P[o + pk.D_ON] != 0.0 for o in drive])
+    if ff[F_MODE] == FF_INVERSE_DYNAMICS:
+        known = np.array([P[o + pk.D_FEXT] for o in drive]) * (P[pk.P_FFT] != 0.0)
+        eta_kt = np.array([P[o + pk.D_ETAKT] if P[o + pk.D_ON] else 1.0 for o in drive])
+        hold = ff[F_GINVT:NFF].reshape(4, 4) @ -known / eta_kt
+    else:
+        hold = np.array([P[o + pk.D_VFF] / P[o + pk.D_R] if P[o + pk.D_ON] else 0.0
+                         for o in drive])
+    ff[F_IHOLD:F_MR] = np.where(on, hold, 0.0)
+    return ff
+
+
+def rigid_rotor_inertia(P) -> np.ndarray:
+    """(4, 4): the rotors' inertia over q1..q4 with every gear rigid (p = q folded onto q)."""
+    MR = P[pk.P_MR:pk.P_MR + 64].reshape(8, 8)
+    fold = np.vstack([np.eye(4), np.eye(4)])
+    return fold.T @ MR @ fold
+
+
+def motor_torques_of_joint_forces(P) -> np.ndarray:
+    """(4, 4) G^-T over the driven drives (zero elsewhere): tau_m = G^-T tau_joint."""
+    G = P[pk.P_G:pk.P_G + 16].reshape(4, 4)
+    used = np.flatnonzero(np.diag(G) > 0)
+    out = np.zeros((4, 4))
+    out[np.ix_(used, used)] = np.linalg.inv(G[np.ix_(used, used)].T)
+    return out
+
+
+@jit
+def feedforward_currents(P, ff, rv, M, i_ff):
+    """Each drive's feed-forward current at the reference rv (3, 4): the motor torque of
+    G^-T tau, tau = diag(M(r)) r'' (FF_ACCELERATION) or M(r) r'' + bias(r, r') (the plant's
+    inverse dynamics: bodies, payload, rotors with rigid gears), plus the motor's friction at
+    the reference's speed, over eta KT; 0 with FF_NONE.  M (4, 4): scratch."""
+    mode = ff[F_MODE]
+    b = rigid4.mass_bias_at(rv[0, 1], rv[0, 3], rv[1, 0], rv[1, 1], rv[1, 3], P, pk.P_C, M)
+    for j in range(4):
+        o = pk.P_DRIVE + j * pk.P_STRIDE
+        i_ff[j] = 0.0
+        if mode == FF_NONE or P[o + pk.D_ON] == 0.0:
+            continue
+        tm = 0.0
+        for m in range(4):
+            tau = b[m] if mode == FF_INVERSE_DYNAMICS else 0.0
+            for c in range(4):
+                if mode == FF_INVERSE_DYNAMICS or c == m:
+                    tau += (M[m, c] + ff[F_MR + 4 * m + c]) * rv[2, c]
+            tm += ff[F_GINVT + 4 * j + m] * tau
+        w_ref = P[pk.P_G + 5 * j] * drive_reference(P, rv, j)[1]
+        tm += P[o + pk.D_B] * w_ref + pk.friction(P[o + pk.D_FC], P[o + pk.D_FS],
+                                                  P[o + pk.D_VST], P[o + pk.D_VREG], w_ref)
+        i_ff[j] = tm / P[o + pk.D_ETAKT]
+
+
+@jit
+def feedforward_voltages(t, P, Pc, ff, breaks, coefs, rv, M, i_ff):
+    """Computed torque under the PD: Pc's D_VFF = R (i_ff + i_hold) + Ke w_ref of each drive at
+    instant t (the PD's law then adds it)."""
+    kp, tau, hold = pk.ref_piece(t, breaks)
+    for j in range(4):
+        rv[0, j], rv[1, j], rv[2, j] = pk.ref_joint3(coefs, kp, tau, hold, j)
+    feedforward_currents(P, ff, rv, M, i_ff)
+    for j in range(4):
+        o = pk.P_DRIVE + j * pk.P_STRIDE
+        w_ref = P[pk.P_G + 5 * j] * drive_reference(P, rv, j)[1]
+        Pc[o + pk.D_VFF] = P[o + pk.D_R] * (i_ff[j] + ff[F_IHOLD + j]) + P[o + pk.D_KE] * w_ref
 
 
 def loop_config(robot, P) -> np.ndarray:
@@ -45,11 +129,19 @@ def loop_config(robot, P) -> np.ndarray:
     cfg = np.zeros(NCFG)
     cfg[C_T] = 1.0 / s.sample_rate
     cfg[C_DELAY] = 1.0 if s.delay else 0.0
-    if s.encoder_counts is not None:
+    cfg[C_ENC:C_ENC + 4] = encoder_steps(s, P)
+    cfg[C_FF:C_FF + NFF] = feedforward_block(robot, P)
+    return cfg
+
+
+def encoder_steps(servo, P) -> np.ndarray:
+    """One encoder count of each motor seen at its joint (0: exact readings)."""
+    steps = np.zeros(4)
+    if servo.encoder_counts is not None:
         for j in range(4):
             k = P[pk.P_G + 5 * j]
-            cfg[C_ENC + j] = 2.0 * math.pi / (k * s.encoder_counts) if k > 0 else 0.0
-    return cfg
+            steps[j] = 2.0 * math.pi / (k * servo.encoder_counts) if k > 0 else 0.0
+    return steps
 
 
 def plant_parameters(P: np.ndarray) -> np.ndarray:
@@ -196,6 +288,8 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     n_samples = max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
     tl = np.empty(n_out + 2)
     z, y_old, u, held = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
+    Pc, rv, M, i_ff = P.copy(), np.zeros((3, 4)), np.zeros((4, 4)), np.zeros(4)
+    ff = cfg[C_FF:C_FF + NFF]
     x = x0.copy()
     first_readings(t0, x, P, cfg, breaks, coefs, y_old)
     Y[0] = x
@@ -203,7 +297,11 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     for k in range(n_samples):
         tk = t0 + k * T
         tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
-        law(tk, x, P, cfg, breaks, coefs, y_old, z, u)
+        if ff[F_MODE] == FF_NONE:
+            law(tk, x, P, cfg, breaks, coefs, y_old, z, u)
+        else:  # computed torque: the PD's feed-forward voltage of this instant
+            feedforward_voltages(tk, P, Pc, ff, breaks, coefs, rv, M, i_ff)
+            law(tk, x, Pc, cfg, breaks, coefs, y_old, z, u)
         hold_voltages(u, held, Pp, cfg[C_DELAY], k == 0)
         status, t_stop, x_stop, na, nr, j_out = interval(
             x, tk, tk1, k == 0, t_out, j_out, Pp, breaks, coefs, rtol, atol, h_max,
