@@ -10,7 +10,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import checks, plant_kernel as pk, plant_servo, servo_run
+from . import checks, plant_cascade, plant_kernel as pk, plant_servo, servo_run
 from ..common.errors import InputError
 
 #: Default tolerances per state (x of plant_kernel): q | q' | p | p' | i | z (inf: unused).
@@ -72,7 +72,9 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
     sampled = robot.controller.servo is not None
     start = time.perf_counter()
     if sampled:
-        Y, outs, status, t_stop, x_stop, n_acc, n_rej = plant_servo.integrate_sampled(
+        integrate = (plant_cascade.integrate_cascade if robot.controller.servo.cascade
+                     is not None else plant_servo.integrate_sampled)
+        Y, outs, status, t_stop, x_stop, n_acc, n_rej = integrate(
             robot, x0, P, run, breaks, coefs, state_bound)
     else:
         Y, status, t_stop, x_stop, n_acc, n_rej = pk.integrate(

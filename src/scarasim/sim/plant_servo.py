@@ -9,6 +9,11 @@ anti-windup, the integral summed as z += e T) and holds it, clamped at +-Vs, unt
 sample later with ``delay``).  Between the instants the plant kernel runs with its gains at zero,
 so its amplifier applies the held voltage, capped continuously at the current limit (the
 amplifier's current loop), and no integrator step crosses an instant.
+
+Computed torque under the PD adds the plant's inverse dynamics at the reference as the voltage
+feed-forward R i_ff + Ke w_ref (:func:`feedforward_currents`, whose block the cascade of
+sim/plant_cascade.py shares); the blocks here (encoder, reference mapping, hold, interval) are
+the cascade's too.
 """
 
 from __future__ import annotations
@@ -315,12 +320,8 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
 
 
 def integrate_sampled(robot, x0, P, run, breaks, coefs, state_bound):
-    """Run :func:`sampled_loop` (the cascade: sim/plant_cascade.py) for plant_run: (Y,
-    (V, TAU, LIM, W), status, t_stop, x_stop, n_acc, n_rej)."""
-    if robot.controller.servo.cascade is not None:
-        from .plant_cascade import integrate_cascade  # (it imports this module's blocks)
-
-        return integrate_cascade(robot, x0, P, run, breaks, coefs, state_bound)
+    """Run :func:`sampled_loop` for plant_run: (Y, (V, TAU, LIM, W), status, t_stop, x_stop,
+    n_acc, n_rej)."""
     n = len(run.t)
     Y = np.empty((n, pk.NX))
     outs = tuple(np.zeros((n, 4)) for _ in range(4))
