@@ -17,7 +17,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 import scarasim
 from scarasim.model import rigid4
@@ -28,7 +27,7 @@ from scarasim.sim.plant_run import initial_state
 from scarasim.sim.servo import G_CUR, G_CURI, G_ILIM, G_POS, G_VEL, G_VELI
 from scarasim.sim.simulation import simulate
 
-from test_plant_servo import _encoders, model_currents
+from test_plant_servo import _encoders, integrate_held, model_currents
 
 RATE, FAST = 1000.0, 4000.0  # Hz: few enough intervals for the scipy reference
 T_END = 0.1
@@ -66,7 +65,6 @@ def _reference_cascade(robot, ref, delay=False, counts=None, inverse_dynamics=Fa
     x = initial_state(ref, P)
     y_prev = np.round(_encoders(robot, P, G, x)[0] / step_enc) * step_enc if counts else None
     zv, zi, pending, held = np.zeros(4), np.zeros(4), None, None
-    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
     states = [x.copy()]
     for n in range(int(round(T_END / T))):
         t = n * T
@@ -84,17 +82,8 @@ def _reference_cascade(robot, ref, delay=False, counts=None, inverse_dynamics=Fa
             command = ic if (pending is None or not delay) else pending
             pending = ic
         v, zi = _pi(command - x[16:20], zi, kc, kci, ke * k * yd, vs, T)
-        applied = v if (held is None or not delay) else held
+        x = integrate_held(Pp, ref, x, t, T, v if (held is None or not delay) else held)
         held = v
-        for j, o in enumerate(drive):
-            Pp[o + pk.D_VFF] = applied[j]
-
-        def f(tt, xx):
-            dx = np.empty(pk.NX)
-            pk.rhs(tt, xx, Pp, ref.breaks, ref.coefs, dx, *scratch)
-            return dx
-
-        x = solve_ivp(f, (t, t + T), x, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
         states.append(x.copy())
     return np.array(states)
 

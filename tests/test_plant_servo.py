@@ -80,7 +80,6 @@ def _reference_loop(robot, ref, delay=False, counts=None, inverse_dynamics=False
     y_prev = np.round(_encoders(robot, P, G, x)[0] / counts_step) * counts_step if counts \
         else None
     held, states = None, [x.copy()]
-    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
     for k in range(int(round(T_END / T))):
         t = k * T
         r, rd, _ = (a[0] for a in ref.evaluate(np.array([t])))
@@ -96,19 +95,25 @@ def _reference_loop(robot, ref, delay=False, counts=None, inverse_dynamics=False
             v_ff = R * model_currents(robot, P, ref.evaluate(np.array([t]))[0][0], rd_joint,
                                       rdd, True) + ke * np.diag(G) * rd
         v = np.clip(kp * (r - y) + kd * (rd - yd) + v_ff, -vs, vs)
-        applied = v if (held is None or not delay) else held
+        x = integrate_held(Pp, ref, x, t, T, v if (held is None or not delay) else held)
         held = v
-        for j, o in enumerate(drive):
-            Pp[o + pk.D_VFF] = applied[j]
-
-        def f(tt, xx):
-            dx = np.empty(pk.NX)
-            pk.rhs(tt, xx, Pp, ref.breaks, ref.coefs, dx, *scratch)
-            return dx
-
-        x = solve_ivp(f, (t, t + T), x, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
         states.append(x.copy())
     return np.array(states)
+
+
+def integrate_held(Pp, ref, x, t, T, voltages):
+    """The plant (pk.rhs, gains at zero) with the drives' voltages held from t to t + T,
+    integrated by DOP853 at rtol = atol = 1e-12: its state at t + T."""
+    for j in range(4):
+        Pp[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_VFF] = voltages[j]
+    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
+
+    def f(tt, xx):
+        dx = np.empty(pk.NX)
+        pk.rhs(tt, xx, Pp, ref.breaks, ref.coefs, dx, *scratch)
+        return dx
+
+    return solve_ivp(f, (t, t + T), x, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
 
 
 @pytest.mark.parametrize("delay, counts, computed_torque", [

@@ -26,7 +26,8 @@ import numpy as np
 from . import plant_kernel as pk
 from .plant_servo import (C_DELAY, C_ENC, C_FF, F_IHOLD, NFF, drive_reference, encoder,
                           encoder_steps, feedforward_block, feedforward_currents, first_readings,
-                          hold_voltages, interval, rigid_rotor_inertia)
+                          interval, measured_thrust, rigid_rotor_inertia,
+                          sample_count)
 from .servo import (G_CURI, G_CUR, G_ILIM, G_POS, G_STRIDE, G_VEL, G_VELI,
                     cascade_current_command, cascade_voltage, delayed, quantize)
 from ..common.jit import jit
@@ -150,9 +151,7 @@ def current_commands(t, x, P, cfg, breaks, coefs, mem, M, rv, i_ff):
     commands (in effect and pending, with ``delay``) into mem."""
     read_encoders(t, x, P, cfg, breaks, coefs, rv, mem)
     feedforward_currents(P, cfg[C_FF:C_FF + NFF], rv, M, i_ff)
-    f_thrust = 0.0
-    if x[2] > P[pk.P_SURF]:
-        f_thrust = -(P[pk.P_F0] + P[pk.P_FC] * max(x[6], 0.0))
+    f_thrust = measured_thrust(P, x)
     for j in range(4):
         o = pk.P_DRIVE + j * pk.P_STRIDE
         if P[o + pk.D_ON] == 0.0:
@@ -190,18 +189,18 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     """Integrate the cascade's sampled loop over t_out (t_out[0]: the first instant), as
     plant_servo.sampled_loop does with the PD, the interval being the current loop's period;
     mem (NMEM,): the loops' memory, left as at the end.  Returns plant_servo's tuple."""
-    n_out = t_out.shape[0]
     T = cfg[C_T]
     n_fast = int(cfg[C_NFAST])
-    t0, t_end = t_out[0], t_out[n_out - 1]
-    n_samples = max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
-    tl = np.empty(n_out + 2)
+    t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
+    n_samples = sample_count(t_out, T)
+    tl, steps = np.empty(t_out.shape[0] + 2), np.zeros(2, dtype=np.int64)
+    tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     u, held, i_ff, rv, M = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros((3, 4)), \
         np.zeros((4, 4))
     x = x0.copy()
     first_readings(t0, x, P, cfg, breaks, coefs, mem[M_Y:M_Y + 4])
     Y[0] = x
-    j_out, n_acc, n_rej = 1, 0, 0
+    j_out, status, t_stop = 1, pk.OK, t_end
     for k in range(n_samples):
         tk = t0 + k * T
         tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
@@ -209,16 +208,11 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
             current_commands(tk, x, P, cfg, breaks, coefs, mem, M, rv, i_ff)
         voltages(x, P, cfg, mem, u)
         mem[M_STARTED] = 1.0
-        hold_voltages(u, held, Pp, cfg[C_DELAY], k == 0)
-        status, t_stop, x_stop, na, nr, j_out = interval(
-            x, tk, tk1, k == 0, t_out, j_out, Pp, breaks, coefs, rtol, atol, h_max,
-            max_steps - n_acc - n_rej, state_bound, tl, Y, V, TAU, LIM, W)
-        n_acc += na
-        n_rej += nr
+        status, t_stop, x, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
+                                            Pp, breaks, coefs, tol, steps, tl, outs)
         if status != pk.OK:
-            return status, t_stop, x_stop, n_acc, n_rej
-        x = x_stop.copy()
-    return pk.OK, t_end, x, n_acc, n_rej
+            break
+    return status, t_stop, x, steps[0], steps[1]
 
 
 def integrate_cascade(robot, x0, P, run, breaks, coefs, state_bound, mem=None):

@@ -198,6 +198,14 @@ def drive_reference(P, rv, j):
     return r / P[g + j], rd / P[g + j]
 
 
+@jit_inline
+def measured_thrust(P, x):
+    """The drilling thrust on the quill at state x (pk.rhs's), 0 above the surface."""
+    if x[2] > P[pk.P_SURF]:
+        return -(P[pk.P_F0] + P[pk.P_FC] * max(x[6], 0.0))
+    return 0.0
+
+
 @jit
 def law(t, x, P, cfg, breaks, coefs, y_old, z, u_out):
     """The PD/PID voltage of every drive at instant t (clamped at +-Vs) into u_out; the
@@ -206,9 +214,7 @@ def law(t, x, P, cfg, breaks, coefs, y_old, z, u_out):
     kp, tau, hold = pk.ref_piece(t, breaks)
     for j in range(4):
         rv[0, j], rv[1, j], _ = pk.ref_joint3(coefs, kp, tau, hold, j)
-    f_thrust = 0.0
-    if x[2] > P[pk.P_SURF]:
-        f_thrust = -(P[pk.P_F0] + P[pk.P_FC] * max(x[6], 0.0))
+    f_thrust = measured_thrust(P, x)
     for j in range(4):
         o = pk.P_DRIVE + j * pk.P_STRIDE
         if P[o + pk.D_ON] == 0.0:
@@ -252,11 +258,24 @@ def hold_voltages(u, held, Pp, delay, first):
 
 
 @jit
-def interval(x, tk, tk1, first_interval, t_out, j_out, Pp, breaks, coefs, rtol, atol, h_max,
-             budget, state_bound, tl, Y, V, TAU, LIM, W):
-    """Integrate the plant with its held voltages from instant tk to tk1, its rows of t_out
-    (from j_out) into Y and the outputs of pk.outputs; row 0's outputs in the first interval.
-    Returns (status, t_stop, x_stop, n_acc, n_rej, the next j_out); NaN rows after a failure."""
+def sample_count(t_out, T):
+    """The sample intervals over t_out (the last one may end short)."""
+    return max(1, int(math.ceil((t_out[t_out.shape[0] - 1] - t_out[0]) / T - 1e-9)))
+
+
+@jit
+def interval(x, u, held, k, tk, tk1, delay, t_out, j_out, Pp, breaks, coefs, tol, steps, tl,
+             outs):
+    """Hold the voltages u of instant k (:func:`hold_voltages`) and integrate the plant from
+    tk to tk1: its rows of t_out (from j_out) into outs = (Y, V, TAU, LIM, W), the outputs of
+    pk.outputs (row 0's in the first interval).  tol: (rtol, atol, h_max, max_steps,
+    state_bound); steps (2,): the accepted and rejected steps so far, counted on.  Returns
+    (status, t_stop: tk1 unless it failed, the state there, the next j_out); NaN rows after a
+    failure."""
+    hold_voltages(u, held, Pp, delay, k == 0)
+    rtol, atol, h_max, max_steps, state_bound = tol
+    Y, V, TAU, LIM, W = outs
+    first_interval = k == 0
     n_out = t_out.shape[0]
     first = 0 if first_interval else j_out
     n = 1
@@ -267,8 +286,10 @@ def interval(x, tk, tk1, first_interval, t_out, j_out, Pp, breaks, coefs, rtol, 
         j_out += 1
     tl[n] = tk1
     Yl, status, t_stop, x_stop, na, nr = pk.integrate_from(
-        x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, budget, state_bound,
-        min(tk1 - tk, h_max))
+        x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, max_steps - steps[0] - steps[1],
+        state_bound, min(tk1 - tk, h_max))
+    steps[0] += na
+    steps[1] += nr
     rows = Yl[n - (j_out - first):n]  # with row 0 in the first interval
     Vl, Tl, Ll, Wl = pk.outputs(tl[n - (j_out - first):n], rows, Pp, breaks, coefs)
     for s in range(first, j_out):
@@ -278,7 +299,8 @@ def interval(x, tk, tk1, first_interval, t_out, j_out, Pp, breaks, coefs, rtol, 
     if status != pk.OK:
         for s in range(first, n_out):
             Y[s] = np.nan
-    return status, t_stop, x_stop, na, nr, j_out
+        return status, t_stop, x_stop.copy(), j_out
+    return status, tk1, x_stop.copy(), j_out
 
 
 @jit
@@ -287,18 +309,18 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     """Integrate the sampled loop over t_out (t_out[0]: the first instant): states into Y,
     per row the outputs of pk.outputs (held voltage, forces, limit flag, motor speeds) of the
     interval that ends at or contains it.  Returns (status, t_stop, x_stop, n_acc, n_rej)."""
-    n_out = t_out.shape[0]
     T = cfg[C_T]
-    t0, t_end = t_out[0], t_out[n_out - 1]
-    n_samples = max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
-    tl = np.empty(n_out + 2)
+    t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
+    n_samples = sample_count(t_out, T)
+    tl, steps = np.empty(t_out.shape[0] + 2), np.zeros(2, dtype=np.int64)
+    tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     z, y_old, u, held = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
     Pc, rv, M, i_ff = P.copy(), np.zeros((3, 4)), np.zeros((4, 4)), np.zeros(4)
     ff = cfg[C_FF:C_FF + NFF]
     x = x0.copy()
     first_readings(t0, x, P, cfg, breaks, coefs, y_old)
     Y[0] = x
-    j_out, n_acc, n_rej = 1, 0, 0
+    j_out, status, t_stop = 1, pk.OK, t_end
     for k in range(n_samples):
         tk = t0 + k * T
         tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
@@ -307,16 +329,11 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
         else:  # computed torque: the PD's feed-forward voltage of this instant
             feedforward_voltages(tk, P, Pc, ff, breaks, coefs, rv, M, i_ff)
             law(tk, x, Pc, cfg, breaks, coefs, y_old, z, u)
-        hold_voltages(u, held, Pp, cfg[C_DELAY], k == 0)
-        status, t_stop, x_stop, na, nr, j_out = interval(
-            x, tk, tk1, k == 0, t_out, j_out, Pp, breaks, coefs, rtol, atol, h_max,
-            max_steps - n_acc - n_rej, state_bound, tl, Y, V, TAU, LIM, W)
-        n_acc += na
-        n_rej += nr
+        status, t_stop, x, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
+                                            Pp, breaks, coefs, tol, steps, tl, outs)
         if status != pk.OK:
-            return status, t_stop, x_stop, n_acc, n_rej
-        x = x_stop.copy()
-    return pk.OK, t_end, x, n_acc, n_rej
+            break
+    return status, t_stop, x, steps[0], steps[1]
 
 
 def integrate_sampled(robot, x0, P, run, breaks, coefs, state_bound):
