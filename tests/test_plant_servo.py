@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 from scarasim.common.errors import InputError
 from scarasim.model import rigid4
 from scarasim.model.robot import robot_from_dict
-from scarasim.motion.trajectory import step
+from scarasim.motion.trajectory import point_to_point, step
 from scarasim.sim import plant_kernel as pk, plant_servo
 from scarasim.sim.plant_run import initial_state
 from scarasim.sim.simulation import simulate
@@ -129,6 +129,9 @@ def test_sampled_pd_on_a_plant_matches_an_independent_loop(paper, delay, counts,
         data["controller"]["type"] = "computed-torque"
         robot = robot_from_dict(data, source="<test>")
     ref = step(robot, [0.1, -0.5, 0.0, 0.0], [0.4, -0.2, 0.03, 1.0], t_final=T_END)
+    if computed_torque:  # a move: its speeds and accelerations make the feed-forward
+        ref = point_to_point(robot, [0.1, -0.5, 0.0, 0.0], [0.15, -0.45, 0.01, 0.1],
+                             profile="quintic", t_move=0.7 * T_END, t_final=T_END)
     res = simulate(robot, ref, dt_out=1.0 / RATE)
     assert res.success, res.message
     assert res.summary["controller"] == robot.controller.type

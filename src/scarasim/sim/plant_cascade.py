@@ -13,7 +13,9 @@ into a voltage, clamped at +-Vs, held until the next fast instant (one later wit
 The acceleration feed-forward is the reference's acceleration through each drive's inertia at
 the reference (the bodies' M_jj(r) plus the rotors', gears taken rigid), plus the motor's own
 friction at the reference's motor speed, turned into motor torques by G^-T (the spline's screw
-and spline motors share theta4's torque).
+and spline motors share theta4's torque); under computed torque the plant's whole inverse
+dynamics takes its place (plant_servo.feedforward_currents).  The tuning rule's gains come from
+the plant's inertias, a flexible drive's velocity bandwidth capped at its link's anti-resonance.
 """
 
 from __future__ import annotations
@@ -26,8 +28,7 @@ import numpy as np
 from . import plant_kernel as pk
 from .plant_servo import (C_DELAY, C_ENC, C_FF, F_IHOLD, NFF, drive_reference, encoder,
                           encoder_steps, feedforward_block, feedforward_currents, first_readings,
-                          interval, measured_thrust, rigid_rotor_inertia,
-                          sample_count)
+                          interval, measured_thrust, rigid_rotor_inertia, sample_count)
 from .servo import (G_CURI, G_CUR, G_ILIM, G_POS, G_STRIDE, G_VEL, G_VELI,
                     cascade_current_command, cascade_voltage, delayed, quantize)
 from ..common.jit import jit
