@@ -159,8 +159,8 @@ def integrate(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_b
             continue
         t_new = t_stop if t + h >= t_stop else t + h  # land exactly on a break
         used_rhs(t_new, xn, P, breaks, coefs, slopes[1], M, v, sw1, used)
-        th = first_switch(t, h, x, xn, slopes, True, P, breaks, coefs, sw0, sw1, xe, w, M, v,
-                          sw, dxe)
+        th = first_switch(t, h, x, xn, slopes, True, P, breaks, coefs, sw0, sw1, xe, w, v, sw,
+                          dxe)
         if EVENT_EDGE < th < 1.0 - EVENT_EDGE and th * h > EVENT_MIN_STEP:
             h_resume, h, n_rej = h, th * h, n_rej + 1  # redo it, to end just past the switch
             continue

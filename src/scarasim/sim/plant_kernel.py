@@ -146,14 +146,27 @@ V_F, V_R, V_RD, V_Q, V_QD, V_V, V_LIM, V_W, V_TAU, NV = 0, 8, 12, 16, 20, 24, 28
 
 # The blocks below take scalars, not arrays: numba keeps an atomic reference count on every
 # array handed to an inlined block that branches (measured: it was most of rhs()'s cost).
+#: beyond these arguments exp(-a) is exactly 0.0 and tanh(x) exactly +-1.0 in double precision
+#: (the libm's results): friction() skips those calls there, the same bits
+EXP_IS_ZERO, TANH_IS_ONE = 750.0, 22.0
+
+
 @jit_inline
 def friction(fc, fs, v_st, v_reg, w):
     """Coulomb + Stribeck friction at the motor shaft (N m), its sign regularized by
     tanh(w / friction_velocity)."""
     if fs == 0.0 and fc == 0.0:
         return 0.0
-    level = fc + (fs - fc) * math.exp(-(w / v_st) ** 2)
-    return level * math.tanh(w / v_reg)
+    level = fc
+    a = (w / v_st) ** 2
+    if fs != fc and a < EXP_IS_ZERO:  # else fc + (fs - fc) * 0.0, which is fc
+        level = fc + (fs - fc) * math.exp(-a)
+    s = w / v_reg
+    if s >= TANH_IS_ONE:
+        return level
+    if s <= -TANH_IS_ONE:
+        return -level
+    return level * math.tanh(s)
 
 
 @jit_inline
@@ -220,20 +233,18 @@ def cholesky_solve(M, b, n):
 @jit_inline
 def reference_into(t, P, breaks, coefs, x, v):
     """References r, r' of the four joints into v; q, q' too (theta4's from the reference
-    when it is not driven).  Returns theta4's reference acceleration."""
+    when it is not driven).  Returns theta4's reference acceleration (0 when it is driven:
+    then no one reads it)."""
     kp, tau, hold = ref_piece(t, breaks)
-    a4 = 0.0
     for j in range(4):
-        r, rd, a = ref_joint3(coefs, kp, tau, hold, j)
-        v[V_R + j] = r
-        v[V_RD + j] = rd
+        v[V_R + j], v[V_RD + j] = ref_joint(coefs, kp, tau, hold, j)
         v[V_Q + j] = x[X_Q + j]
         v[V_QD + j] = x[X_QD + j]
-        a4 = a
-    if P[P_DRIVEN4] == 0.0:
-        v[V_Q + 3] = v[V_R + 3]
-        v[V_QD + 3] = v[V_RD + 3]
-    return a4
+    if P[P_DRIVEN4] != 0.0:
+        return 0.0
+    v[V_Q + 3] = v[V_R + 3]
+    v[V_QD + 3] = v[V_RD + 3]
+    return ref_acc(coefs, kp, tau, hold, 3)
 
 
 @jit_inline
@@ -268,9 +279,7 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
         for c in range(n):
             rot = P[P_MRA + NQ * r + c]
             M[r, c] = M[r, c] + rot if r < 4 and c < 4 else rot
-    f_thrust = 0.0
-    if x[2] > P[P_SURF]:
-        f_thrust = -(P[P_F0] + P[P_FC] * max(x[6], 0.0))
+    f_thrust = thrust_at(x, P)
     v[V_F + 2] += f_thrust
     drives(x, P, v, sw, dx, f_thrust)
     if P[P_DRIVEN4] == 0.0:
@@ -281,6 +290,28 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
         dx[X_QD + j] = v[V_F + j]
         if P[P_DRIVE + j * P_STRIDE + D_FLEX] != 0.0:
             dx[X_PD + j] = v[V_F + int(P[P_POS + j])]
+
+
+@jit_inline
+def thrust_at(x, P):
+    """The drilling thrust on d3 (N; 0 above the surface)."""
+    if x[2] > P[P_SURF]:
+        return -(P[P_F0] + P[P_FC] * max(x[6], 0.0))
+    return 0.0
+
+
+@jit
+def drive_side(t, x, P, breaks, coefs, dx, v, sw):
+    """What rhs() computes of the drives alone, the same bits (voltages, limited flags, motor
+    speeds, joint-side forces and the switching functions into v and sw; the currents' and
+    integrals' rates into dx), without the bodies' mass matrix and its solve: the outputs and
+    the switch location need no accelerations."""
+    reference_into(t, P, breaks, coefs, x, v)
+    for m in range(NSW):
+        sw[m] = 1.0
+    for r in range(NQ):
+        v[V_F + r] = 0.0
+    drives(x, P, v, sw, dx, thrust_at(x, P))
 
 
 @jit
@@ -361,19 +392,19 @@ def drives(x, P, v, sw, dx, f_thrust):
 
 
 @jit
-def switch_at(t, h, th, x, xn, K, cubic, P, breaks, coefs, m, xe, w, M, v, sw, dxe):
+def switch_at(t, h, th, x, xn, K, cubic, P, breaks, coefs, m, xe, w, v, sw, dxe):
     """Switching function m at t + th h on the step's dense output: DP5's from its stages K,
     or (``cubic``) the Hermite cubic of x, xn and the slopes K[0], K[1] (plant_rodas.py)."""
     if cubic:
         hermite(x, K[0], xn, K[1], h, th, NX, xe[0])
     else:
         dense_state(x, K, h, th, NX, w, xe, 0)
-    rhs(t + th * h, xe[0], P, breaks, coefs, dxe, M, v, sw)
+    drive_side(t + th * h, xe[0], P, breaks, coefs, dxe, v, sw)
     return sw[m]
 
 
 @jit
-def first_switch(t, h, x, xn, K, cubic, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe):
+def first_switch(t, h, x, xn, K, cubic, P, breaks, coefs, sw0, sw1, xe, w, v, sw, dxe):
     """Fraction of the step (t, t + h] just past the first switch whose function changes
     sign inside it (Illinois method on the dense output); 1 when none does."""
     first = 1.0
@@ -387,8 +418,7 @@ def first_switch(t, h, x, xn, K, cubic, P, breaks, coefs, sw0, sw1, xe, w, M, v,
             c = b - gb * (b - a) / (gb - ga)
             if not (a < c < b):
                 c = 0.5 * (a + b)
-            gc = switch_at(t, h, c, x, xn, K, cubic, P, breaks, coefs, m, xe, w, M, v, sw,
-                           dxe)
+            gc = switch_at(t, h, c, x, xn, K, cubic, P, breaks, coefs, m, xe, w, v, sw, dxe)
             if (gc > 0.0) == (gb > 0.0):
                 b, gb = c, gc
                 ga = ga * 0.5 if kept == -1 else ga
@@ -494,8 +524,7 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             n_rej += 1
             rejected = True
             continue
-        th = first_switch(t, h, x, xn, K, False, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw,
-                          dxe)
+        th = first_switch(t, h, x, xn, K, False, P, breaks, coefs, sw0, sw1, xe, w, v, sw, dxe)
         if EVENT_EDGE < th < 1.0 - EVENT_EDGE and th * h > EVENT_MIN_STEP:
             # redo the step, to end just past the switch
             h_resume = h
@@ -531,20 +560,30 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
 def outputs(t_out, Y, P, breaks, coefs):
     """Per sample: voltages V, joint-side drive forces (thrust and external force excluded),
     the current-limit flag and the motor speeds, each (N, 4), by the same blocks as rhs()."""
+    V, TAU, LIM, W, _, _ = outputs_and_reference(t_out, Y, P, breaks, coefs)
+    return V, TAU, LIM, W
+
+
+@jit
+def outputs_and_reference(t_out, Y, P, breaks, coefs):
+    """:func:`outputs` and the references r, r' of the four joints at t_out (N, 4 each: the
+    numbers of Reference.evaluate, the same Horner sums), from one pass."""
     n = t_out.shape[0]
     V, TAU, LIM, W = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
-    M = np.zeros((NQ, NQ))
+    R, RD = np.zeros((n, 4)), np.zeros((n, 4))
     v = np.zeros(NV)
     sw = np.ones(NSW)
     dx = np.zeros(NX)
     for s in range(n):
-        rhs(t_out[s], Y[s], P, breaks, coefs, dx, M, v, sw)
+        drive_side(t_out[s], Y[s], P, breaks, coefs, dx, v, sw)
         for j in range(4):
             V[s, j] = v[V_V + j]
             TAU[s, j] = v[V_TAU + j]
             LIM[s, j] = v[V_LIM + j]
             W[s, j] = v[V_W + j]
-    return V, TAU, LIM, W
+            R[s, j] = v[V_R + j]
+            RD[s, j] = v[V_RD + j]
+    return V, TAU, LIM, W, R, RD
 
 
 def used_states(P) -> np.ndarray:

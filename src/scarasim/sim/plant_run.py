@@ -11,6 +11,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import checks, plant_kernel as pk, plant_servo, servo_run
+from .run_columns import reference_samples
 from ..common.errors import InputError
 
 #: Default tolerances per state (x of plant_kernel): q | q' | p | p' | i | z (inf: unused).
@@ -107,10 +108,12 @@ def plant_columns(robot, reference, t, Y, P, breaks, coefs, outs=None) -> dict[s
     evaluated here from the states)."""
     from ..model.kinematics import tool_pose
 
-    qr, qdr, _ = reference.evaluate(t)
+    t = np.ascontiguousarray(t)
     if outs is None:
-        outs = pk.outputs(np.ascontiguousarray(t), np.ascontiguousarray(Y), P, breaks, coefs)
-    V, TAU, LIM, W = outs
+        V, TAU, LIM, W, qr, qdr = pk.outputs_and_reference(t, np.ascontiguousarray(Y), P,
+                                                          breaks, coefs)
+    else:
+        (V, TAU, LIM, W), (qr, qdr) = outs, reference_samples(reference, t)
     driven4 = P[pk.P_DRIVEN4] != 0.0
     q = Y[:, 0:4].copy()
     qd = Y[:, 4:8].copy()
