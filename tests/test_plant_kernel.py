@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -13,6 +14,7 @@ from scarasim.model import rigid4
 from scarasim.motion.scenarios import paper_reference
 from scarasim.motion.trajectory import step
 from scarasim.sim import kernel, plant_kernel as pk
+from scarasim.sim.plant_blocks import EXP_IS_ZERO, TANH_IS_ONE, friction
 from scarasim.sim.plant_run import default_atol, initial_state
 from scarasim.sim.simulation import STATE_BOUND, simulate
 
@@ -227,3 +229,66 @@ def test_the_packed_rotor_block_is_the_rotor_mass_over_the_active_coordinates(pa
     assert P[pk.P_NACT] == n
     assert np.array_equal(P[pk.P_MRA:pk.P_MRA + pk.NQ * pk.NQ].reshape(pk.NQ, pk.NQ), want)
     assert np.count_nonzero(want[n - 1, :n]) > 0  # the last active row is filled
+
+
+@numba.njit(cache=False)
+def _friction_in_full(fc, fs, v_st, v_reg, w):
+    """docs/model.md §12.5 as written, every exp and tanh evaluated."""
+    return (fc + (fs - fc) * math.exp(-(w / v_st) ** 2)) * math.tanh(w / v_reg)
+
+
+@numba.njit(cache=False)
+def _friction_each(fc, fs, v_st, v_reg, w):
+    out = np.empty((2, w.shape[0]))
+    for k in range(w.shape[0]):
+        out[0, k] = friction(fc, fs, v_st, v_reg, w[k])
+        out[1, k] = _friction_in_full(fc, fs, v_st, v_reg, w[k])
+    return out
+
+
+@pytest.mark.parametrize("fc, fs, v_st, v_reg", [(0.02, 0.03, 1.0, 0.5), (0.005, 0.005, 1.0, 0.5),
+                                                 (0.01, 0.015, 0.05, 1e-3), (0.0, 0.2, 3.0, 0.1)])
+def test_friction_skips_exp_and_tanh_only_where_they_are_exact(fc, fs, v_st, v_reg):
+    """friction() returns without exp where it is 0.0 and without tanh where it is +-1.0: the
+    same bits as the formula with every call, on a dense grid and at the thresholds +- ulps."""
+    edges = [TANH_IS_ONE * v_reg, math.sqrt(EXP_IS_ZERO) * v_st]
+    near = [np.nextafter(e, s * np.inf) for e in edges for s in (1, -1)] + edges
+    w = np.concatenate([np.linspace(-2000.0, 2000.0, 40001), np.geomspace(1e-9, 1e4, 3001),
+                        near, np.array(near) * (1 + 1e-15), [0.0, np.inf, -np.inf]])
+    w = np.concatenate([w, -w])
+    got, want = _friction_each(fc, fs, v_st, v_reg, w)
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    skipped = np.abs(w / v_reg) >= TANH_IS_ONE
+    assert skipped.any() and (~skipped).any()  # both branches ran
+
+
+def test_the_drives_alone_give_rhs_outputs_and_the_reference_bit_for_bit():
+    """drive_side() (switch location, the output columns) evaluates what rhs() does of the
+    drives, with the same bits; outputs_and_reference() also gives Reference.evaluate's r, r'."""
+    from scarasim import load_robot
+    from scarasim.motion.trajectory import quintic
+
+    robot = load_robot("scara600")
+    ref = quintic(robot, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.1, 2.0], 0.3, t_final=0.4)
+    res = simulate(robot, ref, thrust=(0.05, 20.0, 100.0))
+    P = pk.pack(robot, thrust=(0.05, 20.0, 100.0))
+    breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
+    t = np.ascontiguousarray(res.t)
+    rng = np.random.default_rng(3)
+    Y = initial_state(ref, P) + rng.normal(0.0, 1e-3, (len(t), pk.NX))
+    Y[:, pk.X_Q + 2] = rng.uniform(0.0, 0.1, len(t))  # above and below the surface
+    Y[:, pk.X_I:pk.X_I + 4] = rng.uniform(-20.0, 20.0, (len(t), 4))  # past the limits too
+    v1, v2 = np.zeros(pk.NV), np.zeros(pk.NV)
+    sw1, sw2 = np.ones(pk.NSW), np.ones(pk.NSW)
+    dx1, dx2, M = np.zeros(pk.NX), np.zeros(pk.NX), np.zeros((pk.NQ, pk.NQ))
+    for s in range(0, len(t), 7):
+        pk.rhs(t[s], Y[s], P, breaks, coefs, dx1, M, v1, sw1)
+        pk.drive_side(t[s], Y[s], P, breaks, coefs, dx2, v2, sw2)
+        assert np.array_equal(sw1, sw2)
+        assert np.array_equal(v1[pk.V_R:], v2[pk.V_R:])  # all but the forces (rhs solves them)
+        assert np.array_equal(dx1[pk.X_I:], dx2[pk.X_I:])
+    V, TAU, LIM, W, R, RD = pk.outputs_and_reference(t, Y, P, breaks, coefs)
+    assert np.array_equal(np.stack(pk.outputs(t, Y, P, breaks, coefs)), np.stack([V, TAU, LIM, W]))
+    q, qd, _ = ref.evaluate(t)
+    assert np.array_equal(R, q) and np.array_equal(RD, qd)
+    assert np.ptp(LIM) > 0  # the current limit was exercised
