@@ -15,7 +15,7 @@ from scarasim.motion.scenarios import paper_reference
 from scarasim.motion.trajectory import step
 from scarasim.sim import kernel, plant_kernel as pk
 from scarasim.sim.plant_blocks import EXP_IS_ZERO, TANH_IS_ONE, friction
-from scarasim.sim.plant_run import default_atol, initial_state
+from scarasim.sim.plant_run import PLANT_RTOL, default_atol, initial_state
 from scarasim.sim.simulation import STATE_BOUND, simulate
 
 from test_plant_rigid import plant_robot
@@ -292,3 +292,36 @@ def test_the_drives_alone_give_rhs_outputs_and_the_reference_bit_for_bit():
     q, qd, _ = ref.evaluate(t)
     assert np.array_equal(R, q) and np.array_equal(RD, qd)
     assert np.ptp(LIM) > 0  # the current limit was exercised
+
+
+def test_the_rattle_after_a_move_stays_within_the_target_over_nearby_starts():
+    """bench_plant's case: after the move the links rattle in their 2e-5 rad backlash, where a
+    step that starts a hair short of a gap edge used to take its first slope from the old side
+    (1e-6 to 1.8e-6 rad from DOP853 for 4 of these 8 starts 1e-15 rad apart); with the slope
+    re-evaluated past the switch every start stays within 7e-7 rad (measured: 5.2e-7)."""
+    from scarasim import load_robot
+    from scarasim.motion.trajectory import quintic
+
+    robot = load_robot("scara600")
+    ref = quintic(robot, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.1, 2.0], 1.5, t_final=2.5)
+    P = pk.pack(robot)
+    breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
+    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
+
+    def f(t, x):
+        dx = np.empty(pk.NX)
+        pk.rhs(t, x, P, breaks, coefs, dx, *scratch)
+        return dx
+
+    t = np.linspace(0.0, 2.5, 2501)
+    x0 = initial_state(ref, P)
+    tight = solve_ivp(f, (0.0, 2.5), x0, method="DOP853", rtol=1e-12, atol=1e-12, t_eval=t)
+    errors = []
+    for k in range(8):
+        x = x0.copy()
+        x[pk.X_Q] += k * 1e-15
+        Y, status, *_ = pk.integrate(x, t, P, breaks, coefs, PLANT_RTOL, default_atol(P), 0.125,
+                                     5_000_000, STATE_BOUND)
+        assert status == pk.OK
+        errors.append(np.max(np.abs(Y[:, [0, 1, 3]] - tight.y[[0, 1, 3]].T)))
+    assert max(errors) < 7e-7, errors

@@ -404,6 +404,7 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
     rhs(t, x, P, breaks, coefs, K[0], M, v, sw0)
     h, h_resume, facold = h0, 0.0, 1e-4  # h_resume: the size after a cut step
     n_acc, n_rej, rejected = 0, 0, False
+    fresh = False  # K[0] is the slope just past a switch at the step's start
     while j_out < n_out:
         stop = _stop_status(n_acc + n_rej, max_steps, h, t)
         if stop != OK:
@@ -446,6 +447,15 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             rejected = True
             continue
         th = first_switch(t, h, x, xn, K, False, P, breaks, coefs, sw0, sw1, xe, w, v, sw, dxe)
+        if th < 1.0 and (th <= EVENT_EDGE or th * h <= EVENT_MIN_STEP) and not fresh:
+            # the switch is at the step's start (the last step ended a hair short of it): the
+            # first stage's slope, FSAL, is the old side's, and DP5's error estimate hardly
+            # sees that stage; so the step is redone with the slope just past the switch
+            dense_state(x, K, h, th, NX, w, xe, 0)
+            rhs(t + th * h, xe[0], P, breaks, coefs, K[0], M, v, sw)
+            fresh = True
+            n_rej += 1
+            continue
         if EVENT_EDGE < th < 1.0 - EVENT_EDGE and th * h > EVENT_MIN_STEP:
             # redo the step, to end just past the switch
             h_resume = h
@@ -471,7 +481,7 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         for m in range(NSW):
             sw0[m] = sw1[m]
         n_acc += 1
-        rejected = False
+        rejected, fresh = False, False
         h = min(max(h_new, h_resume), h_max)
         h_resume = 0.0
     return Y, OK, t, x, n_acc, n_rej
