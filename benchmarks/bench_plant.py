@@ -54,12 +54,7 @@ def main() -> None:
     ref = quintic(robot, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.1, 2.0], 1.5, t_final=T_END)
     P = pk.pack(robot)
     breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
-    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
-
-    def f(t, x):
-        dx = np.empty(pk.NX)
-        pk.rhs(t, x, P, breaks, coefs, dx, *scratch)
-        return dx
+    f = pk.python_rhs(P, breaks, coefs)
 
     simulate(robot, ref)  # compile
     t_sim, c_sim, res = best_of(lambda: simulate(robot, ref), REPEATS)

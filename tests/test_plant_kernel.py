@@ -306,12 +306,7 @@ def test_the_rattle_after_a_move_stays_within_the_target_over_nearby_starts():
     ref = quintic(robot, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.1, 2.0], 1.5, t_final=2.5)
     P = pk.pack(robot)
     breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
-    scratch = (np.zeros((8, 8)), np.zeros(pk.NV), np.ones(pk.NSW))
-
-    def f(t, x):
-        dx = np.empty(pk.NX)
-        pk.rhs(t, x, P, breaks, coefs, dx, *scratch)
-        return dx
+    f = pk.python_rhs(P, breaks, coefs)
 
     t = np.linspace(0.0, 2.5, 2501)
     x0 = initial_state(ref, P)

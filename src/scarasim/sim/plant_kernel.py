@@ -517,6 +517,19 @@ def outputs_and_reference(t_out, Y, P, breaks, coefs):
     return V, TAU, LIM, W, R, RD
 
 
+def python_rhs(P, breaks, coefs):
+    """rhs() as ``f(t, x) -> dx`` with scratch of its own, for scipy's solve_ivp (the tight
+    reference solutions of the tests and benchmarks)."""
+    scratch = (np.zeros((NQ, NQ)), np.zeros(NV), np.ones(NSW))
+
+    def f(t, x):
+        dx = np.empty(NX)
+        rhs(t, x, P, breaks, coefs, dx, *scratch)
+        return dx
+
+    return f
+
+
 def used_states(P) -> np.ndarray:
     """Mask (NX,) of the states this plant integrates."""
     used = np.zeros(NX, dtype=bool)
