@@ -283,8 +283,13 @@ def test_the_drives_alone_give_rhs_outputs_and_the_reference_bit_for_bit():
     dx1, dx2, M = np.zeros(pk.NX), np.zeros(pk.NX), np.zeros((pk.NQ, pk.NQ))
     for s in range(0, len(t), 7):
         pk.rhs(t[s], Y[s], P, breaks, coefs, dx1, M, v1, sw1)
-        pk.drive_side(t[s], Y[s], P, breaks, coefs, dx2, v2, sw2)
+        pk.drive_side(t[s], Y[s], P, breaks, coefs, dx2, v2, sw2, 0, 4)
         assert np.array_equal(sw1, sw2)
+        for j in range(4):  # one drive alone (a switch's location): its six functions
+            one = np.ones(pk.NSW)
+            pk.drive_side(t[s], Y[s], P, breaks, coefs, np.zeros(pk.NX), np.zeros(pk.NV), one,
+                          j, j + 1)
+            assert np.array_equal(one[6 * j:6 * j + 6], sw1[6 * j:6 * j + 6])
         assert np.array_equal(v1[pk.V_R:], v2[pk.V_R:])  # all but the forces (rhs solves them)
         assert np.array_equal(dx1[pk.X_I:], dx2[pk.X_I:])
     V, TAU, LIM, W, R, RD = pk.outputs_and_reference(t, Y, P, breaks, coefs)

@@ -202,7 +202,7 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
             M[r, c] = M[r, c] + rot if r < 4 and c < 4 else rot
     f_thrust = thrust_at(x, P)
     v[V_F + 2] += f_thrust
-    drives(x, P, v, sw, dx, f_thrust)
+    drives(x, P, v, sw, dx, f_thrust, 0, 4)
     if P[P_DRIVEN4] == 0.0:
         prescribe_theta4(M, v, a4, P)
     cholesky_solve(M, v, n)
@@ -222,28 +222,28 @@ def thrust_at(x, P):
 
 
 @jit
-def drive_side(t, x, P, breaks, coefs, dx, v, sw):
-    """What rhs() computes of the drives alone, the same bits (voltages, limited flags, motor
-    speeds, joint-side forces and the switching functions into v and sw; the currents' and
-    integrals' rates into dx), without the bodies' mass matrix and its solve: the outputs and
-    the switch location need no accelerations."""
+def drive_side(t, x, P, breaks, coefs, dx, v, sw, first, last):
+    """What rhs() computes of drives first..last-1 alone, the same bits (voltages, limited
+    flags, motor speeds, joint-side forces and the switching functions into v and sw; the
+    currents' and integrals' rates into dx), without the bodies' mass matrix and its solve: the
+    outputs and the switch location need no accelerations (a switch, one drive's only)."""
     reference_into(t, P, breaks, coefs, x, v)
     for m in range(NSW):
         sw[m] = 1.0
     for r in range(NQ):
         v[V_F + r] = 0.0
-    drives(x, P, v, sw, dx, thrust_at(x, P))
+    drives(x, P, v, sw, dx, thrust_at(x, P), first, last)
 
 
 @jit
-def drives(x, P, v, sw, dx, f_thrust):
-    """The four drives: currents' and integrals' rates into dx, V, limited, motor speed and
+def drives(x, P, v, sw, dx, f_thrust, first, last):
+    """Drives first..last-1 (rhs(): all four): currents' and integrals' rates into dx, V, limited, motor speed and
     joint-side force into v, their forces into F (v): on the links through G when rigid,
     through the gear spring when flexible (the motor side then has its own coordinate p_j).
     One compiled call, not inlined: its arrays are reference-counted once, not per branch."""
     for j in range(4):
         v[V_TAU + j] = 0.0
-    for j in range(4):
+    for j in range(first, last):
         o = P_DRIVE + j * P_STRIDE
         g = P_G + 4 * j
         dx[X_P + j] = 0.0
@@ -320,7 +320,7 @@ def switch_at(t, h, th, x, xn, K, cubic, P, breaks, coefs, m, xe, w, v, sw, dxe)
         hermite(x, K[0], xn, K[1], h, th, NX, xe[0])
     else:
         dense_state(x, K, h, th, NX, w, xe, 0)
-    drive_side(t + th * h, xe[0], P, breaks, coefs, dxe, v, sw)
+    drive_side(t + th * h, xe[0], P, breaks, coefs, dxe, v, sw, m // 6, m // 6 + 1)
     return sw[m]
 
 
@@ -506,7 +506,7 @@ def outputs_and_reference(t_out, Y, P, breaks, coefs):
     sw = np.ones(NSW)
     dx = np.zeros(NX)
     for s in range(n):
-        drive_side(t_out[s], Y[s], P, breaks, coefs, dx, v, sw)
+        drive_side(t_out[s], Y[s], P, breaks, coefs, dx, v, sw, 0, 4)
         for j in range(4):
             V[s, j] = v[V_V + j]
             TAU[s, j] = v[V_TAU + j]
