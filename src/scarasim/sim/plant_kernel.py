@@ -29,6 +29,7 @@ from ..model import rigid4
 from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED, EVENT_EDGE,
                      OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_acc, ref_joint,
                      ref_piece, windup_rate)
+from .plant_blocks import amplifier, cholesky_solve, friction, spring_force
 from .rodas import hermite
 
 #: a switch closer than this to the step's start is stepped over (the error control still
@@ -144,47 +145,6 @@ def ref_joint3(coefs, k, tau, hold, j):
 V_F, V_R, V_RD, V_Q, V_QD, V_V, V_LIM, V_W, V_TAU, NV = 0, 8, 12, 16, 20, 24, 28, 32, 36, 40
 
 
-# The blocks below take scalars, not arrays: numba keeps an atomic reference count on every
-# array handed to an inlined block that branches (measured: it was most of rhs()'s cost).
-@jit_inline
-def friction(fc, fs, v_st, v_reg, w):
-    """Coulomb + Stribeck friction at the motor shaft (N m), its sign regularized by
-    tanh(w / friction_velocity)."""
-    if fs == 0.0 and fc == 0.0:
-        return 0.0
-    level = fc + (fs - fc) * math.exp(-(w / v_st) ** 2)
-    return level * math.tanh(w / v_reg)
-
-
-@jit_inline
-def spring_force(d, dd, gap, stiffness, damping):
-    """Force of a flexible drive's gear on its link (N m or N): stiffness and damping on the
-    twist d = p - q, with the backlash as a dead zone of half-width gap."""
-    # a damped impact may bounce on the gap's edge: EVENT_MIN_STEP keeps that chatter from
-    # stalling the integrator
-    if d > gap:
-        return stiffness * (d - gap) + damping * dd
-    if d < -gap:
-        return stiffness * (d + gap) + damping * dd
-    return 0.0
-
-
-@jit_inline
-def amplifier(u, w, vs, has_limit, ke, r, i_lim):
-    """Applied voltage: the demand u clamped at +-Vs, then (with a current limit) capped at
-    the voltage R I_lim + Ke w whose current is the limit.  Returns (V, limited) and the
-    four switching functions (clamp high, low; limit high, low: 1 without a limit)."""
-    vc = min(max(u, -vs), vs)
-    if has_limit == 0.0:
-        return vc, 0.0, u - vs, u + vs, 1.0, 1.0
-    emf = ke * w
-    hi = r * i_lim + emf
-    lo = -r * i_lim + emf
-    v = min(max(vc, lo), hi)
-    v = min(max(v, -vs), vs)
-    return v, (1.0 if v != vc else 0.0), u - vs, u + vs, vc - hi, vc - lo
-
-
 @jit_inline
 def windup(P, o, e, u, v):
     """:func:`windup_rate` with drive o's parameters."""
@@ -192,48 +152,20 @@ def windup(P, o, e, u, v):
 
 
 @jit_inline
-def cholesky_solve(M, b, n):
-    """Solve M a = b in place (a into b) for symmetric positive definite M (n, n)."""
-    for c in range(n):
-        s = M[c, c]
-        for m in range(c):
-            s -= M[c, m] * M[c, m]
-        d = math.sqrt(s)
-        M[c, c] = d
-        for r in range(c + 1, n):
-            s = M[r, c]
-            for m in range(c):
-                s -= M[r, m] * M[c, m]
-            M[r, c] = s / d
-    for r in range(n):
-        s = b[r]
-        for m in range(r):
-            s -= M[r, m] * b[m]
-        b[r] = s / M[r, r]
-    for r in range(n - 1, -1, -1):
-        s = b[r]
-        for m in range(r + 1, n):
-            s -= M[m, r] * b[m]
-        b[r] = s / M[r, r]
-
-
-@jit_inline
 def reference_into(t, P, breaks, coefs, x, v):
     """References r, r' of the four joints into v; q, q' too (theta4's from the reference
-    when it is not driven).  Returns theta4's reference acceleration."""
+    when it is not driven).  Returns theta4's reference acceleration (0 when it is driven:
+    then no one reads it)."""
     kp, tau, hold = ref_piece(t, breaks)
-    a4 = 0.0
     for j in range(4):
-        r, rd, a = ref_joint3(coefs, kp, tau, hold, j)
-        v[V_R + j] = r
-        v[V_RD + j] = rd
+        v[V_R + j], v[V_RD + j] = ref_joint(coefs, kp, tau, hold, j)
         v[V_Q + j] = x[X_Q + j]
         v[V_QD + j] = x[X_QD + j]
-        a4 = a
-    if P[P_DRIVEN4] == 0.0:
-        v[V_Q + 3] = v[V_R + 3]
-        v[V_QD + 3] = v[V_RD + 3]
-    return a4
+    if P[P_DRIVEN4] != 0.0:
+        return 0.0
+    v[V_Q + 3] = v[V_R + 3]
+    v[V_QD + 3] = v[V_RD + 3]
+    return ref_acc(coefs, kp, tau, hold, 3)
 
 
 @jit_inline
@@ -268,11 +200,9 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
         for c in range(n):
             rot = P[P_MRA + NQ * r + c]
             M[r, c] = M[r, c] + rot if r < 4 and c < 4 else rot
-    f_thrust = 0.0
-    if x[2] > P[P_SURF]:
-        f_thrust = -(P[P_F0] + P[P_FC] * max(x[6], 0.0))
+    f_thrust = thrust_at(x, P)
     v[V_F + 2] += f_thrust
-    drives(x, P, v, sw, dx, f_thrust)
+    drives(x, P, v, sw, dx, f_thrust, 0, 4)
     if P[P_DRIVEN4] == 0.0:
         prescribe_theta4(M, v, a4, P)
     cholesky_solve(M, v, n)
@@ -283,15 +213,37 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
             dx[X_PD + j] = v[V_F + int(P[P_POS + j])]
 
 
+@jit_inline
+def thrust_at(x, P):
+    """The drilling thrust on d3 (N; 0 above the surface)."""
+    if x[2] > P[P_SURF]:
+        return -(P[P_F0] + P[P_FC] * max(x[6], 0.0))
+    return 0.0
+
+
 @jit
-def drives(x, P, v, sw, dx, f_thrust):
-    """The four drives: currents' and integrals' rates into dx, V, limited, motor speed and
+def drive_side(t, x, P, breaks, coefs, dx, v, sw, first, last):
+    """What rhs() computes of drives first..last-1 alone, the same bits (voltages, limited
+    flags, motor speeds, joint-side forces and the switching functions into v and sw; the
+    currents' and integrals' rates into dx), without the bodies' mass matrix and its solve: the
+    outputs and the switch location need no accelerations (a switch, one drive's only)."""
+    reference_into(t, P, breaks, coefs, x, v)
+    for m in range(NSW):
+        sw[m] = 1.0
+    for r in range(NQ):
+        v[V_F + r] = 0.0
+    drives(x, P, v, sw, dx, thrust_at(x, P), first, last)
+
+
+@jit
+def drives(x, P, v, sw, dx, f_thrust, first, last):
+    """Drives first..last-1 (rhs(): all four): currents' and integrals' rates into dx, V, limited, motor speed and
     joint-side force into v, their forces into F (v): on the links through G when rigid,
     through the gear spring when flexible (the motor side then has its own coordinate p_j).
     One compiled call, not inlined: its arrays are reference-counted once, not per branch."""
     for j in range(4):
         v[V_TAU + j] = 0.0
-    for j in range(4):
+    for j in range(first, last):
         o = P_DRIVE + j * P_STRIDE
         g = P_G + 4 * j
         dx[X_P + j] = 0.0
@@ -361,19 +313,19 @@ def drives(x, P, v, sw, dx, f_thrust):
 
 
 @jit
-def switch_at(t, h, th, x, xn, K, cubic, P, breaks, coefs, m, xe, w, M, v, sw, dxe):
+def switch_at(t, h, th, x, xn, K, cubic, P, breaks, coefs, m, xe, w, v, sw, dxe):
     """Switching function m at t + th h on the step's dense output: DP5's from its stages K,
     or (``cubic``) the Hermite cubic of x, xn and the slopes K[0], K[1] (plant_rodas.py)."""
     if cubic:
         hermite(x, K[0], xn, K[1], h, th, NX, xe[0])
     else:
         dense_state(x, K, h, th, NX, w, xe, 0)
-    rhs(t + th * h, xe[0], P, breaks, coefs, dxe, M, v, sw)
+    drive_side(t + th * h, xe[0], P, breaks, coefs, dxe, v, sw, m // 6, m // 6 + 1)
     return sw[m]
 
 
 @jit
-def first_switch(t, h, x, xn, K, cubic, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw, dxe):
+def first_switch(t, h, x, xn, K, cubic, P, breaks, coefs, sw0, sw1, xe, w, v, sw, dxe):
     """Fraction of the step (t, t + h] just past the first switch whose function changes
     sign inside it (Illinois method on the dense output); 1 when none does."""
     first = 1.0
@@ -387,8 +339,7 @@ def first_switch(t, h, x, xn, K, cubic, P, breaks, coefs, sw0, sw1, xe, w, M, v,
             c = b - gb * (b - a) / (gb - ga)
             if not (a < c < b):
                 c = 0.5 * (a + b)
-            gc = switch_at(t, h, c, x, xn, K, cubic, P, breaks, coefs, m, xe, w, M, v, sw,
-                           dxe)
+            gc = switch_at(t, h, c, x, xn, K, cubic, P, breaks, coefs, m, xe, w, v, sw, dxe)
             if (gc > 0.0) == (gb > 0.0):
                 b, gb = c, gc
                 ga = ga * 0.5 if kept == -1 else ga
@@ -453,6 +404,7 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
     rhs(t, x, P, breaks, coefs, K[0], M, v, sw0)
     h, h_resume, facold = h0, 0.0, 1e-4  # h_resume: the size after a cut step
     n_acc, n_rej, rejected = 0, 0, False
+    fresh = False  # K[0] is the slope just past a switch at the step's start
     while j_out < n_out:
         stop = _stop_status(n_acc + n_rej, max_steps, h, t)
         if stop != OK:
@@ -494,8 +446,16 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             n_rej += 1
             rejected = True
             continue
-        th = first_switch(t, h, x, xn, K, False, P, breaks, coefs, sw0, sw1, xe, w, M, v, sw,
-                          dxe)
+        th = first_switch(t, h, x, xn, K, False, P, breaks, coefs, sw0, sw1, xe, w, v, sw, dxe)
+        if th < 1.0 and (th <= EVENT_EDGE or th * h <= EVENT_MIN_STEP) and not fresh:
+            # the switch is at the step's start (the last step ended a hair short of it): the
+            # first stage's slope, FSAL, is the old side's, and DP5's error estimate hardly
+            # sees that stage; so the step is redone with the slope just past the switch
+            dense_state(x, K, h, th, NX, w, xe, 0)
+            rhs(t + th * h, xe[0], P, breaks, coefs, K[0], M, v, sw)
+            fresh = True
+            n_rej += 1
+            continue
         if EVENT_EDGE < th < 1.0 - EVENT_EDGE and th * h > EVENT_MIN_STEP:
             # redo the step, to end just past the switch
             h_resume = h
@@ -521,7 +481,7 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         for m in range(NSW):
             sw0[m] = sw1[m]
         n_acc += 1
-        rejected = False
+        rejected, fresh = False, False
         h = min(max(h_new, h_resume), h_max)
         h_resume = 0.0
     return Y, OK, t, x, n_acc, n_rej
@@ -531,20 +491,43 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
 def outputs(t_out, Y, P, breaks, coefs):
     """Per sample: voltages V, joint-side drive forces (thrust and external force excluded),
     the current-limit flag and the motor speeds, each (N, 4), by the same blocks as rhs()."""
+    V, TAU, LIM, W, _, _ = outputs_and_reference(t_out, Y, P, breaks, coefs)
+    return V, TAU, LIM, W
+
+
+@jit
+def outputs_and_reference(t_out, Y, P, breaks, coefs):
+    """:func:`outputs` and the references r, r' of the four joints at t_out (N, 4 each: the
+    numbers of Reference.evaluate, the same Horner sums), from one pass."""
     n = t_out.shape[0]
     V, TAU, LIM, W = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
-    M = np.zeros((NQ, NQ))
+    R, RD = np.zeros((n, 4)), np.zeros((n, 4))
     v = np.zeros(NV)
     sw = np.ones(NSW)
     dx = np.zeros(NX)
     for s in range(n):
-        rhs(t_out[s], Y[s], P, breaks, coefs, dx, M, v, sw)
+        drive_side(t_out[s], Y[s], P, breaks, coefs, dx, v, sw, 0, 4)
         for j in range(4):
             V[s, j] = v[V_V + j]
             TAU[s, j] = v[V_TAU + j]
             LIM[s, j] = v[V_LIM + j]
             W[s, j] = v[V_W + j]
-    return V, TAU, LIM, W
+            R[s, j] = v[V_R + j]
+            RD[s, j] = v[V_RD + j]
+    return V, TAU, LIM, W, R, RD
+
+
+def python_rhs(P, breaks, coefs):
+    """rhs() as ``f(t, x) -> dx`` with scratch of its own, for scipy's solve_ivp (the tight
+    reference solutions of the tests and benchmarks)."""
+    scratch = (np.zeros((NQ, NQ)), np.zeros(NV), np.ones(NSW))
+
+    def f(t, x):
+        dx = np.empty(NX)
+        rhs(t, x, P, breaks, coefs, dx, *scratch)
+        return dx
+
+    return f
 
 
 def used_states(P) -> np.ndarray:
