@@ -99,3 +99,38 @@ def test_schema_job_needs_no_numba():
     code, modules = _loaded("schema", "job")
     assert code == 0
     assert not [m for m in modules if m.split(".")[0] in ("numba", "matplotlib")], modules
+
+
+def test_simulate_loads_no_scipy_linalg_pandas_or_sweep_stack(tmp_path):
+    """A closed-loop run needs numba, not scipy.linalg: numba's BLAS probe finds
+    scipy.linalg.cython_blas loaded alone (common/jit.py), the 0.2 s package stays out."""
+    code, modules = _loaded("simulate", "paper-1", "--t-move", "0.01", "--t-end", "0.02",
+                            "--out", str(tmp_path / "r"), "--no-figures")
+    assert code == 0
+    assert "numba" in modules and "scipy.linalg.cython_blas" in modules
+    roots = {m.split(".")[0] for m in modules}
+    assert roots.isdisjoint({"matplotlib", "pandas", "dask", "pyarrow"}), roots
+    scipy_linalg = [m for m in modules if m.startswith("scipy.linalg")]
+    assert scipy_linalg == ["scipy.linalg.cython_blas"], scipy_linalg
+
+
+def test_scipy_linalg_still_imports_whole_after_the_blas_preload():
+    """After jit's preload, scipy.linalg is the real package and numba's BLAS works."""
+    probe = """
+import sys
+import scarasim.common.jit
+assert "scipy.linalg" not in sys.modules
+import json, numpy as np, numba, scipy.linalg
+from scipy.linalg import cython_blas
+assert cython_blas is sys.modules["scipy.linalg.cython_blas"]
+a = np.array([[4.0, 1.0], [2.0, 3.0]])
+dot = numba.njit(cache=False)(lambda m: np.dot(m, m))
+print(json.dumps([scipy.linalg.solve(a, [1.0, 2.0]).tolist(), dot(a).tolist()]))
+"""
+    p = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    # hand values: solve [[4, 1], [2, 3]] x = [1, 2] -> x = [0.1, 0.6]; a @ a
+    x, aa = json.loads(p.stdout)
+    assert x == pytest.approx([0.1, 0.6], abs=1e-15)
+    assert aa == [[18.0, 7.0], [14.0, 11.0]]

@@ -45,10 +45,46 @@ def private_cache_dir() -> str | None:
         return None
 
 
+def _preload_cython_blas() -> None:
+    """Load scipy.linalg.cython_blas without the package scipy.linalg.
+
+    numba probes for BLAS when its registries load (before the first kernel runs, cached or
+    not) by importing scipy.linalg.cython_blas, whose package imports all of scipy.linalg
+    (about 0.2 s; no kernel uses it).  The extension module alone loads in about 10 ms: it
+    is imported once under a bare stand-in for its package, which is removed again, so a
+    later ``import scipy.linalg`` loads the real package and numba's probe finds the module
+    it asks for.  Any failure leaves the import to numba, as before.
+    """
+    if "scipy.linalg" in sys.modules or "scipy.linalg.cython_blas" in sys.modules:
+        return
+    import importlib
+    import importlib.util
+    import types
+
+    try:
+        import scipy
+
+        spec = importlib.util.find_spec("scipy.linalg")
+        stand_in = types.ModuleType("scipy.linalg")
+        stand_in.__path__ = list(spec.submodule_search_locations)
+        stand_in.__spec__ = spec
+        sys.modules["scipy.linalg"] = stand_in
+        try:
+            importlib.import_module("scipy.linalg.cython_blas")
+        finally:
+            del sys.modules["scipy.linalg"]
+            if vars(scipy).get("linalg") is stand_in:  # (getattr would import it)
+                delattr(scipy, "linalg")
+    except Exception:  # noqa: BLE001 - numba imports it the usual way
+        sys.modules.pop("scipy.linalg.cython_blas", None)
+
+
 try:
     if os.environ.get("NUMBA_DISABLE_JIT") == "1":
         raise ImportError
     import numba
+
+    _preload_cython_blas()
 
     # IEEE arithmetic as written: a function gives the same bits whether it runs alone or
     # inlined into a batch loop (simulate_batch equals one-by-one runs exactly).  Measured:
