@@ -91,3 +91,54 @@ def test_demo_with_workers_writes_what_it_writes_without(tmp_path, monkeypatch, 
                     for p in sorted(out.rglob("*")) if p.is_file() and p.name != "summary.json"}
     assert trees["2"] == trees["0"]
     assert "paper-3-step/tracking_error.png" in trees["2"]
+
+
+_COMMAND_PROBE = """
+import json, sys
+from scarasim.cli.main import main
+code = main(sys.argv[1:])
+print(json.dumps([code, "matplotlib" in sys.modules]), file=sys.stderr)
+"""
+
+
+def test_the_fork_server_draws_the_same_files_and_the_command_never_imports_matplotlib(
+        tmp_path):
+    """`simulate` with two workers (a fresh process: the fork server path) writes the files
+    the command writes drawing its figures itself, and matplotlib stays out of its process."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    seen = {}
+    for n in ("2", "0"):
+        out = tmp_path / f"run{n}"
+        p = subprocess.run([sys.executable, "-c", _COMMAND_PROBE, "simulate", "paper-2",
+                            "--mode", "step", "--t-end", "0.3", "--dpi", "40", "--out", str(out)],
+                           capture_output=True, text=True, timeout=300,
+                           env={**os.environ, figure_workers.WORKERS_ENV: n})
+        seen[n] = json.loads(p.stderr.strip().splitlines()[-1])
+        assert seen[n][0] == 0, p.stderr
+    assert seen == {"2": [0, False], "0": [0, True]}
+    for name in report.RUN_FILES:
+        if name != "summary.json":  # (its wall time differs)
+            assert (tmp_path / "run2" / name).read_bytes() == \
+                (tmp_path / "run0" / name).read_bytes(), name
+
+
+@pytest.mark.parametrize("spec_name, path, safe", [
+    ("scarasim.__main__", "/x/scarasim/__main__.py", True),  # python -m scarasim
+    (None, None, True),  # python -c, a notebook
+    (None, "/venv/bin/scarasim", True),  # the installed script (its main guarded)
+    (None, "/home/me/my_script.py", False),  # a script: each worker would run it again
+])
+def test_the_fork_server_only_where_workers_need_not_import_the_main_script(
+        monkeypatch, spec_name, path, safe):
+    import types
+
+    main = types.ModuleType("__main__")
+    main.__spec__ = types.SimpleNamespace(name=spec_name) if spec_name else None
+    if path:
+        main.__file__ = path
+    monkeypatch.setitem(__import__("sys").modules, "__main__", main)
+    assert figure_workers._main_is_safe_to_skip() is safe

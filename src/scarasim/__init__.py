@@ -11,7 +11,6 @@ from __future__ import annotations
 from .common.errors import (InputError, JointLimitError, MissingDataError, RobotFileError,
                      ScarasimError, SimulationError, SingularityError, UnreachableError)
 from .common.version import __version__
-from .model.robot import Robot, load_robot, preset_names, robot_from_dict
 
 
 __all__ = [
@@ -23,7 +22,12 @@ __all__ = [
 
 
 def __getattr__(name: str):
-    # Heavy modules (scipy) load only when asked for: `scarasim fk` must start fast.
+    # Heavy modules (numpy, numba, scipy) load only when asked for: a command starts its figure
+    # workers before it imports numpy, and `scarasim fk` starts fast.
+    if name in ("Robot", "load_robot", "preset_names", "robot_from_dict"):
+        from .model import robot as _robot
+
+        return getattr(_robot, name)
     if name in ("simulate", "kinematic_run"):
         from .sim import simulation as _sim
 

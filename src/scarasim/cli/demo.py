@@ -40,20 +40,22 @@ def cmd_demo(args) -> int:
     from ..motion import scenarios
     from ..common.fileio import write_text
     from ..common.progress import Bar
-    from ..model.robot import load_robot
 
     out = Path(args.out)
     _check_out_dir(args.out)
     report.check_writable(out)  # before any simulation
     for run_dir in _run_dirs(out, args.modes):
         report.check_run_target(run_dir)
-    robot = load_robot(args.robot)
-    robot.require_controller()
     rows, summaries, pending = [], {}, []
     n_runs = len(args.modes) * len(scenarios.PAPER_CASES)
-    # figures drawn by the workers while the next case simulates; the folders put in place
-    # at the end, each whole
-    with Bar(n_runs, "demo", "case", enabled=not args.quiet) as bar, FigureWorkers() as workers:
+    # the workers start first (their fork server imports matplotlib while this process loads
+    # the robot and its kernels); figures drawn while the next case simulates; the folders
+    # put in place at the end, each whole
+    with FigureWorkers() as workers, Bar(n_runs, "demo", "case", enabled=not args.quiet) as bar:
+        from ..model.robot import load_robot
+
+        robot = load_robot(args.robot)
+        robot.require_controller()
         try:
             for mode in args.modes:
                 for case in scenarios.PAPER_CASES:

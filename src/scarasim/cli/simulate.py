@@ -139,8 +139,6 @@ class SimulationFailed(ScarasimError):
 
 
 def cmd_simulate(args) -> int:
-    from ..model.robot import load_robot
-
     from ..views.report import check_run_target, run_title
 
     _positive(args.dt_out, "--dt-out")
@@ -150,13 +148,16 @@ def cmd_simulate(args) -> int:
         from ..sim.frames import optional_import
 
         optional_import("pyarrow", "--format parquet")
-    robot = load_robot(args.robot)
-    robot.require_controller()
-    ref, name = _reference_from_args(args, robot)
     from ..views.figure_workers import FigureWorkers
 
-    # the workers import matplotlib while this process loads its kernels and simulates
+    # started first: the workers' fork server imports matplotlib while this process loads the
+    # robot and its kernels and simulates
     with FigureWorkers(0 if args.no_figures else None) as workers:
+        from ..model.robot import load_robot
+
+        robot = load_robot(args.robot)
+        robot.require_controller()
+        ref, name = _reference_from_args(args, robot)
         closed = _run_case(robot, ref, args.out, run_title(robot.name, name, ref.kind),
                            args.dt_out, figures=not args.no_figures, max_steps=args.max_steps,
                            mat=args.format == "mat", figure_format=args.figure_format,

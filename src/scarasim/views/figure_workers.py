@@ -2,25 +2,30 @@
 
 Drawing and writing a run's five figures takes longer than simulating it, and importing
 matplotlib alone about as long as loading the compiled kernels.  :class:`FigureWorkers` starts
-its processes at once, so each imports matplotlib while the command loads its kernels and
-simulates; the command then hands each figure to the pool (plain arrays: a worker never
-imports the simulation) and writes its CSV files meanwhile, or simulates the next case.
+a fork server at once (multiprocessing's "forkserver"): a fresh process that imports matplotlib
+and the plotting module once (:mod:`~scarasim.views.figure_preload`) while the command loads
+its kernels and simulates.  The workers are forked from it when the first figure is handed over
+(plain arrays: a worker never imports the simulation), so none of them imports matplotlib
+again, and the command writes its CSV files meanwhile, or simulates the next case.
 
-Workers start only where a core is free (see :func:`default_workers`); they are forked
-where the process runs one thread (a command: quick, nothing to import
-twice), spawned otherwise (a test runner or a notebook with threads, which a fork would copy
-in whatever state their locks are).
+Workers start only where a core is free (see :func:`default_workers`).  Where there is no fork
+server (Windows) or the main module is a script that each worker would import again (see
+:func:`_main_is_safe_to_skip`), they are forked from this process where it runs one thread,
+else spawned, each importing matplotlib as it starts.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import threading
 
 #: Workers started by default: the figures of one run split over two cores.
 DEFAULT_WORKERS = 2
 #: The environment variable that sets the number of workers (0: draw in the command itself).
 WORKERS_ENV = "SCARASIM_FIGURE_WORKERS"
+#: The module the fork server imports before it forks the workers.
+PRELOAD = "scarasim.views.figure_preload"
 
 
 def default_workers() -> int:
@@ -40,20 +45,55 @@ def default_workers() -> int:
 
 
 def _warm() -> int:
-    """Import what drawing needs, so the first figure does not wait for it."""
-    import matplotlib.backends.backend_agg  # noqa: F401
-    import matplotlib.figure  # noqa: F401
+    """Import what drawing needs, so the first figure does not wait for it (spawned workers)."""
+    import importlib
 
-    from . import plotting  # noqa: F401
-
+    importlib.import_module(PRELOAD)
     return os.getpid()
 
 
+def _main_is_safe_to_skip() -> bool:
+    """Whether a process started by the fork server or spawned runs nothing of this one's
+    main module: ``python -m`` (multiprocessing skips a package's __main__), ``python -c``, a
+    notebook or a prompt (no file), or the installed ``scarasim`` script (its main guarded).
+    A script run by path is imported again by each such process, and one without the
+    ``if __name__ == "__main__"`` guard would run its commands again."""
+    main = sys.modules.get("__main__")
+    spec_name = getattr(getattr(main, "__spec__", None), "name", "") or ""
+    path = getattr(main, "__file__", None)
+    return (spec_name.endswith("__main__") or path is None
+            or os.path.basename(path) in ("scarasim", "scarasim.exe"))
+
+
 def _context():
+    """(multiprocessing context, whether its workers need warming).
+
+    The fork server, started now with the figure modules to import, where the main module
+    allows it; else fork where this process runs one thread (a fork copies other threads'
+    locks in whatever state they are), else spawn."""
     import multiprocessing
 
-    return multiprocessing.get_context("fork" if threading.active_count() == 1
-                                       and os.name == "posix" else "spawn")
+    methods = multiprocessing.get_all_start_methods()
+    if "forkserver" in methods and _main_is_safe_to_skip():
+        from multiprocessing import forkserver
+
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload([PRELOAD])
+        forkserver.ensure_running()  # returns at once; the server imports while we go on
+        return context, False
+    if "fork" in methods and threading.active_count() == 1:
+        return multiprocessing.get_context("fork"), True
+    return multiprocessing.get_context("spawn"), True
+
+
+def _stop_fork_server() -> None:
+    """Stop the fork server and wait for it: it holds the figure modules in memory, and its
+    workers' CPU time counts for the command (rusage of waited children)."""
+    from multiprocessing import forkserver
+
+    stop = getattr(getattr(forkserver, "_forkserver", None), "_stop", None)
+    if stop is not None:  # (no public way; without it the server ends with this process)
+        stop()
 
 
 class FigureWorkers:
@@ -71,8 +111,10 @@ class FigureWorkers:
         if self.n:
             from concurrent.futures import ProcessPoolExecutor
 
-            self._pool = ProcessPoolExecutor(self.n, mp_context=_context())
-            for _ in range(self.n):  # each start a process now, which imports matplotlib
+            context, warm = _context()
+            self._pool = ProcessPoolExecutor(self.n, mp_context=context)
+            self._fork_server = not warm
+            for _ in range(self.n if warm else 0):  # each start a process now
                 self._pool.submit(_warm)
 
     def submit(self, fn, *args):
@@ -91,6 +133,8 @@ class FigureWorkers:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+            if self._fork_server:
+                _stop_fork_server()
 
     def __enter__(self):
         return self
