@@ -7,11 +7,13 @@ PNG compression, a full redraw and a fresh palette per animation frame); the min
 is printed with the ratio.  `simulate` and `demo` also run with SCARASIM_FIGURE_WORKERS=0
 (figures drawn in the command's own process) to show what the worker processes add.
 
-    python benchmarks/bench_commands.py [--repeats N] [--before SRC]
+    python benchmarks/bench_commands.py [--repeats N] [--before SRC] [--workers N]
+                                        [--only simulate|demo|animate ...]
 
 With --before SRC (a source tree of an older scarasim, e.g. from `git archive 682908d src`), the
 same commands run from it too (PYTHONPATH=SRC), alternating with the others: before and after
-under the same load.
+under the same load.  With --workers N, SCARASIM_FIGURE_WORKERS=N for scarasim and the older
+one (by default the command decides: no workers on a machine whose load leaves no core free).
 """
 
 from __future__ import annotations
@@ -122,9 +124,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--before", metavar="SRC", help="an older scarasim's src folder")
+    ap.add_argument("--workers", metavar="N", help="SCARASIM_FIGURE_WORKERS for scarasim")
+    ap.add_argument("--only", nargs="+", choices=("simulate", "demo", "animate"),
+                    help="run only these commands' rows")
     args = ap.parse_args(argv)
     py = sys.executable
     env0 = {**os.environ, "SCARASIM_FIGURE_WORKERS": "0"}
+    mine = {**os.environ, "SCARASIM_FIGURE_WORKERS": args.workers} if args.workers else None
     print(f"machine: {_cpu()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
           f"load before: {os.getloadavg()[0]:.2f}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -138,13 +144,13 @@ def main(argv=None) -> int:
 
         rows = {  # name: (target s, [(label, cmd, env)])
             "simulate paper-3 --out": (1.0, [
-                ("scarasim", warm, None),
+                ("scarasim", warm, mine),
                 ("scarasim, figures in-process", warm, env0),
                 ("peer: plain pyplot", [py, "-c", _PEER_CASES, str(tmp / "p"),
                                         json.dumps([["paper-3", "quintic"]])], None)]),
             "demo --out": (4.0, [
                 ("scarasim", [py, "-m", "scarasim", "demo", "--quiet", "--out",
-                              str(tmp / "demo")], None),
+                              str(tmp / "demo")], mine),
                 ("scarasim, figures in-process", [py, "-m", "scarasim", "demo", "--quiet",
                                                   "--out", str(tmp / "demo")], env0),
                 ("peer: plain pyplot", [py, "-c", _PEER_CASES, str(tmp / "pd"),
@@ -158,13 +164,15 @@ def main(argv=None) -> int:
         print(f"{'command':<28}{'contender':<30}{'wall [s]':>9}{'/ scarasim':>11}"
               f"{'CPU [s]':>9}{'/ scarasim':>11}{'target':>8}{'load':>6}")
         if args.before:
-            old = {**os.environ, "PYTHONPATH": str(Path(args.before).resolve())}
+            old = {**(mine or os.environ), "PYTHONPATH": str(Path(args.before).resolve())}
             for _, contenders in rows.values():  # its own folders: it knows fewer run files
                 cmd = [_before_path(a, tmp) for a in contenders[0][1]]
                 contenders.append(("scarasim before (--before)", cmd, old))
             subprocess.run([_before_path(a, tmp) for a in warm], check=True,
                            capture_output=True, env=old)
         for name, (target, contenders) in rows.items():
+            if args.only and name.split()[0] not in args.only:
+                continue
             times = {label: [] for label, _, _ in contenders}
             for _ in range(args.repeats):  # alternate: each sees the same load over time
                 for label, cmd, env in contenders:

@@ -5,7 +5,8 @@
    ``NUMBA_CACHE_DIR`` (everything compiles) against the same command with the cache filled, and
    ``scarasim warmup`` (make's install step) cold; their difference is the compilation.
 3. Loading the cached kernels in a later process: the first ``simulate()`` of a 10 ms run
-   minus the second one in the same process (both in a fresh interpreter).
+   minus the second one in the same process (both in a fresh interpreter), wall and thread
+   time; with ``--before SRC`` also from an older source tree, alternating.
 """
 
 from __future__ import annotations
@@ -30,9 +31,10 @@ from scarasim.motion import scenarios
 from scarasim.sim.simulation import simulate
 robot = scarasim.load_robot("paper")
 ref = scenarios.paper_reference(robot, "paper-3")
-t1 = time.perf_counter(); simulate(robot, ref, t_end=0.01); t2 = time.perf_counter()
-simulate(robot, ref, t_end=0.01); t3 = time.perf_counter()
-print(t1 - t0, (t2 - t1) - (t3 - t2))
+c1 = time.thread_time(); t1 = time.perf_counter(); simulate(robot, ref, t_end=0.01)
+c2 = time.thread_time(); t2 = time.perf_counter(); simulate(robot, ref, t_end=0.01)
+c3 = time.thread_time(); t3 = time.perf_counter()
+print(t1 - t0, (t2 - t1) - (t3 - t2), (c2 - c1) - (c3 - c2))
 """
 
 
@@ -54,6 +56,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="repeats of each warm figure")
     ap.add_argument("--cold-repeats", type=int, default=2, help="repeats of each cold figure")
+    ap.add_argument("--before", metavar="SRC",
+                    help="an older scarasim's src folder: part 3 runs from it too")
     args = ap.parse_args(argv)
     print(machine_line())
     out = tempfile.mkdtemp(prefix="bench-out-")
@@ -76,14 +80,24 @@ def main(argv=None) -> int:
     print(f"2. first run, min of {args.cold_repeats}: simulate paper-3 --no-figures with an empty "
           f"cache {cold:.2f} s, with the cache filled {warm:.2f} s: compilation {cold - warm:.2f} s "
           f"({cold / warm:.1f}x); `scarasim warmup` from empty {warmup:.2f} s")
-    loads = [subprocess.run([sys.executable, "-c", LOAD_PROBE], check=True, capture_output=True,
-                            text=True).stdout.split() for _ in range(args.repeats)]
-    imp = min(float(a) for a, _ in loads)
-    load = min(float(b) for _, b in loads)
-    print(f"3. a later process, min of {args.repeats}: import {imp:.3f} s; loading the cached "
-          f"kernels (first 10 ms simulate() minus the second) {load:.3f} s")
+    trees = {"": None}
+    if args.before:
+        trees["before (--before) "] = {**os.environ,
+                                       "PYTHONPATH": str(Path(args.before).resolve())}
+    loads = {name: [] for name in trees}
+    for _ in range(args.repeats):  # alternating: both see the same load
+        for name, env in trees.items():
+            loads[name].append(subprocess.run([sys.executable, "-c", LOAD_PROBE], check=True,
+                                              capture_output=True, text=True,
+                                              env=env).stdout.split())
+    for name, rows in loads.items():
+        imp, load, load_cpu = (min(float(row[k]) for row in rows) for k in range(3))
+        print(f"3. {name}a later process, min of {args.repeats}: import {imp:.3f} s; loading "
+              f"the cached kernels (first 10 ms simulate() minus the second) {load:.3f} s wall, "
+              f"{load_cpu:.3f} s CPU (thread time)")
     print("targets: compilation before the first result <= 3 s (after `make`'s warm-up: none); "
           "loading cached kernels <= 0.2 s; sweep --dry-run <= 0.5 s")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
 

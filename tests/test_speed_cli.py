@@ -134,3 +134,26 @@ print(json.dumps([scipy.linalg.solve(a, [1.0, 2.0]).tolist(), dot(a).tolist()]))
     x, aa = json.loads(p.stdout)
     assert x == pytest.approx([0.1, 0.6], abs=1e-15)
     assert aa == [[18.0, 7.0], [14.0, 11.0]]
+
+
+def test_the_program_ends_with_its_status_and_all_its_output(tmp_path):
+    """`python -m scarasim` ends the process itself (no interpreter teardown): the exit status,
+    the whole output through a pipe and a user error's one line still come out."""
+    run = [sys.executable, "-m", "scarasim"]
+    ok = subprocess.run(run + ["simulate", "paper-1", "--t-move", "0.01", "--t-end", "0.02",
+                               "--out", str(tmp_path / "r"), "--no-figures", "--json"],
+                        capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    written = json.loads((tmp_path / "r" / "summary.json").read_text())["closed_loop"]
+    assert json.loads(ok.stdout) == written  # the printed summary whole
+    bad = subprocess.run(run + ["simulate", "paper-9", "--out", str(tmp_path / "s")],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == [
+        "scarasim simulate: error: unknown case 'paper-9'; allowed: paper-1, paper-2, paper-3"]
+    assert not (tmp_path / "s").exists()
+
+
+def test_main_with_arguments_returns_to_its_caller(capsys):
+    assert cli_main.main(["fk", "0", "0", "0", "0"]) == 0
+    assert "x = 0.4 m" in capsys.readouterr().out

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from typing import NoReturn
 
 from ..common.version import __version__
 from ..common.errors import ScarasimError
@@ -61,7 +62,39 @@ def _announce_compilation() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+    """Run the command line ``argv`` and return its exit status.
+
+    Without ``argv`` (the ``scarasim`` program, ``python -m scarasim``) the command line is
+    ``sys.argv`` and the process ends here once the command is done (:func:`_exit_now`)."""
+    if argv is None:
+        _exit_now(_run(sys.argv[1:]))
+    return _run(list(argv))
+
+
+def _exit_now(code: int) -> NoReturn:
+    """End the process with ``code``: other threads joined, the exit handlers run (clean-up of
+    multiprocessing, logging) and the output flushed, but without the interpreter's teardown,
+    which frees numba's and matplotlib's modules object by object: 0.3-0.4 s of CPU, a third
+    of a short command, for nothing a later process sees."""
+    import atexit
+    import os
+    import threading
+
+    try:
+        for thread in threading.enumerate():
+            if thread is not threading.current_thread() and not thread.daemon:
+                thread.join()
+        atexit._run_exitfuncs()  # (CPython's; each handler's error is printed, not raised)
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # a closed pipe or stream: nothing left to say
+                pass
+        os._exit(0 if code is None else int(code))
+
+
+def _run(argv: list[str]) -> int:
     parser = build_parser(argv)
     args = parser.parse_args(argv)
     _announce_compilation()

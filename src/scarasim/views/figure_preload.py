@@ -2,10 +2,13 @@
 
 Importing this module imports matplotlib and the plotting module and draws one small figure,
 which loads the font and fills matplotlib's text caches: each forked worker starts with all of
-it in memory, so its first figure costs no more than its next ones.
+it in memory, so its first figure costs no more than its next ones.  Figure workers only:
+it freezes the collector over what is loaded.
 """
 
 from __future__ import annotations
+
+import gc
 
 import matplotlib.backends.backend_agg  # noqa: F401
 import matplotlib.figure  # noqa: F401
@@ -24,3 +27,6 @@ def _draw_once() -> None:
 
 
 _draw_once()
+# what is loaded now lives as long as the workers: their collector need not scan it, nor
+# touch (and so copy) its pages (Python's advice for processes that fork workers)
+gc.freeze()

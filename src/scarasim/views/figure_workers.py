@@ -87,13 +87,22 @@ def _context():
 
 
 def _stop_fork_server() -> None:
-    """Stop the fork server and wait for it: it holds the figure modules in memory, and its
-    workers' CPU time counts for the command (rusage of waited children)."""
+    """End the fork server (its workers have ended) and wait for it: it holds matplotlib in
+    memory, and its workers' CPU time then counts for the command (rusage of waited
+    children).  SIGTERM ends it at once; the end of its input, multiprocessing's own way,
+    would have it tear down its interpreter first (0.1-0.4 s here)."""
+    import signal
     from multiprocessing import forkserver
 
-    stop = getattr(getattr(forkserver, "_forkserver", None), "_stop", None)
-    if stop is not None:  # (no public way; without it the server ends with this process)
-        stop()
+    server = getattr(forkserver, "_forkserver", None)  # (no public way to stop it)
+    pid = getattr(server, "_forkserver_pid", None)
+    if pid is None or not hasattr(server, "_stop"):
+        return  # it ends with this process
+    try:
+        os.kill(pid, signal.SIGTERM)
+    except OSError:
+        pass  # already gone
+    server._stop()  # closes its pipe, reaps it
 
 
 class FigureWorkers:
