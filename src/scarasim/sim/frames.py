@@ -70,14 +70,6 @@ def _percent_rows(block: np.ndarray) -> str:
     return (row * len(block)) % tuple(block.ravel().tolist())
 
 
-def write_csv(path, names: Sequence[str], columns: Mapping[str, np.ndarray]) -> None:
-    """Write :func:`csv_text` to ``path`` atomically, a piece at a time (a long run's text is
-    never held whole)."""
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        for piece in csv_pieces(names, columns):
-            fh.write(piece)
-
-
 def write_parquet(path, columns: Mapping[str, np.ndarray], units: Mapping[str, str],
                   summary: Mapping[str, Any]) -> None:
     """Write the columns as a Parquet file atomically (float64 as is: exact), the units and

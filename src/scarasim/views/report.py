@@ -73,8 +73,8 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
             closed.to_parquet(pending.stage / "timeseries.parquet")
             kinematic.to_parquet(pending.stage / "kinematic.parquet")
         else:
-            write_text(pending.stage / "timeseries.csv", closed.to_csv_text())
-            write_text(pending.stage / "kinematic.csv", kinematic.to_csv_text())
+            write_text(pending.stage / "timeseries.csv", closed.csv_pieces())
+            write_text(pending.stage / "kinematic.csv", kinematic.csv_pieces())
         if mat:
             closed.to_mat(pending.stage / "timeseries.mat")
             kinematic.to_mat(pending.stage / "kinematic.mat")
