@@ -105,6 +105,13 @@ try:
         """Loops over independent items (``prange``), spread over the cores."""
         return _njit(fn, fastmath=_FASTMATH, nogil=True, parallel=True)
 
+    def jit_borrowing(fn):
+        """A function that allocates no array and returns none: compiled without numba's
+        reference counting (``_nrt=False``), its arrays borrowed from the caller.  Each array
+        an inlined block with a branch is handed otherwise costs two atomic operations a call
+        (sim/servo.py's loop spent 60 % of its time on them)."""
+        return _njit(fn, fastmath=_FASTMATH, nogil=True, _nrt=False)
+
     prange = numba.prange
     COMPILED = True
 except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in the tests
@@ -112,6 +119,7 @@ except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in 
         return fn
 
     jit_inline = jit_parallel = jit_exact = jit_exact_inline = jit
+    jit_borrowing = jit
     prange = range
     COMPILED = False
 

@@ -21,7 +21,8 @@ import numpy as np
 
 from . import kernel
 from .held import EXPLICIT_SPAN_TAUS, electrical_time, held_rhs, held_span, new_voltages
-from ..common.jit import jit as _jit, jit_inline as _jit_inline
+from ..common.jit import jit as _jit, jit_borrowing as _jit_borrowing
+from ..common.jit import jit_inline as _jit_inline
 from ..model.fastkin import sincos
 
 LAW_DOC = """law(t, slow, q, qd, i, r, rd, rdd, S, mem, v) -> None, writing v (3,), V.
@@ -93,7 +94,7 @@ def feedforward_current(mode, model_force, inertia, rdd, rd, friction, force_per
     return (force + friction * rd) / force_per_amp
 
 
-@_jit
+@_jit_borrowing  # (its arrays are the loop's: no reference counting, 1/5 of the cost)
 def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
     """PD/PID or the cascade, each with its feed-forward; :data:`LAW_DOC` for the arguments."""
     if S[S_FF] == FF_INVERSE_DYNAMICS:  # (views made only here: each costs reference counting)
@@ -231,39 +232,66 @@ def measure(x, cfg, q, q_slow, qd, slow, t_slow):
                 q_slow[j] = q[j]
 
 
+def workspace(x0, t_out, cfg):
+    """The scratch arrays of :func:`sampled_loop`, which allocates none itself (so it runs
+    without reference counting): (x: the state, x0 to start; tl, Yl: an interval's times and
+    states; K (7, NX): the explicit step's stages; vec (4, NX): its xs, xn, err_est, f;
+    w (7,); buf (9, 3): the measurements, reference, voltages)."""
+    t0, T = t_out[0], cfg[C_T]
+    n = samples(t0, t_out[t_out.shape[0] - 1], T)
+    rows = rows_per_interval(t_out, t0, T, n)
+    return (np.array(x0, dtype=float), np.empty(rows), np.empty((rows, kernel.NX)),
+            np.zeros((7, kernel.NX)), np.zeros((4, kernel.NX)), np.zeros(7), np.zeros((9, 3)))
+
+
 @_jit
-def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max,
-                 max_steps, state_bound, Y, V):
+def samples(t0, t_end, T):
+    """The number of sample intervals from t0 to t_end (the last one maybe shorter)."""
+    return max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
+
+
+@_jit
+def rodas_span(x, tl, Pp, breaks, coefs, rtol, atol, h_max, max_steps, state_bound, Yl):
+    """kernel.integrate_into over the times tl, x advanced in place (it returns a new array,
+    which :func:`sampled_loop`, compiled without reference counting, must not receive):
+    (status, the time reached, n_accepted, n_rejected)."""
+    status, t_stop, x_stop, na, nr = kernel.integrate_into(
+        x, tl, Pp, breaks, coefs, rtol, atol, h_max, max_steps, state_bound, Yl)
+    for m in range(kernel.NX):
+        x[m] = x_stop[m]
+    return status, t_stop, na, nr
+
+
+@_jit_borrowing
+def sampled_loop(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, max_steps,
+                 state_bound, Y, V, work):
     """Integrate the sampled closed loop over t_out (t_out[0]: the first sample instant).
 
     Pp: the plant's parameters (kernel.P with the gains at zero: :func:`plant_parameters`);
-    cfg (NCFG,): fast period, fast samples per slow sample, delay, encoder steps (3, 0: none).
+    cfg (NCFG,): fast period, fast samples per slow sample, delay, encoder steps (3, 0: none);
+    work: :func:`workspace`, its x the start, advanced to the end (or where the run stopped).
     Writes the states at t_out into Y and the held voltages into V (row s: the voltage of the
-    interval that ends at or contains t_out[s]); returns kernel.integrate_into's tuple.
+    interval that ends at or contains t_out[s]); returns (status as kernel.integrate_into's,
+    the time reached, n_accepted, n_rejected).
     """
+    x, tl, Yl, K, vec, w, buf = work
+    q, q_slow, qd, r, rd, rdd, v, held, i = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
+        buf[6], buf[7], buf[8]
+    xs, xn, err_est, f = vec[0], vec[1], vec[2], vec[3]  # held_span's scratch
+    slope = K[0]
     n_out = t_out.shape[0]
     T = cfg[C_T]
     n_fast = int(cfg[C_NFAST])
     t0 = t_out[0]
     t_end = t_out[n_out - 1]
-    n_samples = max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
-    rows = rows_per_interval(t_out, t0, T, n_samples)
-    tl = np.empty(rows)
-    Yl = np.empty((rows, kernel.NX))
-    buf = np.zeros((9, 3))  # (rows, not views made per sample: those cost reference counting)
-    q, q_slow, qd, r, rd, rdd, v, held, i = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], \
-        buf[6], buf[7], buf[8]
-    K = np.zeros((7, kernel.NX))  # the explicit spans' stages; K[0]: the slope at x
-    slope = K[0]
-    xs, xn, err_est, f, w = np.zeros(kernel.NX), np.zeros(kernel.NX), np.zeros(kernel.NX), \
-        np.zeros(kernel.NX), np.zeros(7)  # held_span's scratch
+    n_samples = samples(t0, t_end, T)
     slope_at_x = False  # K[0] holds the slope at x (FSAL), up to the new voltages
     explicit_span = EXPLICIT_SPAN_TAUS * electrical_time(Pp)
     h = T  # the explicit step's size
-    x = x0.copy()
     for j in range(3):  # the encoder has read the resting start
         q_slow[j] = quantize(x[j], cfg[C_ENC + j])
-    Y[0, :] = x
+    for m in range(kernel.NX):
+        Y[0, m] = x[m]
     j_out = 1
     n_acc = 0
     n_rej = 0
@@ -303,11 +331,10 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
             status, t_stop, h, na, nr = held_span(
                 tl, n + 1, x, Pp, rtol, atol, h, h_max, budget, state_bound, K, xs, xn, err_est,
                 f, w, Yl)
-            x_stop, slope_at_x = x, True
+            slope_at_x = True
         else:  # L-stable: the electrical mode does not bound the step
-            status, t_stop, x_stop, na, nr = kernel.integrate_into(
-                x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, budget, state_bound,
-                Yl[:n + 1])
+            status, t_stop, na, nr = rodas_span(x, tl[:n + 1], Pp, breaks, coefs, rtol, atol,
+                                                h_max, budget, state_bound, Yl[:n + 1])
             slope_at_x = False
         n_acc += na
         n_rej += nr
@@ -319,9 +346,8 @@ def sampled_loop(x0, t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_m
         if status != kernel.OK:
             for s in range(first, n_out):
                 Y[s, :] = np.nan
-            return status, t_stop, x_stop, n_acc, n_rej
-        x = x_stop
-    return kernel.OK, t_end, x, n_acc, n_rej
+            return status, t_stop, n_acc, n_rej
+    return kernel.OK, t_end, n_acc, n_rej
 
 
 def plant_parameters(P: np.ndarray) -> np.ndarray:

@@ -115,12 +115,13 @@ def run(robot, reference, run_settings, P, *, rotor_coupling=True, controller=No
     x0[:3] = reference.q_start[:3]
     Y = np.empty((len(t), kernel.NX))
     V = np.empty((len(t), 3))
-    status, t_stop, x_stop, n_acc, n_rej = loop(
-        x0, t, servo.plant_parameters(P), np.ascontiguousarray(reference.breaks, dtype=float),
-        np.ascontiguousarray(reference.coefs, dtype=float),
-        servo.loop_config(settings, robot.drives, fast), law, S, mem, run_settings.rtol,
-        run_settings.atol, run_settings.h_max, run_settings.max_steps, state_bound, Y, V)
-    return Y, V, int(status), t_stop, x_stop, n_acc, n_rej, mem
+    cfg = servo.loop_config(settings, robot.drives, fast)
+    work = servo.workspace(x0, t, cfg)
+    status, t_stop, n_acc, n_rej = loop(
+        t, servo.plant_parameters(P), np.ascontiguousarray(reference.breaks, dtype=float),
+        np.ascontiguousarray(reference.coefs, dtype=float), cfg, law, S, mem, run_settings.rtol,
+        run_settings.atol, run_settings.h_max, run_settings.max_steps, state_bound, Y, V, work)
+    return Y, V, int(status), t_stop, work[0].copy(), n_acc, n_rej, mem
 
 
 def summary_keys(robot, controller) -> dict:
