@@ -109,8 +109,14 @@ try:
         """A function that allocates no array and returns none: compiled without numba's
         reference counting (``_nrt=False``), its arrays borrowed from the caller.  Each array
         an inlined block with a branch is handed otherwise costs two atomic operations a call
-        (sim/servo.py's loop spent 60 % of its time on them)."""
+        (sim/servo.py's loop spent 60 % of its time on them).  numba compiles a callee that
+        does not say otherwise without it too: one that allocates must be :func:`jit_counting`.
+        """
         return _njit(fn, fastmath=_FASTMATH, nogil=True, _nrt=False)
+
+    def jit_counting(fn):
+        """:func:`jit` with reference counting even when a jit_borrowing function calls it."""
+        return _njit(fn, fastmath=_FASTMATH, nogil=True, _nrt=True)
 
     prange = numba.prange
     COMPILED = True
@@ -119,7 +125,7 @@ except ImportError:  # pragma: no cover - exercised with NUMBA_DISABLE_JIT=1 in 
         return fn
 
     jit_inline = jit_parallel = jit_exact = jit_exact_inline = jit
-    jit_borrowing = jit
+    jit_borrowing = jit_counting = jit
     prange = range
     COMPILED = False
 

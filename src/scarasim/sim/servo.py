@@ -21,7 +21,7 @@ import numpy as np
 
 from . import kernel
 from .held import EXPLICIT_SPAN_TAUS, electrical_time, held_rhs, held_span, new_voltages
-from ..common.jit import jit as _jit, jit_borrowing as _jit_borrowing
+from ..common.jit import jit as _jit, jit_borrowing as _jit_borrowing, jit_counting
 from ..common.jit import jit_inline as _jit_inline
 from ..model.fastkin import sincos
 
@@ -250,7 +250,7 @@ def samples(t0, t_end, T):
     return max(1, int(math.ceil((t_end - t0) / T - 1e-9)))
 
 
-@_jit
+@jit_counting  # (it allocates, called from the loop without reference counting)
 def rodas_span(x, tl, Pp, breaks, coefs, rtol, atol, h_max, max_steps, state_bound, Yl):
     """kernel.integrate_into over the times tl, x advanced in place (it returns a new array,
     which :func:`sampled_loop`, compiled without reference counting, must not receive):
@@ -262,8 +262,8 @@ def rodas_span(x, tl, Pp, breaks, coefs, rtol, atol, h_max, max_steps, state_bou
     return status, t_stop, na, nr
 
 
-@_jit_borrowing
-def sampled_loop(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, max_steps,
+@_jit_inline
+def walk_samples(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, max_steps,
                  state_bound, Y, V, work):
     """Integrate the sampled closed loop over t_out (t_out[0]: the first sample instant).
 
@@ -348,6 +348,41 @@ def sampled_loop(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, 
                 Y[s, :] = np.nan
             return status, t_stop, n_acc, n_rej
     return kernel.OK, t_end, n_acc, n_rej
+
+
+@_jit_borrowing
+def sampled_loop(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, max_steps,
+                 state_bound, Y, V, work):
+    """:func:`walk_samples` without reference counting, for :func:`builtin_law` (or a law
+    compiled by common.jit.jit_borrowing, which allocates no array): its arrays are borrowed
+    from the caller and servo.workspace, so the loop's blocks cost no atomic operations."""
+    return walk_samples(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max,
+                        max_steps, state_bound, Y, V, work)
+
+
+@_jit
+def sampled_loop_counted(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max,
+                         max_steps, state_bound, Y, V, work):
+    """:func:`walk_samples` for a user's compiled law, which may allocate arrays: numba
+    compiles a law with its caller's reference counting, and an allocation needs it."""
+    return walk_samples(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max,
+                        max_steps, state_bound, Y, V, work)
+
+
+def is_compiled(law) -> bool:
+    """Whether law is a numba-compiled function (a dispatcher)."""
+    return hasattr(law, "py_func") and hasattr(law, "signatures")
+
+
+def loop_for(law):
+    """The loop that runs ``law``: :func:`sampled_loop` for the built-in law,
+    :func:`sampled_loop_counted` for another compiled one, :func:`walk_samples` run as Python
+    for a Python callable (the plant's integration between samples stays compiled)."""
+    if law is builtin_law:
+        return sampled_loop
+    if is_compiled(law):
+        return sampled_loop_counted
+    return getattr(walk_samples, "py_func", walk_samples)
 
 
 def plant_parameters(P: np.ndarray) -> np.ndarray:

@@ -1,9 +1,10 @@
 """``simulate`` for a sampled controller: the robot file's (PD/PID with ``sample_rate``, the
 cascade, computed torque) or a user's own control law (docs/control.md).
 
-The compiled path (:func:`servo.sampled_loop` with a numba law) stays machine code throughout;
-a plain Python callable runs the same loop as Python (``sampled_loop.py_func``: the plant's
-integration between samples stays compiled), at the cost per sample that
+The compiled path (:func:`servo.sampled_loop` for the built-in law, without reference counting;
+:func:`servo.sampled_loop_counted` for a user's numba law) stays machine code throughout; a
+plain Python callable runs the same loop as Python (``servo.walk_samples`` run as Python: the
+plant's integration between samples stays compiled), at the cost per sample that
 benchmarks/bench_servo.py measures.
 """
 
@@ -85,10 +86,6 @@ def python_law(controller):
     return law
 
 
-def is_compiled(controller) -> bool:
-    return hasattr(controller, "py_func") and hasattr(controller, "signatures")
-
-
 def run(robot, reference, run_settings, P, *, rotor_coupling=True, controller=None,
         controller_params=None, controller_memory=0, state_bound=1e6):
     """Integrate the sampled loop: (Y, V, status, t_stop, x_stop, n_accepted, n_rejected, mem:
@@ -103,13 +100,11 @@ def run(robot, reference, run_settings, P, *, rotor_coupling=True, controller=No
         if not callable(controller):
             raise InputError(f"controller must be a callable or a numba @njit law; got "
                              f"{type(controller).__name__}")
-        law = controller if is_compiled(controller) else python_law(controller)
+        law = controller if servo.is_compiled(controller) else python_law(controller)
         S = np.ascontiguousarray(np.zeros(1) if controller_params is None else
                                  controller_params, dtype=float)
         mem = np.zeros(max(1, int(controller_memory)))
-    # a Python law: the same loop run as Python (the plant's integration stays compiled)
-    loop = servo.sampled_loop if is_compiled(law) else getattr(servo.sampled_loop, "py_func",
-                                                               servo.sampled_loop)
+    loop = servo.loop_for(law)
     t = run_settings.t
     x0 = np.zeros(kernel.NX)
     x0[:3] = reference.q_start[:3]
