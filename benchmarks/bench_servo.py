@@ -1,8 +1,9 @@
 """The cascade at 8 kHz on paper-3 (2.5 s simulated): ratio to real time (target >= 200x) and
 against a peer in the same run: the same sampled loop (the same compiled control law and
 plant right-hand side) with scipy's solve_ivp (RK45, the same tolerances) between the samples.
-Both get the same number of repeats (min of each).  Also the cost per call of a user's Python
-controller (the slow path) over the compiled loop.
+Both get the same number of repeats (min of each).  Also a user's compiled law (the loop that
+keeps numba's reference counting, servo.sampled_loop_counted) and the cost per call of a user's
+Python controller (the slow path) over the built-in law's loop.
 
 Usage: python benchmarks/bench_servo.py [REPEATS]   (default 3)
 """
@@ -14,6 +15,7 @@ import platform
 import sys
 import time
 
+import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -71,6 +73,13 @@ def scipy_peer(robot, ref, t_end):
     return x
 
 
+@numba.njit  # (not cached: no cache files under benchmarks/)
+def user_pd(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
+    """A user's compiled PD law (sim/servo.py LAW_DOC): S = kp (3), kd (3)."""
+    for j in range(3):
+        v[j] = S[j] * (r[j] - q[j]) + S[3 + j] * (rd[j] - qd[j])
+
+
 def _best(fn, repeats, clock=time.perf_counter):
     best = np.inf
     out = None
@@ -99,10 +108,12 @@ def main() -> int:
     n_samples = int(round(t_end * robot.controller.servo.sample_rate))
     print(f"CPU: {_cpu()}; load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores; "
           f"{repeats} repeats each (min)")
-    print(f"cascade at 8 kHz on paper-3 ({t_end:g} s, {n_samples} samples, "
+    met = "met" if t_end / ours >= 200.0 else "NOT met"
+    print(f"TARGET cascade at 8 kHz on paper-3 ({t_end:g} s, {n_samples} samples, "
           f"{res.summary['n_steps']} plant steps): {ours * 1e3:.1f} ms = "
-          f"{t_end / ours:.0f}x real time (target >= 200x); {ours / n_samples * 1e6:.2f} us "
-          f"an interval, of which the compiled loop itself "
+          f"{t_end / ours:.0f}x real time (target >= 200x: {met}; CPU time "
+          f"{t_end / cpu:.0f}x); "
+          f"{ours / n_samples * 1e6:.2f} us an interval, of which the compiled loop itself "
           f"{loop / n_samples * 1e6:.2f} us")
     print(f"  its CPU time {cpu * 1e3:.1f} ms = {t_end / cpu:.0f}x real time")
     print(f"peer, the same loop with solve_ivp between the samples: {peer:.2f} s; "
@@ -117,8 +128,14 @@ def main() -> int:
     def user(t, q, qd, i, ref_now):
         return kp * (ref_now[0] - q) + kd * (ref_now[1] - qd)
 
+    gains = np.concatenate([kp, kd])
+    simulate(pd, ref, controller=user_pd, controller_params=gains)  # compile
     compiled, _ = _best(lambda: simulate(pd, ref), repeats)
+    own, _ = _best(lambda: simulate(pd, ref, controller=user_pd, controller_params=gains), repeats)
     python, _ = _best(lambda: simulate(pd, ref, controller=user), repeats)
+    print(f"a user's compiled law (PD, numba) at 8 kHz: {own * 1e3:.1f} ms against "
+          f"{compiled * 1e3:.1f} ms built in ({own / compiled:.1f}x: its loop keeps numba's "
+          f"reference counting)")
     print(f"a user's Python controller (PD) at 8 kHz: {python:.2f} s against {compiled * 1e3:.1f}"
           f" ms built in: {(python - compiled) / n_samples * 1e6:.1f} us per call "
           f"({python / compiled:.0f}x)")

@@ -97,7 +97,7 @@ def feedforward_current(mode, model_force, inertia, rdd, rd, friction, force_per
 @_jit_borrowing  # (its arrays are the loop's: no reference counting, 1/5 of the cost)
 def builtin_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
     """PD/PID or the cascade, each with its feed-forward; :data:`LAW_DOC` for the arguments."""
-    if S[S_FF] == FF_INVERSE_DYNAMICS:  # (views made only here: each costs reference counting)
+    if S[S_FF] == FF_INVERSE_DYNAMICS:  # (the only view made)
         model_forces(S[S_PM:S_G], r, rd, rdd, mem[M_TAU:M_TAU + 3])
     c2 = sincos(r[1])[1] if S[S_FF] == FF_ACCELERATION else 0.0
     for j in range(3):
@@ -353,14 +353,14 @@ def walk_samples(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, 
 @_jit_borrowing
 def sampled_loop(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, max_steps,
                  state_bound, Y, V, work):
-    """:func:`walk_samples` without reference counting, for :func:`builtin_law` (or a law
-    compiled by common.jit.jit_borrowing, which allocates no array): its arrays are borrowed
-    from the caller and servo.workspace, so the loop's blocks cost no atomic operations."""
+    """:func:`walk_samples` without reference counting, for :func:`builtin_law`: its arrays
+    are borrowed from the caller and :func:`workspace`, so the loop's blocks and the law's
+    arguments cost no atomic operations (docs/control.md "Performance")."""
     return walk_samples(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max,
                         max_steps, state_bound, Y, V, work)
 
 
-@_jit
+@jit_counting
 def sampled_loop_counted(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max,
                          max_steps, state_bound, Y, V, work):
     """:func:`walk_samples` for a user's compiled law, which may allocate arrays: numba
