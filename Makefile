@@ -38,9 +38,11 @@ chromium:
 demo: $(VENV)/.base
 	$(VENV)/bin/scarasim demo --out out
 
-# docs/tutorials: nbmake runs each notebook in a fresh kernel
+# docs/tutorials: nbmake runs each notebook in a fresh kernel.  -n auto: one worker a core;
+# tests/conftest.py groups what must run on one worker and hands the heaviest groups out first
 test: $(VENV)/.test chromium
-	$(PY) -m pytest -q --nbmake --nbmake-timeout=300 src tests docs/tutorials
+	$(PY) -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder \
+	  --nbmake --nbmake-timeout=300 src tests docs/tutorials
 
 docs: $(VENV)/.docs
 	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --site-dir site

@@ -46,3 +46,48 @@ def scarasim_exe() -> Path:
             pytest.skip("the scarasim console script is not installed")
         exe = Path(found)
     return exe
+
+
+# --------------------------------------------------------------------------- pytest-xdist
+# `make test` runs the suite on two workers (-n 2 --dist loadgroup).  Tests of one group run
+# one after the other on one worker.  Groups: what must not run twice at once (one Chromium,
+# one Dask cluster, the sweeps that are killed while they run), and each module whose
+# module-scoped fixtures are costly to build (a module split over two workers builds them twice).
+_GROUPS = {  # nodeid prefix -> group, heaviest first: the workers take the groups in this order
+    "tests/test_packaging.py": "packaging",  # a fresh venv, pip, the wheel's demo
+    "tests/test_gui_browser.py": "chromium",
+    "tests/test_gui_workbench.py": "chromium",
+    "tests/test_sweep_dask.py": "dask",
+    "docs/tutorials/04_dask_study.ipynb": "dask",
+    "docs/tutorials/": "notebooks",
+    "tests/test_sweep.py::test_killed_study": "sweep-processes",
+    "tests/test_sweep.py::test_ctrl_c": "sweep-processes",
+    "tests/test_sweep_batched.py::test_killed": "sweep-processes",
+    "tests/test_gui_connections.py": "gui-timing",  # deadlines and slow readers
+}
+
+
+def _group(item) -> str | None:
+    for prefix, group in _GROUPS.items():
+        if item.nodeid.startswith(prefix):
+            return group
+    info = getattr(item, "_fixtureinfo", None)
+    defs = info.name2fixturedefs.values() if info is not None else ()
+    if any(d[-1].scope in ("module", "class") for d in defs if d):
+        return item.nodeid.split("::", 1)[0]
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    if not getattr(config.option, "loadgroup", False):  # set on the workers of --dist loadgroup
+        return  # a plain run keeps pytest's order
+    rank = {group: n for n, group in enumerate(dict.fromkeys(_GROUPS.values()))}
+    for item in items:
+        group = _group(item)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+        item.stash[_RANK] = rank.get(group, len(rank))
+    items.sort(key=lambda item: item.stash[_RANK])  # stable: the rest keep pytest's order
+
+
+_RANK = pytest.StashKey[int]()

@@ -375,7 +375,9 @@ def test_sampled_cascade_margins_equal_python_controls_of_its_c2d_loop(paper, ra
 
     robot = _cascade_robot(paper, sample_rate=rate, delay=delay)
     T = 1.0 / rate
-    w = np.logspace(math.log10(2 * math.pi * 0.01), math.log10(math.pi / T), 20000)
+    # 5000 points: python-control's margins on this grid meet ours within 2e-10 (with 20000,
+    # 5e-13; its spline through the points at 2000 still within 3e-9): far inside the 1e-6
+    w = np.logspace(math.log10(2 * math.pi * 0.01), math.log10(math.pi / T), 5000)
     for j in range(3):
         ref = _python_control_sampled_cascade(robot, j, T, delay)
         ours = sampled_open_loop_function(robot, POSE, j + 1)

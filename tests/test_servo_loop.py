@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -116,6 +117,7 @@ def _current_p_robot(paper):
     return _sampled(robot_from_dict(data, source="test"), sample_rate=CURRENT_RATE)
 
 
+@functools.cache  # one law for both cases: the loop compiled for it once, not twice
 def _current_p_law():
     import numba
 
