@@ -16,8 +16,10 @@ $(VENV)/.base: pyproject.toml
 	$(VENV)/bin/scarasim warmup  # compile the kernels once now, not in the first command
 	touch $@
 
+# --no-compile: no .pyc up front for the test extra's packages (thousands of files, sympy's
+# alone 8 s of CPU); Python writes them for the modules the tests import, as it imports them
 $(VENV)/.test: $(VENV)/.base
-	$(PIP) install --quiet -e '.[test]'
+	$(PIP) install --quiet --no-compile -e '.[test]'
 	touch $@
 
 $(VENV)/.docs: $(VENV)/.base
