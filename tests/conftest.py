@@ -49,8 +49,8 @@ def scarasim_exe() -> Path:
 
 
 # --------------------------------------------------------------------------- pytest-xdist
-# `make test` runs the suite on two workers (-n 2 --dist loadgroup).  Tests of one group run
-# one after the other on one worker.  Groups: what must not run twice at once (one Chromium,
+# `make test` runs the suite on a worker a core (-n auto --dist loadgroup).  Tests of one group
+# run one after the other on one worker.  Groups: what must not run twice at once (one Chromium,
 # one Dask cluster, the sweeps that are killed while they run), and each module whose
 # module-scoped fixtures are costly to build (a module split over two workers builds them twice).
 _GROUPS = {  # nodeid prefix -> group, heaviest first: the workers take the groups in this order
@@ -82,12 +82,10 @@ def pytest_collection_modifyitems(config, items):
     if not getattr(config.option, "loadgroup", False):  # set on the workers of --dist loadgroup
         return  # a plain run keeps pytest's order
     rank = {group: n for n, group in enumerate(dict.fromkeys(_GROUPS.values()))}
+    order = {}
     for item in items:
         group = _group(item)
         if group is not None:
             item.add_marker(pytest.mark.xdist_group(group))
-        item.stash[_RANK] = rank.get(group, len(rank))
-    items.sort(key=lambda item: item.stash[_RANK])  # stable: the rest keep pytest's order
-
-
-_RANK = pytest.StashKey[int]()
+        order[item.nodeid] = rank.get(group, len(rank))
+    items.sort(key=lambda item: order[item.nodeid])  # stable: the rest keep pytest's order
