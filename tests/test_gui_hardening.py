@@ -33,8 +33,11 @@ def _start(stderr_path, *flags):
 
 
 def _stop(proc) -> int:
+    """SIGINT; the exit status.  The server first finishes the requests in flight (a 1.6 s
+    simulation whose client left, a kernel's first compile in a fresh clone): 30 s was
+    exceeded once on two cores at load 6, so 120 s, still a bound on a hang."""
     proc.send_signal(signal.SIGINT)
-    return proc.wait(30)
+    return proc.wait(120)
 
 
 class Raw:
