@@ -16,8 +16,10 @@ $(VENV)/.base: pyproject.toml
 	$(VENV)/bin/scarasim warmup  # compile the kernels once now, not in the first command
 	touch $@
 
+# --no-compile: no .pyc up front for the test extra's packages (thousands of files, sympy's
+# alone 8 s of CPU); Python writes them for the modules the tests import, as it imports them
 $(VENV)/.test: $(VENV)/.base
-	$(PIP) install --quiet -e '.[test]'
+	$(PIP) install --quiet --no-compile -e '.[test]'
 	touch $@
 
 $(VENV)/.docs: $(VENV)/.base
@@ -38,9 +40,11 @@ chromium:
 demo: $(VENV)/.base
 	$(VENV)/bin/scarasim demo --out out
 
-# docs/tutorials: nbmake runs each notebook in a fresh kernel
+# docs/tutorials: nbmake runs each notebook in a fresh kernel.  -n auto: one worker a core;
+# tests/conftest.py groups what must run on one worker and hands the heaviest groups out first
 test: $(VENV)/.test chromium
-	$(PY) -m pytest -q --nbmake --nbmake-timeout=300 src tests docs/tutorials
+	$(PY) -m pytest -q -n auto --dist loadgroup --no-loadscope-reorder \
+	  --nbmake --nbmake-timeout=300 src tests docs/tutorials
 
 docs: $(VENV)/.docs
 	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --site-dir site
