@@ -55,8 +55,9 @@ def scarasim_exe() -> Path:
 # module-scoped fixtures are costly to build (a module split over two workers builds them twice).
 _GROUPS = {  # nodeid prefix -> group, heaviest first: the workers take the groups in this order
     "tests/test_packaging.py": "packaging",  # a fresh venv, pip, the wheel's demo
-    # sampled controllers: numba cannot cache servo.sampled_loop (a law is its argument), so
-    # each process compiles it again (20 s idle, 1-3 min on a busy machine): once on one worker
+    # sampled controllers: numba cannot cache the loop of a user's compiled law (the law is
+    # its argument), so each process compiles it again (20 s idle, 1-3 min on a busy
+    # machine): once, on one worker
     "tests/test_servo_loop.py": "sampled-loop",
     "tests/test_servo_cascade.py": "sampled-loop",
     "tests/test_plant_servo.py": "sampled-loop",

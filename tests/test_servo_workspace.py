@@ -123,3 +123,28 @@ def test_the_compiled_loop_equals_its_python_run_bit_for_bit(paper, paper3):
         np.testing.assert_array_equal(a, b)
     assert np.ptp(compiled[14][:, 0]) > 1.0  # the voltages moved
 
+
+
+def test_the_built_in_loop_loads_from_the_disk_cache_in_a_new_process():
+    """The built-in law's loop takes no function argument (numba keys one by its address), so
+    a later process loads it from the cache instead of compiling it again (about 20 s)."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import scarasim\n"
+        "from scarasim.model.robot import robot_from_dict\n"
+        "from scarasim.motion import scenarios\n"
+        "from scarasim.sim import servo\n"
+        "data = scarasim.load_robot('paper').to_dict()\n"
+        "data['controller'] = {'type': 'cascade'}\n"
+        "robot = robot_from_dict(data, source='probe')\n"
+        "assert scarasim.simulate(robot, scenarios.paper_reference(robot, 'paper-3'),\n"
+        "                         t_end=0.01).success\n"
+        "s = servo.builtin_loop.stats\n"
+        "print(sum(s.cache_hits.values()), sum(s.cache_misses.values()))\n")
+    runs = [subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                           timeout=600) for _ in range(2)]  # the first may compile and save
+    assert runs[1].returncode == 0, runs[1].stderr
+    hits, misses = map(int, runs[1].stdout.split())
+    assert hits >= 1 and misses == 0, runs[1].stdout

@@ -9,29 +9,90 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "warmup", help="compile and cache the simulation kernels now (run once after install)",
         description="Compile the compiled kernels (simulate, simulate_batch, drilling, batch "
-                    "kinematics) and cache them on disk, so the first real command does not "
-                    "wait for the compiler.  Run once after installing; a run with the cache "
-                    "in place only loads it.")
+                    "kinematics, sampled controllers, real plants) and cache them on disk, so "
+                    "the first real command does not wait for the compiler.  Run once after "
+                    "installing; a run with the cache in place only loads it.")
     p.set_defaults(func=cmd_warmup)
 
 
 def warm_up() -> None:
-    """Run each compiled path once on a tiny problem (the signatures the commands use)."""
+    """Run each compiled path once on a tiny problem (the signatures the commands use): the
+    paper robot's paths here, the sampled loop's and a real plant's in a second process
+    when there is a second core (each half compiles for about a minute)."""
+    import multiprocessing
+    import os
+
+    if (os.cpu_count() or 1) < 2:
+        _paper_paths()
+        _sampled_and_plant_paths()
+        return
+    child = multiprocessing.get_context("spawn").Process(target=_sampled_and_plant_paths)
+    child.start()
+    try:
+        _paper_paths()
+    finally:
+        child.join()
+    if child.exitcode != 0:
+        raise RuntimeError(f"the warm-up's second process failed (exit code {child.exitcode})")
+
+
+def _paper_paths() -> None:
     import numpy as np
 
+    from ..jobs.drilling import ordering  # the hole order (drill, CAM programs)
     from ..model import fastkin
-    from ..model.robot import load_robot
-    from ..motion import scenarios
     from ..sim.batch import simulate_batch
+    from ..sim.simulation import kinematic_run, simulate
+
+    robot, ref = _paper()
+    _read_and_write(simulate(robot, ref, t_end=0.01))  # the summary and CSV kernels too
+    _read_and_write(kinematic_run(robot, ref, t_end=0.01))
+    _read_and_write(simulate(robot, ref, t_end=0.01, thrust=(0.05, 8.0, 200.0)))  # drilling
+    simulate_batch(robot, ref, {"controller.kp.1": [400.0, 500.0]}, t_end=0.01)
+    fastkin.fk(robot, np.zeros((fastkin.MIN_BATCH, 4)))
+    fastkin.ik(robot, np.full((fastkin.MIN_BATCH, 4), 0.2))
+    nodes = np.array([[0.0, 0.0], [0.1, 0.2], [0.3, 0.1], [0.2, 0.4]])
+    ordering.order_route(ordering.rapid_time_matrix(nodes, [1.0, 1.0], [2.0, 2.0], "quintic"), 0)
+    ordering.rapid_times_along(nodes, [0, 1, 2, 3], [1.0, 1.0], [2.0, 2.0], "trapezoidal")
+
+
+def _sampled_and_plant_paths() -> None:
+    """The sampled loop (cascade, sampled PD) and a real plant's kernels (scara600)."""
+    from ..model.robot import load_robot
+    from ..motion.trajectory import quintic
     from ..sim.simulation import simulate
 
+    robot, ref = _paper()
+    _read_and_write(simulate(_with_controller(robot, {"type": "cascade"}), ref, t_end=0.01))
+    plant = load_robot("scara600")
+    move = quintic(plant, [0.0, 0.5, 0.0, 0.0], [0.2, 0.4, 0.01, 0.1], 0.01, t_final=0.01)
+    for controller in (None, {**plant.to_dict()["controller"], "sample_rate": 1000.0},
+                       {"type": "cascade"}):
+        _read_and_write(simulate(plant if controller is None else
+                                 _with_controller(plant, controller), move))
+
+
+def _paper():
+    from ..model.robot import load_robot
+    from ..motion import scenarios
+
     robot = load_robot("paper")
-    ref = scenarios.paper_reference(robot, "paper-3")
-    simulate(robot, ref, t_end=0.01)
-    simulate_batch(robot, ref, {"controller.kp.1": [400.0, 500.0]}, t_end=0.01)
-    q = np.zeros((fastkin.MIN_BATCH, 4))
-    fastkin.fk(robot, q)
-    fastkin.ik(robot, np.full((fastkin.MIN_BATCH, 4), 0.2))
+    return robot, scenarios.paper_reference(robot, "paper-3")
+
+
+def _read_and_write(result) -> None:
+    """Read a run's summary and format its CSV (kernels of their own)."""
+    dict(result.summary)
+    for _ in result.csv_pieces():
+        pass
+
+
+def _with_controller(robot, controller: dict):
+    from ..model.robot import robot_from_dict
+
+    data = robot.to_dict()
+    data["controller"] = controller
+    return robot_from_dict(data, source=f"{robot.name} (warm-up)")
 
 
 def cmd_warmup(args) -> int:

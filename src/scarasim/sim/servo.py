@@ -351,13 +351,23 @@ def walk_samples(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, 
 
 
 @_jit_borrowing
+def builtin_loop(t_out, Pp, breaks, coefs, cfg, S, mem, rtol, atol, h_max, max_steps,
+                 state_bound, Y, V, work):
+    """:func:`walk_samples` of :func:`builtin_law` without reference counting: its arrays are
+    borrowed from the caller and :func:`workspace`, so the loop's blocks and the law's
+    arguments cost no atomic operations (docs/control.md "Performance").  The law is not an
+    argument: numba keys a function argument's type by its address, so a loop taking one
+    is compiled again in every process and never found in the disk cache."""
+    return walk_samples(t_out, Pp, breaks, coefs, cfg, builtin_law, S, mem, rtol, atol, h_max,
+                        max_steps, state_bound, Y, V, work)
+
+
 def sampled_loop(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max, max_steps,
                  state_bound, Y, V, work):
-    """:func:`walk_samples` without reference counting, for :func:`builtin_law`: its arrays
-    are borrowed from the caller and :func:`workspace`, so the loop's blocks and the law's
-    arguments cost no atomic operations (docs/control.md "Performance")."""
-    return walk_samples(t_out, Pp, breaks, coefs, cfg, law, S, mem, rtol, atol, h_max,
-                        max_steps, state_bound, Y, V, work)
+    """:func:`builtin_loop` with the arguments of the other loops (law: builtin_law)."""
+    assert law is builtin_law
+    return builtin_loop(t_out, Pp, breaks, coefs, cfg, S, mem, rtol, atol, h_max, max_steps,
+                        state_bound, Y, V, work)
 
 
 @jit_counting
