@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from . import plant_kernel as pk
-from .servo import FF_ACCELERATION, FF_INVERSE_DYNAMICS, FF_NONE
+from .servo import FF_ACCELERATION, FF_INVERSE_DYNAMICS, FF_NONE, quantize
 from ..common.errors import InputError
 from ..common.jit import jit, jit_inline
 from ..model import rigid4
@@ -158,11 +158,6 @@ def plant_parameters(P: np.ndarray) -> np.ndarray:
         Pp[o + pk.D_KP] = Pp[o + pk.D_KD] = Pp[o + pk.D_KI] = Pp[o + pk.D_VFF] = 0.0
     Pp[pk.P_FFT] = 0.0
     return Pp
-
-
-@jit_inline
-def quantize(x, step):
-    return x if step == 0.0 else round(x / step) * step
 
 
 @jit_inline
