@@ -28,9 +28,10 @@ import numpy as np
 from . import plant_kernel as pk
 from .plant_servo import (C_DELAY, C_ENC, C_FF, F_IHOLD, NFF, drive_reference, encoder,
                           encoder_steps, feedforward_block, feedforward_currents, first_readings,
-                          interval, measured_thrust, rigid_rotor_inertia, sample_count)
+                          interval, rigid_rotor_inertia)
 from .servo import (G_CURI, G_CUR, G_ILIM, G_POS, G_STRIDE, G_VEL, G_VELI,
-                    cascade_current_command, cascade_voltage, delayed, quantize)
+                    cascade_current_command, cascade_voltage, delayed, quantize,
+                    samples)
 from ..common.jit import jit
 from ..model import rigid4
 from ..model.controller_file import (POSITION_PER_VELOCITY, CascadeGains,
@@ -64,13 +65,14 @@ def drive_gains(robot, P) -> np.ndarray:
     equivalent = [SimpleNamespace(L=d.L, R=d.R, Vs=d.Vs, KT=d.KT, Ke=d.Ke, B=d.B, k=G[j, j],
                                   efficiency=d.efficiency) for j, d in enumerate(drives)
                   if d is not None]
-    rule = default_cascade_gains(equivalent, largest_inertia(P)[on], servo.sample_rate,
+    most = largest_inertia(P)  # (8 poses of the mass matrix: once)
+    rule = default_cascade_gains(equivalent, most[on], servo.sample_rate,
                                  servo.current_sample_rate)
     gains = np.zeros((4, G_STRIDE))
     gains[on] = np.column_stack([np.full(len(on), rule.position[0]), rule.velocity,
                                  rule.velocity_integral, rule.current, rule.current_integral,
                                  rule.current_limit])
-    below_antiresonance(P, gains)
+    below_antiresonance(P, gains, most)
     own = servo.cascade
     for col, name in enumerate(CascadeGains.__dataclass_fields__):  # G_POS .. G_ILIM
         given = getattr(own, name)
@@ -84,13 +86,14 @@ def drive_gains(robot, P) -> np.ndarray:
     return gains
 
 
-def below_antiresonance(P, gains) -> None:
+def below_antiresonance(P, gains, most) -> None:
     """The rule's velocity bandwidth wv of a flexible drive lowered to ANTIRESONANCE_SHARE of
-    its link's anti-resonance sqrt(K / J_link) (the motor held, the link rings on the gear):
+    its link's anti-resonance sqrt(K / J_link) (the motor held, the link rings on the gear;
+    most: :func:`largest_inertia`):
     a motor-side loop faster than that pins the motor and leaves the link's mode undamped.
     Kp and Kv scale with wv, Kvi with wv^2 (controller_file.default_cascade_gains)."""
     motor_side = np.diag(P[pk.P_MR:pk.P_MR + 64].reshape(8, 8))[4:]
-    link = largest_inertia(P) - motor_side
+    link = most - motor_side
     for j in range(4):
         o = pk.P_DRIVE + j * pk.P_STRIDE
         if P[o + pk.D_ON] == 0.0 or P[o + pk.D_FLEX] == 0.0:
@@ -152,7 +155,7 @@ def current_commands(t, x, P, cfg, breaks, coefs, mem, M, rv, i_ff):
     commands (in effect and pending, with ``delay``) into mem."""
     read_encoders(t, x, P, cfg, breaks, coefs, rv, mem)
     feedforward_currents(P, cfg[C_FF:C_FF + NFF], rv, M, i_ff)
-    f_thrust = measured_thrust(P, x)
+    f_thrust = pk.thrust_at(x, P)
     for j in range(4):
         o = pk.P_DRIVE + j * pk.P_STRIDE
         if P[o + pk.D_ON] == 0.0:
@@ -193,7 +196,7 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     T = cfg[C_T]
     n_fast = int(cfg[C_NFAST])
     t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
-    n_samples = sample_count(t_out, T)
+    n_samples = samples(t_out[0], t_out[t_out.shape[0] - 1], T)
     tl, steps = np.empty(t_out.shape[0] + 2), np.zeros(2, dtype=np.int64)
     tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     u, held, i_ff, rv, M = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros((3, 4)), \

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from . import plant_kernel as pk
-from .servo import FF_ACCELERATION, FF_INVERSE_DYNAMICS, FF_NONE, quantize
+from .servo import FF_ACCELERATION, FF_INVERSE_DYNAMICS, FF_NONE, quantize, samples
 from ..common.errors import InputError
 from ..common.jit import jit, jit_inline
 from ..model import rigid4
@@ -193,14 +193,6 @@ def drive_reference(P, rv, j):
     return r / P[g + j], rd / P[g + j]
 
 
-@jit_inline
-def measured_thrust(P, x):
-    """The drilling thrust on the quill at state x (pk.rhs's), 0 above the surface."""
-    if x[2] > P[pk.P_SURF]:
-        return -(P[pk.P_F0] + P[pk.P_FC] * max(x[6], 0.0))
-    return 0.0
-
-
 @jit
 def law(t, x, P, cfg, breaks, coefs, y_old, z, u_out):
     """The PD/PID voltage of every drive at instant t (clamped at +-Vs) into u_out; the
@@ -209,7 +201,7 @@ def law(t, x, P, cfg, breaks, coefs, y_old, z, u_out):
     kp, tau, hold = pk.ref_piece(t, breaks)
     for j in range(4):
         rv[0, j], rv[1, j], _ = pk.ref_joint3(coefs, kp, tau, hold, j)
-    f_thrust = measured_thrust(P, x)
+    f_thrust = pk.thrust_at(x, P)
     for j in range(4):
         o = pk.P_DRIVE + j * pk.P_STRIDE
         if P[o + pk.D_ON] == 0.0:
@@ -250,12 +242,6 @@ def hold_voltages(u, held, Pp, delay, first):
         Pp[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_VFF] = held[j]
         if delay != 0.0:
             held[j] = u[j]
-
-
-@jit
-def sample_count(t_out, T):
-    """The sample intervals over t_out (the last one may end short)."""
-    return max(1, int(math.ceil((t_out[t_out.shape[0] - 1] - t_out[0]) / T - 1e-9)))
 
 
 @jit
@@ -306,7 +292,7 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     interval that ends at or contains it.  Returns (status, t_stop, x_stop, n_acc, n_rej)."""
     T = cfg[C_T]
     t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
-    n_samples = sample_count(t_out, T)
+    n_samples = samples(t_out[0], t_out[t_out.shape[0] - 1], T)
     tl, steps = np.empty(t_out.shape[0] + 2), np.zeros(2, dtype=np.int64)
     tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     z, y_old, u, held = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
