@@ -46,7 +46,7 @@ def stages(robot, ref, run, P, Y) -> dict:
             ref, t_end=None, dt_out=1e-3, rtol=simulation.DEFAULT_RTOL, atol=None,
             default_atol=simulation.DEFAULT_ATOL, h_max=None, max_steps=5_000_000),
         "pack": lambda: kernel.pack(robot, rotor_coupling=True),
-        "step budget": lambda: checks.check_step_budget([P], ref, run),
+        "step budget": lambda: checks.check_step_budget(run),
         "summary (columns it needs, metrics, path deviation)":
             lambda: simulation.summarize(robot, ref, cols(), P),
     }

@@ -220,7 +220,7 @@ def _integrate(robots, reference: Reference, run, rotor_coupling: bool):
     for r in robots:
         r.require_controller()
     Ps = np.stack([kernel.pack(r, rotor_coupling=rotor_coupling) for r in robots])
-    checks.check_step_budget(Ps, reference, run)
+    checks.check_step_budget(run)
     X0 = np.zeros((len(robots), kernel.NX))
     X0[:, :3] = reference.q_start[:3]
     t_int = time.perf_counter()
@@ -264,14 +264,14 @@ def simulate_summaries(robots: Sequence[Any], reference: Reference, *, tool_keys
     summary is empty (``simulate`` words the failure).  The robots must pass
     :func:`scarasim.sim.checks.paper_loop_only`.
     """
-    from .simulation import _reference_samples
+    from .run_columns import reference_samples
 
     for r in robots:
         checks.paper_loop_only(r, "simulate_summaries")
     run = checks.settings(reference, t_end=None, dt_out=dt_out, rtol=DEFAULT_RTOL, atol=None,
                           default_atol=DEFAULT_ATOL, h_max=None,
                           max_steps=5_000_000)  # simulate()'s defaults
-    qr = _reference_samples(reference, run.t)[0]  # as summarize reads the reference
+    qr = reference_samples(reference, run.t)[0]  # as summarize reads the reference
     tool = _ToolKeys(reference, qr, tool_keys)
     Y, V, _, status, n_acc, n_rej, Ps, seconds = _integrate(robots, reference, run,
                                                             rotor_coupling)
@@ -333,7 +333,7 @@ class _ToolKeys:
 
     def values(self, robot, Yb: np.ndarray) -> dict[str, Any]:
         from ..model.kinematics import tool_pose, within_limits
-        from .metrics import max_path_deviation
+        from .metrics import max_path_deviation, polyline
 
         if not self.wanted:
             return {}
@@ -343,10 +343,12 @@ class _ToolKeys:
         s: dict[str, Any] = {}
         if self.joint_path is not None:
             g = robot.geometry
-            if (g.L1, g.L2) not in self.paths:
-                self.paths[g.L1, g.L2] = tool_pose(robot, self.joint_path)[:, :2]
+            if (g.L1, g.L2) not in self.paths:  # the path and its prepared polyline, per arm
+                path = tool_pose(robot, self.joint_path)[:, :2]
+                self.paths[g.L1, g.L2] = path, polyline(path)
+            path, prepared = self.paths[g.L1, g.L2]
             xy = np.column_stack([p[:, 0], p[:, 1]])
-            s["max_path_deviation_mm"] = max_path_deviation(self.paths[g.L1, g.L2], xy) * 1e3
+            s["max_path_deviation_mm"] = max_path_deviation(path, xy, prepared=prepared) * 1e3
         if "final_depth_error_mm" in self.wanted:
             s["final_depth_error_mm"] = float(p[-1, 2] - tool_pose(robot, qr[-1])[2]) * 1e3
         if "left_joint_limits" in self.wanted:

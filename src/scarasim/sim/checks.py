@@ -146,11 +146,11 @@ def finite_inputs(**values) -> None:
 CHECKED_CAP = 100_000
 
 
-def check_step_budget(Ps, reference: Reference, run: Settings) -> None:
+def check_step_budget(run: Settings) -> None:
     """Refuse a run whose step count exceeds max_steps before it starts, unless the cap is
     small (:data:`CHECKED_CAP`).  The integrators' steps (RODAS4, with or without a drilling
     thrust) are bounded by h_max only, not by the electrical mode, so a run needs at least
-    t_end / h_max steps.  Ps: the parameter vectors of the variants (one per run)."""
+    t_end / h_max steps."""
     if run.max_steps < CHECKED_CAP:
         return
     needed = run.t_end / run.h_max

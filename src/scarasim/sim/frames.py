@@ -45,7 +45,7 @@ CSV_CHUNK_ROWS = 8192  # rows formatted per call: a bounded piece of text
 def csv_text(names: Sequence[str], columns: Mapping[str, np.ndarray]) -> str:
     """A header line and one line per sample, byte for byte what ``np.savetxt(..., ",",
     fmt="%.12g")`` writes (:func:`csv_pieces`)."""
-    return "".join(piece.decode("ascii") for piece in csv_pieces(names, columns))
+    return b"".join(csv_pieces(names, columns)).decode("ascii")
 
 
 def csv_pieces(names: Sequence[str], columns: Mapping[str, np.ndarray]):

@@ -237,7 +237,7 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
     P = kernel.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
                     external_force=external_force, thrust=thrust,
                     gravity_feedforward=gravity_feedforward, force_feedforward=force_feedforward)
-    checks.check_step_budget([P], reference, run)
+    checks.check_step_budget(run)
     t = run.t
     x0 = np.zeros(kernel.NX)
     x0[:3] = reference.q_start[:3]
@@ -320,7 +320,7 @@ def _ideal_path(reference) -> np.ndarray:
     """Reference.ideal_path(), its samples of a moving reference from the compiled pass."""
     if reference.kind == "step":
         return reference.ideal_path()
-    return _reference_samples(reference, np.linspace(reference.breaks[0],
+    return reference_samples(reference, np.linspace(reference.breaks[0],
                                                      reference.breaks[-1], 2001))[0]
 
 

@@ -20,13 +20,13 @@ def write_outputs(result: JobResult, out_dir, *, figures: bool = True) -> list[s
     written = []
     write_text(out / "holes.csv", holes_csv_text(result))
     written.append("holes.csv")
-    write_text(out / "timeseries.csv", result.result.csv_pieces())
+    result.result.write_csv(out / "timeseries.csv")
     written.append("timeseries.csv")
     # a per-hole run keeps every stride-th sample: the kinematic series likewise
     stride = result.result.summary.get("series_stride", 1)
     kin = kinematic_run(result.job.robot, result.plan.reference, t_end=result.result.t[-1],
                         dt_out=result.job.dt_out * stride)
-    write_text(out / "kinematic.csv", kin.csv_pieces())
+    kin.write_csv(out / "kinematic.csv")
     written.append("kinematic.csv")
     if figures:
         from . import drill_plotting, plotting
