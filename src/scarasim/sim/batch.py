@@ -15,6 +15,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from . import checks, kernel
+from .metrics import PER_MOTOR, PER_RUN
 from ..common.errors import InputError
 from .simulation import (DEFAULT_ATOL, DEFAULT_RTOL, STATE_BOUND, Result, _closed_loop_columns,
                          _frozen, summarize)
@@ -246,8 +247,8 @@ def _batch_metrics(robots, t, Y, qr, V, vs=None) -> dict[str, np.ndarray]:
 #: simulate()'s summary keys read off the tool's path, computed only when asked for
 TOOL_KEYS = ("max_path_deviation_mm", "final_depth_error_mm", "left_joint_limits")
 _JOINTS = (("theta1", "rad"), ("theta2", "rad"), ("d3", "m"))
-_PER_RUN = ("max_tool_error_mm", "final_tool_error_mm", "supply_energy_j", "settling_time_s")
-_PER_MOTOR = ("peak_current_a", "rms_current_a", "peak_voltage_v", "saturated_time_s")
+_PER_RUN = PER_RUN
+_PER_MOTOR = PER_MOTOR[2:]  # (the two per-joint errors are keyed by joint name)
 
 
 def simulate_summaries(robots: Sequence[Any], reference: Reference, *, tool_keys=TOOL_KEYS,
