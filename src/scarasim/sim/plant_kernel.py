@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from ..common.jit import jit, jit_inline
+from ..common.jit import jit, jit_borrowing, jit_inline
 from ..model import rigid4
 from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED, EVENT_EDGE,
                      OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_acc, ref_joint,
@@ -181,7 +181,7 @@ def prescribe_theta4(M, v, a4, P):
     v[V_F + 3] = a4
 
 
-@jit
+@jit_borrowing
 def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
     """dx/dt of the plant's closed loop at (t, x) into dx (NX,); scratch M (8, 8), v (NV,),
     switching functions into sw (NSW,).  Allocates nothing."""
@@ -221,7 +221,7 @@ def thrust_at(x, P):
     return 0.0
 
 
-@jit
+@jit_borrowing
 def drive_side(t, x, P, breaks, coefs, dx, v, sw, first, last):
     """What rhs() computes of drives first..last-1 alone, the same bits (voltages, limited
     flags, motor speeds, joint-side forces and the switching functions into v and sw; the
@@ -235,7 +235,7 @@ def drive_side(t, x, P, breaks, coefs, dx, v, sw, first, last):
     drives(x, P, v, sw, dx, thrust_at(x, P), first, last)
 
 
-@jit
+@jit_borrowing
 def drives(x, P, v, sw, dx, f_thrust, first, last):
     """Drives first..last-1 (rhs(): all four): currents' and integrals' rates into dx, V, limited, motor speed and
     joint-side force into v, their forces into F (v): on the links through G when rigid,
@@ -312,7 +312,7 @@ def drives(x, P, v, sw, dx, f_thrust, first, last):
                 v[V_TAU + m] += P[g + m] * tau_m
 
 
-@jit
+@jit_borrowing
 def switch_at(t, h, th, x, xn, K, cubic, P, breaks, coefs, m, xe, w, v, sw, dxe):
     """Switching function m at t + th h on the step's dense output: DP5's from its stages K,
     or (``cubic``) the Hermite cubic of x, xn and the slopes K[0], K[1] (plant_rodas.py)."""
@@ -324,7 +324,7 @@ def switch_at(t, h, th, x, xn, K, cubic, P, breaks, coefs, m, xe, w, v, sw, dxe)
     return sw[m]
 
 
-@jit
+@jit_borrowing
 def first_switch(t, h, x, xn, K, cubic, P, breaks, coefs, sw0, sw1, xe, w, v, sw, dxe):
     """Fraction of the step (t, t + h] just past the first switch whose function changes
     sign inside it (Illinois method on the dense output); 1 when none does."""
