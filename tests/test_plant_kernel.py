@@ -325,3 +325,48 @@ def test_the_rattle_after_a_move_stays_within_the_target_over_nearby_starts():
         assert status == pk.OK
         errors.append(np.max(np.abs(Y[:, [0, 1, 3]] - tight.y[[0, 1, 3]].T)))
     assert max(errors) < 7e-7, errors
+
+
+def _nrt_balance():
+    """(allocations - frees, meminfos made - freed) of numba's runtime so far."""
+    from numba.core.runtime import _nrt_python, rtsys
+
+    _nrt_python.memsys_enable_stats()
+    s = rtsys.get_allocation_stats()
+    return s.alloc - s.free, s.mi_alloc - s.mi_free
+
+
+def test_the_right_hand_side_without_reference_counting_equals_its_python_run():
+    """rhs(), drives() and drive_side() are compiled without numba's reference counting
+    (common.jit.jit_borrowing: 1.8x the kernel's speed); their compiled results equal the same
+    functions run as Python (py_func, math's libm) bit for bit, and a whole run frees all
+    that it allocates."""
+    import gc
+
+    from scarasim import load_robot
+    from scarasim.motion.trajectory import quintic
+
+    robot = load_robot("scara600")
+    ref = quintic(robot, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.1, 2.0], 0.3, t_final=0.5)
+    P = pk.pack(robot, thrust=(0.05, 20.0, 100.0))
+    breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
+    assert not pk.rhs.targetoptions["_nrt"] and not pk.drives.targetoptions["_nrt"]
+    t = np.linspace(0.0, 0.5, 501)
+    args = (t, P, breaks, coefs, PLANT_RTOL, default_atol(P), 0.125, 5_000_000, STATE_BOUND)
+    Y, status, *_ = pk.integrate(initial_state(ref, P), *args)
+    assert status == pk.OK
+    before = _nrt_balance()
+    pk.integrate(initial_state(ref, P), *args)  # (its arrays dropped at once)
+    gc.collect()
+    assert _nrt_balance() == before
+    rng = np.random.default_rng(5)
+    for s in range(0, len(t), 5):  # the run's states, and some near rest (friction's tanh)
+        x = Y[s] if s % 2 else Y[s] * np.r_[np.ones(4), rng.uniform(0, 1e-3, 20)]
+        out = []
+        for fn in (pk.rhs, pk.rhs.py_func):
+            dx, M, v, sw = np.zeros(pk.NX), np.zeros((pk.NQ, pk.NQ)), np.zeros(pk.NV), \
+                np.ones(pk.NSW)
+            fn(t[s], x, P, breaks, coefs, dx, M, v, sw)
+            out.append(np.concatenate([dx, v, sw]))
+        assert np.array_equal(out[0].view(np.int64), out[1].view(np.int64)), s
+    assert np.ptp(Y[:, pk.X_Q]) > 0.1  # the arm moved
