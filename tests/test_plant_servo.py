@@ -220,3 +220,44 @@ def test_cli_runs_a_sampled_pd_and_the_cascade_on_a_plant_and_refuses_the_rest_i
         assert loop["final_tool_error_mm"] < tool_mm
     else:
         assert says in err and len(err.strip().splitlines()) == 1, err
+
+
+@pytest.mark.parametrize("controller", [
+    {"kp": [3000.0, 1500.0, 8000.0], "kd": [60.0, 20.0, 120.0], "sample_rate": 1000.0},
+    {"type": "cascade", "gravity_feedforward": True}])
+def test_the_sampled_loop_allocates_per_run_not_per_interval(controller):
+    """The PD's and the cascade's loops make their integrator workspace and interval rows
+    once (pk.workspace, plant_servo.loop_scratch): numba's allocation count of a run does not
+    grow with its number of intervals, and a run frees all it allocates."""
+    import gc
+
+    import scarasim
+    from scarasim.sim import checks, plant_cascade
+    from test_plant_kernel import _nrt_balance
+
+    data = scarasim.load_robot("scara600").to_dict()
+    data["controller"] = controller
+    robot = robot_from_dict(data, source="<test>")
+    integrate = (plant_servo.integrate_sampled if "sample_rate" in controller
+                 else plant_cascade.integrate_cascade)
+    counts = []
+    for t_end in (0.05, 0.5):  # 10x the intervals
+        ref = step(robot, [0.3, 0.5, 0.05, 0.0], [0.31, 0.5, 0.05, 0.0], t_final=t_end)
+        P = pk.pack(robot)
+        run = checks.settings(ref, t_end=None, dt_out=1e-3, rtol=1e-8, atol=None,
+                              default_atol=np.where(pk.used_states(P), 1e-8, np.inf),
+                              h_max=None, max_steps=5_000_000)
+        breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
+        args = (robot, initial_state(ref, P), P, run, breaks, coefs, 1e6)
+        integrate(*args)  # (compiled first)
+        from numba.core.runtime import rtsys
+
+        gc.collect()
+        before, made = _nrt_balance(), rtsys.get_allocation_stats().alloc
+        out = integrate(*args)
+        counts.append(rtsys.get_allocation_stats().alloc - made)
+        assert out[2] == pk.OK
+        del out
+        gc.collect()
+        assert _nrt_balance() == before
+    assert counts[0] == counts[1], counts  # (the 450 more intervals: none more)

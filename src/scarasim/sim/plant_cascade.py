@@ -28,7 +28,7 @@ import numpy as np
 from . import plant_kernel as pk
 from .plant_servo import (C_DELAY, C_ENC, C_FF, F_IHOLD, NFF, drive_reference, encoder,
                           encoder_steps, feedforward_block, feedforward_currents, first_readings,
-                          interval, rigid_rotor_inertia)
+                          interval, loop_scratch, rigid_rotor_inertia)
 from .servo import (G_CURI, G_CUR, G_ILIM, G_POS, G_STRIDE, G_VEL, G_VELI,
                     cascade_current_command, cascade_voltage, delayed, quantize,
                     samples)
@@ -202,6 +202,7 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     u, held, i_ff, rv, M = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros((3, 4)), \
         np.zeros((4, 4))
     x = x0.copy()
+    scratch = loop_scratch(t_out, T)
     first_readings(t0, x, P, cfg, breaks, coefs, mem[M_Y:M_Y + 4])
     Y[0] = x
     j_out, status, t_stop = 1, pk.OK, t_end
@@ -212,8 +213,8 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
             current_commands(tk, x, P, cfg, breaks, coefs, mem, M, rv, i_ff)
         voltages(x, P, cfg, mem, u)
         mem[M_STARTED] = 1.0
-        status, t_stop, x, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
-                                            Pp, breaks, coefs, tol, steps, tl, outs)
+        status, t_stop, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
+                                         Pp, breaks, coefs, tol, steps, tl, outs, scratch)
         if status != pk.OK:
             break
     return status, t_stop, x, steps[0], steps[1]

@@ -382,24 +382,36 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
     A step inside which a switching function (voltage clamp, current limit, backlash edge)
     changes sign is redone up to just past the switch, so that no step straddles a corner.
     The error norm is the RMS over the states with atol < inf (the others are unused)."""
-    n_out = t_out.shape[0]
-    Y = np.full((n_out, NX), np.nan)
-    K = np.zeros((7, NX))
-    M = np.zeros((NQ, NQ))
-    v = np.zeros(NV)
-    sw0, sw1, sw = np.ones(NSW), np.ones(NSW), np.ones(NSW)
-    w = np.empty(7)
-    xe = np.empty((1, NX))
-    dxe = np.empty(NX)
+    Y = np.full((t_out.shape[0], NX), np.nan)
     x = x0.copy()
-    xs = x.copy()
-    xn = x.copy()
+    status, t, n_acc, n_rej = dp5_loop(x, t_out, P, breaks, coefs, rtol, atol, h_max,
+                                       max_steps, state_bound, h0, Y, workspace())
+    return Y, status, t, x, n_acc, n_rej
+
+
+@jit
+def workspace():
+    """The scratch arrays of :func:`dp5_loop` (a sampled loop makes them once per run)."""
+    return (np.zeros((7, NX)), np.zeros((NQ, NQ)), np.zeros(NV), np.ones(NSW), np.ones(NSW),
+            np.ones(NSW), np.empty(7), np.empty((1, NX)), np.empty(NX), np.empty(NX),
+            np.empty(NX))
+
+
+@jit_borrowing
+def dp5_loop(x, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound, h0, Y,
+             work):
+    """:func:`integrate_from`'s loop: x advanced in place, Y's rows filled up to where it
+    stops, scratch from :func:`workspace`; no reference counting, no allocation (as rhs()).
+    Returns (status, t, n_accepted, n_rejected)."""
+    K, M, v, sw0, sw1, sw, w, xe, dxe, xs, xn = work
+    n_out = t_out.shape[0]
     n_used = 0
     for m in range(NX):
         n_used += 1 if math.isfinite(atol[m]) else 0
     t = t_out[0]
     t_end = t_out[n_out - 1]
-    Y[0] = x
+    for m in range(NX):
+        Y[0, m] = x[m]
     j_out = 1
     rhs(t, x, P, breaks, coefs, K[0], M, v, sw0)
     h, h_resume, facold = h0, 0.0, 1e-4  # h_resume: the size after a cut step
@@ -408,7 +420,7 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
     while j_out < n_out:
         stop = _stop_status(n_acc + n_rej, max_steps, h, t)
         if stop != OK:
-            return Y, stop, t, x, n_acc, n_rej
+            return stop, t, n_acc, n_rej
         h = min(h, t_end - t)
         for s in range(1, 7):
             for m in range(NX):
@@ -434,7 +446,7 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         err = math.sqrt(err / max(n_used, 1))
         if bad:
             if h <= 1e-10:
-                return Y, DIVERGED, t, x, n_acc, n_rej
+                return DIVERGED, t, n_acc, n_rej
             h *= 0.25
             n_rej += 1
             rejected = True
@@ -473,7 +485,8 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         t += h
         if j_out < n_out and t_end - t <= 1e-12 * max(1.0, abs(t_end)):
             for r in range(j_out, n_out):  # rounding left t a hair short of t_end
-                Y[r] = xn
+                for m in range(NX):
+                    Y[r, m] = xn[m]
             j_out = n_out
         for m in range(NX):
             x[m] = xn[m]
@@ -484,7 +497,7 @@ def integrate_from(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         rejected, fresh = False, False
         h = min(max(h_new, h_resume), h_max)
         h_resume = 0.0
-    return Y, OK, t, x, n_acc, n_rej
+    return OK, t, n_acc, n_rej
 
 
 @jit

@@ -194,10 +194,10 @@ def drive_reference(P, rv, j):
 
 
 @jit
-def law(t, x, P, cfg, breaks, coefs, y_old, z, u_out):
+def law(t, x, P, cfg, breaks, coefs, y_old, z, u_out, rv):
     """The PD/PID voltage of every drive at instant t (clamped at +-Vs) into u_out; the
-    integrals z summed by the rectangle rule; y_old: the previous encoder readings."""
-    rv = np.zeros((2, 4))
+    integrals z summed by the rectangle rule; y_old: the previous encoder readings; rv (2, 4):
+    scratch for the references."""
     kp, tau, hold = pk.ref_piece(t, breaks)
     for j in range(4):
         rv[0, j], rv[1, j], _ = pk.ref_joint3(coefs, kp, tau, hold, j)
@@ -246,19 +246,20 @@ def hold_voltages(u, held, Pp, delay, first):
 
 @jit
 def interval(x, u, held, k, tk, tk1, delay, t_out, j_out, Pp, breaks, coefs, tol, steps, tl,
-             outs):
+             outs, scratch):
     """Hold the voltages u of instant k (:func:`hold_voltages`) and integrate the plant from
-    tk to tk1: its rows of t_out (from j_out) into outs = (Y, V, TAU, LIM, W), the outputs of
-    pk.outputs (row 0's in the first interval).  tol: (rtol, atol, h_max, max_steps,
-    state_bound); steps (2,): the accepted and rejected steps so far, counted on.  Returns
-    (status, t_stop: tk1 unless it failed, the state there, the next j_out); NaN rows after a
-    failure."""
+    tk to tk1, x advanced in place: its rows of t_out (from j_out) into outs = (Y, V, TAU,
+    LIM, W), the outputs of pk.outputs (row 0's in the first interval).  tol: (rtol, atol,
+    h_max, max_steps, state_bound); steps (2,): the accepted and rejected steps so far,
+    counted on; scratch: (rows of the interval, pk.workspace()), made once by
+    :func:`loop_scratch`.  Returns (status, t_stop: tk1 unless it failed, the next j_out);
+    NaN rows after a failure."""
     hold_voltages(u, held, Pp, delay, k == 0)
     rtol, atol, h_max, max_steps, state_bound = tol
     Y, V, TAU, LIM, W = outs
-    first_interval = k == 0
+    Yl, work = scratch
     n_out = t_out.shape[0]
-    first = 0 if first_interval else j_out
+    first = 0 if k == 0 else j_out
     n = 1
     tl[0] = tk
     while j_out < n_out and t_out[j_out] <= tk1:
@@ -266,22 +267,36 @@ def interval(x, u, held, k, tk, tk1, delay, t_out, j_out, Pp, breaks, coefs, tol
         n += 1
         j_out += 1
     tl[n] = tk1
-    Yl, status, t_stop, x_stop, na, nr = pk.integrate_from(
+    Yl[:n + 1] = np.nan
+    status, t_stop, na, nr = pk.dp5_loop(
         x, tl[:n + 1], Pp, breaks, coefs, rtol, atol, h_max, max_steps - steps[0] - steps[1],
-        state_bound, min(tk1 - tk, h_max))
+        state_bound, min(tk1 - tk, h_max), Yl, work)
     steps[0] += na
     steps[1] += nr
-    rows = Yl[n - (j_out - first):n]  # with row 0 in the first interval
-    Vl, Tl, Ll, Wl = pk.outputs(tl[n - (j_out - first):n], rows, Pp, breaks, coefs)
-    for s in range(first, j_out):
-        r = s - first
-        Y[s] = rows[r]
-        V[s], TAU[s], LIM[s], W[s] = Vl[r], Tl[r], Ll[r], Wl[r]
+    v, sw, dx = work[2], work[5], work[8]
+    for s in range(first, j_out):  # with row 0 in the first interval
+        r = n - (j_out - first) + s - first
+        Y[s] = Yl[r]
+        pk.drive_side(tl[r], Yl[r], Pp, breaks, coefs, dx, v, sw, 0, 4)
+        for j in range(4):
+            V[s, j], TAU[s, j] = v[pk.V_V + j], v[pk.V_TAU + j]
+            LIM[s, j], W[s, j] = v[pk.V_LIM + j], v[pk.V_W + j]
     if status != pk.OK:
         for s in range(first, n_out):
             Y[s] = np.nan
-        return status, t_stop, x_stop.copy(), j_out
-    return status, tk1, x_stop.copy(), j_out
+        return status, t_stop, j_out
+    return status, tk1, j_out
+
+
+@jit
+def loop_scratch(t_out, T):
+    """:func:`interval`'s scratch for a loop of period T over t_out: room for the most
+    output rows an interval can hold, and the integrator's workspace."""
+    dt = np.inf
+    for s in range(1, t_out.shape[0]):
+        dt = min(dt, t_out[s] - t_out[s - 1])
+    rows = t_out.shape[0] + 2 if dt <= 0.0 else min(t_out.shape[0], int(T / dt) + 2) + 2
+    return np.empty((rows, pk.NX)), pk.workspace()
 
 
 @jit
@@ -297,8 +312,10 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     z, y_old, u, held = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
     Pc, rv, M, i_ff = P.copy(), np.zeros((3, 4)), np.zeros((4, 4)), np.zeros(4)
+    rv_law = np.zeros((2, 4))
     ff = cfg[C_FF:C_FF + NFF]
     x = x0.copy()
+    scratch = loop_scratch(t_out, T)
     first_readings(t0, x, P, cfg, breaks, coefs, y_old)
     Y[0] = x
     j_out, status, t_stop = 1, pk.OK, t_end
@@ -306,12 +323,12 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
         tk = t0 + k * T
         tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
         if ff[F_MODE] == FF_NONE:
-            law(tk, x, P, cfg, breaks, coefs, y_old, z, u)
+            law(tk, x, P, cfg, breaks, coefs, y_old, z, u, rv_law)
         else:  # computed torque: the PD's feed-forward voltage of this instant
             feedforward_voltages(tk, P, Pc, ff, breaks, coefs, rv, M, i_ff)
-            law(tk, x, Pc, cfg, breaks, coefs, y_old, z, u)
-        status, t_stop, x, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
-                                            Pp, breaks, coefs, tol, steps, tl, outs)
+            law(tk, x, Pc, cfg, breaks, coefs, y_old, z, u, rv_law)
+        status, t_stop, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
+                                         Pp, breaks, coefs, tol, steps, tl, outs, scratch)
         if status != pk.OK:
             break
     return status, t_stop, x, steps[0], steps[1]
