@@ -364,56 +364,88 @@ def first_step(span, h_max):
     return min(1e-5, h_max)
 
 
-@_jit
-def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound, Y):
-    """Integrate the closed loop from t_out[0] with the L-stable Rosenbrock method RODAS4
-    (sim/rodas.py, the analytic :func:`jacobian`), adaptive steps.
+#: Rows of the RODAS4 loop's work array (:func:`rodas_start`): the stages, the states x, xn,
+#: xs, the slopes f0, fn, fs, ft, J, the LU of W, and a last row of the loop's scalars
+#: (``CARRY_*``).  The array is the whole state of a run between calls of
+#: :func:`rodas_steps`: a run integrated in chunks resumes where it stopped, step for step.
+_S = rodas.STAGES
+ROW_X, ROW_F0 = _S, _S + 3
+ROW_CARRY = _S + 7 + 2 * NX
+WORK_ROWS = ROW_CARRY + 1
+CARRY_T, CARRY_H, CARRY_H_RESUME, CARRY_ACC, CARRY_REJ, CARRY_REJECTED = range(6)
+CARRY_SIDES = 6  # .. 8: the three clamp sides at t
+#: the last step taken, (t, h), when the output times ran out at it: its start state and
+#: slope wait in the stage rows K[0], K[1] for the next chunk's output times inside it
+CARRY_T_LAST, CARRY_H_LAST = 9, 10
 
-    Writes the state at the output times into Y (len(t_out), NX), from the cubic Hermite dense
-    output (rows after a failure are NaN), and returns (status, t_stop, x_stop, n_accepted,
-    n_rejected: steps redone, too inaccurate or cut short at a switch).  ``atol`` is per state
-    component (NX,).  No step straddles a switch of the right-hand side: a drive entering or
-    leaving its clamp (located on the dense output), a reference break; the step follows the
-    accuracy only, the electrical mode does not bound it.  With a drilling thrust (P[P_SURF]
-    finite) this is :func:`integrate_dp5_into`.
-    """
-    if P[P_SURF] < math.inf:  # a drilling thrust: the explicit steps are cheaper there
-        return integrate_dp5_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps,
-                                  state_bound, Y)
+
+@_jit_inline
+def _dense_rows(t_out, j_out, t, h, x, f0, xn, fn, nx, Y):
+    """The output times inside the step (t, t + h] into their rows of Y from the cubic Hermite
+    interpolant (states x, xn and slopes f0, fn at its ends); the next row to write."""
     n_out = t_out.shape[0]
-    if n_out == 0:  # nothing to compute (and no row 0 to write)
-        return OK, 0.0, x0.copy(), 0, 0
-    Y[:, :] = np.nan
+    while j_out < n_out and t_out[j_out] <= t + h * (1.0 + 1e-13):
+        hermite(x, f0, xn, fn, h, (t_out[j_out] - t) / h, nx, Y[j_out])
+        Y[j_out, nx:] = 0.0  # z is not integrated without integral action
+        j_out += 1
+    return j_out
+
+
+@_jit
+def rodas_start(x0, t0, span, P, breaks, coefs, h_max, work):
+    """Set ``work`` (WORK_ROWS, NX) to the RODAS4 loop's state at t0: x0, the slope there,
+    the clamp sides, the first step for a run spanning ``span`` s, no steps taken."""
     nx = _integrated_states(P)
-    work = np.zeros((rodas.STAGES + 7 + 2 * NX, NX))  # one allocation: a short call is cheap
-    K = work[:rodas.STAGES]
+    work[:, :] = 0.0
+    work[ROW_X, :nx] = x0[:nx]
+    s0, s1, s2 = rhs_sides(t0, work[ROW_X], P, breaks, coefs, work[ROW_F0])
+    carry = work[ROW_CARRY]
+    carry[CARRY_T] = t0
+    carry[CARRY_H] = first_step(span, h_max)
+    carry[CARRY_SIDES], carry[CARRY_SIDES + 1], carry[CARRY_SIDES + 2] = s0, s1, s2
+
+
+@_jit
+def rodas_steps(work, t_out, j_out, t_end, P, breaks, coefs, rtol, atol, h_max, max_steps,
+                state_bound, Y):
+    """Advance the RODAS4 loop of ``work`` (:func:`rodas_start`) through the output times
+    t_out[j_out:], their states into Y[j_out:] (Y[:j_out] left as they are; rows after a
+    failure NaN); ``t_end``: the run's last output time, where its last step ends (a chunk's
+    t_out may stop before it).  Returns as :func:`integrate_into`, the counts the run's."""
+    n_out = t_out.shape[0]
+    Y[j_out:, :] = np.nan
+    nx = _integrated_states(P)
     S = rodas.STAGES
+    K = work[:S]
     x, xn, xs, f0, fn, fs, ft = (work[S], work[S + 1], work[S + 2], work[S + 3], work[S + 4],
                                  work[S + 5], work[S + 6])
-    J = work[rodas.STAGES + 7:rodas.STAGES + 7 + NX]
-    G = work[rodas.STAGES + 7 + NX:]
+    J = work[S + 7:S + 7 + NX]
+    G = work[S + 7 + NX:ROW_CARRY]
     piv = np.empty(NX, np.int64)
     slopes = work[S + 3:S + 5]  # f0, fn: the Hermite interpolant's slopes
     xe = work[S + 5:S + 6]  # a state inside the step (clamp corners)
     piv_w = ft  # unused scratch of the DP5 dense output
-    x[:nx] = x0[:nx]
+    carry = work[ROW_CARRY]
+    t, h, h_resume = carry[CARRY_T], carry[CARRY_H], carry[CARRY_H_RESUME]
+    n_acc, n_rej = int(carry[CARRY_ACC]), int(carry[CARRY_REJ])
+    rejected = carry[CARRY_REJECTED] != 0.0
+    sides = (int(carry[CARRY_SIDES]), int(carry[CARRY_SIDES + 1]),
+             int(carry[CARRY_SIDES + 2]))
     xn[:] = x
-    t = t_out[0]
-    t_end = t_out[n_out - 1]
-    Y[0, :] = x
-    j_out = 1
-    sides = rhs_sides(t, x, P, breaks, coefs, f0)
-    h = first_step(t_end - t, h_max)
-    h_resume = 0.0  # after a step cut short at a switch: the step size to go on with
-    n_acc = 0
-    n_rej = 0
-    rejected = False
+    h_last = carry[CARRY_H_LAST]
+    if h_last > 0.0:  # resumed: the rows inside the last step first, as the run had them
+        j_out = _dense_rows(t_out, j_out, carry[CARRY_T_LAST], h_last, K[0], K[1], x, f0, nx,
+                            Y)
+        j_out = _fill_to_end(Y, j_out, t, t_end, x, nx)
     fresh_jac = False  # J and ft belong to (t, x)
+    status = OK
     while j_out < n_out:
         if n_acc + n_rej >= max_steps:
-            return TOO_MANY_STEPS, t, x.copy(), n_acc, n_rej
+            status = TOO_MANY_STEPS
+            break
         if h < 1e-14 * max(1.0, abs(t)):
-            return STEP_TOO_SMALL, t, x.copy(), n_acc, n_rej
+            status = STEP_TOO_SMALL
+            break
         t_stop = min(t_end, _next_break(t, breaks))
         if t + h >= t_stop:
             h = t_stop - t
@@ -431,7 +463,8 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
         err, finite = _error_norm(x, xn, K[rodas.STAGES - 1], nx, atol, rtol, state_bound)
         if not finite:  # maybe only a too-large step: retry smaller before declaring divergence
             if h <= 1e-10:
-                return DIVERGED, t, x.copy(), n_acc, n_rej
+                status = DIVERGED
+                break
             h *= 0.25
             n_rej += 1
             rejected = True
@@ -449,12 +482,13 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             h_new = h * max(0.2, min(6.0, fac))
             if rejected:
                 h_new = min(h_new, h)
-            while j_out < n_out and t_out[j_out] <= t + h * (1.0 + 1e-13):
-                hermite(x, f0, xn, fn, h, (t_out[j_out] - t) / h, nx, Y[j_out])
-                Y[j_out, nx:] = 0.0  # z is not integrated without integral action
-                j_out += 1
-            t = t_new
+            j_out = _dense_rows(t_out, j_out, t, h, x, f0, xn, fn, nx, Y)
+            t_step, t = t, t_new
             j_out = _fill_to_end(Y, j_out, t, t_end, xn, nx)
+            if j_out == n_out:  # out of output times: the step kept for a next chunk's
+                K[0, :] = x
+                K[1, :] = f0
+                carry[CARRY_T_LAST], carry[CARRY_H_LAST] = t_step, h
             x[:] = xn
             f0[:] = fn
             sides, fresh_jac, rejected = sides_new, False, False
@@ -465,7 +499,39 @@ def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, st
             h *= max(0.2, min(1.0, fac)) if not rejected else 0.2
             h_resume, rejected = 0.0, True
             n_rej += 1
-    return OK, t, x.copy(), n_acc, n_rej
+    carry[CARRY_T], carry[CARRY_H], carry[CARRY_H_RESUME] = t, h, h_resume
+    carry[CARRY_ACC], carry[CARRY_REJ] = n_acc, n_rej
+    carry[CARRY_REJECTED] = 1.0 if rejected else 0.0
+    carry[CARRY_SIDES], carry[CARRY_SIDES + 1], carry[CARRY_SIDES + 2] = sides
+    return status, t, x.copy(), n_acc, n_rej
+
+
+@_jit
+def integrate_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps, state_bound, Y):
+    """Integrate the closed loop from t_out[0] with the L-stable Rosenbrock method RODAS4
+    (sim/rodas.py, the analytic :func:`jacobian`), adaptive steps.
+
+    Writes the state at the output times into Y (len(t_out), NX), from the cubic Hermite dense
+    output (rows after a failure are NaN), and returns (status, t_stop, x_stop, n_accepted,
+    n_rejected: steps redone, too inaccurate or cut short at a switch).  ``atol`` is per state
+    component (NX,).  No step straddles a switch of the right-hand side: a drive entering or
+    leaving its clamp (located on the dense output), a reference break; the step follows the
+    accuracy only, the electrical mode does not bound it.  With a drilling thrust (P[P_SURF]
+    finite) this is :func:`integrate_dp5_into`.  One call of :func:`rodas_steps` over all the
+    output times (a run in chunks calls it once a chunk).
+    """
+    if P[P_SURF] < math.inf:  # a drilling thrust: the explicit steps are cheaper there
+        return integrate_dp5_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_steps,
+                                  state_bound, Y)
+    n_out = t_out.shape[0]
+    if n_out == 0:  # nothing to compute (and no row 0 to write)
+        return OK, 0.0, x0.copy(), 0, 0
+    work = np.empty((WORK_ROWS, NX))  # one allocation: a short call is cheap
+    t_end = t_out[n_out - 1]
+    rodas_start(x0, t_out[0], t_end - t_out[0], P, breaks, coefs, h_max, work)
+    Y[0, :] = work[ROW_X]
+    return rodas_steps(work, t_out, 1, t_end, P, breaks, coefs, rtol, atol, h_max, max_steps,
+                       state_bound, Y)
 
 
 @_jit_parallel
