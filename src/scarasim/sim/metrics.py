@@ -30,72 +30,130 @@ def _max_nan(a, b):
     return a
 
 
+#: The running sums and extremes of :func:`accumulate` (a run's rows fed in one call, or a
+#: chunk at a time in order: the same operations in the same order, so the same bits).  Per
+#: motor j at ACC_MOTOR * j: its largest tracking error, peak current, peak voltage, the
+#: integral of i^2, the time at the clamp, and the last row's i^2 and clamp flag; then the
+#: run's: the largest and the last tool error, the supply energy, the last row's power and
+#: time, the first time, the rows seen, the last row far from the final tool point, and the
+#: tool point's extremes (x min, x max, y min, y max) over the rows since :func:`reset_box`.
+ACC_MOTOR = 7
+MX_E, PK_I, PK_V, I2, SAT, PREV_I2, PREV_ON = range(ACC_MOTOR)
+ACC_RUN = 3 * ACC_MOTOR
+(MX_TOOL, TOOL, ENERGY, PREV_P, T_PREV, T_FIRST, COUNT, LAST_FAR, X_MIN, X_MAX, Y_MIN,
+ Y_MAX) = range(ACC_RUN, ACC_RUN + 12)
+ACC_SIZE = ACC_RUN + 12
+
+
+def new_accumulator() -> np.ndarray:
+    """The state of :func:`accumulate` before the first row."""
+    acc = np.zeros(ACC_SIZE)
+    _start(acc)
+    return acc
+
+
+@jit_inline
+def _start(acc):
+    acc[:] = 0.0
+    acc[LAST_FAR] = -1.0
+    reset_box(acc)
+
+
+@jit_inline
+def reset_box(acc):
+    """Start the tool point's extremes afresh (a chunk's own)."""
+    acc[X_MIN] = acc[Y_MIN] = np.inf
+    acc[X_MAX] = acc[Y_MAX] = -np.inf
+
+
+@jit_inline
+def tool_xy(q1, q2, L1, L2):
+    """The tool point of eq. 5 in the plane, (x, y)."""
+    s1, c1 = sincos(q1)
+    s12, c12 = sincos(q1 + q2)
+    return L1 * c1 + L2 * c12, L1 * s1 + L2 * s12
+
+
+@jit_inline
+def accumulate(t, Y, qr, V, L1, L2, vs, xf, yf, settle_tol, acc):
+    """Feed rows t (n,), states Y (n, >= 9), reference qr (n, >= 3), voltages V (n, 3) of a
+    run into acc (:data:`ACC_SIZE`); (xf, yf): the final tool point (NaN: not known yet, no
+    row counted far).  Trapezoidal integrals from the previous row on."""
+    n = t.shape[0]
+    seen = int(acc[COUNT])
+    for j in range(3):
+        a = ACC_MOTOR * j
+        mx_e, pk_i, pk_v = acc[a + MX_E], acc[a + PK_I], acc[a + PK_V]
+        i2, sat, prev_i2, prev_on = acc[a + I2], acc[a + SAT], acc[a + PREV_I2], acc[a + PREV_ON]
+        for k in range(n):
+            e = abs(qr[k, j] - Y[k, j])
+            mx_e = _max_nan(mx_e, e)
+            i = Y[k, 6 + j]
+            pk_i = _max_nan(pk_i, abs(i))
+            v = V[k, j]
+            pk_v = _max_nan(pk_v, abs(v))
+            on = 1.0 if abs(v) >= vs[j] * (1.0 - 1e-12) else 0.0
+            if seen + k > 0:
+                dt = t[k] - (t[k - 1] if k > 0 else acc[T_PREV])
+                i2 += 0.5 * (i * i + prev_i2) * dt
+                sat += 0.5 * (on + prev_on) * dt
+            prev_i2 = i * i
+            prev_on = on
+        acc[a + MX_E], acc[a + PK_I], acc[a + PK_V] = mx_e, pk_i, pk_v
+        acc[a + I2], acc[a + SAT], acc[a + PREV_I2], acc[a + PREV_ON] = i2, sat, prev_i2, \
+            prev_on
+    # tool point (eq. 5) against the reference's, energy into the armatures, settling
+    mx_tool, tool, energy, prev_p = acc[MX_TOOL], acc[TOOL], acc[ENERGY], acc[PREV_P]
+    for k in range(n):
+        x, y = tool_xy(Y[k, 0], Y[k, 1], L1, L2)
+        xr, yr = tool_xy(qr[k, 0], qr[k, 1], L1, L2)
+        tool = math.hypot(x - xr, y - yr)
+        mx_tool = _max_nan(mx_tool, tool)
+        if math.hypot(x - xf, y - yf) > settle_tol:
+            acc[LAST_FAR] = seen + k
+        acc[X_MIN], acc[X_MAX] = min(acc[X_MIN], x), max(acc[X_MAX], x)
+        acc[Y_MIN], acc[Y_MAX] = min(acc[Y_MIN], y), max(acc[Y_MAX], y)
+        p = V[k, 0] * Y[k, 6] + V[k, 1] * Y[k, 7] + V[k, 2] * Y[k, 8]
+        if seen + k > 0:
+            energy += 0.5 * (p + prev_p) * (t[k] - (t[k - 1] if k > 0 else acc[T_PREV]))
+        prev_p = p
+    acc[MX_TOOL], acc[TOOL], acc[ENERGY], acc[PREV_P] = mx_tool, tool, energy, prev_p
+    if n > 0:
+        if seen == 0:
+            acc[T_FIRST] = t[0]
+        acc[T_PREV] = t[n - 1]
+        acc[COUNT] = seen + n
+
+
+@jit_inline
+def finish(acc, qr_last, y_last, per_motor, per_run):
+    """The metrics of the rows fed (:func:`accumulate`; the run's last reference qr_last and
+    state y_last) into per_motor (6, 3) and per_run (4,), settling left to the caller."""
+    span = max(acc[T_PREV] - acc[T_FIRST], 1e-300)
+    for j in range(3):
+        a = ACC_MOTOR * j
+        per_motor[0, j] = qr_last[j] - y_last[j]
+        per_motor[1, j] = acc[a + MX_E]
+        per_motor[2, j] = acc[a + PK_I]
+        per_motor[3, j] = math.sqrt(acc[a + I2] / span)
+        per_motor[4, j] = acc[a + PK_V]
+        per_motor[5, j] = acc[a + SAT]
+    per_run[0] = acc[MX_TOOL] * 1e3
+    per_run[1] = acc[TOOL] * 1e3
+    per_run[2] = acc[ENERGY]
+
+
 @jit_inline
 def _metrics_one(b, t, Y, qr, V, geom, vs, settle_tol, per_motor, per_run):
     n = t.shape[0]
-    span = max(t[n - 1] - t[0], 1e-300)
-    if True:  # one run: variant b
-        L1 = geom[b, 0]
-        L2 = geom[b, 1]
-        for j in range(3):
-            mx_e = 0.0
-            pk_i = 0.0
-            pk_v = 0.0
-            i2 = 0.0
-            sat = 0.0
-            prev_i2 = 0.0
-            prev_on = 0.0
-            for k in range(n):
-                e = abs(qr[k, j] - Y[b, k, j])
-                mx_e = _max_nan(mx_e, e)
-                i = Y[b, k, 6 + j]
-                pk_i = _max_nan(pk_i, abs(i))
-                v = V[b, k, j]
-                pk_v = _max_nan(pk_v, abs(v))
-                on = 1.0 if abs(v) >= vs[b, j] * (1.0 - 1e-12) else 0.0
-                if k > 0:
-                    dt = t[k] - t[k - 1]
-                    i2 += 0.5 * (i * i + prev_i2) * dt
-                    sat += 0.5 * (on + prev_on) * dt
-                prev_i2 = i * i
-                prev_on = on
-            per_motor[b, 0, j] = qr[n - 1, j] - Y[b, n - 1, j]
-            per_motor[b, 1, j] = mx_e
-            per_motor[b, 2, j] = pk_i
-            per_motor[b, 3, j] = math.sqrt(i2 / span)
-            per_motor[b, 4, j] = pk_v
-            per_motor[b, 5, j] = sat
-        # tool point (eq. 5) against the reference's, energy into the armatures, settling
-        s1, c1 = sincos(Y[b, n - 1, 0])
-        s12, c12 = sincos(Y[b, n - 1, 0] + Y[b, n - 1, 1])
-        xf = L1 * c1 + L2 * c12
-        yf = L1 * s1 + L2 * s12
-        mx_tool = 0.0
-        tool = 0.0
-        energy = 0.0
-        prev_p = 0.0
-        last_far = -1
-        for k in range(n):
-            s1, c1 = sincos(Y[b, k, 0])
-            s12, c12 = sincos(Y[b, k, 0] + Y[b, k, 1])
-            x = L1 * c1 + L2 * c12
-            y = L1 * s1 + L2 * s12
-            s1, c1 = sincos(qr[k, 0])
-            s12, c12 = sincos(qr[k, 0] + qr[k, 1])
-            xr = L1 * c1 + L2 * c12
-            yr = L1 * s1 + L2 * s12
-            tool = math.hypot(x - xr, y - yr)
-            mx_tool = _max_nan(mx_tool, tool)
-            if math.hypot(x - xf, y - yf) > settle_tol:
-                last_far = k
-            p = V[b, k, 0] * Y[b, k, 6] + V[b, k, 1] * Y[b, k, 7] + V[b, k, 2] * Y[b, k, 8]
-            if k > 0:
-                energy += 0.5 * (p + prev_p) * (t[k] - t[k - 1])
-            prev_p = p
-        per_run[b, 0] = mx_tool * 1e3
-        per_run[b, 1] = tool * 1e3
-        per_run[b, 2] = energy
-        per_run[b, 3] = t[min(last_far + 1, n - 1)] if math.isfinite(xf + yf) else np.nan
+    L1 = geom[b, 0]
+    L2 = geom[b, 1]
+    xf, yf = tool_xy(Y[b, n - 1, 0], Y[b, n - 1, 1], L1, L2)
+    acc = np.empty(ACC_SIZE)
+    _start(acc)
+    accumulate(t, Y[b], qr, V[b], L1, L2, vs[b], xf, yf, settle_tol, acc)
+    finish(acc, qr[n - 1], Y[b, n - 1], per_motor[b], per_run[b])
+    per_run[b, 3] = t[min(int(acc[LAST_FAR]) + 1, n - 1)] if math.isfinite(xf + yf) else np.nan
 
 
 @jit
