@@ -230,19 +230,13 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
                        force_feedforward=force_feedforward, rtol=rtol, atol=atol, h_max=h_max,
                        max_steps=max_steps, controller=controller)
         return _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure)
-    rtol = DEFAULT_RTOL if rtol is None else rtol
-    run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
-                          default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)
-    checks.finite_inputs(kp=kp, kd=kd, ki=ki, external_force=external_force, thrust=thrust)
-    P = kernel.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
-                    external_force=external_force, thrust=thrust,
-                    gravity_feedforward=gravity_feedforward, force_feedforward=force_feedforward)
-    checks.check_step_budget(run)
+    run, P = prepared_run(robot, reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
+                          h_max=h_max, max_steps=max_steps, rotor_coupling=rotor_coupling,
+                          external_force=external_force, thrust=thrust, kp=kp, kd=kd, ki=ki,
+                          gravity_feedforward=gravity_feedforward,
+                          force_feedforward=force_feedforward)
     t = run.t
-    x0 = np.zeros(kernel.NX)
-    x0[:3] = reference.q_start[:3]
-    breaks = np.ascontiguousarray(reference.breaks, dtype=float)
-    coefs = np.ascontiguousarray(reference.coefs, dtype=float)
+    x0, breaks, coefs = start_arrays(reference)
     sampled = controller is not None or robot.controller.servo is not None
     start = time.perf_counter()
     if sampled:  # docs/control.md: the controller at sample instants, the plant between them
@@ -270,15 +264,45 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
         cols.update(_tool_columns(robot, np.column_stack([cols[f"q{j}"] for j in range(1, 5)])))
     else:
         cols = RunColumns(COLUMNS, robot, reference, t, Y, P)  # derived columns when asked
-    extra = dict(wall_time_s=wall, n_steps=int(n_acc), n_rejected=int(n_rej),
-                 success=success, message=message, rotor_coupling=rotor_coupling,
-                 reference=reference.kind, t_end_s=float(t[-1]))
+    extra = run_keys(wall, n_acc, n_rej, message, rotor_coupling, reference, t)
     if sampled:
         extra.update(servo_run.summary_keys(robot, controller))
     # the metrics when the summary is first read: a caller of the time series alone skips them
     summary = LazySummary(lambda: _plain({**summarize(robot, reference, cols, P), **extra}))
     return Result(columns=_frozen(cols), summary=summary, success=success, message=message,
                   kind="closed-loop")
+
+
+def prepared_run(robot, reference, *, t_end, dt_out, rtol, atol, h_max, max_steps,
+                 rotor_coupling, external_force, thrust, kp, kd, ki, gravity_feedforward,
+                 force_feedforward):
+    """The checked settings (checks.Settings) and the parameter vector P of a run of the
+    paper's loop (:func:`simulate`'s arguments)."""
+    rtol = DEFAULT_RTOL if rtol is None else rtol
+    run = checks.settings(reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
+                          default_atol=DEFAULT_ATOL, h_max=h_max, max_steps=max_steps)
+    checks.finite_inputs(kp=kp, kd=kd, ki=ki, external_force=external_force, thrust=thrust)
+    P = kernel.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
+                    external_force=external_force, thrust=thrust,
+                    gravity_feedforward=gravity_feedforward, force_feedforward=force_feedforward)
+    checks.check_step_budget(run)
+    return run, P
+
+
+def start_arrays(reference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x0, breaks, coefs) of a run: the state at rest on the reference's start, and the
+    reference's pieces as the kernel reads them."""
+    x0 = np.zeros(kernel.NX)
+    x0[:3] = reference.q_start[:3]
+    return (x0, np.ascontiguousarray(reference.breaks, dtype=float),
+            np.ascontiguousarray(reference.coefs, dtype=float))
+
+
+def run_keys(wall, n_acc, n_rej, message, rotor_coupling, reference, t) -> dict[str, Any]:
+    """The summary's keys about the run itself (t: the output times kept)."""
+    return dict(wall_time_s=wall, n_steps=int(n_acc), n_rejected=int(n_rej),
+                success=message == "ok", message=message, rotor_coupling=rotor_coupling,
+                reference=reference.kind, t_end_s=float(t[-1]))
 
 
 def _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure) -> Result:
@@ -338,17 +362,28 @@ def _plain(value):
 def summarize(robot, reference, cols: Mapping[str, np.ndarray], P, vs=None) -> dict[str, Any]:
     """Summary numbers of a closed-loop run; keys carry their unit (``vs``: the three supply
     voltages, read from P of kernel.pack when None)."""
-    from ..model.kinematics import tool_pose
     from .metrics import run_metrics
 
     t = cols["t"]
     Y, a = _summary_arrays(cols, _ideal_polyline(robot, reference))
     qr, V = a["qr"], a["V"][None]
-    if vs is None:
-        vs = [P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]
-    vs = np.array([vs], dtype=float)
+    vs = np.array([supply_voltages(P) if vs is None else vs], dtype=float)
     geom = np.array([[robot.geometry.L1, robot.geometry.L2]])
     m = run_metrics(t, Y, qr, V, geom, vs, SETTLE_TOL_MM * 1e-3)
+    return summary_numbers(robot, m, a)
+
+
+def supply_voltages(P) -> list[float]:
+    """The three drives' supply voltages Vs in P of kernel.pack."""
+    return [P[kernel.P_DRIVE + j * kernel.P_STRIDE + kernel.D_VS] for j in range(3)]
+
+
+def summary_numbers(robot, m, a) -> dict[str, Any]:
+    """The summary's metrics from metrics.run_metrics' m (a batch of one) and the whole run's
+    arrays a (:meth:`RunColumns.summary_arrays`: the path deviation, the joints' extremes,
+    the last height and reference)."""
+    from ..model.kinematics import tool_pose
+
     s: dict[str, Any] = {}
     for j, (n, u) in enumerate(zip(("theta1", "theta2", "d3"), ("rad", "rad", "m"))):
         s[f"final_error_{n}_{u}"] = float(m["final_error"][0, j])
