@@ -49,6 +49,8 @@ ref = scenarios.paper_reference(robot, "paper-3")
 from scarasim.sim.simulation import kinematic_run
 def write(res, d):
     fmt = sys.argv[2]
+    if fmt == "csv streamed":  # integrated and written a chunk at a time: no Result held
+        return dict(res.summary)
     if fmt == "parquet":
         res.to_parquet(d + "/run.parquet")
     elif fmt == "csv":
@@ -59,13 +61,17 @@ def write(res, d):
             write_text(d + name, r.to_csv_text() if fmt == "csv text" else r.csv_pieces())
     return dict(res.summary)
 with tempfile.TemporaryDirectory() as d:
-    write(simulate(robot, ref, t_end=0.1), d)  # kernels loaded, every code path warm
+    run = simulate
+    if sys.argv[2] == "csv streamed":
+        from scarasim.sim.streamed import simulate_to_csv
+        run = lambda robot, ref, t_end: simulate_to_csv(robot, ref, d + "/run.csv", t_end=t_end)
+    write(run(robot, ref, t_end=0.1), d)  # kernels loaded, every code path warm
     base = peak_mb()
     tracemalloc.start()
-    res = simulate(robot, ref, t_end=float(sys.argv[1]))
+    res = run(robot, ref, t_end=float(sys.argv[1]))
     write(res, d)
     traced = tracemalloc.get_traced_memory()[1] / 1e6
-print(len(res.t), peak_mb(), base, traced)
+print(getattr(res, "n_samples", None) or len(res.t), peak_mb(), base, traced)
 """
 
 

@@ -49,7 +49,10 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output folder, replaced whole by the new run (a folder holding files "
                    "that no run writes is refused)")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--no-figures", action="store_true",
+                   help="skip the figures; the closed loop's CSV is then written while it is "
+                   "integrated, a chunk of rows at a time, so a long run's memory does not grow "
+                   "with its length (figures, --format mat or parquet hold the whole run)")
     _figure_args(p, CASE_DPI)
     p.add_argument("--format", choices=FORMATS, default="csv",
                    help="csv (default): the time series as CSV; mat: also DIR/timeseries.mat "
@@ -117,6 +120,8 @@ def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_ST
     from ..views import report
     from ..sim import simulation
 
+    if out_dir is not None and pending is None and not figures and data == "csv" and not mat:
+        return _streamed_case(robot, ref, out_dir, title, dt_out, max_steps)
     closed = simulation.simulate(robot, ref, dt_out=dt_out, max_steps=max_steps)
     if not closed.success and len(closed.t) < 2:  # failed before its first sample: no run
         raise SimulationFailed(closed.message)
@@ -129,6 +134,27 @@ def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_ST
             run.finish()
         else:
             pending.append(run)
+    if not closed.success:
+        raise SimulationFailed(closed.message)
+    return closed
+
+
+def _streamed_case(robot, ref, out_dir, title, dt_out, max_steps):
+    """_run_case when nothing needs the whole run (no figures, CSV): the closed loop written
+    while it is integrated, a chunk of rows at a time (sim/streamed.py)."""
+    from ..sim import simulation, streamed
+    from ..views import report
+
+    def simulate_into(path):
+        closed = streamed.simulate_to_csv(robot, ref, path, dt_out=dt_out, max_steps=max_steps)
+        if not closed.success and closed.n_samples < 2:  # no run: the folder is not written
+            raise SimulationFailed(closed.message)
+        return closed
+
+    closed = report.write_streamed_run(
+        out_dir, robot, ref, simulate_into,
+        lambda t_end: simulation.kinematic_run(robot, ref, t_end=t_end, dt_out=dt_out),
+        title=title)
     if not closed.success:
         raise SimulationFailed(closed.message)
     return closed

@@ -32,7 +32,7 @@ from .run_columns import RunColumns, _max_keeping_nan
 from ..common.errors import InputError, SimulationError
 from ..common.jit import jit
 
-STREAM_ROWS = 32768  # output rows a chunk: about 3 MB of states, 10 MB of work at most
+STREAM_ROWS = 16384  # output rows a chunk: 1.6 MB of states (run_columns.SUMMARY_ROWS)
 
 
 @dataclass(frozen=True)

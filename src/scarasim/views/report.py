@@ -57,9 +57,7 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
     are written at once, the folder is put in place by :meth:`PendingRun.finish`."""
     from .figure_workers import FigureWorkers
 
-    summary = {"title": title, "robot": robot.name, "reference": reference.kind,
-               "closed_loop": dict(closed.summary)}
-    pending = PendingRun(out_dir, summary)
+    pending = PendingRun(out_dir, _run_summary(title, robot, reference, closed))
     try:
         if figures:
             from . import plotting
@@ -82,6 +80,29 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
         pending.abandon()
         raise
     return pending
+
+
+def write_streamed_run(out_dir, robot, reference, simulate_into, kinematic_of, *,
+                       title: str):
+    """:func:`write_run` without figures, as CSV, the closed loop written to
+    DIR/timeseries.csv while it is integrated: ``simulate_into(path)`` runs it (returns a
+    sim.streamed.StreamedRun), ``kinematic_of(t_end)`` gives the kinematic run up to its last
+    time.  Returns the closed loop's StreamedRun."""
+    pending = PendingRun(out_dir, {})
+    try:
+        closed = simulate_into(pending.stage / "timeseries.csv")
+        write_text(pending.stage / "kinematic.csv", kinematic_of(closed.t_end_s).csv_pieces())
+    except BaseException:
+        pending.abandon()
+        raise
+    pending.summary.update(_run_summary(title, robot, reference, closed))
+    pending.finish()
+    return closed
+
+
+def _run_summary(title, robot, reference, closed) -> dict:
+    return {"title": title, "robot": robot.name, "reference": reference.kind,
+            "closed_loop": dict(closed.summary)}
 
 
 class PendingRun:
