@@ -12,6 +12,7 @@ from ._common import (UserError, _check_out_dir, _figure_args, _joint_values, _n
 DEFAULT_SETTLE = 1.0  # s held after a move or a CSV reference, as the paper cases hold
 MAX_STEPS = 5_000_000  # simulate()'s default
 FORMATS = ("csv", "mat", "parquet")
+STREAM_SAMPLES = 16384  # sim.streamed.STREAM_ROWS: a run longer than a chunk is streamed
 CASE_DPI = 110  # plotting.CASE_DPI (not imported here: matplotlib stays out of the parser)
 
 
@@ -50,9 +51,10 @@ def register(subparsers) -> None:
                    help="output folder, replaced whole by the new run (a folder holding files "
                    "that no run writes is refused)")
     p.add_argument("--no-figures", action="store_true",
-                   help="skip the figures; the closed loop's CSV is then written while it is "
-                   "integrated, a chunk of rows at a time, so a long run's memory does not grow "
-                   "with its length (figures, --format mat or parquet hold the whole run)")
+                   help="skip the figures; a run of more than 16,384 samples then writes its "
+                   "closed loop's CSV while it is integrated, a chunk of rows at a time, so its "
+                   "memory does not grow with its length (figures, --format mat or parquet "
+                   "hold the whole run)")
     _figure_args(p, CASE_DPI)
     p.add_argument("--format", choices=FORMATS, default="csv",
                    help="csv (default): the time series as CSV; mat: also DIR/timeseries.mat "
@@ -120,7 +122,8 @@ def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_ST
     from ..views import report
     from ..sim import simulation
 
-    if out_dir is not None and pending is None and not figures and data == "csv" and not mat:
+    if out_dir is not None and pending is None and not (figures or mat or data != "csv") \
+            and ref.t_final / dt_out >= STREAM_SAMPLES:
         return _streamed_case(robot, ref, out_dir, title, dt_out, max_steps)
     closed = simulation.simulate(robot, ref, dt_out=dt_out, max_steps=max_steps)
     if not closed.success and len(closed.t) < 2:  # failed before its first sample: no run
@@ -140,8 +143,9 @@ def _run_case(robot, ref, out_dir, title, dt_out, figures=True, max_steps=MAX_ST
 
 
 def _streamed_case(robot, ref, out_dir, title, dt_out, max_steps):
-    """_run_case when nothing needs the whole run (no figures, CSV): the closed loop written
-    while it is integrated, a chunk of rows at a time (sim/streamed.py)."""
+    """_run_case of a run longer than a chunk when nothing needs the whole run (no figures,
+    CSV): the closed loop written while it is integrated, a chunk of rows at a time
+    (sim/streamed.py)."""
     from ..sim import simulation, streamed
     from ..views import report
 
