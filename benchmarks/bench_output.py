@@ -4,13 +4,16 @@ memory of a long run written out.
 
 Rates are MB of CSV text per second, min over equal repeats, interleaved.  The long run
 (``--long-s``, default 600 s of paper-3's hold) runs in a child process, its summary read and
-written: as CSV by ``Result.write_csv`` (streamed), as ``simulate --out`` writes the closed-loop
+written: integrated and written a chunk of rows at a time (``sim.streamed.simulate_to_csv``:
+"csv streamed", the target), as CSV by ``Result.write_csv`` of the whole run (its rows
+streamed), as ``simulate --out`` writes the closed-loop
 and the kinematic run (each ``to_csv_text`` handed to one ``write_text``: "csv text", or their
 ``csv_pieces`` streamed by ``write_text``: "csv pieces"), and as Parquet: its peak RSS (VmHWM),
 the same process's RSS before the run (interpreter, numpy, numba and the loaded kernels), and
 the peak of Python's allocations during the run, its summary and the writing (tracemalloc).
-The floor: a process that has only numba load one trivial compiled function, and the run's
-states (N x 12 float64) and times that any Result of the run holds.
+Then ``scarasim simulate paper-3 --t-end 600 --no-figures --out DIR`` in a child (streamed:
+the target too).  The floor: a process that has only numba load one trivial compiled function,
+and the run's states (N x 12 float64) and times that a Result of the run holds.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from scarasim.sim.simulation import COLUMNS, simulate
 from _machine import machine_line
 
 LONG_RUN = """
-import resource, sys, tempfile, tracemalloc
+import hashlib, resource, sys, tempfile, time, tracemalloc
 def peak_mb():  # this process image's own peak (ru_maxrss keeps a forking parent's peak)
     try:
         with open("/proc/self/status") as f:
@@ -68,10 +71,32 @@ with tempfile.TemporaryDirectory() as d:
     write(run(robot, ref, t_end=0.1), d)  # kernels loaded, every code path warm
     base = peak_mb()
     tracemalloc.start()
+    began = time.perf_counter()
     res = run(robot, ref, t_end=float(sys.argv[1]))
     write(res, d)
+    wall = time.perf_counter() - began
     traced = tracemalloc.get_traced_memory()[1] / 1e6
-print(getattr(res, "n_samples", None) or len(res.t), peak_mb(), base, traced)
+    sha = hashlib.sha256()
+    if sys.argv[2] in ("csv", "csv streamed"):
+        with open(d + "/run.csv", "rb") as f:
+            for piece in iter(lambda: f.read(1 << 20), b""):
+                sha.update(piece)
+print(getattr(res, "n_samples", None) or len(res.t), peak_mb(), base, traced, wall,
+      sha.hexdigest()[:16])
+"""
+
+
+CLI_RUN = """
+import sys, tempfile, time
+from scarasim import cli
+with tempfile.TemporaryDirectory() as d:
+    began = time.perf_counter()
+    assert cli.main(["simulate", "paper-3", "--t-end", sys.argv[1], "--no-figures", "--out",
+                     d + "/run", "--json"]) == 0
+    wall = time.perf_counter() - began
+with open("/proc/self/status") as f:
+    peak = next(int(l.split()[1]) for l in f if l.startswith("VmHWM")) / 1024
+print("rows", peak, 0.0, 0.0, wall, "-", file=sys.stderr)
 """
 
 
@@ -93,11 +118,13 @@ def savetxt(data) -> str:
     return buf.getvalue()
 
 
-def peak_rss_mb(code: str, *args) -> tuple[str, float, float, float]:
-    """The child's sample count, peak RSS, RSS before the run and traced peak (MB)."""
-    rows, mb, base, traced = subprocess.run([sys.executable, "-c", code, *args], check=True,
-                                            capture_output=True, text=True).stdout.split()
-    return rows, float(mb), float(base), float(traced)
+def peak_rss_mb(code: str, *args, out: str = "stdout") -> tuple[str, float, float, float]:
+    """The child's sample count, peak RSS, RSS before the run and traced peak (MB), wall
+    time of the run and its writing (s), and the CSV's sha256 (16 digits, "" if none)."""
+    done = subprocess.run([sys.executable, "-c", code, *args], check=True,
+                          capture_output=True, text=True)
+    rows, mb, base, traced, wall, *sha = getattr(done, out).split()[-6:]
+    return rows, float(mb), float(base), float(traced), float(wall), "".join(sha)
 
 
 def percent_chunks(names, columns) -> str:
@@ -144,26 +171,66 @@ def main(argv=None) -> int:
                   f"{(Path(d) / 'r.parquet').stat().st_size / 1e6:.1f} MB file, exact float64")
     except frames.MissingExtra as exc:
         print(f"  Parquet: {exc}")
+    streamed_against_whole(robot, args.t_end * 3, args.repeats)
     if args.long_s > 0:
         long_run(args.long_s)
     return 0
 
 
+def streamed_against_whole(robot, seconds: float, repeats: int) -> None:
+    """Wall and CPU time of a run simulated, written to CSV and its summary read: streamed
+    (simulate_to_csv) against the whole run's write_csv, interleaved, min of equal repeats;
+    the same bytes."""
+    from scarasim.sim.streamed import simulate_to_csv
+
+    ref = scenarios.paper_reference(robot, "paper-3")
+    def whole(path):
+        res = simulate(robot, ref, t_end=seconds)
+        res.write_csv(path)
+        return dict(res.summary)  # the streamed run always has its summary
+
+    ways = {"whole (simulate, write_csv)": whole,
+            "streamed (simulate_to_csv)": lambda p: simulate_to_csv(robot, ref, p,
+                                                                    t_end=seconds)}
+    wall, cpu = dict.fromkeys(ways, float("inf")), dict.fromkeys(ways, float("inf"))
+    with tempfile.TemporaryDirectory() as d:
+        for _ in range(repeats):
+            for name, fn in ways.items():
+                w0, c0 = time.perf_counter(), time.thread_time()
+                fn(Path(d) / f"{len(name)}.csv")
+                wall[name] = min(wall[name], time.perf_counter() - w0)
+                cpu[name] = min(cpu[name], time.thread_time() - c0)
+        texts = [(Path(d) / f"{len(name)}.csv").read_bytes() for name in ways]
+    same = "same bytes" if texts[0] == texts[1] else "DIFFERENT bytes"
+    print(f"a {seconds:g} s run simulated and written as CSV, min of {repeats}, {same}:")
+    for name in ways:
+        print(f"  {name:<32}{wall[name]:8.3f} s wall {cpu[name]:8.3f} s CPU")
+    a, b = ways
+    print(f"  ratio streamed / whole: {wall[b] / wall[a]:.2f}x wall, {cpu[b] / cpu[a]:.2f}x CPU")
+
+
 def long_run(seconds: float, target_mb: float = 200.0) -> None:
     """Peak RSS of a child running a long run and writing it, each way; the floor."""
-    peaks = {}
-    for fmt in ("csv", "csv pieces", "csv text", "parquet"):
-        rows, mb, base, traced = peak_rss_mb(LONG_RUN, str(seconds), fmt)
+    peaks, shas = {}, {}
+    for fmt in ("csv streamed", "csv", "csv pieces", "csv text", "parquet"):
+        rows, mb, base, traced, wall, shas[fmt] = peak_rss_mb(LONG_RUN, str(seconds), fmt)
         peaks[fmt] = mb
         print(f"long run {seconds:g} s ({rows} samples), summary read, written as {fmt}: peak "
               f"RSS {mb:.0f} MB (before the run {base:.0f} MB), Python's allocations "
-              f"{traced:.0f} MB at most")
+              f"{traced:.0f} MB at most, {wall:.2f} s wall")
+    same = "identical" if shas["csv streamed"] == shas["csv"] else "DIFFERENT"
+    print(f"CSV of the streamed run and of the whole run's write_csv (sha256): {same}")
+    _, mb, _, _, wall, _ = peak_rss_mb(CLI_RUN, str(seconds), out="stderr")
+    peaks["simulate --out --no-figures"] = mb
+    print(f"scarasim simulate paper-3 --t-end {seconds:g} --no-figures --out DIR: peak RSS "
+          f"{mb:.0f} MB, {wall:.2f} s wall")
     floor = float(subprocess.run([sys.executable, "-c", NUMBA_FLOOR], check=True,
                                  capture_output=True, text=True).stdout)
     states = (int(rows) * 13 * 8) / 1e6
     print(f"floor: numba with one trivial compiled function {floor:.0f} MB; the run's states and "
-          f"times {states:.0f} MB; together {floor + states:.0f} MB")
-    for fmt in ("csv", "csv pieces"):
+          f"times {states:.0f} MB, which a Result holds (together {floor + states:.0f} MB); a "
+          f"streamed run holds its times ({states / 13:.0f} MB) and one chunk")
+    for fmt in ("csv streamed", "simulate --out --no-figures"):
         verdict = "met" if peaks[fmt] <= target_mb else "NOT met"
         print(f"target: a {seconds:g} s run within {target_mb:.0f} MB peak, written as {fmt}: "
               f"{peaks[fmt]:.0f} MB, {verdict}")
