@@ -12,6 +12,8 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import scarasim
 from scarasim import cli
@@ -229,3 +231,35 @@ def test_cli_streamed_failure_writes_the_partial_run(tmp_path, capsys):
     assert 0.0 < data[-1, 0] <= t_stop < 2.5
     assert math.isclose(json.loads((out / "summary.json").read_text())["closed_loop"]
                         ["t_end_s"], data[-1, 0], rel_tol=1e-11)
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(1, 60), cuts=st.lists(st.integers(0, 60), max_size=5),
+       seed=st.integers(0, 2**31), nan_row=st.integers(-1, 59))
+def test_metrics_fed_in_chunks_equal_the_whole_runs(n, cuts, seed, nan_row):
+    """metrics.accumulate fed a run's rows in any chunks gives run_metrics' numbers bit for
+    bit (NaN where the whole run's are): the sums in the same order, the extremes order-free."""
+    from scarasim.sim import metrics
+
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(1e-4, 1e-2, n))
+    Y, qr = rng.normal(size=(n, 12)), rng.normal(size=(n, 3))
+    V = rng.uniform(-30.0, 30.0, size=(n, 3))
+    V[rng.uniform(size=(n, 3)) < 0.3] = 24.0  # rows at the clamp
+    if 0 <= nan_row < n:
+        Y[nan_row, 7] = np.nan
+    geom, vs, tol = np.array([[0.4, 0.3]]), np.array([[24.0, 24.0, 24.0]]), 0.2
+    whole = metrics.run_metrics(t, Y[None], qr, V[None], geom, vs, tol)
+    xf, yf = metrics.tool_xy(Y[-1, 0], Y[-1, 1], 0.4, 0.3)
+    acc = metrics.new_accumulator()
+    bounds = [0, *sorted(c for c in cuts if c < n), n]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        metrics.accumulate(t[a:b], Y[a:b], qr[a:b], V[a:b], 0.4, 0.3, vs[0], xf, yf, tol, acc)
+    per_motor, per_run = np.full((6, 3), np.nan), np.full(4, np.nan)
+    metrics.finish(acc, qr[-1], Y[-1], per_motor, per_run)
+    for m, name in enumerate(metrics.PER_MOTOR):
+        assert np.array_equal(per_motor[m], whole[name][0], equal_nan=True), name
+    for m, name in enumerate(metrics.PER_RUN[:3]):
+        assert np.array_equal(per_run[m], whole[name][0], equal_nan=True), name
+    settle = t[min(int(acc[metrics.LAST_FAR]) + 1, n - 1)]
+    assert settle == whole["settling_time_s"][0]
