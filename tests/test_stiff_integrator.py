@@ -242,3 +242,35 @@ def test_max_path_deviation_is_the_largest_distance():
         want = np.max(path_deviation(path, pts))
         got = max_path_deviation(path, pts)
         assert (got == want) or (np.isnan(got) and np.isnan(want)), (got, want)
+
+
+def test_the_rodas4_loop_runs_without_reference_counting_and_frees_what_it_allocates(robot):
+    """kernel.rodas_loop is compiled without numba's reference counting (jit_borrowing: 1.5x
+    paper-3's integration, the same bits: tests/test_batch_and_compiled.py compares it with
+    plain Python); a run frees all that it allocates, and a run in chunks allocates per chunk,
+    not per step."""
+    import gc
+
+    from numba.core.runtime import rtsys
+    from test_plant_kernel import _nrt_balance
+
+    assert not kernel.rodas_loop.targetoptions["_nrt"]
+    ref = scenarios.paper_reference(robot, "paper-3")
+    P = kernel.pack(robot)
+    x0 = np.zeros(kernel.NX)
+    x0[:3] = ref.q_start[:3]
+    breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
+    made = []
+    for t_end in (0.5, 2.5):  # 5x the steps
+        t = np.linspace(0.0, t_end, int(round(t_end * 1000)) + 1)
+        args = (x0, t, P, breaks, coefs, 1e-7, np.full(kernel.NX, 1e-9), 0.02, 10**6, 1e6)
+        kernel.integrate(*args)  # (compiled first)
+        gc.collect()
+        before, count = _nrt_balance(), rtsys.get_allocation_stats().alloc
+        out = kernel.integrate(*args)
+        made.append(rtsys.get_allocation_stats().alloc - count)
+        assert out[1] == kernel.OK and out[-2] > 50
+        del out
+        gc.collect()
+        assert _nrt_balance() == before
+    assert made[0] == made[1], made

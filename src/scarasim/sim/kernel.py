@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ..common.jit import COMPILED, jit as _jit, jit_inline as _jit_inline  # noqa: F401
-from ..common.jit import jit_parallel as _jit_parallel, prange
+from ..common.jit import jit_borrowing as _jit_borrowing, jit_parallel as _jit_parallel, prange
 from . import rodas
 from .loop import (  # noqa: F401  (the kernel's interface: layout, blocks, right-hand side)
     AW_BACKCALC, AW_CLAMPING, AW_NONE, D_AW, D_BK2, D_FEXT, D_INVL, D_K, D_KB, D_KD, D_KEK,
@@ -412,8 +412,21 @@ def rodas_steps(work, t_out, j_out, t_end, P, breaks, coefs, rtol, atol, h_max, 
     t_out[j_out:], their states into Y[j_out:] (Y[:j_out] left as they are; rows after a
     failure NaN); ``t_end``: the run's last output time, where its last step ends (a chunk's
     t_out may stop before it).  Returns as :func:`integrate_into`, the counts the run's."""
+    status, t, n_acc, n_rej = rodas_loop(work, t_out, j_out, t_end, P, breaks, coefs, rtol,
+                                         atol, h_max, max_steps, state_bound, Y,
+                                         np.empty(NX, np.int64))
+    return status, t, work[rodas.STAGES].copy(), n_acc, n_rej
+
+
+@_jit_borrowing
+def rodas_loop(work, t_out, j_out, t_end, P, breaks, coefs, rtol, atol, h_max, max_steps,
+               state_bound, Y, piv):
+    """:func:`rodas_steps`' loop, piv its pivots' scratch: no reference counting and no
+    allocation (as sim/servo.py's loop).  Returns (status, t, n_accepted, n_rejected)."""
     n_out = t_out.shape[0]
-    Y[j_out:, :] = np.nan
+    for r in range(j_out, n_out):
+        for m in range(NX):
+            Y[r, m] = np.nan
     nx = _integrated_states(P)
     S = rodas.STAGES
     K = work[:S]
@@ -421,7 +434,6 @@ def rodas_steps(work, t_out, j_out, t_end, P, breaks, coefs, rtol, atol, h_max, 
                                  work[S + 5], work[S + 6])
     J = work[S + 7:S + 7 + NX]
     G = work[S + 7 + NX:ROW_CARRY]
-    piv = np.empty(NX, np.int64)
     slopes = work[S + 3:S + 5]  # f0, fn: the Hermite interpolant's slopes
     xe = work[S + 5:S + 6]  # a state inside the step (clamp corners)
     piv_w = ft  # unused scratch of the DP5 dense output
@@ -431,7 +443,8 @@ def rodas_steps(work, t_out, j_out, t_end, P, breaks, coefs, rtol, atol, h_max, 
     rejected = carry[CARRY_REJECTED] != 0.0
     sides = (int(carry[CARRY_SIDES]), int(carry[CARRY_SIDES + 1]),
              int(carry[CARRY_SIDES + 2]))
-    xn[:] = x
+    for m in range(NX):
+        xn[m] = x[m]
     h_last = carry[CARRY_H_LAST]
     if h_last > 0.0:  # resumed: the rows inside the last step first, as the run had them
         j_out = _dense_rows(t_out, j_out, carry[CARRY_T_LAST], h_last, K[0], K[1], x, f0, nx,
@@ -486,11 +499,11 @@ def rodas_steps(work, t_out, j_out, t_end, P, breaks, coefs, rtol, atol, h_max, 
             t_step, t = t, t_new
             j_out = _fill_to_end(Y, j_out, t, t_end, xn, nx)
             if j_out == n_out:  # out of output times: the step kept for a next chunk's
-                K[0, :] = x
-                K[1, :] = f0
+                for m in range(NX):
+                    K[0, m], K[1, m] = x[m], f0[m]
                 carry[CARRY_T_LAST], carry[CARRY_H_LAST] = t_step, h
-            x[:] = xn
-            f0[:] = fn
+            for m in range(NX):
+                x[m], f0[m] = xn[m], fn[m]
             sides, fresh_jac, rejected = sides_new, False, False
             n_acc += 1
             # a step cut short at a corner does not hold back the next
@@ -503,7 +516,9 @@ def rodas_steps(work, t_out, j_out, t_end, P, breaks, coefs, rtol, atol, h_max, 
     carry[CARRY_ACC], carry[CARRY_REJ] = n_acc, n_rej
     carry[CARRY_REJECTED] = 1.0 if rejected else 0.0
     carry[CARRY_SIDES], carry[CARRY_SIDES + 1], carry[CARRY_SIDES + 2] = sides
-    return status, t, x.copy(), n_acc, n_rej
+    return status, t, n_acc, n_rej
+
+
 
 
 @_jit
