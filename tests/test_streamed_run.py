@@ -113,7 +113,7 @@ def test_settling_found_in_any_chunk_and_a_run_that_never_moves(paper, tmp_path)
     ref = scenarios.paper_reference(paper, "paper-2", mode="step")
     whole = simulate(paper, ref)
     settle_row = int(round(whole.summary["settling_time_s"] / 1e-3))
-    for rows in (len(whole.t) - 1, settle_row, settle_row + 1, 50):
+    for rows in (len(whole.t) - 1, settle_row, settle_row + 1, 50, 7):  # 7: records merged
         got = simulate_to_csv(paper, ref, tmp_path / "s.csv", chunk_rows=rows)
         assert got.summary["settling_time_s"] == whole.summary["settling_time_s"], rows
     q = np.asarray(ref.q_start)
@@ -198,14 +198,21 @@ def test_memory_grows_with_the_chunk_not_the_run(paper, tmp_path):
     wide = _traced_peak(paper, ref, tmp_path / "c.csv", 80.0, 4 * rows)
     assert wide - long > 0  # the chunk is what takes the memory ...
     assert long < 8 * 80_001 + 4_000 * rows, long  # ... about 4 kB a row of it, at most
+    tiny = _traced_peak(paper, ref, tmp_path / "d.csv", 20.0, 16)  # 1,250 chunks
+    assert tiny < 8 * 20_001 + 64 * 8_000 + 4_000 * 16 + 300_000, tiny  # (records: 3.6 kB)
 
 
-def test_cli_streams_a_long_run_without_figures(paper, tmp_path, capsys):
+def test_cli_streams_a_long_run_without_figures(paper, tmp_path, capsys, monkeypatch):
     """simulate --no-figures of a run longer than a chunk: the same folder as the whole run's
     (timeseries.csv and kinematic.csv byte for byte, the summary's numbers)."""
     assert cli_simulate.STREAM_SAMPLES == streamed.STREAM_ROWS
     argv = ["simulate", "paper-3", "--t-end", "20", "--json"]
+    calls = []
+    real = streamed.simulate_to_csv
+    monkeypatch.setattr(streamed, "simulate_to_csv",
+                        lambda *a, **k: calls.append(real(*a, **k)) or calls[-1])
     assert cli.main(argv + ["--no-figures", "--out", str(tmp_path / "s")]) == 0
+    assert len(calls) == 1 and calls[0].streamed  # the chunked path, not the whole run's
     printed = json.loads(capsys.readouterr().out)
     ref = scenarios.paper_reference(paper, "paper-3", t_end=20.0)
     whole = simulate(paper, ref)

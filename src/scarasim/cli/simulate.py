@@ -12,7 +12,9 @@ from ._common import (UserError, _check_out_dir, _figure_args, _joint_values, _n
 DEFAULT_SETTLE = 1.0  # s held after a move or a CSV reference, as the paper cases hold
 MAX_STEPS = 5_000_000  # simulate()'s default
 FORMATS = ("csv", "mat", "parquet")
-STREAM_SAMPLES = 16384  # sim.streamed.STREAM_ROWS: a run longer than a chunk is streamed
+# sim.streamed.STREAM_ROWS (a run longer than a chunk is streamed), written out so that the
+# parser does not import the sim package (a test checks they agree)
+STREAM_SAMPLES = 16384
 CASE_DPI = 110  # plotting.CASE_DPI (not imported here: matplotlib stays out of the parser)
 
 
@@ -51,10 +53,11 @@ def register(subparsers) -> None:
                    help="output folder, replaced whole by the new run (a folder holding files "
                    "that no run writes is refused)")
     p.add_argument("--no-figures", action="store_true",
-                   help="skip the figures; a run of more than 16,384 samples then writes its "
-                   "closed loop's CSV while it is integrated, a chunk of rows at a time, so its "
-                   "memory does not grow with its length (figures, --format mat or parquet "
-                   "hold the whole run)")
+                   help="skip the figures; a run of the paper's continuous loop with more "
+                   "than 16,384 samples then writes its CSV while it is integrated, a chunk of "
+                   "rows at a time, so only its output times grow with its length (a real "
+                   "plant, a sampled controller, figures, --format mat or parquet hold the "
+                   "whole run)")
     _figure_args(p, CASE_DPI)
     p.add_argument("--format", choices=FORMATS, default="csv",
                    help="csv (default): the time series as CSV; mat: also DIR/timeseries.mat "

@@ -5,12 +5,14 @@ writes and returns the same summary, without ever holding the run: the integrato
 (kernel.rodas_steps) resumes each chunk from its whole state (t, x, the step size, the last
 step, the counters), so it takes exactly the steps of the whole run; each chunk's columns,
 CSV rows and summary sums (metrics.accumulate, fed in the run's order) are those of the
-whole run's rows.  Memory: the output times (8 bytes a sample) and one chunk.
+whole run's rows.  Memory: the output times (8 bytes a sample), one chunk, and at most
+MAX_RECORDS chunk records for the settling time.
 
 The settling time needs the final tool point, known only at the end: each chunk keeps its
 start state and the box of its tool points, and the last chunk whose box is not surely
 within the tolerance of that point is integrated again (bit for bit the same) to find the
-last sample outside it.
+last sample outside it (a run drifting slowly within the tolerance can make that most of
+the chunks: correct, but up to twice the integration).
 
 A run the chunked loop does not cover (a real plant, a sampled controller, a drilling
 thrust: their own integrators) is simulated whole and written by ``Result.write_csv``.
@@ -32,7 +34,10 @@ from .run_columns import RunColumns, _max_keeping_nan
 from ..common.errors import InputError, SimulationError
 from ..common.jit import jit
 
-STREAM_ROWS = 16384  # output rows a chunk: 1.6 MB of states (run_columns.SUMMARY_ROWS)
+STREAM_ROWS = 16384  # output rows a chunk (its columns and CSV text: about 11 MB at once)
+#: chunk records kept for the settling time search; beyond it neighbours are merged (so a
+#: small chunk_rows keeps memory bounded: each record holds the loop's whole state, 3.6 KB)
+MAX_RECORDS = 64
 
 
 @dataclass(frozen=True)
@@ -58,14 +63,15 @@ def simulate_to_csv(robot, reference, path, *, chunk_rows: int = STREAM_ROWS,
     from .simulation import simulate
 
     rows = _chunk_rows(chunk_rows)
-    inspect.signature(simulate).bind(robot, reference, **options)  # TypeError: unknown option
+    bound = inspect.signature(simulate).bind(robot, reference, **options)  # TypeError: unknown
+    bound.apply_defaults()
     robot.require_controller()
     if not streamable(robot, options):
         res = simulate(robot, reference, **options)
         res.write_csv(path)
         return StreamedRun(res.summary, res.success, res.message, len(res.t),
                            float(res.t[-1]), streamed=False)
-    stream = _Stream(robot, reference, rows, options)
+    stream = _Stream(robot, reference, rows, bound.arguments)
     from ..common.fileio import write_text
 
     write_text(path, stream.pieces())
@@ -89,19 +95,18 @@ def _chunk_rows(value) -> int:
 class _Stream:
     """One run integrated chunk by chunk (:meth:`pieces`), its summary gathered on the way."""
 
-    def __init__(self, robot, reference, rows: int, options: dict):
+    def __init__(self, robot, reference, rows: int, options: Mapping[str, Any]):
+        """options: every keyword of simulate(), its defaults filled in."""
         from .simulation import COLUMNS, STATE_BOUND, prepared_run, start_arrays
 
         self.robot, self.reference, self.rows = robot, reference, rows
-        self.rotor_coupling = options.get("rotor_coupling", True)
-        self.raise_on_failure = options.get("raise_on_failure", False)
-        settings = {k: options.get(k) for k in (
-            "t_end", "rtol", "atol", "h_max", "external_force", "kp", "kd", "ki",
-            "gravity_feedforward", "force_feedforward")}
-        self.run, self.P = prepared_run(
-            robot, reference, dt_out=options.get("dt_out", 1e-3),
-            max_steps=options.get("max_steps", 5_000_000), thrust=None,
-            rotor_coupling=self.rotor_coupling, **settings)
+        self.rotor_coupling = options["rotor_coupling"]
+        self.raise_on_failure = options["raise_on_failure"]
+        settings = {k: options[k] for k in (
+            "t_end", "dt_out", "max_steps", "rtol", "atol", "h_max", "external_force", "kp",
+            "kd", "ki", "gravity_feedforward", "force_feedforward")}
+        self.run, self.P = prepared_run(robot, reference, thrust=None,
+                                        rotor_coupling=self.rotor_coupling, **settings)
         x0, self.breaks, self.coefs = start_arrays(reference)
         self.columns, self.state_bound = COLUMNS, STATE_BOUND
         self.work = np.empty((kernel.WORK_ROWS, kernel.NX))
@@ -112,7 +117,7 @@ class _Stream:
         self.acc = metrics.new_accumulator()
         self.arrays = {"q_min": np.full(4, np.inf), "q_max": np.full(4, -np.inf),
                        "path_deviation": 0.0}
-        self.chunks: list[tuple[int, np.ndarray, np.ndarray]] = []  # start, state, box
+        self.chunks: list[tuple[int, int, np.ndarray, np.ndarray]] = []  # rows, state, box
         self.kept = 0  # rows written
         self.status, self.stop, self.wall = kernel.OK, (0.0, None, 0, 0), 0.0
         self.y_last = self.qr_last = self.z_last = None
@@ -133,9 +138,10 @@ class _Stream:
     def pieces(self):
         """The CSV file's bytes: the header, then each chunk's rows (frames.csv_pieces)."""
         from .frames import csv_pieces
+        from .simulation import _ideal_polyline
 
         yield (",".join(self.columns) + "\n").encode("ascii")
-        path = _ideal_path(self.robot, self.reference)
+        path = _ideal_polyline(self.robot, self.reference)
         for start in range(0, len(self.run.t), self.rows):
             state = self.work.copy()
             began = time.perf_counter()
@@ -148,12 +154,22 @@ class _Stream:
             cols = RunColumns(self.columns, self.robot, self.reference,
                               self.run.t[start:start + len(Y)], Y, self.P)
             self._gather(cols, path)
-            self.chunks.append((start, state, self.acc[X_MIN:Y_MAX + 1].copy()))
+            self._record(start, start + len(Y), state)
             body = csv_pieces(self.columns, cols)
             next(body)  # its header: written once, above
             yield from body
             if self.status != kernel.OK:
                 return
+
+    def _record(self, start: int, stop: int, state: np.ndarray) -> None:
+        """Keep rows start..stop's start state and tool box for :meth:`_settling_time`, at
+        most MAX_RECORDS of them: past that, neighbours merge (the earlier state, the union
+        of the boxes)."""
+        self.chunks.append((start, stop, state, self.acc[X_MIN:Y_MAX + 1].copy()))
+        if len(self.chunks) > MAX_RECORDS:
+            pairs = zip(self.chunks[0::2], self.chunks[1::2])
+            merged = [(a[0], b[1], a[2], _box_union(a[3], b[3])) for a, b in pairs]
+            self.chunks = merged + self.chunks[len(merged) * 2:]
 
     def _fail(self) -> None:
         if self.raise_on_failure:
@@ -196,7 +212,7 @@ class _Stream:
         per_motor = np.full((1, len(metrics.PER_MOTOR), 3), np.nan)
         per_run = np.full((1, len(metrics.PER_RUN)), np.nan)
         _finish(self.acc, self.qr_last, self.y_last, per_motor[0], per_run[0])
-        per_run[0, 3] = self._settling_time()
+        per_run[0, metrics.PER_RUN.index("settling_time_s")] = self._settling_time()
         a = dict(self.arrays, qr_last=self.qr_last, z_last=self.z_last)
         message = self._message()
         t = self.run.t[:self.kept]
@@ -217,20 +233,22 @@ class _Stream:
         if not math.isfinite(xf + yf):
             return math.nan
         tol, t, n = SETTLE_TOL_MM * 1e-3, self.run.t, self.kept
-        for start, state, box in reversed(self.chunks):
+        for start, stop, state, box in reversed(self.chunks):
             if _surely_near(box, xf, yf, tol):
                 continue
-            Y, _ = self._integrate(start, state)  # again: the same bits
-            k = _last_far(Y[:n - start], L1, L2, xf, yf, tol)
-            if k >= 0:
-                return float(t[min(start + k + 1, n - 1)])
+            work, last = state.copy(), -1
+            for first in range(start, stop, self.rows):  # again: the same bits
+                Y, _ = self._integrate(first, work)
+                k = _last_far(Y[:n - first], L1, L2, xf, yf, tol)
+                last = first + k if k >= 0 else last
+            if last >= 0:
+                return float(t[min(last + 1, n - 1)])
         return float(t[0])
 
 
-def _ideal_path(robot, reference):
-    from .simulation import _ideal_polyline
-
-    return _ideal_polyline(robot, reference)
+def _box_union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The box (x min, x max, y min, y max) holding both boxes."""
+    return np.array([min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])])
 
 
 def _surely_near(box, xf, yf, tol) -> bool:
