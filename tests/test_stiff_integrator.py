@@ -245,7 +245,7 @@ def test_max_path_deviation_is_the_largest_distance():
 
 
 def test_the_rodas4_loop_runs_without_reference_counting_and_frees_what_it_allocates(robot):
-    """kernel.rodas_loop is compiled without numba's reference counting (jit_borrowing: 1.5x
+    """kernel.rodas_loop (and the thrust's thrust_kernel.thrust_loop) is compiled without numba's reference counting (jit_borrowing: 1.5x
     paper-3's integration, the same bits: tests/test_batch_and_compiled.py compares it with
     plain Python); a run frees all that it allocates, and a run in chunks allocates per chunk,
     not per step."""
@@ -274,3 +274,16 @@ def test_the_rodas4_loop_runs_without_reference_counting_and_frees_what_it_alloc
         gc.collect()
         assert _nrt_balance() == before
     assert made[0] == made[1], made
+    # the drilling thrust's loop (sim/thrust_kernel.py) likewise, with the contact engaged
+    from scarasim.sim import thrust_kernel
+
+    assert not thrust_kernel.thrust_loop.targetoptions["_nrt"]
+    P = kernel.pack(robot, thrust=(0.0005, 20.0, 200.0))
+    args = (x0, t, P, breaks, coefs, 1e-7, np.full(kernel.NX, 1e-9), 0.02, 10**6, 1e6)
+    Y = thrust_kernel.integrate_thrust(*args)[0]
+    gc.collect()
+    before = _nrt_balance()
+    thrust_kernel.integrate_thrust(*args)
+    gc.collect()
+    assert _nrt_balance() == before
+    assert np.nanmax(Y[:, 2]) == 0.0005  # it rested on the plate

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ..common.jit import jit as _jit, jit_inline as _jit_inline
+from ..common.jit import jit as _jit, jit_borrowing as _jit_borrowing, jit_inline as _jit_inline
 from ..model.fastkin import sincos
 from . import kernel, rodas
 from .loop import (DIVERGED, NX, OK, P_F0, P_FC, P_SURF, STEP_TOO_SMALL, TOO_MANY_STEPS,
@@ -234,14 +234,25 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
                           state_bound, Y):
     """kernel.integrate_into for a run with a drilling thrust (P[P_SURF] finite): the same
     arguments and returns, the surface handled as a contact (module docstring)."""
-    n_out = t_out.shape[0]
-    if n_out == 0:
+    if t_out.shape[0] == 0:
         return OK, 0.0, x0.copy(), 0, 0
     Y[:, :] = np.nan
+    work = np.zeros((rodas.STAGES + 8 + 3 * NX + 3, NX))
+    status, t, n_acc, n_rej = thrust_loop(x0, t_out, P, mode_parameters(P), breaks, coefs,
+                                          rtol, atol, h_max, max_steps, state_bound, Y, work,
+                                          np.empty(NX, np.int64))
+    return status, t, work[rodas.STAGES].copy(), n_acc, n_rej
+
+
+@_jit_borrowing
+def thrust_loop(x0, t_out, P, Pm, breaks, coefs, rtol, atol, h_max, max_steps, state_bound,
+                Y, work, piv):
+    """:func:`integrate_thrust_into`'s loop on its scratch (work: the state x in row
+    rodas.STAGES at the end; piv: the pivots): no reference counting, no allocation (as
+    kernel.rodas_loop).  Returns (status, t, n_accepted, n_rejected)."""
+    n_out = t_out.shape[0]
     nx = kernel._integrated_states(P)
-    Pm = mode_parameters(P)
     S = rodas.STAGES
-    work = np.zeros((S + 8 + 3 * NX + 3, NX))
     K = work[:S]
     x, xn, xs, f0, fn, fs, ft, xe = (work[S], work[S + 1], work[S + 2], work[S + 3],
                                      work[S + 4], work[S + 5], work[S + 6], work[S + 7])
@@ -249,12 +260,13 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
     J = work[S + 8:S + 8 + NX]
     G = work[S + 8 + NX:S + 8 + 2 * NX]
     jac_scratch = work[S + 8 + 2 * NX:]
-    piv = np.empty(NX, np.int64)
-    x[:nx] = x0[:nx]
+    for m in range(nx):
+        x[m] = x0[m]
     t = t_out[0]
     t_end = t_out[n_out - 1]
     mode = start_mode(t, x, Pm, breaks, coefs, fs)
-    Y[0, :] = x
+    for m in range(NX):
+        Y[0, m] = x[m]
     j_out = 1
     sides = field(t, x, Pm, mode, breaks, coefs, f0)
     h = kernel.first_step(t_end - t, h_max)
@@ -266,9 +278,9 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
     at_switch = False  # the step was cut to end at the mode's located end
     while j_out < n_out:
         if n_acc + n_rej >= max_steps:
-            return TOO_MANY_STEPS, t, x.copy(), n_acc, n_rej
+            return TOO_MANY_STEPS, t, n_acc, n_rej
         if h < 1e-14 * max(1.0, abs(t)):
-            return STEP_TOO_SMALL, t, x.copy(), n_acc, n_rej
+            return STEP_TOO_SMALL, t, n_acc, n_rej
         t_stop = min(t_end, kernel._next_break(t, breaks))
         if t + h >= t_stop:
             h = t_stop - t
@@ -285,7 +297,7 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
             xn[m] = xs[m] + K[S - 1, m]  # stiffly accurate: the last stage's state
         err, finite = kernel._error_norm(x, xn, K[S - 1], nx, atol, rtol, state_bound)
         if not finite and h <= 1e-10:
-            return DIVERGED, t, x.copy(), n_acc, n_rej
+            return DIVERGED, t, n_acc, n_rej
         fac = 0.9 * err ** (-1.0 / rodas.ORDER) if err > 0.0 else 6.0
         if not finite or err > 1.0:  # not finite: maybe only a too-large step, retry smaller
             h *= 0.25 if not finite else (0.2 if rejected else max(0.2, min(1.0, fac)))
@@ -310,8 +322,8 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
         j_out = _write_outputs(t_out, j_out, t, h, x, f0, xn, fn, nx, Y, mode == RESTING)
         t = t_new
         j_out = kernel._fill_to_end(Y, j_out, t, t_end, xn, nx)
-        x[:] = xn
-        f0[:] = fn
+        for m in range(NX):
+            x[m], f0[m] = xn[m], fn[m]
         sides, fresh_jac, rejected = sides_new, False, False
         n_acc += 1
         h, h_resume = min(max(h_new, h_resume), h_max), 0.0
@@ -319,7 +331,7 @@ def integrate_thrust_into(x0, t_out, P, breaks, coefs, rtol, atol, h_max, max_st
             at_switch = False
             mode = _switch(t, x, Pm, mode, breaks, coefs, fs)
             sides = field(t, x, Pm, mode, breaks, coefs, f0)
-    return OK, t, x.copy(), n_acc, n_rej
+    return OK, t, n_acc, n_rej
 
 
 @_jit
