@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 
 def register(subparsers) -> None:
@@ -93,6 +94,32 @@ def _with_controller(robot, controller: dict):
     data = robot.to_dict()
     data["controller"] = controller
     return robot_from_dict(data, source=f"{robot.name} (warm-up)")
+
+
+def kernel_cache_files(package: Path) -> list[Path]:
+    """The kernel cache files under ``package`` that this numba would load: each index
+    (``__pycache__/*.nbi``) of this numba version whose source stamp is its source file's
+    content, and the kernels (``*.nbc``) it names.  Stale files (an older source, another numba)
+    are left out: the build backend ships these in the wheel."""
+    import pickle
+
+    import numba
+
+    from ..common import jit
+
+    files = []
+    for index in sorted(package.glob("**/__pycache__/*.nbi")):
+        source = index.parent.parent / (index.name.split(".", 1)[0] + ".py")
+        if not source.is_file():
+            continue
+        with open(index, "rb") as f:
+            if pickle.load(f) != numba.__version__:
+                continue
+            stamp, overloads = pickle.loads(f.read())
+        if stamp == jit.source_stamp(str(source)):
+            kernels = [index.parent / name for name in sorted(set(overloads.values()))]
+            files += [index, *[k for k in kernels if k.is_file()]]
+    return files
 
 
 def cmd_warmup(args) -> int:

@@ -13,6 +13,8 @@ cache miss), so the first run's wait is explained.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import os
 import stat
 import sys
@@ -79,12 +81,66 @@ def _preload_cython_blas() -> None:
         sys.modules.pop("scipy.linalg.cython_blas", None)
 
 
+# --------------------------------------------------------------------------- kernels by content
+# The in-tree cache (numba's ``__pycache__/*.nbi`` index and ``*.nbc`` kernels beside each source)
+# stamped by the source's content, for scarasim's own files: a wheel's prebuilt kernels
+# (build_backend/) then load after pip installs them with new file times, as do a checkout's
+# after git touches its files.  numba 0.68 (here) stamps by content itself; older releases
+# (0.58, the floor) by the file's time and size.  Whether a kernel fits stays numba's check: its version, the Python,
+# the function's bytecode, the signature and the CPU.
+_PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the scarasim folder
+
+
+@functools.lru_cache(maxsize=None)
+def _content_hash(path: str, mtime_ns: int, size: int) -> bytes:
+    with open(path, "rb") as f:  # (time and size in the key: a file edited while running)
+        return hashlib.sha256(f.read()).digest()
+
+
+def source_stamp(path: str) -> bytes:
+    """The stamp an index of scarasim's kernel cache carries: the sha256 of the source file."""
+    st = os.stat(path)
+    return _content_hash(path, st.st_mtime_ns, st.st_size)
+
+
+def _is_own_source(path: str) -> bool:
+    root = os.path.join(_PACKAGE_ROOT, "")
+    return os.path.abspath(path).startswith(root)
+
+
+def _register_content_locator(caching) -> type:
+    """Put the content-stamped in-tree locator first in numba's list, once."""
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # (_CacheImpl in older numba)
+    for cls in impl._locator_classes:
+        if cls.__name__ == "ScarasimCacheLocator":
+            return cls
+
+    class ScarasimCacheLocator(caching.InTreeCacheLocator):
+        """numba's in-tree cache, stamped by content, for scarasim's own sources only (with
+        NUMBA_CACHE_DIR set, or where ``__pycache__`` is not writable, numba's own locators)."""
+
+        def get_source_stamp(self):
+            return source_stamp(self._py_file)
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if caching.config.CACHE_DIR or not _is_own_source(py_file):
+                return None
+            return super().from_function(py_func, py_file)
+
+    impl._locator_classes.insert(0, ScarasimCacheLocator)
+    return ScarasimCacheLocator
+# --------------------------------------------------------------------------- (end)
+
+
 try:
     if os.environ.get("NUMBA_DISABLE_JIT") == "1":
         raise ImportError
     import numba
+    from numba.core import caching
 
     _preload_cython_blas()
+    CacheLocator = _register_content_locator(caching)
 
     # IEEE arithmetic as written: a function gives the same bits whether it runs alone or
     # inlined into a batch loop (simulate_batch equals one-by-one runs exactly).  Measured:

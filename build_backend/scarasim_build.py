@@ -1,0 +1,165 @@
+"""scarasim's build backend: setuptools' (``setuptools.build_meta``), whose wheel also carries the
+compiled simulation kernels (issue 15).
+
+``pip install .``, ``pip wheel .``, ``python -m build`` and ``pip install scarasim-X.tar.gz`` all
+build the wheel here: after setuptools has built it, ``scarasim warmup`` runs once against the
+built package (numba compiles every kernel into its in-tree cache, ``__pycache__/*.nbi|nbc``,
+one to a few minutes), and the cache files are added to the wheel and its RECORD.  The first
+command after the install then loads the kernels instead of compiling them: common/jit.py stamps
+the cache by the sources' content, so the install's new file times keep it valid.  numba
+itself decides whether a kernel fits: the same numba, Python and CPU as at the build (a wheel
+built elsewhere compiles at its first run, with the one line saying so).
+
+An editable install (``pip install -e .``) warms the source tree up in place.  A tree that holds
+valid kernels already (after ``make`` or a warm-up) lends them to the build, which then only
+loads them (seconds); ``SCARASIM_KERNEL_SEED=FOLDER`` names another package folder to borrow
+from (the tests do).  ``SCARASIM_PRECOMPILE=0`` builds the plain wheel (and asks for no numba
+at build time): for a wheel meant for other machines.  Where numba cannot be imported at build
+time (``--no-build-isolation`` without it) or the warm-up fails, the plain wheel is built, with
+a line on stderr; its first run compiles.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+from setuptools import build_meta as _setuptools
+from setuptools.build_meta import *  # noqa: F401,F403 - the hooks not wrapped below
+
+# what the warm-up imports (the runtime dependencies but matplotlib), for the build environment
+KERNEL_REQUIRES = ["numba", "numpy", "scipy", "tqdm", "tomli>=2.0; python_version < '3.11'"]
+PACKAGE = "scarasim"
+_WARM_UP = ("import json, sys\n"
+            "from pathlib import Path\n"
+            "from scarasim.cli import warmup\n"
+            "warmup.warm_up()\n"
+            "files = warmup.kernel_cache_files(Path(sys.argv[1]))\n"
+            "Path(sys.argv[2]).write_text(json.dumps([str(f) for f in files]))\n")
+
+
+def _precompile() -> bool:
+    return os.environ.get("SCARASIM_PRECOMPILE", "1") != "0"
+
+
+def _say(message: str) -> None:
+    print(f"scarasim build: {message}", file=sys.stderr, flush=True)
+
+
+def get_requires_for_build_wheel(config_settings=None):
+    extra = KERNEL_REQUIRES if _precompile() else []
+    return [*_setuptools.get_requires_for_build_wheel(config_settings), *extra]
+
+
+def get_requires_for_build_editable(config_settings=None):
+    extra = KERNEL_REQUIRES if _precompile() else []
+    return [*_setuptools.get_requires_for_build_editable(config_settings), *extra]
+
+
+def build_wheel(wheel_directory, config_settings=None, metadata_directory=None):
+    name = _setuptools.build_wheel(wheel_directory, config_settings, metadata_directory)
+    if _precompile() and _numba_importable():
+        _add_kernels(Path(wheel_directory) / name)
+    return name
+
+
+def build_editable(wheel_directory, config_settings=None, metadata_directory=None):
+    name = _setuptools.build_editable(wheel_directory, config_settings, metadata_directory)
+    if _precompile() and _numba_importable():
+        package = Path("src", PACKAGE).resolve()
+        _say("compiling the simulation kernels in the source tree (once; later builds load them)")
+        with tempfile.TemporaryDirectory(prefix="scarasim-kernels-") as tmp:
+            _warm_up(package.parent, package, Path(tmp, "files.json"))
+    return name
+
+
+def _numba_importable() -> bool:
+    import importlib.util
+
+    if importlib.util.find_spec("numba") is None:
+        _say("numba is not importable here: no compiled kernels in the wheel "
+             "(its first run compiles them)")
+        return False
+    return True
+
+
+def _add_kernels(wheel: Path) -> None:
+    """Compile the kernels against the wheel's own files and add their cache files to it."""
+    with tempfile.TemporaryDirectory(prefix="scarasim-kernels-") as tmp:
+        root = Path(tmp, "tree")
+        with zipfile.ZipFile(wheel) as whl:
+            whl.extractall(root, [n for n in whl.namelist() if n.startswith(PACKAGE + "/")])
+        package = root / PACKAGE
+        lent = _borrow_kernels(package)
+        _say("compiling the simulation kernels into the wheel (one to a few minutes; "
+             "SCARASIM_PRECOMPILE=0 skips)" if not lent else
+             f"loading the {lent} cached kernel files of the source tree into the wheel")
+        files = _warm_up(root, package, Path(tmp, "files.json"))
+        if files:
+            _append_to_wheel(wheel, root, files)
+            _say(f"added {len(files)} kernel cache files to {wheel.name}")
+
+
+def _borrow_kernels(package: Path) -> int:
+    """Copy the kernel cache of the tree being built (or SCARASIM_KERNEL_SEED's) into the built
+    package: valid kernels then load instead of compiling; the stale ones are left out later."""
+    seed = Path(os.environ.get("SCARASIM_KERNEL_SEED") or Path("src", PACKAGE))
+    copied = 0
+    for cached in sorted(seed.glob("**/__pycache__/*.nb[ic]")):
+        target = package / cached.relative_to(seed)
+        if target.parent.parent.is_dir():  # a source folder the wheel has
+            target.parent.mkdir(exist_ok=True)
+            shutil.copyfile(cached, target)
+            copied += 1
+    return copied
+
+
+def _warm_up(root: Path, package: Path, listing: Path) -> list[Path]:
+    """Run ``scarasim warmup`` on the package under root in a fresh process; the cache files it
+    leaves that numba would load (an empty list, with a line saying why, if it failed)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "NUMBA_DISABLE_JIT")}
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(root), env.get("PYTHONPATH")]))
+    p = subprocess.run([sys.executable, "-c", _WARM_UP, str(package), str(listing)], cwd=root,
+                       env=env, capture_output=True, text=True)
+    if p.returncode != 0:
+        tail = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
+        _say(f"the kernels did not compile ({tail}): none in the wheel (its first run compiles)")
+        return []
+    return [Path(f) for f in json.loads(listing.read_text())]
+
+
+def _record_line(arcname: str, data: bytes) -> str:
+    digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
+    return f"{arcname},sha256={digest},{len(data)}"
+
+
+def _append_to_wheel(wheel: Path, root: Path, files: list[Path]) -> None:
+    """Rewrite the wheel with the files added (before its .dist-info, RECORD last), atomically."""
+    part = wheel.with_name(wheel.name + ".part")
+    with zipfile.ZipFile(wheel) as old, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as new:
+        items = old.infolist()
+        record = next(i for i in items if i.filename.endswith(".dist-info/RECORD"))
+        own = record.filename + ","
+        lines = [ln for ln in old.read(record).decode().splitlines()
+                 if ln and not ln.startswith(own)]
+        meta = [i for i in items if ".dist-info/" in i.filename and i is not record]
+        for item in [i for i in items if ".dist-info/" not in i.filename]:
+            new.writestr(item, old.read(item))
+        for path in files:
+            arcname, data = path.relative_to(root).as_posix(), path.read_bytes()
+            info = zipfile.ZipInfo(arcname, date_time=record.date_time)
+            info.external_attr, info.compress_type = 0o644 << 16, zipfile.ZIP_DEFLATED
+            new.writestr(info, data)
+            lines.append(_record_line(arcname, data))
+        for item in meta:
+            new.writestr(item, old.read(item))
+        new.writestr(record, "\n".join([*lines, own + ","]) + "\n")
+    os.replace(part, wheel)

@@ -1,0 +1,112 @@
+"""The kernels' cache stamped by content (common/jit.py, issue 15): a cached kernel loads after
+its source file gets a new time (pip installs a wheel's files with the time of the install, git
+checks files out with the time of the checkout) and compiles again when its content changes,
+even at the same size and time.  Each case builds a fresh dispatcher from the module file, as a
+new process would, and counts numba's compile events (a cache load raises none)."""
+
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+
+import pytest
+
+from scarasim.common import jit
+
+pytestmark = pytest.mark.skipif(not jit.COMPILED, reason="needs numba")
+
+MODULE = "def twice(x):\n    return 2.0 * x\n"
+_names = itertools.count()
+
+
+def _fresh_kernel(path: Path):
+    """The module's function compiled through scarasim's jit, from its source as a new process
+    reads it (compiled from the text: no .pyc, whose check is the file's time and size)."""
+    jit._content_hash.cache_clear()  # (a new process hashes afresh)
+    namespace = {"__name__": f"_cache_probe_{next(_names)}"}
+    exec(compile(path.read_text(), str(path), "exec"), namespace)
+    return jit.jit(namespace["twice"])
+
+
+def _call_counting_compiles(kernel, x: float) -> tuple[float, int]:
+    from numba.core import event
+
+    class Count(event.Listener):
+        n = 0
+
+        def on_start(self, ev) -> None:
+            self.n += 1
+
+        def on_end(self, ev) -> None:
+            pass
+
+    counter = Count()
+    with event.install_listener("numba:compile", counter):
+        value = kernel(x)
+    return value, counter.n
+
+
+@pytest.fixture
+def own_folder(tmp_path, monkeypatch) -> Path:
+    """tmp_path taken for scarasim's package folder, numba's NUMBA_CACHE_DIR unset."""
+    import numba
+
+    monkeypatch.setattr(jit, "_PACKAGE_ROOT", str(tmp_path))
+    monkeypatch.setattr(numba.config, "CACHE_DIR", "")
+    return tmp_path
+
+
+def test_a_new_file_time_keeps_the_cache_and_new_content_compiles(own_folder):
+    source = own_folder / "kernels.py"
+    source.write_text(MODULE)
+    kernel = _fresh_kernel(source)
+    assert isinstance(kernel._cache._impl.locator, jit.CacheLocator)
+    assert _call_counting_compiles(kernel, 1.5) == (3.0, 1)
+    assert len(list((own_folder / "__pycache__").glob("kernels.twice-1.py*.nbi"))) == 1
+    st = source.stat()
+    os.utime(source, ns=(st.st_atime_ns, st.st_mtime_ns + 3_600 * 10**9))  # an hour later
+    assert _call_counting_compiles(_fresh_kernel(source), 1.5) == (3.0, 0)  # loaded
+    # the same size, time and bytecode (only a constant differs): the content decides
+    source.write_text(MODULE.replace("2.0", "3.0"))
+    os.utime(source, ns=(st.st_atime_ns, st.st_mtime_ns + 3_600 * 10**9))
+    assert source.stat().st_size == st.st_size
+    assert _call_counting_compiles(_fresh_kernel(source), 1.5) == (4.5, 1)
+    assert _call_counting_compiles(_fresh_kernel(source), 1.5) == (4.5, 0)
+
+
+def test_the_index_carries_the_sources_sha256(own_folder):
+    import hashlib
+
+    source = own_folder / "kernels.py"
+    source.write_text(MODULE)
+    kernel = _fresh_kernel(source)
+    kernel(1.0)
+    assert jit.source_stamp(str(source)) == hashlib.sha256(MODULE.encode()).digest()
+    assert kernel._cache._cache_file._source_stamp == jit.source_stamp(str(source))
+
+
+def test_other_files_and_a_chosen_cache_folder_keep_numbas_locators(tmp_path, monkeypatch):
+    import numba
+    from numba.core import caching
+
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    (outside / "kernels.py").write_text(MODULE)
+    monkeypatch.setattr(jit, "_PACKAGE_ROOT", str(tmp_path / "scarasim"))
+    monkeypatch.setattr(numba.config, "CACHE_DIR", "")
+    locator = _fresh_kernel(outside / "kernels.py")._cache._impl.locator
+    assert type(locator) is caching.InTreeCacheLocator  # not scarasim's: numba's own
+    monkeypatch.setattr(jit, "_PACKAGE_ROOT", str(outside))
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "chosen"))
+    locator = _fresh_kernel(outside / "kernels.py")._cache._impl.locator
+    assert type(locator) is caching.UserProvidedCacheLocator  # NUMBA_CACHE_DIR is obeyed
+
+
+def test_the_locator_is_registered_once_and_first():
+    from numba.core import caching
+
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    assert impl._locator_classes[0] is jit.CacheLocator
+    assert jit._register_content_locator(caching) is jit.CacheLocator
+    assert [c.__name__ for c in impl._locator_classes].count("ScarasimCacheLocator") == 1
