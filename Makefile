@@ -5,7 +5,8 @@
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
-PIP    := $(PY) -m pip
+# the editable installs skip the build backend's warm-up: `scarasim warmup` below compiles once
+PIP    := SCARASIM_PRECOMPILE=0 $(PY) -m pip
 
 .PHONY: demo test docs bench clean chromium
 

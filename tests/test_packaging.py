@@ -130,9 +130,14 @@ def _clean_env(**extra) -> dict[str, str]:
 def dist(tmp_path_factory) -> Path:
     pytest.importorskip("build")
     out = tmp_path_factory.mktemp("dist")
-    # sdist first, then the wheel from the unpacked sdist: the sdist is shown to build
+    # sdist first, then the wheel from the unpacked sdist: the sdist is shown to build.  The
+    # wheel's kernels are this checkout's (filled by `scarasim warmup`), lent to the build,
+    # which loads them: a cold compile took 100-250 s on two busy cores
+    # (benchmarks/bench_first_install.py measures that path)
     p = subprocess.run([sys.executable, "-m", "build", "--outdir", str(out), str(ROOT)],
-                       capture_output=True, text=True, env=_clean_env())
+                       capture_output=True, text=True,
+                       env=_clean_env(SCARASIM_PRECOMPILE="1",
+                                      SCARASIM_KERNEL_SEED=str(ROOT / "src" / "scarasim")))
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     return out
 
@@ -170,69 +175,95 @@ def test_wheel_carries_the_package_data(dist):
     assert not [n for n in names if n.startswith("tests/")]
 
 
-def _seed_kernel_cache(package: Path) -> int:
-    """Copy this checkout's compiled kernels (numba's cache beside the sources, which `scarasim
-    warmup` filled) into the installed package, its sources given this checkout's timestamps.
-    numba loads a cached kernel only while its source file's size and time, the numba version
-    and the CPU are the ones it was compiled for, and compiles it otherwise: the installed
-    kernels then load as this checkout's do, in seconds instead of a cold compile's minutes.
-    Returns the number of files copied (0 where the cache is elsewhere: then they compile)."""
-    src = ROOT / "src" / "scarasim"
-    copied = 0
-    for cached in sorted(src.rglob("__pycache__/*.nb[ic]")):
-        source = cached.parent.parent / (cached.name.split(".", 1)[0] + ".py")
-        installed = package / source.relative_to(src)
-        if not installed.is_file():
-            continue
-        st = source.stat()
-        os.utime(installed, ns=(st.st_atime_ns, st.st_mtime_ns))
-        (installed.parent / "__pycache__").mkdir(exist_ok=True)
-        shutil.copyfile(cached, installed.parent / "__pycache__" / cached.name)
-        copied += 1
-    return copied
-
-
 @pytest.mark.packaging
-def test_wheel_in_a_fresh_venv_runs_examples_and_demo_from_another_folder(dist, tmp_path):
+def test_wheel_carries_the_compiled_kernels(dist):
+    """The build backend's warm-up: numba's cache files of the kernels, each in RECORD."""
+    with zipfile.ZipFile(_only(dist, "scarasim-*.whl")) as whl:
+        names = set(whl.namelist())
+        record = whl.read(next(n for n in names if n.endswith(".dist-info/RECORD"))).decode()
+    kernels = {n for n in names if re.search(r"/__pycache__/[^/]+\.nb[ic]$", n)}
+    listed = {line.split(",", 1)[0] for line in record.splitlines()}
+    assert kernels <= listed
+    py = f"py{sys.version_info[0]}{sys.version_info[1]}"
+    for stem in ("sim/__pycache__/kernel.integrate-", "sim/__pycache__/csv_format._format_rows-",
+                 "model/__pycache__/fastkin."):
+        found = {n for n in kernels if n.startswith(f"scarasim/{stem}")}
+        assert any(n.endswith(f".{py}.nbi") for n in found), stem
+        assert any(n.endswith(".nbc") for n in found), stem
+    assert not [n for n in names if n.endswith(".pyc")]
+
+
+@pytest.fixture(scope="module")
+def venv(dist, tmp_path_factory):
     """A plain venv (no --system-site-packages) with the wheel and its dependencies from pip:
-    the dependencies are installed, not borrowed.  The kernels are not compiled again: a cold
-    compile took 100-250 s of this test on two busy cores, and the same sources with the same
-    numba compile the same (the suite's install step `scarasim warmup` shows it compiles)."""
-    venv = tmp_path / "venv"
+    the dependencies are installed, not borrowed."""
+    venv = tmp_path_factory.mktemp("installed") / "venv"
     # this interpreter's pip installs into it (--python): bootstrapping a pip into the venv
     # took seconds and is no part of the wheel; no byte-compiling of the dependencies either
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
-    py, exe = venv / "bin" / "python", venv / "bin" / "scarasim"
-    p = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q",
-                        "--no-compile", str(_only(dist, "scarasim-*.whl"))],
+    p = subprocess.run([sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"),
+                        "install", "-q", "--no-compile", str(_only(dist, "scarasim-*.whl"))],
                        capture_output=True, text=True, env=_clean_env())
     assert p.returncode == 0, p.stderr[-3000:]
+    yield venv
+    shutil.rmtree(venv, ignore_errors=True)  # ~0.5 GB
+
+
+# `scarasim ARGS` with numba's compile events counted (a kernel loaded from the cache raises none)
+COUNTING = """import sys
+from numba.core import event
+compiled = []
+class Compiles(event.Listener):
+    on_start = lambda self, ev: compiled.append(ev.data.get("dispatcher"))
+    on_end = lambda self, ev: None
+event.register("numba:compile", Compiles())
+from scarasim.cli.main import main
+code = main(sys.argv[1:])
+print("compiled:", sorted({getattr(d, "__name__", "?") for d in compiled}), file=sys.stderr)
+sys.exit(code)
+"""
+
+
+@pytest.mark.packaging
+def test_the_first_simulate_after_installing_the_wheel_compiles_nothing(venv, tmp_path):
+    """Issue 15: the kernels come with the wheel, though pip gave every file a new time."""
+    env = {k: v for k, v in _clean_env().items() if k != "NUMBA_CACHE_DIR"}
+    p = subprocess.run([str(venv / "bin" / "python"), "-c", COUNTING, "simulate", "paper-3",
+                        "--no-figures", "--out", "run"], cwd=tmp_path, capture_output=True,
+                       text=True, env=env)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.stderr.splitlines()[-1] == "compiled: []", p.stderr[-3000:]
+    assert (tmp_path / "run" / "timeseries.csv").is_file()
+
+
+@pytest.mark.packaging
+def test_wheel_in_a_fresh_venv_runs_examples_and_demo_from_another_folder(venv, tmp_path):
+    """The installed wheel, run from another folder; its demo compiles no kernel (numba says
+    so on stdout with NUMBA_DEBUG_CACHE=1: "data saved" for each kernel it compiles)."""
+    py, exe = venv / "bin" / "python", venv / "bin" / "scarasim"
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = {k: v for k, v in _clean_env().items() if k != "NUMBA_CACHE_DIR"}
-    try:
-        where = subprocess.run([str(py), "-c", "import scarasim; print(scarasim.__file__)"],
-                               cwd=work, capture_output=True, text=True, env=env, check=True)
-        assert where.stdout.startswith(str(venv)), where.stdout  # not this checkout
-        _seed_kernel_cache(Path(where.stdout.strip()).parent)
-        p = subprocess.run([str(exe), "examples", "ex"], cwd=work, capture_output=True,
-                           text=True, env=env)
-        assert p.returncode == 0, p.stderr
-        assert sorted(f.name for f in (work / "ex").iterdir()) == sorted(SHIPPED)
-        p = subprocess.run([str(exe), "robot", "check", "ex/my_robot.toml"], cwd=work,
-                           capture_output=True, text=True, env=env)
-        assert p.returncode == 0 and "desk-scara" in p.stdout, p.stderr
-        p = subprocess.run([str(exe), "demo", "--out", "out2"], cwd=work, capture_output=True,
-                           text=True, env=env)
-        assert p.returncode == 0, p.stderr[-3000:]
-        assert p.stderr == ""  # no terminal: no progress bar
-        summary = (work / "out2" / "summary.txt").read_text()
-        for case in ("paper-1", "paper-2", "paper-3"):
-            assert re.search(rf"^{case} ", summary, re.M), summary
-            assert (work / "out2" / case / "summary.json").is_file()
-        json.loads((work / "out2" / "summary.json").read_text())
-    finally:
-        shutil.rmtree(venv, ignore_errors=True)  # ~0.5 GB
+    where = subprocess.run([str(py), "-c", "import scarasim; print(scarasim.__file__)"],
+                           cwd=work, capture_output=True, text=True, env=env, check=True)
+    assert where.stdout.startswith(str(venv)), where.stdout  # not this checkout
+    p = subprocess.run([str(exe), "examples", "ex"], cwd=work, capture_output=True,
+                       text=True, env=env)
+    assert p.returncode == 0, p.stderr
+    assert sorted(f.name for f in (work / "ex").iterdir()) == sorted(SHIPPED)
+    p = subprocess.run([str(exe), "robot", "check", "ex/my_robot.toml"], cwd=work,
+                       capture_output=True, text=True, env=env)
+    assert p.returncode == 0 and "desk-scara" in p.stdout, p.stderr
+    p = subprocess.run([str(exe), "demo", "--out", "out2"], cwd=work, capture_output=True,
+                       text=True, env={**env, "NUMBA_DEBUG_CACHE": "1"})
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "[cache] data loaded" in p.stdout and "[cache] data saved" not in p.stdout
+    assert p.stderr == ""  # no terminal: no progress bar
+    summary = (work / "out2" / "summary.txt").read_text()
+    for case in ("paper-1", "paper-2", "paper-3"):
+        assert re.search(rf"^{case} ", summary, re.M), summary
+        assert (work / "out2" / case / "summary.json").is_file()
+    json.loads((work / "out2" / "summary.json").read_text())
 
 
 # --------------------------------------------------------------------------- Python versions

@@ -10,6 +10,7 @@ import base64
 import csv
 import hashlib
 import io
+import shutil
 import sys
 import zipfile
 from pathlib import Path
@@ -114,7 +115,7 @@ def test_only_fresh_cache_files_are_shipped(tmp_path, monkeypatch):
     monkeypatch.setattr(numba.config, "CACHE_DIR", "")
     source = tmp_path / "kernels.py"
 
-    def compiled(text: str, *args) -> None:
+    def compiled(text: str, *args):
         source.write_text(text)
         jit._content_hash.cache_clear()
         namespace = {"__name__": "_ship_probe"}
@@ -122,14 +123,19 @@ def test_only_fresh_cache_files_are_shipped(tmp_path, monkeypatch):
         kernel = jit.jit(namespace["f"])
         for x in args:
             kernel(x)
+        return kernel  # (alive: the files shipped are those of the kernels in use)
 
-    compiled("def f(x):\n    return x + 1\n", 1.0, 1)  # two signatures: two kernel files
+    used = [compiled("def f(x):\n    return x + 1\n", 1.0, 1)]  # two signatures: two files
     cache = tmp_path / "__pycache__"
     index = next(cache.glob("kernels.f-1.*.nbi"))
+    # the same files for another module that no kernel in this process uses: not shipped
+    shutil.copyfile(source, tmp_path / "unused.py")
+    for f in cache.glob("kernels.*"):
+        shutil.copyfile(f, cache / f.name.replace("kernels.", "unused."))
     assert [p.name for p in kernel_cache_files(tmp_path)] == [
         index.name, index.name[:-4] + ".1.nbc", index.name[:-4] + ".2.nbc"]
     (cache / (index.name[:-4] + ".7.nbc")).write_bytes(b"named by no index")
-    compiled("def f(x):\n    return x + 2\n", 1.0)  # one signature again: files 2 and 7 stale
+    used.append(compiled("def f(x):\n    return x + 2\n", 1.0))  # one signature: 2 and 7 stale
     assert [p.name for p in kernel_cache_files(tmp_path)][1:] == [index.name[:-4] + ".1.nbc"]
     source.write_text("def f(x):\n    return x + 3\n")  # edited since: the index is stale
     jit._content_hash.cache_clear()

@@ -42,6 +42,7 @@ def _paper_paths() -> None:
 
     from ..jobs.drilling import ordering  # the hole order (drill, CAM programs)
     from ..model import fastkin
+    from ..sim import metrics
     from ..sim.batch import simulate_batch
     from ..sim.simulation import kinematic_run, simulate
 
@@ -55,6 +56,7 @@ def _paper_paths() -> None:
     nodes = np.array([[0.0, 0.0], [0.1, 0.2], [0.3, 0.1], [0.2, 0.4]])
     ordering.order_route(ordering.rapid_time_matrix(nodes, [1.0, 1.0], [2.0, 2.0], "quintic"), 0)
     ordering.rapid_times_along(nodes, [0, 1, 2, 3], [1.0, 1.0], [2.0, 2.0], "trapezoidal")
+    metrics.path_deviation(nodes, nodes[::-1])  # the figures' distance to the path
 
 
 def _sampled_and_plant_paths() -> None:
@@ -97,10 +99,11 @@ def _with_controller(robot, controller: dict):
 
 
 def kernel_cache_files(package: Path) -> list[Path]:
-    """The kernel cache files under ``package`` that this numba would load: each index
-    (``__pycache__/*.nbi``) of this numba version whose source stamp is its source file's
-    content, and the kernels (``*.nbc``) it names.  Stale files (an older source, another numba)
-    are left out: the build backend ships these in the wheel."""
+    """The cache files under ``package`` of the kernels this process used (compiled or loaded)
+    that this numba would load: each one's index (``__pycache__/*.nbi``) where it carries this
+    numba version and its source's content stamp, and the kernels (``*.nbc``) it names.  Stale
+    files (an older source, another numba) and the kernels of other uses are left out: the
+    build backend ships these in the wheel after :func:`warm_up`."""
     import pickle
 
     import numba
@@ -108,18 +111,33 @@ def kernel_cache_files(package: Path) -> list[Path]:
     from ..common import jit
 
     files = []
-    for index in sorted(package.glob("**/__pycache__/*.nbi")):
+    for index in _used_indexes(package):
         source = index.parent.parent / (index.name.split(".", 1)[0] + ".py")
-        if not source.is_file():
-            continue
         with open(index, "rb") as f:
             if pickle.load(f) != numba.__version__:
                 continue
             stamp, overloads = pickle.loads(f.read())
-        if stamp == jit.source_stamp(str(source)):
+        if source.is_file() and stamp == jit.source_stamp(str(source)):
             kernels = [index.parent / name for name in sorted(set(overloads.values()))]
             files += [index, *[k for k in kernels if k.is_file()]]
     return files
+
+
+def _used_indexes(package: Path) -> list[Path]:
+    """The cache index files under package of the dispatchers holding a compiled kernel."""
+    import gc
+
+    from numba.core.dispatcher import Dispatcher
+
+    root = package.resolve()
+    found = set()
+    for obj in gc.get_objects():
+        if issubclass(type(obj), Dispatcher) and obj.overloads:  # (type: no weak proxies)
+            cache_file = getattr(getattr(obj, "_cache", None), "_cache_file", None)
+            index = Path(getattr(cache_file, "_index_path", "")).resolve()
+            if index.is_file() and root in index.parents:
+                found.add(index)
+    return sorted(found)
 
 
 def cmd_warmup(args) -> int:
