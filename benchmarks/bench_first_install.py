@@ -4,9 +4,10 @@ first result), measured on the whole path, once each (a first run happens once):
 1. the source tree copied without any compiled kernels (a fresh clone: nothing to borrow);
 2. ``pip install .`` of the copy into a fresh venv: the build backend compiles the kernels into
    the wheel (build_backend/scarasim_build.py); the install's wall time;
-3. in that venv, the first ``scarasim simulate paper-3 --no-figures --out D`` and then the first
-   ``scarasim demo --out D``: the seconds numba spends compiling scarasim's kernels (its
-   "numba:compile" events, outermost only), the command's wall and CPU time;
+3. in that venv, the first ``scarasim simulate paper-3 --no-figures --out D``, then the first
+   ``scarasim demo --out D`` and ``scarasim drill drill_job.toml --out D``: the seconds numba
+   spends compiling scarasim's kernels (its "numba:compile" events, outermost only), the
+   command's wall and CPU time;
 4. the peer, with ``--peer``: the same with ``SCARASIM_PRECOMPILE=0`` (the plain wheel, what
    ``pip install .`` gave before): its install and its first run, which compiles instead.
 
@@ -101,14 +102,14 @@ def measure(label: str, tree: Path, tmp: Path, **env) -> dict:
     venv, work = tmp / f"venv-{label}", tmp / f"work-{label}"
     work.mkdir()
     installed = install(tree, venv, **env)
-    runs = {"install_s": installed,
-            "simulate": first_run(venv, work, "simulate", "paper-3", "--no-figures", "--out", "s"),
-            "demo": first_run(venv, work, "demo", "--out", "d")}
-    print(f"{label:>30}: pip install . {installed:6.1f} s;  first simulate paper-3: compiling "
-          f"{runs['simulate']['compile_s']:6.2f} s ({runs['simulate']['compiles']} kernels), wall "
-          f"{runs['simulate']['wall_s']:6.2f} s, CPU {runs['simulate']['cpu_s']:6.2f} s;  "
-          f"then demo: compiling {runs['demo']['compile_s']:6.2f} s, wall "
-          f"{runs['demo']['wall_s']:6.2f} s", flush=True)
+    print(f"{label}: pip install . {installed:.1f} s", flush=True)
+    runs = {"install_s": installed}
+    for name, args in (("simulate", ["paper-3", "--no-figures", "--out", "s"]),
+                       ("demo", ["--out", "d"]), ("examples", ["ex"]),
+                       ("drill", ["ex/drill_job.toml", "--out", "dr"])):
+        runs[name] = run = first_run(venv, work, name, *args)
+        print(f"  first {name:>8}: compiling {run['compile_s']:7.2f} s ({run['compiles']} "
+              f"kernels), wall {run['wall_s']:7.2f} s, CPU {run['cpu_s']:7.2f} s", flush=True)
     shutil.rmtree(venv, ignore_errors=True)  # ~0.5 GB each
     return runs
 
