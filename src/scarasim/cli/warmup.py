@@ -1,4 +1,5 @@
-"""`scarasim warmup`: compile the simulation kernels now and cache them (make's install step)."""
+"""`scarasim warmup`: compile the simulation kernels now and cache them (make's install step,
+and the build backend's while it builds a wheel: build_backend/scarasim_build.py)."""
 
 from __future__ import annotations
 
@@ -11,8 +12,11 @@ def register(subparsers) -> None:
         "warmup", help="compile and cache the simulation kernels now (run once after install)",
         description="Compile the compiled kernels (simulate, simulate_batch, drilling, batch "
                     "kinematics, sampled controllers, real plants) and cache them on disk, so "
-                    "the first real command does not wait for the compiler.  Run once after "
-                    "installing; a run with the cache in place only loads it.")
+                    "the first real command does not wait for the compiler.  `pip install .` "
+                    "does this while it builds the wheel, whose kernels then load; run it once "
+                    "after an install whose wheel carries none (built on another machine, or "
+                    "with SCARASIM_PRECOMPILE=0 as make's editable install).  A run with the "
+                    "cache in place only loads it.")
     p.set_defaults(func=cmd_warmup)
 
 
