@@ -125,7 +125,9 @@ def _borrow_kernels(package: Path) -> int:
 def _warm_up(root: Path, package: Path, listing: Path) -> list[Path]:
     """Run ``scarasim warmup`` on the package under root in a fresh process; the cache files it
     leaves that numba would load (an empty list, with a line saying why, if it failed)."""
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "NUMBA_DISABLE_JIT")}
+    # numba's own cache folder, no JIT, fastmath (not in numba's cache key): not for a wheel
+    unset = ("NUMBA_CACHE_DIR", "NUMBA_DISABLE_JIT", "SCARASIM_FASTMATH")
+    env = {k: v for k, v in os.environ.items() if k not in unset}
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(root), env.get("PYTHONPATH")]))
     p = subprocess.run([sys.executable, "-c", _WARM_UP, str(package), str(listing)], cwd=root,
                        env=env, capture_output=True, text=True)

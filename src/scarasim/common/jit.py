@@ -1,8 +1,10 @@
 """Compilation switches shared by the compiled modules (kernel, metrics, fastkin).
 
 numba compiles the decorated functions to machine code, cached on disk (``cache=True``) so a
-second process loads them instead of compiling.  Without numba, or with NUMBA_DISABLE_JIT=1,
-the same functions run as plain Python: slower, same numbers (to rounding).
+second process loads them instead of compiling; the cache beside the sources is stamped by their
+content, so the kernels a wheel carries (build_backend/) load after pip installs it.  Without
+numba, or with NUMBA_DISABLE_JIT=1, the same functions run as plain Python: slower, same
+numbers (to rounding).
 
 Where neither the package folder nor the user's cache folder is writable, numba refuses to
 cache ("no locator available"); the kernels are then cached in a private folder under the
@@ -86,8 +88,8 @@ def _preload_cython_blas() -> None:
 # stamped by the source's content, for scarasim's own files: a wheel's prebuilt kernels
 # (build_backend/) then load after pip installs them with new file times, as do a checkout's
 # after git touches its files.  numba 0.68 (here) stamps by content itself; older releases
-# (0.58, the floor) by the file's time and size.  Whether a kernel fits stays numba's check: its version, the Python,
-# the function's bytecode, the signature and the CPU.
+# (0.58, the floor) by the file's time and size.  Whether a kernel fits stays numba's check:
+# its version, the Python, the function's bytecode, the signature and the CPU.
 _PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the scarasim folder
 
 
