@@ -154,7 +154,8 @@ def test_sdist_carries_what_its_tests_need(dist):
         names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
     need = {"tests/conftest.py", "tests/data/asym.toml", "tests/test_packaging.py",
             "docs/model.md", "docs/architecture.md", "LICENSE", "README.md", "Makefile",
-            "pyproject.toml", *(f"examples/{n}" for n in SHIPPED),
+            "pyproject.toml", "build_backend/scarasim_build.py",
+            *(f"examples/{n}" for n in SHIPPED),
             *(f"src/scarasim/examples/{n}" for n in SHIPPED)}
     assert need <= names, sorted(need - names)
     assert not [n for n in names if "__pycache__" in n]
