@@ -103,10 +103,42 @@ def test_other_files_and_a_chosen_cache_folder_keep_numbas_locators(tmp_path, mo
     assert type(locator) is caching.UserProvidedCacheLocator  # NUMBA_CACHE_DIR is obeyed
 
 
-def test_the_locator_is_registered_once_and_first():
+def test_the_locators_are_registered_once_and_first():
     from numba.core import caching
 
     impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
-    assert impl._locator_classes[0] is jit.CacheLocator
-    assert jit._register_content_locator(caching) is jit.CacheLocator
+    assert impl._locator_classes[:2] == [jit.CacheLocator, jit.UserCacheLocator]
+    assert jit._register_content_locators(caching) == (jit.CacheLocator, jit.UserCacheLocator)
     assert [c.__name__ for c in impl._locator_classes].count("ScarasimCacheLocator") == 1
+
+
+def test_a_read_only_package_lends_its_kernels_to_the_users_cache(own_folder, monkeypatch):
+    """A system-wide install: the package's folder holds the wheel's kernels but the user may
+    not write there (simulated: root writes anywhere), so numba's cache is the user's folder,
+    which borrows them: nothing compiles.  A fresh index of the user's own is kept."""
+    source = own_folder / "kernels.py"
+    source.write_text(MODULE)
+    assert _call_counting_compiles(_fresh_kernel(source), 1.5) == (3.0, 1)  # the "wheel's"
+
+    def read_only(self):
+        raise PermissionError(13, "Permission denied", self.get_cache_path())
+
+    monkeypatch.setattr(jit.CacheLocator, "ensure_cache_path", read_only)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(own_folder / "home-cache"))
+    monkeypatch.setattr(jit, "_lent", set())
+    kernel = _fresh_kernel(source)
+    locator = kernel._cache._impl.locator
+    assert type(locator) is jit.UserCacheLocator
+    user_cache = Path(locator.get_cache_path())
+    assert user_cache.is_relative_to(own_folder / "home-cache")
+    installed = sorted(p.name for p in (own_folder / "__pycache__").glob("kernels.*.nb?"))
+    assert sorted(p.name for p in user_cache.iterdir()) == installed  # lent
+    assert _call_counting_compiles(kernel, 1.5) == (3.0, 0)
+    assert _call_counting_compiles(kernel, 2) == (4.0, 1)  # a new signature: the user's index
+    monkeypatch.setattr(jit, "_lent", set())  # (a new process)
+    index = next(user_cache.glob("*.nbi"))
+    own = index.read_bytes()
+    assert own != next((own_folder / "__pycache__").glob("*.nbi")).read_bytes()
+    kernel = _fresh_kernel(source)
+    assert index.read_bytes() == own  # fresh: not replaced by the package's
+    assert _call_counting_compiles(kernel, 2) == (4.0, 0)

@@ -15,6 +15,7 @@ cache miss), so the first run's wait is explained.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -110,28 +111,89 @@ def _is_own_source(path: str) -> bool:
     return os.path.abspath(path).startswith(root)
 
 
-def _register_content_locator(caching) -> type:
-    """Put the content-stamped in-tree locator first in numba's list, once."""
+def _register_content_locators(caching) -> tuple[type, type]:
+    """Put the content-stamped locators first in numba's list, once: the in-tree cache, then
+    the user's cache folder (where the package's folder is read-only), which borrows the kernels
+    the package's folder holds."""
     impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # (_CacheImpl in older numba)
-    for cls in impl._locator_classes:
-        if cls.__name__ == "ScarasimCacheLocator":
-            return cls
+    known = {cls.__name__: cls for cls in impl._locator_classes}
+    if "ScarasimCacheLocator" in known:
+        return known["ScarasimCacheLocator"], known["ScarasimUserCacheLocator"]
 
-    class ScarasimCacheLocator(caching.InTreeCacheLocator):
-        """numba's in-tree cache, stamped by content, for scarasim's own sources only (with
-        NUMBA_CACHE_DIR set, or where ``__pycache__`` is not writable, numba's own locators)."""
-
+    class _OwnSources:
         def get_source_stamp(self):
             return source_stamp(self._py_file)
 
         @classmethod
         def from_function(cls, py_func, py_file):
             if caching.config.CACHE_DIR or not _is_own_source(py_file):
-                return None
+                return None  # NUMBA_CACHE_DIR set, or not scarasim's: numba's own locators
             return super().from_function(py_func, py_file)
 
-    impl._locator_classes.insert(0, ScarasimCacheLocator)
-    return ScarasimCacheLocator
+    class ScarasimCacheLocator(_OwnSources, caching.InTreeCacheLocator):
+        """numba's in-tree cache, stamped by content, for scarasim's own sources only."""
+
+    class ScarasimUserCacheLocator(_OwnSources, caching.UserWideCacheLocator):
+        """numba's user-wide cache folder, stamped by content, for scarasim's own sources where
+        their folder is read-only (a system-wide install), lent the kernels it holds."""
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            self = super().from_function(py_func, py_file)
+            if self is not None:
+                _lend_installed_kernels(py_file, self.get_cache_path())
+            return self
+
+    impl._locator_classes[:0] = [ScarasimCacheLocator, ScarasimUserCacheLocator]
+    return ScarasimCacheLocator, ScarasimUserCacheLocator
+
+
+_lent: set = set()  # (source, cache folder) pairs done in this process
+
+
+def _lend_installed_kernels(py_file: str, cache_path: str) -> None:
+    """Copy the kernels a read-only package folder holds for py_file (``__pycache__`` beside it)
+    into the user's cache folder, index by index, where that holds no fresh index of its own."""
+    if (py_file, cache_path) in _lent:
+        return
+    _lent.add((py_file, cache_path))
+    installed = os.path.join(os.path.dirname(py_file), "__pycache__")
+    module = os.path.splitext(os.path.basename(py_file))[0] + "."
+    try:
+        names = sorted(n for n in os.listdir(installed) if n.startswith(module))
+    except OSError:
+        return
+    stamp = source_stamp(py_file)
+    for index in [n for n in names if n.endswith(".nbi")]:
+        if _index_stamp(os.path.join(cache_path, index)) == stamp:
+            continue  # the user's own is fresh (and may hold more signatures)
+        kernels = [n for n in names if n.startswith(index[:-3]) and n.endswith(".nbc")]
+        for name in kernels + [index]:  # the index last: it names the kernels
+            _copy_atomically(os.path.join(installed, name), os.path.join(cache_path, name))
+
+
+def _index_stamp(path: str):
+    """The source stamp a numba cache index carries (None if unreadable)."""
+    import pickle
+
+    try:
+        with open(path, "rb") as f:
+            pickle.load(f)  # numba's version
+            return pickle.loads(f.read())[0]
+    except Exception:  # noqa: BLE001 - missing, partial or foreign: not fresh
+        return None
+
+
+def _copy_atomically(source: str, target: str) -> None:
+    import shutil
+
+    part = f"{target}.{os.getpid()}.part"
+    try:
+        shutil.copyfile(source, part)
+        os.replace(part, target)
+    except OSError:  # the kernel compiles instead
+        with contextlib.suppress(OSError):
+            os.unlink(part)
 # --------------------------------------------------------------------------- (end)
 
 
@@ -142,7 +204,7 @@ try:
     from numba.core import caching
 
     _preload_cython_blas()
-    CacheLocator = _register_content_locator(caching)
+    CacheLocator, UserCacheLocator = _register_content_locators(caching)
 
     # IEEE arithmetic as written: a function gives the same bits whether it runs alone or
     # inlined into a batch loop (simulate_batch equals one-by-one runs exactly).  Measured:
