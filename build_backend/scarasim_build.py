@@ -101,7 +101,7 @@ def _add_kernels(wheel: Path) -> None:
         lent = _borrow_kernels(package)
         _say("compiling the simulation kernels into the wheel (one to a few minutes; "
              "SCARASIM_PRECOMPILE=0 skips)" if not lent else
-             f"loading the {lent} cached kernel files of the source tree into the wheel")
+             f"the source tree lent {lent} kernel cache files: compiling only what they lack")
         files = _warm_up(root, package, Path(tmp, "files.json"))
         if files:
             _append_to_wheel(wheel, root, files)
