@@ -1,8 +1,10 @@
-"""`scarasim warmup`: compile the simulation kernels now and cache them (make's install step)."""
+"""`scarasim warmup`: compile the simulation kernels now and cache them (make's install step,
+and the build backend's while it builds a wheel: build_backend/scarasim_build.py)."""
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 
 def register(subparsers) -> None:
@@ -10,8 +12,11 @@ def register(subparsers) -> None:
         "warmup", help="compile and cache the simulation kernels now (run once after install)",
         description="Compile the compiled kernels (simulate, simulate_batch, drilling, batch "
                     "kinematics, sampled controllers, real plants) and cache them on disk, so "
-                    "the first real command does not wait for the compiler.  Run once after "
-                    "installing; a run with the cache in place only loads it.")
+                    "the first real command does not wait for the compiler.  `pip install .` "
+                    "does this while it builds the wheel, whose kernels then load; run it once "
+                    "after an install whose wheel carries none (built on another machine, or "
+                    "with SCARASIM_PRECOMPILE=0 as make's editable install).  A run with the "
+                    "cache in place only loads it.")
     p.set_defaults(func=cmd_warmup)
 
 
@@ -41,6 +46,7 @@ def _paper_paths() -> None:
 
     from ..jobs.drilling import ordering  # the hole order (drill, CAM programs)
     from ..model import fastkin
+    from ..sim import metrics
     from ..sim.batch import simulate_batch
     from ..sim.simulation import kinematic_run, simulate
 
@@ -54,6 +60,7 @@ def _paper_paths() -> None:
     nodes = np.array([[0.0, 0.0], [0.1, 0.2], [0.3, 0.1], [0.2, 0.4]])
     ordering.order_route(ordering.rapid_time_matrix(nodes, [1.0, 1.0], [2.0, 2.0], "quintic"), 0)
     ordering.rapid_times_along(nodes, [0, 1, 2, 3], [1.0, 1.0], [2.0, 2.0], "trapezoidal")
+    metrics.path_deviation(nodes, nodes[::-1])  # the figures' distance to the path
 
 
 def _sampled_and_plant_paths() -> None:
@@ -93,6 +100,48 @@ def _with_controller(robot, controller: dict):
     data = robot.to_dict()
     data["controller"] = controller
     return robot_from_dict(data, source=f"{robot.name} (warm-up)")
+
+
+def kernel_cache_files(package: Path) -> list[Path]:
+    """The cache files under ``package`` of the kernels this process used (compiled or loaded)
+    that this numba would load: each one's index (``__pycache__/*.nbi``) where it carries this
+    numba version and its source's content stamp, and the kernels (``*.nbc``) it names.  Stale
+    files (an older source, another numba) and the kernels of other uses are left out: the
+    build backend ships these in the wheel after :func:`warm_up`."""
+    import pickle
+
+    import numba
+
+    from ..common import jit
+
+    files = []
+    for index in _used_indexes(package):
+        source = index.parent.parent / (index.name.split(".", 1)[0] + ".py")
+        with open(index, "rb") as f:
+            if pickle.load(f) != numba.__version__:
+                continue
+            stamp, overloads = pickle.loads(f.read())
+        if source.is_file() and stamp == jit.source_stamp(str(source)):
+            kernels = [index.parent / name for name in sorted(set(overloads.values()))]
+            files += [index, *[k for k in kernels if k.is_file()]]
+    return files
+
+
+def _used_indexes(package: Path) -> list[Path]:
+    """The cache index files under package of the dispatchers holding a compiled kernel."""
+    import gc
+
+    from numba.core.dispatcher import Dispatcher
+
+    root = package.resolve()
+    found = set()
+    for obj in gc.get_objects():
+        if issubclass(type(obj), Dispatcher) and obj.overloads:  # (type: no weak proxies)
+            cache_file = getattr(getattr(obj, "_cache", None), "_cache_file", None)
+            index = Path(getattr(cache_file, "_index_path", "")).resolve()
+            if index.is_file() and root in index.parents:
+                found.add(index)
+    return sorted(found)
 
 
 def cmd_warmup(args) -> int:
