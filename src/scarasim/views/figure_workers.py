@@ -1,21 +1,24 @@
 """Figures drawn in worker processes while the command goes on.
 
 Drawing and writing a run's five figures takes longer than simulating it, and importing
-matplotlib alone about as long as loading the compiled kernels.  :class:`FigureWorkers` starts
-a fork server at once (multiprocessing's "forkserver"): a fresh process that imports matplotlib
-and the plotting module once (:mod:`~scarasim.views.figure_preload`) while the command loads
-its kernels and simulates.  The workers are forked from it when the first figure is handed over
-(plain arrays: a worker never imports the simulation), so none of them imports matplotlib
-again, and the command writes its CSV files meanwhile, or simulates the next case.
+matplotlib alone about as long as loading the compiled kernels.  On Linux :class:`FigureWorkers`
+forks this process at once (:class:`_ForkedServer`): the child, the figure server, imports
+matplotlib and the plotting module (:mod:`~scarasim.views.figure_preload`) while the command
+loads its kernels and simulates, then forks its workers, which draw the figures handed over
+(plain arrays: they never import the simulation).  A fork shares what this process has
+loaded (the interpreter, numpy): multiprocessing's fork server would start a new interpreter,
+and a resource tracker, and import numpy again, 0.2-0.3 s of CPU on the cores the command
+needs.
 
-Workers start only where a core is free (see :func:`default_workers`).  Where there is no fork
-server (Windows) or the main module is a script that each worker would import again (see
-:func:`_main_is_safe_to_skip`), they are forked from this process where it runs one thread,
-else spawned, each importing matplotlib as it starts.
+Workers start only where a core is free (see :func:`default_workers`).  Elsewhere (no fork, or
+not Linux: macOS's system libraries are not safe to fork) multiprocessing's fork server is
+used where the main module allows it (see :func:`_main_is_safe_to_skip`), else the workers are
+spawned, each importing matplotlib as it starts.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 import sys
 import threading
@@ -42,6 +45,121 @@ def default_workers() -> int:
         raise InputError(f"{WORKERS_ENV} = {text!r}: allowed a whole number from 0 (figures "
                          "drawn by the command itself) to 64")
     return int(text)
+
+
+def _can_fork_server() -> bool:
+    """A figure server forked from this process: on Linux, while this process runs one thread
+    (a fork copies other threads' locks in whatever state they are)."""
+    return (sys.platform.startswith("linux") and hasattr(os, "fork")
+            and threading.active_count() == 1)
+
+
+class _ForkedServer:
+    """A child of this process that imports matplotlib and draws what :meth:`submit` hands
+    over in ``n`` workers forked from it; each call's Future is set by a reader thread."""
+
+    def __init__(self, n: int):
+        import socket
+        from multiprocessing.connection import Connection
+
+        import numpy  # noqa: F401 - imported once, here: the server shares it
+
+        for stream in (sys.stdout, sys.stderr):  # else the child could write it out again
+            stream.flush()
+        mine, theirs = socket.socketpair()
+        pid = os.fork()
+        if pid == 0:  # the figure server: it never returns
+            mine.close()
+            _serve(Connection(theirs.detach()), n)
+        theirs.close()
+        self._pid = pid
+        self._conn = Connection(mine.detach())
+        self._futures: dict = {}  # key -> Future of each figure not yet drawn
+        self._keys = itertools.count()
+        self._lock = threading.Lock()
+        self._reader = threading.Thread(target=self._read, name="figure-results", daemon=True)
+        self._reader.start()
+
+    def submit(self, fn, *args):
+        from concurrent.futures import Future
+
+        done: Future = Future()
+        done.set_running_or_notify_cancel()  # handed over: it runs to its end (never cancelled)
+        with self._lock:
+            key = next(self._keys)
+            self._futures[key] = done
+            self._conn.send((key, fn, args))
+        return done
+
+    def _read(self) -> None:
+        """Set each Future from the server's replies; at the end of them, fail the rest."""
+        try:
+            while True:
+                key, ok, value = self._conn.recv()
+                future = self._futures.pop(key)
+                if ok:
+                    future.set_result(value)
+                else:
+                    future.set_exception(value)
+        except (EOFError, OSError):
+            pass
+        for future in list(self._futures.values()):
+            future.set_exception(RuntimeError("the figure server ended before the figure"))
+
+    def close(self) -> None:
+        """Let the server finish what it was given, then wait for it."""
+        with self._lock:
+            self._conn.send(None)
+        self._reader.join()
+        self._conn.close()
+        os.waitpid(self._pid, 0)
+
+
+def _serve(conn, n: int) -> None:
+    """The figure server's life: import the figure modules, fork ``n`` workers, hand each
+    job on and send its result back; end (without the interpreter's teardown) at the end of
+    the jobs or of the command."""
+    import importlib
+    import signal
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    code = 0
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # ^C is for the command to handle
+        try:
+            importlib.import_module(PRELOAD)
+        except Exception:  # noqa: BLE001 - each figure then reports it (no matplotlib ...)
+            pass
+        lock = threading.Lock()
+        with ProcessPoolExecutor(n, mp_context=get_context("fork")) as pool:
+            pool.submit(os.getpid)  # the workers forked now, not when the data comes
+            while (job := _next_job(conn)) is not None:
+                key, fn, args = job
+                pool.submit(fn, *args).add_done_callback(
+                    lambda f, key=key: _reply(conn, lock, key, f))
+    except BaseException:  # noqa: BLE001 - the command sees the end of the replies
+        code = 1
+    finally:
+        os._exit(code)
+
+
+def _next_job(conn):
+    try:
+        return conn.recv()
+    except (EOFError, OSError):  # the command ended
+        return None
+
+
+def _reply(conn, lock, key, future) -> None:
+    error = future.exception()
+    with lock:
+        try:
+            conn.send((key, error is None, future.result() if error is None else error))
+        except (OSError, ValueError):
+            pass  # the command is gone
+        except Exception as exc:  # noqa: BLE001 - an error that does not pickle
+            conn.send((key, False, RuntimeError(f"{type(error).__name__}: {error} ({exc})")))
 
 
 def _warm() -> int:
@@ -117,7 +235,10 @@ class FigureWorkers:
         if self.n == 1:
             self.n = 0  # one core: a worker would only take turns with this process
         self._pool = None
-        if self.n:
+        self._fork_server = False
+        if self.n and _can_fork_server():
+            self._pool = _ForkedServer(self.n)
+        elif self.n:
             from concurrent.futures import ProcessPoolExecutor
 
             context, warm = _context()
@@ -139,11 +260,13 @@ class FigureWorkers:
         return done
 
     def close(self) -> None:
-        if self._pool is not None:
+        if isinstance(self._pool, _ForkedServer):
+            self._pool.close()
+        elif self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
             if self._fork_server:
                 _stop_fork_server()
+        self._pool = None
 
     def __enter__(self):
         return self

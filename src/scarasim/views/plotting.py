@@ -233,6 +233,20 @@ def case_data(closed, kinematic, robot, reference=None) -> dict:
     """What the figures of one run draw, as plain arrays (picklable: another process can draw
     them without importing the simulation): the columns, the supply voltage, the reference
     path and the closed loop's distance from it at every sample."""
+    return {**case_columns(closed, kinematic, robot),
+            **case_path(closed, kinematic, robot, reference)}
+
+
+def case_columns(closed, kinematic, robot) -> dict:
+    """The part of :func:`case_data` the figures but tool_path and tracking_error draw."""
+    closed_cols = Columns({k: np.asarray(closed[k]) for k in _CLOSED_COLUMNS}, closed.summary)
+    return {"closed": closed_cols,
+            "kinematic": Columns({k: np.asarray(kinematic[k]) for k in _KIN_COLUMNS}),
+            "vs": float(max(d.Vs for d in robot.drives))}
+
+
+def case_path(closed, kinematic, robot, reference=None) -> dict:
+    """The rest of :func:`case_data`: the reference path, its label, the deviation from it."""
     from ..sim.metrics import path_deviation
 
     if reference is not None:
@@ -240,10 +254,7 @@ def case_data(closed, kinematic, robot, reference=None) -> dict:
     else:
         path = np.column_stack([kinematic["x"], kinematic["y"]])
         label = "reference path: the kinematic run's tool path"
-    closed_cols = Columns({k: np.asarray(closed[k]) for k in _CLOSED_COLUMNS}, closed.summary)
-    return {"closed": closed_cols,
-            "kinematic": Columns({k: np.asarray(kinematic[k]) for k in _KIN_COLUMNS}),
-            "vs": float(max(d.Vs for d in robot.drives)), "path": path, "path_label": label,
+    return {"path": path, "path_label": label,
             "deviation": path_deviation(path, np.column_stack([closed["x"], closed["y"]]))}
 
 
@@ -320,6 +331,27 @@ def render_case(data: dict, out_dir, title: str, fmt: str = "png", dpi: int | No
         written.append(figure_file(name, fmt))
         write_figure(fig, Path(out_dir) / written[-1], dpi or CASE_DPI)
     return written
+
+
+#: The order in which :func:`submit_case` hands the figures over: the two drawn from the
+#: columns alone first (the workers start on them while the path deviation is computed), then
+#: the others, the costliest first, so that two workers end about together.
+SUBMIT_ORDER = ("joint_angles", "drives", "tracking_error", "tool_path", "tool_xy_time")
+_COLUMNS_ONLY = ("joint_angles", "drives")
+
+
+def submit_case(pool, closed, kinematic, robot, reference, out_dir, title: str,
+                fmt: str = "png", dpi: int | None = None) -> list:
+    """Hand the figures of one run to ``pool`` (a
+    :class:`~scarasim.views.figure_workers.FigureWorkers`) to be written into out_dir: the
+    Futures of their file names, in the order of CASE_FIGURES."""
+    data = case_columns(closed, kinematic, robot)
+    futures = {}
+    for name in SUBMIT_ORDER:
+        if name not in _COLUMNS_ONLY and "path" not in data:
+            data = {**data, **case_path(closed, kinematic, robot, reference)}
+        futures[name] = pool.submit(render_case, data, out_dir, title, fmt, dpi, (name,))
+    return [futures[name] for name in CASE_FIGURES]
 
 
 def save_case_figures(closed, kinematic, robot, out_dir, title: str, *, reference=None,

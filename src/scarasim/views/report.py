@@ -64,11 +64,9 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
         if figures:
             from . import plotting
 
-            case = plotting.case_data(closed, kinematic, robot, reference)
             pool = workers if workers is not None else FigureWorkers(0)
-            pending.figures = [pool.submit(plotting.render_case, case, pending.stage, title,
-                                           fmt, dpi, (name,))
-                               for name in plotting.CASE_FIGURES]
+            pending.figures = plotting.submit_case(pool, closed, kinematic, robot, reference,
+                                                   pending.stage, title, fmt, dpi)
         if data == "parquet":
             closed.to_parquet(pending.stage / "timeseries.parquet")
             kinematic.to_parquet(pending.stage / "kinematic.parquet")
