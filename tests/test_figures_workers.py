@@ -142,3 +142,79 @@ def test_the_fork_server_only_where_workers_need_not_import_the_main_script(
         main.__file__ = path
     monkeypatch.setitem(__import__("sys").modules, "__main__", main)
     assert figure_workers._main_is_safe_to_skip() is safe
+
+
+_SERVER_PROBE = """
+import json, os, signal, sys, time
+from multiprocessing import forkserver, resource_tracker
+from scarasim.views import figure_workers, plotting
+
+pool = figure_workers.FigureWorkers(2)
+server = pool._pool
+drawn = pool.submit(plotting.figure_file, "drives.png", "svg")
+refused = pool.submit(plotting.figure_file, "drives.png", "gif")
+report = {"forked": type(server).__name__, "result": drawn.result(timeout=60),
+          "error": repr(refused.exception(timeout=60)),
+          "no fork server": forkserver._forkserver._forkserver_pid is None,
+          "no resource tracker": resource_tracker._resource_tracker._pid is None,
+          "matplotlib here": "matplotlib" in sys.modules}
+os.kill(server._pid, signal.SIGKILL)
+server._reader.join(timeout=60)
+late = pool.submit(plotting.figure_file, "drives.png", "svg")
+report["after the server died"] = repr(late.exception(timeout=60))
+pool.close()
+print(json.dumps(report))
+"""
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="Linux only")
+def test_the_forked_figure_server_hands_back_results_and_errors(tmp_path):
+    """On Linux the figure server is forked from the command: no second interpreter (no
+    multiprocessing fork server, no resource tracker), matplotlib only in the server; a
+    worker's error comes back as itself, and a server that died fails the later figures (and
+    close() still returns) instead of hanging."""
+    import json
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-c", _SERVER_PROBE], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    report = json.loads(p.stdout.strip().splitlines()[-1])
+    assert report == {
+        "forked": "_ForkedServer", "result": "drives.svg",
+        "error": "ValueError(\"figure format must be one of png, svg, pdf; got 'gif'\")",
+        "no fork server": True, "no resource tracker": True, "matplotlib here": False,
+        "after the server died": "RuntimeError('the figure server process ended before "
+                                 "drawing the figure')"}
+
+
+#: The figures' sizes in inches (plotting.draw_case); at --dpi 40 each PNG is 40 x that.
+_FIGURE_INCHES = {"joint_angles": (7, 6.4), "tool_path": (6, 6.6), "tool_xy_time": (7, 4.2),
+                  "drives": (7, 6), "tracking_error": (7, 7.8)}
+
+
+def test_simulate_in_a_fresh_process_writes_pngs_of_the_stated_size(tmp_path):
+    """`simulate --out` with its figure workers, as a user runs it: every figure decodes as a
+    PNG of its size in inches times --dpi, and the command's own process never imported
+    matplotlib (nor pandas or scipy.integrate, which the run does not use)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from PIL import Image
+
+    probe = _COMMAND_PROBE.replace(
+        '"matplotlib" in sys.modules',
+        '[m for m in ("matplotlib", "pandas", "scipy.integrate") if m in sys.modules]')
+    out = tmp_path / "run"
+    p = subprocess.run([sys.executable, "-c", probe, "simulate", "paper-1", "--t-end", "0.3",
+                        "--t-move", "0.2", "--dpi", "40", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300,
+                       env={**os.environ, figure_workers.WORKERS_ENV: "2"})
+    assert json.loads(p.stderr.strip().splitlines()[-1]) == [0, []], p.stderr
+    for name, (w, h) in _FIGURE_INCHES.items():
+        with Image.open(out / f"{name}.png") as im:
+            im.load()  # decodes the whole file
+            assert (im.format, im.size) == ("PNG", (round(40 * w), round(40 * h))), name

@@ -60,7 +60,6 @@ class _ForkedServer:
 
     def __init__(self, n: int):
         import socket
-        from multiprocessing.connection import Connection
 
         import numpy  # noqa: F401 - imported once, here: the server shares it
 
@@ -70,10 +69,10 @@ class _ForkedServer:
         pid = os.fork()
         if pid == 0:  # the figure server: it never returns
             mine.close()
-            _serve(Connection(theirs.detach()), n)
+            _serve(_Channel(theirs), n)
         theirs.close()
         self._pid = pid
-        self._conn = Connection(mine.detach())
+        self._conn = _Channel(mine)
         self._futures: dict = {}  # key -> Future of each figure not yet drawn
         self._keys = itertools.count()
         self._lock = threading.Lock()
@@ -88,7 +87,14 @@ class _ForkedServer:
         with self._lock:
             key = next(self._keys)
             self._futures[key] = done
-            self._conn.send((key, fn, args))
+            try:
+                self._conn.send((key, fn, args))
+            except OSError:  # the server is gone
+                self._futures.pop(key, None)
+                done.set_exception(_ended())
+            except BaseException:  # arguments that do not pickle: nothing was sent
+                self._futures.pop(key, None)
+                raise
         return done
 
     def _read(self) -> None:
@@ -103,16 +109,61 @@ class _ForkedServer:
                     future.set_exception(value)
         except (EOFError, OSError):
             pass
-        for future in list(self._futures.values()):
-            future.set_exception(RuntimeError("the figure server ended before the figure"))
+        with self._lock:
+            left, self._futures = list(self._futures.values()), {}
+        for future in left:
+            future.set_exception(_ended())
 
     def close(self) -> None:
         """Let the server finish what it was given, then wait for it."""
         with self._lock:
-            self._conn.send(None)
+            try:
+                self._conn.send(None)
+            except OSError:
+                pass  # it has ended already
         self._reader.join()
         self._conn.close()
         os.waitpid(self._pid, 0)
+
+
+def _ended() -> RuntimeError:
+    return RuntimeError("the figure server process ended before drawing the figure")
+
+
+class _Channel:
+    """Pickled objects over a socket, each after its length (multiprocessing's Connection
+    does the same, but importing it costs the command 15 ms before its kernels)."""
+
+    _HEAD = 8
+
+    def __init__(self, sock):
+        self._sock = sock
+
+    def send(self, obj) -> None:
+        import pickle
+
+        data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+        self._sock.sendall(len(data).to_bytes(self._HEAD, "little"))
+        self._sock.sendall(data)
+
+    def recv(self):
+        """The next object; EOFError once the other end is closed."""
+        import pickle
+
+        return pickle.loads(self._exactly(int.from_bytes(self._exactly(self._HEAD), "little")))
+
+    def _exactly(self, n: int) -> bytearray:
+        buf = bytearray(n)
+        view, got = memoryview(buf), 0
+        while got < n:
+            k = self._sock.recv_into(view[got:])
+            if k == 0:
+                raise EOFError("the other end closed")
+            got += k
+        return buf
+
+    def close(self) -> None:
+        self._sock.close()
 
 
 def _serve(conn, n: int) -> None:
@@ -132,7 +183,8 @@ def _serve(conn, n: int) -> None:
         except Exception:  # noqa: BLE001 - each figure then reports it (no matplotlib ...)
             pass
         lock = threading.Lock()
-        with ProcessPoolExecutor(n, mp_context=get_context("fork")) as pool:
+        with ProcessPoolExecutor(n, mp_context=get_context("fork"), initializer=_worker_start,
+                                 initargs=(conn,)) as pool:
             pool.submit(os.getpid)  # the workers forked now, not when the data comes
             while (job := _next_job(conn)) is not None:
                 key, fn, args = job
@@ -142,6 +194,19 @@ def _serve(conn, n: int) -> None:
         code = 1
     finally:
         os._exit(code)
+
+
+def _worker_start(conn) -> None:
+    """In each worker: let go of the command's socket (the command sees its end when the server
+    ends), and end with the server (else a server killed leaves its workers waiting)."""
+    conn.close()
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _next_job(conn):
