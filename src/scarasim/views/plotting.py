@@ -270,37 +270,59 @@ def _layout(fig, top_in: float, bottom_in: float = 0.55, hspace: float | None = 
                         bottom=bottom_in / h, hspace=hspace)
 
 
-def draw_case(data: dict, title: str, names=CASE_FIGURES) -> dict:
-    """The figures ``names`` of one run's :func:`case_data`: {name: Figure}, each titled."""
+def draw_case(data: dict, title: str, names=CASE_FIGURES, reuse: dict | None = None) -> dict:
+    """The figures ``names`` of one run's :func:`case_data`: {name: Figure}, each titled.
+
+    ``reuse``: {name: Figure} of figures this function drew before (for any run), to draw
+    into again instead of making new ones: they keep their axes and ticks, a third of the
+    work, for the same pixels (:func:`render_case` reuses the figures it has written)."""
     closed, kin = data["closed"], data["kinematic"]
     figs = {}
     for name in names:
+        spare = (reuse or {}).pop(name, None)
         if name == "joint_angles":
-            fig, axes = new_figure((7, 6.4), 2, 1, gridspec_kw=dict(height_ratios=[2, 1]),
-                                   sharex=True)
+            fig, axes = _case_figure(spare, (7, 6.4), 2, 1,
+                                     gridspec_kw=dict(height_ratios=[2, 1]), sharex=True)
             plot_joint_angles(closed, kin, axes[0])
             axes[0].set_xlabel("")
             plot_quill(closed, kin, axes[1])
             _layout(fig, 0.75, hspace=0.3)
         elif name == "tool_path":
-            fig, ax = new_figure((6, 6.6))
+            fig, ax = _case_figure(spare, (6, 6.6))
             plot_tool_path(closed, kin, ax, path=data["path"], path_label=data["path_label"])
             _layout(fig, 0.75, bottom_in=1.25)
         elif name == "tool_xy_time":
-            fig, ax = new_figure((7, 4.2))
+            fig, ax = _case_figure(spare, (7, 4.2))
             plot_xy_time(closed, kin, ax)
             _layout(fig, 0.75)
         elif name == "drives":
-            fig, axes = new_figure((7, 6), 2, 1, sharex=True)
+            fig, axes = _case_figure(spare, (7, 6), 2, 1, sharex=True)
             _plot_drives(closed, data["vs"], axes)
             _layout(fig, 0.75, hspace=0.3)
         else:
-            fig, axes = new_figure((7, 7.8), 3, 1, sharex=True)
+            fig, axes = _case_figure(spare, (7, 7.8), 3, 1, sharex=True)
             plot_tracking_error(closed, data["deviation"], axes)
             _layout(fig, 0.75, hspace=0.35)
         fig.suptitle(title, fontsize=10, y=1 - 0.12 / fig.get_size_inches()[1], va="top")
         figs[f"{name}.png"] = fig
     return figs
+
+
+def _case_figure(spare, figsize, nrows: int = 1, ncols: int = 1, **subplots_kw):
+    """(figure, axes) as :func:`new_figure` makes them, or ``spare`` (a figure of the same
+    name drawn before) emptied of what a run draws into it: its lines, texts and titles; the
+    data limits follow the new lines alone."""
+    if spare is None:
+        return new_figure(figsize, nrows, ncols, **subplots_kw)
+    for ax in spare.axes:
+        for artist in (*ax.lines, *ax.collections, *ax.patches, *ax.texts):
+            artist.remove()
+        for loc in ("left", "center", "right"):
+            ax.set_title("", loc=loc)
+        ax.ignore_existing_data_limits = True
+        ax.set_autoscale_on(True)
+    axes = spare.axes  # (the case figures have one column)
+    return spare, (axes[0] if len(axes) == 1 else np.array(axes, dtype=object))
 
 
 def case_figures(closed, kinematic, robot, title: str, *, reference=None) -> dict:
@@ -327,10 +349,16 @@ def render_case(data: dict, out_dir, title: str, fmt: str = "png", dpi: int | No
     """Draw and write the figures ``names`` of :func:`case_data` into out_dir; their file
     names.  Runs in a figure worker too (plain arguments, no simulation modules)."""
     written = []
-    for name, fig in draw_case(data, title, names).items():
+    for name, fig in draw_case(data, title, names, _SPARE).items():
         written.append(figure_file(name, fmt))
         write_figure(fig, Path(out_dir) / written[-1], dpi or CASE_DPI)
+        _SPARE[name[:-len(".png")]] = fig  # written: the next run's figure of this name
     return written
+
+
+#: Figures render_case has written, by name, to draw the next run's figure of the same name
+#: into (each taken out while in use): `demo`'s figure workers draw six runs.
+_SPARE: dict = {}
 
 
 #: The order in which :func:`submit_case` hands the figures over: the two drawn from the
