@@ -233,20 +233,22 @@ def case_data(closed, kinematic, robot, reference=None) -> dict:
     """What the figures of one run draw, as plain arrays (picklable: another process can draw
     them without importing the simulation): the columns, the supply voltage, the reference
     path and the closed loop's distance from it at every sample."""
-    return {**case_columns(closed, kinematic, robot),
-            **case_path(closed, kinematic, robot, reference)}
+    columns = case_columns(closed, kinematic, robot)
+    return {**columns, **case_path(closed, kinematic, robot, reference, columns["closed"])}
 
 
 def case_columns(closed, kinematic, robot) -> dict:
-    """The part of :func:`case_data` the figures but tool_path and tracking_error draw."""
-    closed_cols = Columns({k: np.asarray(closed[k]) for k in _CLOSED_COLUMNS}, closed.summary)
-    return {"closed": closed_cols,
+    """The part of :func:`case_data` the figures but tool_path and tracking_error draw: the
+    columns without the run's summary (computed on first use, it loads kernels)."""
+    return {"closed": Columns({k: np.asarray(closed[k]) for k in _CLOSED_COLUMNS}),
             "kinematic": Columns({k: np.asarray(kinematic[k]) for k in _KIN_COLUMNS}),
             "vs": float(max(d.Vs for d in robot.drives))}
 
 
-def case_path(closed, kinematic, robot, reference=None) -> dict:
-    """The rest of :func:`case_data`: the reference path, its label, the deviation from it."""
+def case_path(closed, kinematic, robot, reference, columns) -> dict:
+    """The rest of :func:`case_data`: ``columns`` (case_columns' "closed") with the summary
+    (tool_path's title shows the path deviation), the reference path, its label, the
+    closed loop's distance from it."""
     from ..sim.metrics import path_deviation
 
     if reference is not None:
@@ -254,7 +256,7 @@ def case_path(closed, kinematic, robot, reference=None) -> dict:
     else:
         path = np.column_stack([kinematic["x"], kinematic["y"]])
         label = "reference path: the kinematic run's tool path"
-    return {"path": path, "path_label": label,
+    return {"closed": Columns(columns, closed.summary), "path": path, "path_label": label,
             "deviation": path_deviation(path, np.column_stack([closed["x"], closed["y"]]))}
 
 
@@ -377,7 +379,7 @@ def submit_case(pool, closed, kinematic, robot, reference, out_dir, title: str,
     futures = {}
     for name in SUBMIT_ORDER:
         if name not in _COLUMNS_ONLY and "path" not in data:
-            data = {**data, **case_path(closed, kinematic, robot, reference)}
+            data = {**data, **case_path(closed, kinematic, robot, reference, data["closed"])}
         futures[name] = pool.submit(render_case, data, out_dir, title, fmt, dpi, (name,))
     return [futures[name] for name in CASE_FIGURES]
 

@@ -57,9 +57,8 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
     are written at once, the folder is put in place by :meth:`PendingRun.finish`."""
     from .figure_workers import FigureWorkers
 
-    summary = {"title": title, "robot": robot.name, "reference": reference.kind,
-               "closed_loop": dict(closed.summary)}
-    pending = PendingRun(out_dir, summary)
+    pending = PendingRun(out_dir, {"title": title, "robot": robot.name,
+                                   "reference": reference.kind})
     try:
         if figures:
             from . import plotting
@@ -67,6 +66,8 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
             pool = workers if workers is not None else FigureWorkers(0)
             pending.figures = plotting.submit_case(pool, closed, kinematic, robot, reference,
                                                    pending.stage, title, fmt, dpi)
+        # (after the figures are handed over: the summary, computed on first use, loads kernels)
+        pending.summary["closed_loop"] = dict(closed.summary)
         if data == "parquet":
             closed.to_parquet(pending.stage / "timeseries.parquet")
             kinematic.to_parquet(pending.stage / "kinematic.parquet")
