@@ -170,6 +170,7 @@ def main(argv=None) -> int:
                 contenders.append(("scarasim before (--before)", cmd, old))
             subprocess.run([_before_path(a, tmp) for a in warm], check=True,
                            capture_output=True, env=old)
+        verdicts = []
         for name, (target, contenders) in rows.items():
             if args.only and name.split()[0] not in args.only:
                 continue
@@ -184,6 +185,10 @@ def main(argv=None) -> int:
                 cpu = min(c for _, c in times[label])
                 print(f"{name:<28}{label:<30}{wall:>9.3f}{wall / wall0:>10.2f}x{cpu:>9.3f}"
                       f"{cpu / cpu0:>10.2f}x{target:>7.1f}s{os.getloadavg()[0]:>6.2f}")
+            verdicts.append(f"target: {name} <= {target:.1f} s wall: scarasim {wall0:.3f} s, "
+                            f"{'met' if wall0 <= target else 'NOT met'} "
+                            f"({wall0 / target:.0%} of it; load {os.getloadavg()[0]:.2f})")
+    print("\n".join(verdicts))
     print(f"each contender: min of {args.repeats} runs, alternating; CPU = user + system time "
           "of the command and its worker processes (on a busy machine the steadier figure: "
           "wall time waits for other jobs); load = os.getloadavg()[0] after the row")

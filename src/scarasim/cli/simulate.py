@@ -150,7 +150,7 @@ def cmd_simulate(args) -> int:
         optional_import("pyarrow", "--format parquet")
     from ..views.figure_workers import FigureWorkers
 
-    # started first: the workers' fork server imports matplotlib while this process loads the
+    # started first: the workers' figure server imports matplotlib while this process loads the
     # robot and its kernels and simulates
     with FigureWorkers(0 if args.no_figures else None) as workers:
         from ..model.robot import load_robot
