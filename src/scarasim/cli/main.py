@@ -67,8 +67,18 @@ def main(argv: list[str] | None = None) -> int:
     Without ``argv`` (the ``scarasim`` program, ``python -m scarasim``) the command line is
     ``sys.argv`` and the process ends here once the command is done (:func:`_exit_now`)."""
     if argv is None:
+        _one_blas_thread()
         _exit_now(_run(sys.argv[1:]))
     return _run(list(argv))
+
+
+def _one_blas_thread() -> None:
+    """One OpenBLAS thread for the program (unless the environment says otherwise), set
+    before numpy loads: its arrays are small, and OpenBLAS's idle threads spin for 0.1 s of
+    CPU as numpy loads, on the cores the command and its figure server need."""
+    import os
+
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 def _exit_now(code: int) -> NoReturn:
