@@ -233,6 +233,22 @@ def case_data(closed, kinematic, robot, reference=None) -> dict:
     """What the figures of one run draw, as plain arrays (picklable: another process can draw
     them without importing the simulation): the columns, the supply voltage, the reference
     path and the closed loop's distance from it at every sample."""
+    columns = case_columns(closed, kinematic, robot)
+    return {**columns, **case_path(closed, kinematic, robot, reference, columns["closed"])}
+
+
+def case_columns(closed, kinematic, robot) -> dict:
+    """The part of :func:`case_data` the figures but tool_path and tracking_error draw: the
+    columns without the run's summary (computed on first use, it loads kernels)."""
+    return {"closed": Columns({k: np.asarray(closed[k]) for k in _CLOSED_COLUMNS}),
+            "kinematic": Columns({k: np.asarray(kinematic[k]) for k in _KIN_COLUMNS}),
+            "vs": float(max(d.Vs for d in robot.drives))}
+
+
+def case_path(closed, kinematic, robot, reference, columns) -> dict:
+    """The rest of :func:`case_data`: ``columns`` (case_columns' "closed") with the summary
+    (tool_path's title shows the path deviation), the reference path, its label, the
+    closed loop's distance from it."""
     from ..sim.metrics import path_deviation
 
     if reference is not None:
@@ -240,10 +256,7 @@ def case_data(closed, kinematic, robot, reference=None) -> dict:
     else:
         path = np.column_stack([kinematic["x"], kinematic["y"]])
         label = "reference path: the kinematic run's tool path"
-    closed_cols = Columns({k: np.asarray(closed[k]) for k in _CLOSED_COLUMNS}, closed.summary)
-    return {"closed": closed_cols,
-            "kinematic": Columns({k: np.asarray(kinematic[k]) for k in _KIN_COLUMNS}),
-            "vs": float(max(d.Vs for d in robot.drives)), "path": path, "path_label": label,
+    return {"closed": Columns(columns, closed.summary), "path": path, "path_label": label,
             "deviation": path_deviation(path, np.column_stack([closed["x"], closed["y"]]))}
 
 
@@ -259,37 +272,59 @@ def _layout(fig, top_in: float, bottom_in: float = 0.55, hspace: float | None = 
                         bottom=bottom_in / h, hspace=hspace)
 
 
-def draw_case(data: dict, title: str, names=CASE_FIGURES) -> dict:
-    """The figures ``names`` of one run's :func:`case_data`: {name: Figure}, each titled."""
+def draw_case(data: dict, title: str, names=CASE_FIGURES, reuse: dict | None = None) -> dict:
+    """The figures ``names`` of one run's :func:`case_data`: {name: Figure}, each titled.
+
+    ``reuse``: {name: Figure} of figures this function drew before (for any run), to draw
+    into again instead of making new ones: they keep their axes and ticks, a third of the
+    work, for the same pixels (:func:`render_case` reuses the figures it has written)."""
     closed, kin = data["closed"], data["kinematic"]
     figs = {}
     for name in names:
+        spare = (reuse or {}).pop(name, None)
         if name == "joint_angles":
-            fig, axes = new_figure((7, 6.4), 2, 1, gridspec_kw=dict(height_ratios=[2, 1]),
-                                   sharex=True)
+            fig, axes = _case_figure(spare, (7, 6.4), 2, 1,
+                                     gridspec_kw=dict(height_ratios=[2, 1]), sharex=True)
             plot_joint_angles(closed, kin, axes[0])
             axes[0].set_xlabel("")
             plot_quill(closed, kin, axes[1])
             _layout(fig, 0.75, hspace=0.3)
         elif name == "tool_path":
-            fig, ax = new_figure((6, 6.6))
+            fig, ax = _case_figure(spare, (6, 6.6))
             plot_tool_path(closed, kin, ax, path=data["path"], path_label=data["path_label"])
             _layout(fig, 0.75, bottom_in=1.25)
         elif name == "tool_xy_time":
-            fig, ax = new_figure((7, 4.2))
+            fig, ax = _case_figure(spare, (7, 4.2))
             plot_xy_time(closed, kin, ax)
             _layout(fig, 0.75)
         elif name == "drives":
-            fig, axes = new_figure((7, 6), 2, 1, sharex=True)
+            fig, axes = _case_figure(spare, (7, 6), 2, 1, sharex=True)
             _plot_drives(closed, data["vs"], axes)
             _layout(fig, 0.75, hspace=0.3)
         else:
-            fig, axes = new_figure((7, 7.8), 3, 1, sharex=True)
+            fig, axes = _case_figure(spare, (7, 7.8), 3, 1, sharex=True)
             plot_tracking_error(closed, data["deviation"], axes)
             _layout(fig, 0.75, hspace=0.35)
         fig.suptitle(title, fontsize=10, y=1 - 0.12 / fig.get_size_inches()[1], va="top")
         figs[f"{name}.png"] = fig
     return figs
+
+
+def _case_figure(spare, figsize, nrows: int = 1, ncols: int = 1, **subplots_kw):
+    """(figure, axes) as :func:`new_figure` makes them, or ``spare`` (a figure of the same
+    name drawn before) emptied of what a run draws into it: its lines, texts and titles; the
+    data limits follow the new lines alone."""
+    if spare is None:
+        return new_figure(figsize, nrows, ncols, **subplots_kw)
+    for ax in spare.axes:
+        for artist in (*ax.lines, *ax.collections, *ax.patches, *ax.texts):
+            artist.remove()
+        for loc in ("left", "center", "right"):
+            ax.set_title("", loc=loc)
+        ax.ignore_existing_data_limits = True
+        ax.set_autoscale_on(True)
+    axes = spare.axes  # (the case figures have one column)
+    return spare, (axes[0] if len(axes) == 1 else np.array(axes, dtype=object))
 
 
 def case_figures(closed, kinematic, robot, title: str, *, reference=None) -> dict:
@@ -316,10 +351,37 @@ def render_case(data: dict, out_dir, title: str, fmt: str = "png", dpi: int | No
     """Draw and write the figures ``names`` of :func:`case_data` into out_dir; their file
     names.  Runs in a figure worker too (plain arguments, no simulation modules)."""
     written = []
-    for name, fig in draw_case(data, title, names).items():
+    for name, fig in draw_case(data, title, names, _SPARE).items():
         written.append(figure_file(name, fmt))
         write_figure(fig, Path(out_dir) / written[-1], dpi or CASE_DPI)
+        _SPARE[name[:-len(".png")]] = fig  # written: the next run's figure of this name
     return written
+
+
+#: Figures render_case has written, by name, to draw the next run's figure of the same name
+#: into (each taken out while in use): `demo`'s figure workers draw six runs.
+_SPARE: dict = {}
+
+
+#: The order in which :func:`submit_case` hands the figures over: the two drawn from the
+#: columns alone first (the workers start on them while the path deviation is computed), then
+#: the others, the costliest first, so that two workers end about together.
+SUBMIT_ORDER = ("joint_angles", "drives", "tracking_error", "tool_path", "tool_xy_time")
+_COLUMNS_ONLY = ("joint_angles", "drives")
+
+
+def submit_case(pool, closed, kinematic, robot, reference, out_dir, title: str,
+                fmt: str = "png", dpi: int | None = None) -> list:
+    """Hand the figures of one run to ``pool`` (a
+    :class:`~scarasim.views.figure_workers.FigureWorkers`) to be written into out_dir: the
+    Futures of their file names, in the order of CASE_FIGURES."""
+    data = case_columns(closed, kinematic, robot)
+    futures = {}
+    for name in SUBMIT_ORDER:
+        if name not in _COLUMNS_ONLY and "path" not in data:
+            data = {**data, **case_path(closed, kinematic, robot, reference, data["closed"])}
+        futures[name] = pool.submit(render_case, data, out_dir, title, fmt, dpi, (name,))
+    return [futures[name] for name in CASE_FIGURES]
 
 
 def save_case_figures(closed, kinematic, robot, out_dir, title: str, *, reference=None,

@@ -57,16 +57,16 @@ def start_run(out_dir, robot, reference, closed, kinematic, *, title: str,
     are written at once, the folder is put in place by :meth:`PendingRun.finish`."""
     from .figure_workers import FigureWorkers
 
-    pending = PendingRun(out_dir, _run_summary(title, robot, reference, closed))
+    pending = PendingRun(out_dir, {})
     try:
         if figures:
             from . import plotting
 
-            case = plotting.case_data(closed, kinematic, robot, reference)
             pool = workers if workers is not None else FigureWorkers(0)
-            pending.figures = [pool.submit(plotting.render_case, case, pending.stage, title,
-                                           fmt, dpi, (name,))
-                               for name in plotting.CASE_FIGURES]
+            pending.figures = plotting.submit_case(pool, closed, kinematic, robot, reference,
+                                                   pending.stage, title, fmt, dpi)
+        # (after the figures are handed over: the summary, computed on first use, loads kernels)
+        pending.summary.update(_run_summary(title, robot, reference, closed))
         if data == "parquet":
             closed.to_parquet(pending.stage / "timeseries.parquet")
             kinematic.to_parquet(pending.stage / "kinematic.parquet")
