@@ -31,22 +31,25 @@ from scarasim.sim import plant_kernel as pk
 from scarasim.sim.plant_run import PLANT_RTOL, default_atol, initial_state
 from scarasim.sim.simulation import simulate
 
-REPEATS = 5
+REPEATS = 20  # each contender, interleaved: a noisy minute then hits them all alike
 T_END = 2.5
 TARGET = 300.0  # x real time (issue #13)
 SPREAD_RUNS, SPREAD_STEP = 16, 1e-15  # rad added to q1's start per run
 
 
-def best_of(fn, repeats: int):
-    """(min wall time, min CPU time of this thread, the last return value) of ``repeats``
-    calls: the CPU time is what the machine's other load inflates least."""
-    wall, cpu, out = [], [], None
+def interleaved(fns: dict, repeats: int) -> dict:
+    """name -> (min wall time, min CPU time of this thread, the last return value) of
+    ``repeats`` calls of each function, taken in turns (the CPU time is what the machine's
+    other load inflates least)."""
+    best = {name: [float("inf"), float("inf"), None] for name in fns}
     for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.thread_time()
-        out = fn()
-        cpu.append(time.thread_time() - c0)
-        wall.append(time.perf_counter() - t0)
-    return min(wall), min(cpu), out
+        for name, fn in fns.items():
+            t0, c0 = time.perf_counter(), time.thread_time()
+            out = fn()
+            c, w = time.thread_time() - c0, time.perf_counter() - t0
+            b = best[name]
+            b[0], b[1], b[2] = min(b[0], w), min(b[1], c), out
+    return {name: tuple(b) for name, b in best.items()}
 
 
 def main() -> None:
@@ -56,40 +59,48 @@ def main() -> None:
     breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
     f = pk.python_rhs(P, breaks, coefs)
 
-    simulate(robot, ref)  # compile
-    t_sim, c_sim, res = best_of(lambda: simulate(robot, ref), REPEATS)
-    t = res.t
     x0 = initial_state(ref, P)
+    paper = scarasim.load_robot("paper")
+    paper_ref = quintic(paper, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.05, 2.0], 1.5, t_final=T_END)
+    t = simulate(robot, ref).t  # (compiled first)
+
+    def kernel(integrate, x_start=x0):
+        return integrate(x_start, t, P, breaks, coefs, PLANT_RTOL, default_atol(P), 1.0,
+                         10_000_000, 1e6)
+
+    def scipy(method, rtol):
+        return lambda: solve_ivp(f, (0.0, T_END), x0, method=method, rtol=rtol,
+                                 atol=rtol * 1e-2, t_eval=t)
+
+    fns = {"scarasim simulate()": lambda: simulate(robot, ref),
+           "kernel alone: DP5": lambda: kernel(pk.integrate),
+           "kernel alone: RODAS4, FD J": lambda: kernel(_plant_rodas.integrate),
+           "scipy DOP853 rtol=1e-09": scipy("DOP853", 1e-9),
+           "scipy Radau rtol=1e-08": scipy("Radau", 1e-8),
+           "paper": lambda: simulate(paper, paper_ref)}
+    for fn in fns.values():
+        fn()  # compiled, warm
+    got = interleaved(fns, REPEATS)
     tight = solve_ivp(f, (0.0, T_END), x0, method="DOP853", rtol=1e-12, atol=1e-12, t_eval=t)
 
     def err(Y, Y_ref=tight.y[:4].T):
         e = np.max(np.abs(Y - Y_ref), axis=0)
         return max(e[0], e[1], e[3]), e[2]
 
-    def kernel(integrate, x_start=x0):
-        return integrate(x_start, t, P, breaks, coefs, PLANT_RTOL, default_atol(P), 1.0,
-                         10_000_000, 1e6)
-
-    n_sim = f"{res.summary['n_steps']}+{res.summary['n_rejected']}"
-    rows = [("scarasim simulate()", t_sim, c_sim, n_sim, err(np.column_stack(
-        [res[c] for c in ("q1", "q2", "q3", "q4")])))]
-    for name, integrate in (("kernel alone: DP5", pk.integrate),
-                            ("kernel alone: RODAS4, FD J", _plant_rodas.integrate)):
-        kernel(integrate)  # compile
-        wall, cpu, (Y, _, _, _, n_acc, n_rej) = best_of(lambda: kernel(integrate), REPEATS)
+    t_sim, c_sim, res = got["scarasim simulate()"]
+    rows = [("scarasim simulate()", t_sim, c_sim,
+             f"{res.summary['n_steps']}+{res.summary['n_rejected']}",
+             err(np.column_stack([res[c] for c in ("q1", "q2", "q3", "q4")])))]
+    for name in ("kernel alone: DP5", "kernel alone: RODAS4, FD J"):
+        wall, cpu, (Y, _, _, _, n_acc, n_rej) = got[name]
         rows.append((name, wall, cpu, f"{n_acc}+{n_rej}", err(Y[:, :4])))
-    paper = scarasim.load_robot("paper")
-    paper_ref = quintic(paper, [0.0, 0.5, 0.0, 0.0], [1.2, -0.6, 0.05, 2.0], 1.5, t_final=T_END)
-    t_paper, c_paper, _ = best_of(lambda: simulate(paper, paper_ref), REPEATS)
-    for method, rtol in (("DOP853", 1e-9), ("Radau", 1e-8)):
-        wall, cpu, sol = best_of(lambda: solve_ivp(f, (0.0, T_END), x0, method=method,
-                                                   rtol=rtol, atol=rtol * 1e-2, t_eval=t),
-                                 REPEATS)
-        rows.append((f"scipy {method} rtol={rtol:g}", wall, cpu, f"{sol.nfev} f",
-                     err(sol.y[:4].T)))
+    for name in ("scipy DOP853 rtol=1e-09", "scipy Radau rtol=1e-08"):
+        wall, cpu, sol = got[name]
+        rows.append((name, wall, cpu, f"{sol.nfev} f", err(sol.y[:4].T)))
+    t_paper, c_paper, _ = got["paper"]
     print(f"scara-600, every plant option, {T_END} s simulated; CPU {cpu_name()}, "
           f"{os.cpu_count()} cores, load {', '.join(f'{x:.2f}' for x in os.getloadavg())}; "
-          f"min of {REPEATS} repeats each")
+          f"min of {REPEATS} repeats each, interleaved")
     print(f"{'contender':<28}{'wall [s]':>10}{'x real':>8}{'cpu [s]':>10}{'x real':>8}"
           f"{'steps':>12}{'err [rad]':>11}{'err d3 [m]':>12}{'vs scarasim':>13}")
     for name, wall, cpu, steps, (e_rad, e_m) in rows:

@@ -42,7 +42,7 @@ class PlantRun(NamedTuple):
     n_rej: int
     wall: float
     max_steps: int
-    summary: dict  # the plant section of the summary (plant_summary)
+    summary: dict  # a sampled controller's summary keys (plant_summary's: when it is read)
 
 
 def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_coupling=True,
@@ -90,9 +90,7 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
         outs = None if outs is None else tuple(a[keep] for a in outs)
     cols = plant_columns(robot, reference, t, Y, P, breaks, coefs, outs)
     named = x_stop[[0, 1, 2, 4, 5, 6, 16, 17, 18, 20, 21, 22]]  # the paper loop's order
-    summary = plant_summary(robot, reference, cols)
-    if sampled:
-        summary.update(servo_run.summary_keys(robot, None))
+    summary = servo_run.summary_keys(robot, None) if sampled else {}
     return PlantRun(cols, P, int(status), float(t_stop), named, int(n_acc), int(n_rej),
                     wall, run.max_steps, summary)
 

@@ -312,13 +312,21 @@ def _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure) -> Res
                                                    pr.max_steps)
     if not success and raise_on_failure:
         raise SimulationError(message)
-    summary = summarize(robot, reference, pr.cols, pr.P, vs=[d.Vs for d in robot.drives])
-    summary.update(pr.summary)
-    summary.update(wall_time_s=pr.wall, n_steps=pr.n_acc, n_rejected=pr.n_rej,
-                   success=success, message=message, rotor_coupling=rotor_coupling,
-                   reference=reference.kind, t_end_s=float(pr.cols["t"][-1]), plant=True)
-    return Result(columns=_frozen(pr.cols), summary=MappingProxyType(_plain(summary)),
-                  success=success, message=message, kind="closed-loop")
+    extra = dict(wall_time_s=pr.wall, n_steps=pr.n_acc, n_rejected=pr.n_rej,
+                 success=success, message=message, rotor_coupling=rotor_coupling,
+                 reference=reference.kind, t_end_s=float(pr.cols["t"][-1]), plant=True)
+
+    def whole() -> dict:  # when the summary is first read, as the paper loop's
+        from .plant_run import plant_summary
+
+        s = summarize(robot, reference, pr.cols, pr.P, vs=[d.Vs for d in robot.drives])
+        s.update(plant_summary(robot, reference, pr.cols))
+        s.update(pr.summary)
+        s.update(extra)
+        return _plain(s)
+
+    return Result(columns=_frozen(pr.cols), summary=LazySummary(whole), success=success,
+                  message=message, kind="closed-loop")
 
 
 def failure_message(status: int, t_stop: float, x_stop, max_steps: int) -> str:
