@@ -5,7 +5,7 @@ right-hand side, in one run.
 Printed: wall time and CPU time of the calling thread (each the min of equal repeat counts),
 ratio to real time, steps (accepted + rejected), error against DOP853 at rtol = atol = 1e-12
 (target 1e-6 rad on the joints, 1e-8 m on d3), ratio to scarasim, the CPU and the load; then
-the issue's target line (simulate() >= 300x real time) and the spread of the error when the
+the issue's target line (simulate() >= 300x real time, and with its summary read) and the spread of the error when the
 start is moved by 1e-15 rad steps (docs/model.md §12.7: the rattle in the backlash after the
 move makes the error a draw from a spread, not one number).  The scipy peers call the plant
 kernel's compiled rhs() from Python (the same equations; its evaluation is compiled, so the
@@ -73,6 +73,7 @@ def main() -> None:
                                  atol=rtol * 1e-2, t_eval=t)
 
     fns = {"scarasim simulate()": lambda: simulate(robot, ref),
+           "simulate() + summary read": lambda: dict(simulate(robot, ref).summary),
            "kernel alone: DP5": lambda: kernel(pk.integrate),
            "kernel alone: RODAS4, FD J": lambda: kernel(_plant_rodas.integrate),
            "scipy DOP853 rtol=1e-09": scipy("DOP853", 1e-9),
@@ -91,6 +92,8 @@ def main() -> None:
     rows = [("scarasim simulate()", t_sim, c_sim,
              f"{res.summary['n_steps']}+{res.summary['n_rejected']}",
              err(np.column_stack([res[c] for c in ("q1", "q2", "q3", "q4")])))]
+    wall, cpu, _ = got["simulate() + summary read"]
+    rows.append(("simulate() + summary read", wall, cpu, rows[0][3], rows[0][4]))  # same run
     for name in ("kernel alone: DP5", "kernel alone: RODAS4, FD J"):
         wall, cpu, (Y, _, _, _, n_acc, n_rej) = got[name]
         rows.append((name, wall, cpu, f"{n_acc}+{n_rej}", err(Y[:, :4])))
@@ -112,6 +115,9 @@ def main() -> None:
     print(f"TARGET simulate() >= {TARGET:.0f}x real time (<= {T_END / TARGET * 1e3:.2f} ms): "
           f"wall {t_sim * 1e3:.2f} ms = {T_END / t_sim:.0f}x ({met}), CPU {c_sim * 1e3:.2f} ms "
           f"= {T_END / c_sim:.0f}x")
+    t_all = got["simulate() + summary read"][0]
+    met = "met" if T_END / t_all >= TARGET else "NOT met"
+    print(f"       with its summary read: wall {t_all * 1e3:.2f} ms = {T_END / t_all:.0f}x ({met})")
     spread(kernel, f, x0, t, err)
 
 
