@@ -56,11 +56,28 @@ def test_the_environment_sets_the_count(monkeypatch):
     monkeypatch.setenv(figure_workers.WORKERS_ENV, "3")
     assert figure_workers.default_workers() == 3
     monkeypatch.delenv(figure_workers.WORKERS_ENV)
-    monkeypatch.setattr(figure_workers.os, "getloadavg", lambda: (50.0, 50.0, 50.0))
+    monkeypatch.setattr(figure_workers, "busy_cores", lambda: 50)
     assert figure_workers.default_workers() == 0  # a busy machine: draw in the command
-    monkeypatch.setattr(figure_workers.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    monkeypatch.setattr(figure_workers, "busy_cores", lambda: 0)
     monkeypatch.setattr(figure_workers.os, "cpu_count", lambda: 4)
     assert figure_workers.default_workers() == figure_workers.DEFAULT_WORKERS
+
+
+def test_busy_cores_counts_the_tasks_running_now_besides_this_one(tmp_path, monkeypatch):
+    """/proc/loadavg's runnable count less this process; the 1-minute average where the file
+    is missing or unreadable."""
+    from scarasim.views.figure_workers import busy_cores
+
+    f = tmp_path / "loadavg"
+    f.write_text("3.50 2.00 1.00 4/321 12345\n")
+    assert busy_cores(str(f)) == 3
+    f.write_text("0.00 0.00 0.00 1/100 1\n")
+    assert busy_cores(str(f)) == 0
+    monkeypatch.setattr(figure_workers.os, "getloadavg", lambda: (1.25, 0.0, 0.0))
+    assert busy_cores(str(tmp_path / "missing")) == 1.25
+    f.write_text("garbage\n")
+    assert busy_cores(str(f)) == 1.25
+    assert busy_cores() >= 0  # this machine's own file
 
 
 def test_failing_figures_leave_the_older_run_in_place(run, tmp_path, monkeypatch):

@@ -31,16 +31,27 @@ WORKERS_ENV = "SCARASIM_FIGURE_WORKERS"
 PRELOAD = "scarasim.views.figure_preload"
 
 
+def busy_cores(loadavg: str = "/proc/loadavg") -> float:
+    """The tasks running now besides this one (Linux: /proc/loadavg's runnable count), else
+    the 1-minute load average: the average still counts the last minute's commands (a
+    benchmark's, the user's previous run) for a command that lasts a second."""
+    try:
+        with open(loadavg) as f:
+            running = f.read().split()[3].split("/")[0]
+        return max(int(running) - 1, 0)
+    except (OSError, IndexError, ValueError):
+        return os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+
+
 def default_workers() -> int:
-    """$SCARASIM_FIGURE_WORKERS, or DEFAULT_WORKERS where a core is free (load average below
-    the cores less one), else 0: on a machine already busy, workers only take turns with the
-    command and add their own start-up."""
+    """$SCARASIM_FIGURE_WORKERS, or DEFAULT_WORKERS where a core is free (:func:`busy_cores`
+    below the cores less one), else 0: on a machine already busy, workers only take turns
+    with the command and add their own start-up."""
     from ..common.errors import InputError
 
     text = os.environ.get(WORKERS_ENV, "").strip()
     if not text:
-        busy = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
-        return DEFAULT_WORKERS if busy <= (os.cpu_count() or 1) - 1 else 0
+        return DEFAULT_WORKERS if busy_cores() <= (os.cpu_count() or 1) - 1 else 0
     if not text.isdigit() or int(text) > 64:
         raise InputError(f"{WORKERS_ENV} = {text!r}: allowed a whole number from 0 (figures "
                          "drawn by the command itself) to 64")
