@@ -10,10 +10,11 @@ the cache by the sources' content, so the install's new file times keep it valid
 itself decides whether a kernel fits: the same numba, Python and CPU as at the build (a wheel
 built elsewhere compiles at its first run, with the one line saying so).
 
-An editable install (``pip install -e .``) warms the source tree up in place.  A tree that holds
-valid kernels already (after ``make`` or a warm-up) lends them to the build, which then only
-loads them (seconds); ``SCARASIM_KERNEL_SEED=FOLDER`` names another package folder to borrow
-from (the tests do).  ``SCARASIM_PRECOMPILE=0`` builds the plain wheel (and asks for no numba
+An editable install (``pip install -e .``) warms the source tree up in place.
+``SCARASIM_KERNEL_SEED=FOLDER`` names a package folder whose valid kernels the build borrows
+(then it only loads them: seconds; the tests do); by default a build compiles afresh, since a
+tree's cache can hold a kernel whose callee in another file changed since (numba stamps each
+kernel by its own file).  ``SCARASIM_PRECOMPILE=0`` builds the plain wheel (and asks for no numba
 at build time): for a wheel meant for other machines.  Where numba cannot be imported at build
 time (``--no-build-isolation`` without it) or the warm-up fails, the plain wheel is built, with
 a line on stderr; its first run compiles.
@@ -67,7 +68,11 @@ def get_requires_for_build_editable(config_settings=None):
 def build_wheel(wheel_directory, config_settings=None, metadata_directory=None):
     name = _setuptools.build_wheel(wheel_directory, config_settings, metadata_directory)
     if _precompile() and _numba_importable():
-        _add_kernels(Path(wheel_directory) / name)
+        try:
+            _add_kernels(Path(wheel_directory) / name)
+        except Exception as exc:  # noqa: BLE001 - a full disk, a bad zip: the plain wheel
+            _say(f"the kernels could not be added ({type(exc).__name__}: {exc}): none in the "
+                 "wheel (its first run compiles them)")
     return name
 
 
@@ -109,9 +114,13 @@ def _add_kernels(wheel: Path) -> None:
 
 
 def _borrow_kernels(package: Path) -> int:
-    """Copy the kernel cache of the tree being built (or SCARASIM_KERNEL_SEED's) into the built
-    package: valid kernels then load instead of compiling; the stale ones are left out later."""
-    seed = Path(os.environ.get("SCARASIM_KERNEL_SEED") or Path("src", PACKAGE))
+    """Copy SCARASIM_KERNEL_SEED's kernel cache (a package folder) into the built package, if
+    that is set: valid kernels then load instead of compiling.  Not the tree's own by default:
+    numba stamps a kernel by its own file only, so a kernel whose callee in another file was
+    edited since would be lent stale; a build compiles afresh unless told otherwise."""
+    if not os.environ.get("SCARASIM_KERNEL_SEED"):
+        return 0
+    seed = Path(os.environ["SCARASIM_KERNEL_SEED"])
     copied = 0
     for cached in sorted(seed.glob("**/__pycache__/*.nb[ic]")):
         target = package / cached.relative_to(seed)

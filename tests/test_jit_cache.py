@@ -142,3 +142,22 @@ def test_a_read_only_package_lends_its_kernels_to_the_users_cache(own_folder, mo
     kernel = _fresh_kernel(source)
     assert index.read_bytes() == own  # fresh: not replaced by the package's
     assert _call_counting_compiles(kernel, 2) == (4.0, 0)
+
+
+def test_the_locators_register_with_numba_before_0_62s_private_names(monkeypatch):
+    """numba 0.58-0.61 (the floor is 0.58) name the classes _CacheImpl, _InTreeCacheLocator,
+    _UserWideCacheLocator: the registration finds them there too."""
+    import types
+
+    from numba.core import caching
+
+    old = types.SimpleNamespace(config=caching.config)
+    impl = type("_CacheImpl", (), {"_locator_classes": []})
+    old._CacheImpl = impl
+    old._InTreeCacheLocator = caching.InTreeCacheLocator
+    old._UserWideCacheLocator = caching.UserWideCacheLocator
+    found = jit._register_content_locators(old)
+    assert [c.__name__ for c in impl._locator_classes] == ["ScarasimCacheLocator",
+                                                         "ScarasimUserCacheLocator"]
+    assert issubclass(found[0], caching.InTreeCacheLocator)
+    assert issubclass(found[1], caching.UserWideCacheLocator)

@@ -111,11 +111,17 @@ def _is_own_source(path: str) -> bool:
     return os.path.abspath(path).startswith(root)
 
 
+def _numba_class(caching, name: str) -> type:
+    """numba.core.caching's class ``name``: public from numba 0.62, ``_name`` before."""
+    found = getattr(caching, name, None)
+    return found if found is not None else getattr(caching, "_" + name)
+
+
 def _register_content_locators(caching) -> tuple[type, type]:
     """Put the content-stamped locators first in numba's list, once: the in-tree cache, then
     the user's cache folder (where the package's folder is read-only), which borrows the kernels
     the package's folder holds."""
-    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # (_CacheImpl in older numba)
+    impl = _numba_class(caching, "CacheImpl")
     known = {cls.__name__: cls for cls in impl._locator_classes}
     if "ScarasimCacheLocator" in known:
         return known["ScarasimCacheLocator"], known["ScarasimUserCacheLocator"]
@@ -130,10 +136,10 @@ def _register_content_locators(caching) -> tuple[type, type]:
                 return None  # NUMBA_CACHE_DIR set, or not scarasim's: numba's own locators
             return super().from_function(py_func, py_file)
 
-    class ScarasimCacheLocator(_OwnSources, caching.InTreeCacheLocator):
+    class ScarasimCacheLocator(_OwnSources, _numba_class(caching, "InTreeCacheLocator")):
         """numba's in-tree cache, stamped by content, for scarasim's own sources only."""
 
-    class ScarasimUserCacheLocator(_OwnSources, caching.UserWideCacheLocator):
+    class ScarasimUserCacheLocator(_OwnSources, _numba_class(caching, "UserWideCacheLocator")):
         """numba's user-wide cache folder, stamped by content, for scarasim's own sources where
         their folder is read-only (a system-wide install), lent the kernels it holds."""
 
@@ -204,7 +210,10 @@ try:
     from numba.core import caching
 
     _preload_cython_blas()
-    CacheLocator, UserCacheLocator = _register_content_locators(caching)
+    try:
+        CacheLocator, UserCacheLocator = _register_content_locators(caching)
+    except Exception:  # noqa: BLE001 - a numba whose caching differs: its own locators, as before
+        CacheLocator = UserCacheLocator = None
 
     # IEEE arithmetic as written: a function gives the same bits whether it runs alone or
     # inlined into a batch loop (simulate_batch equals one-by-one runs exactly).  Measured:
