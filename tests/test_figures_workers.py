@@ -59,7 +59,7 @@ def test_the_environment_sets_the_count(monkeypatch):
     monkeypatch.setattr(figure_workers, "busy_cores", lambda: 50)
     assert figure_workers.default_workers() == 0  # a busy machine: draw in the command
     monkeypatch.setattr(figure_workers, "busy_cores", lambda: 0)
-    monkeypatch.setattr(figure_workers.os, "cpu_count", lambda: 4)
+    monkeypatch.setattr(figure_workers, "usable_cores", lambda: 4)
     assert figure_workers.default_workers() == figure_workers.DEFAULT_WORKERS
 
 
@@ -77,7 +77,38 @@ def test_busy_cores_counts_the_tasks_running_now_besides_this_one(tmp_path, monk
     assert busy_cores(str(tmp_path / "missing")) == 1.25
     f.write_text("garbage\n")
     assert busy_cores(str(f)) == 1.25
-    assert busy_cores() >= 0  # this machine's own file
+
+
+def test_a_send_cut_short_by_ctrl_c_ends_the_other_sides_wait():
+    """^C inside a large send leaves part of a message in the socket: the channel shuts its
+    side for writing, so the reader sees the end (EOFError) instead of waiting for the rest,
+    and later sends fail at once."""
+    import socket
+
+    a, b = socket.socketpair()
+    sender, reader = figure_workers._Channel(a), figure_workers._Channel(b)
+
+    class Interrupted:
+        def __init__(self, sock):
+            self.sock = sock
+
+        def sendall(self, data):
+            self.sock.sendall(data[:len(data) // 2])
+            raise KeyboardInterrupt
+
+        def shutdown(self, how):
+            self.sock.shutdown(how)
+
+    sender._sock = Interrupted(a)
+    with pytest.raises(KeyboardInterrupt):
+        sender.send(b"x" * 100_000)
+    b.settimeout(10.0)  # (a hang would fail here, not stall the suite)
+    with pytest.raises(EOFError):
+        reader.recv()
+    with pytest.raises(OSError, match="broke"):
+        sender.send("next")
+    a.close()
+    b.close()
 
 
 def test_failing_figures_leave_the_older_run_in_place(run, tmp_path, monkeypatch):

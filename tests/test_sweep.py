@@ -607,8 +607,9 @@ values = [0, 60000]
 
 def test_ctrl_c_saves_what_finished_and_a_busy_folder_is_refused(tmp_path):
     """SIGINT: exit 130 with the number of saved runs; meanwhile a second study on the same
-    folder is refused (the folder lock)."""
-    text = PAPER_STUDY.replace('name = "small"', 'method = "random"\nsamples = 400').replace(
+    folder is refused (the folder lock).  4,000 runs: with today's kernels 400 could all
+    finish before the signal came."""
+    text = PAPER_STUDY.replace('name = "small"', 'method = "random"\nsamples = 4000').replace(
         "values = [60, 120]", "range = [30, 200]").replace("values = [300, 1200]",
                                                            "range = [150, 2400]")
     path = write(tmp_path, text)
@@ -627,8 +628,8 @@ def test_ctrl_c_saves_what_finished_and_a_busy_folder_is_refused(tmp_path):
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
     saved = len(sweep.read_results(out))
-    assert 1 <= saved < 400
-    assert err.rstrip().endswith(f"interrupted; {saved} of 400 runs are saved in {out}; "
+    assert 1 <= saved < 4000
+    assert err.rstrip().endswith(f"interrupted; {saved} of 4000 runs are saved in {out}; "
                                  "continue with --resume")
     assert "Traceback" not in err
 

@@ -27,8 +27,18 @@ import threading
 DEFAULT_WORKERS = 2
 #: The environment variable that sets the number of workers (0: draw in the command itself).
 WORKERS_ENV = "SCARASIM_FIGURE_WORKERS"
+#: How long closing waits for the figure server to finish its figures before it is killed (s).
+CLOSE_WAIT_S = 120.0
 #: The module the fork server imports before it forks the workers.
 PRELOAD = "scarasim.views.figure_preload"
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity: taskset, a container's cpuset)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def busy_cores(loadavg: str = "/proc/loadavg") -> float:
@@ -45,13 +55,13 @@ def busy_cores(loadavg: str = "/proc/loadavg") -> float:
 
 def default_workers() -> int:
     """$SCARASIM_FIGURE_WORKERS, or DEFAULT_WORKERS where a core is free (:func:`busy_cores`
-    below the cores less one), else 0: on a machine already busy, workers only take turns
-    with the command and add their own start-up."""
+    at most the usable cores less one), else 0: on a machine already busy, workers only take
+    turns with the command and add their own start-up."""
     from ..common.errors import InputError
 
     text = os.environ.get(WORKERS_ENV, "").strip()
     if not text:
-        return DEFAULT_WORKERS if busy_cores() <= (os.cpu_count() or 1) - 1 else 0
+        return DEFAULT_WORKERS if busy_cores() <= usable_cores() - 1 else 0
     if not text.isdigit() or int(text) > 64:
         raise InputError(f"{WORKERS_ENV} = {text!r}: allowed a whole number from 0 (figures "
                          "drawn by the command itself) to 64")
@@ -59,8 +69,9 @@ def default_workers() -> int:
 
 
 def _can_fork_server() -> bool:
-    """A figure server forked from this process: on Linux, while this process runs one thread
-    (a fork copies other threads' locks in whatever state they are)."""
+    """A figure server forked from this process: on Linux, while this process runs one Python
+    thread (a fork copies other threads' locks in whatever state they are; OpenBLAS's threads,
+    which Python does not see, hold none that the server uses)."""
     return (sys.platform.startswith("linux") and hasattr(os, "fork")
             and threading.active_count() == 1)
 
@@ -103,13 +114,15 @@ class _ForkedServer:
             except OSError:  # the server is gone
                 self._futures.pop(key, None)
                 done.set_exception(_ended())
-            except BaseException:  # arguments that do not pickle: nothing was sent
+            except BaseException:  # arguments that do not pickle, or ^C while sending
                 self._futures.pop(key, None)
                 raise
         return done
 
     def _read(self) -> None:
-        """Set each Future from the server's replies; at the end of them, fail the rest."""
+        """Set each Future from the server's replies; at the end of them, fail the rest (also
+        when a reply cannot be read: no Future is left waiting)."""
+        why = _ended()
         try:
             while True:
                 key, ok, value = self._conn.recv()
@@ -120,19 +133,27 @@ class _ForkedServer:
                     future.set_exception(value)
         except (EOFError, OSError):
             pass
+        except Exception as exc:  # noqa: BLE001 - a reply that does not unpickle
+            why = RuntimeError(f"a figure's result could not be read back: {exc}")
         with self._lock:
             left, self._futures = list(self._futures.values()), {}
         for future in left:
-            future.set_exception(_ended())
+            future.set_exception(why)
 
     def close(self) -> None:
-        """Let the server finish what it was given, then wait for it."""
+        """Let the server finish what it was given, then wait for it (at most CLOSE_WAIT_S:
+        a server that hangs is killed, its figures failed)."""
+        import signal
+
         with self._lock:
             try:
                 self._conn.send(None)
             except OSError:
-                pass  # it has ended already
-        self._reader.join()
+                pass  # it has ended already, or the channel broke (^C while sending)
+        self._reader.join(CLOSE_WAIT_S)
+        if self._reader.is_alive():
+            os.kill(self._pid, signal.SIGKILL)
+            self._reader.join()
         self._conn.close()
         os.waitpid(self._pid, 0)
 
@@ -149,13 +170,26 @@ class _Channel:
 
     def __init__(self, sock):
         self._sock = sock
+        self._broken = False
 
     def send(self, obj) -> None:
+        """One message.  Interrupted part-way (^C), the channel is shut for writing: the other
+        end then reads its end instead of waiting for the rest, and sends fail from then on."""
         import pickle
+        import socket
 
-        data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-        self._sock.sendall(len(data).to_bytes(self._HEAD, "little"))
-        self._sock.sendall(data)
+        if self._broken:
+            raise OSError("the figure channel broke while a message was being sent")
+        data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)  # (fails: nothing sent)
+        try:
+            self._sock.sendall(len(data).to_bytes(self._HEAD, "little") + data)
+        except BaseException:
+            self._broken = True
+            try:
+                self._sock.shutdown(socket.SHUT_WR)
+            except OSError:
+                pass
+            raise
 
     def recv(self):
         """The next object; EOFError once the other end is closed."""
@@ -234,8 +268,12 @@ def _reply(conn, lock, key, future) -> None:
             conn.send((key, error is None, future.result() if error is None else error))
         except (OSError, ValueError):
             pass  # the command is gone
-        except Exception as exc:  # noqa: BLE001 - an error that does not pickle
-            conn.send((key, False, RuntimeError(f"{type(error).__name__}: {error} ({exc})")))
+        except Exception as exc:  # noqa: BLE001 - a result or an error that does not pickle
+            what = "the figure's result" if error is None else f"{type(error).__name__}: {error}"
+            try:
+                conn.send((key, False, RuntimeError(f"{what} did not pickle ({exc})")))
+            except (OSError, ValueError):
+                pass
 
 
 def _warm() -> int:
