@@ -196,13 +196,13 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     T = cfg[C_T]
     n_fast = int(cfg[C_NFAST])
     t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
-    n_samples = samples(t_out[0], t_out[t_out.shape[0] - 1], T)
-    tl, steps = np.empty(t_out.shape[0] + 2), np.zeros(2, dtype=np.int64)
+    n_samples = samples(t0, t_end, T)
+    steps = np.zeros(2, dtype=np.int64)
     tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     u, held, i_ff, rv, M = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros((3, 4)), \
         np.zeros((4, 4))
     x = x0.copy()
-    scratch = loop_scratch(t_out, T)
+    scratch = loop_scratch(t_out, T, n_samples)
     first_readings(t0, x, P, cfg, breaks, coefs, mem[M_Y:M_Y + 4])
     Y[0] = x
     j_out, status, t_stop = 1, pk.OK, t_end
@@ -214,7 +214,7 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
         voltages(x, P, cfg, mem, u)
         mem[M_STARTED] = 1.0
         status, t_stop, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
-                                         Pp, breaks, coefs, tol, steps, tl, outs, scratch)
+                                         Pp, breaks, coefs, tol, steps, outs, scratch)
         if status != pk.OK:
             break
     return status, t_stop, x, steps[0], steps[1]

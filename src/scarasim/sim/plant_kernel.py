@@ -30,6 +30,7 @@ from .kernel import (_A, _B, _C, _E, AW_BACKCALC, AW_CLAMPING, AW_NONE, DIVERGED
                      OK, STEP_TOO_SMALL, TOO_MANY_STEPS, dense_state, ref_acc, ref_joint,
                      ref_piece, windup_rate)
 from .plant_blocks import amplifier, cholesky_solve, friction, spring_force
+from .loop import thrust_at as _thrust_at
 from .rodas import hermite
 
 #: a switch closer than this to the step's start is stepped over (the error control still
@@ -215,10 +216,8 @@ def rhs(t, x, P, breaks, coefs, dx, M, v, sw):
 
 @jit_inline
 def thrust_at(x, P):
-    """The drilling thrust on d3 (N; 0 above the surface)."""
-    if x[2] > P[P_SURF]:
-        return -(P[P_F0] + P[P_FC] * max(x[6], 0.0))
-    return 0.0
+    """The drilling thrust on d3 (N; 0 above the surface): loop.thrust_at with P's."""
+    return _thrust_at(P[P_SURF], P[P_F0], P[P_FC], x[2], x[6])
 
 
 @jit_borrowing
@@ -519,15 +518,23 @@ def outputs_and_reference(t_out, Y, P, breaks, coefs):
     sw = np.ones(NSW)
     dx = np.zeros(NX)
     for s in range(n):
-        drive_side(t_out[s], Y[s], P, breaks, coefs, dx, v, sw, 0, 4)
+        output_row(t_out[s], Y[s], P, breaks, coefs, dx, v, sw, V, TAU, LIM, W, s)
         for j in range(4):
-            V[s, j] = v[V_V + j]
-            TAU[s, j] = v[V_TAU + j]
-            LIM[s, j] = v[V_LIM + j]
-            W[s, j] = v[V_W + j]
             R[s, j] = v[V_R + j]
             RD[s, j] = v[V_RD + j]
     return V, TAU, LIM, W, R, RD
+
+
+@jit_borrowing
+def output_row(t, x, P, breaks, coefs, dx, v, sw, V, TAU, LIM, W, s):
+    """Row s of :func:`outputs` at (t, x) into V, TAU, LIM, W (v, sw, dx: drive_side's
+    scratch; v holds the references r, r' after it)."""
+    drive_side(t, x, P, breaks, coefs, dx, v, sw, 0, 4)
+    for j in range(4):
+        V[s, j] = v[V_V + j]
+        TAU[s, j] = v[V_TAU + j]
+        LIM[s, j] = v[V_LIM + j]
+        W[s, j] = v[V_W + j]
 
 
 def python_rhs(P, breaks, coefs):

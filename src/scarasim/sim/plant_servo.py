@@ -23,7 +23,8 @@ import math
 import numpy as np
 
 from . import plant_kernel as pk
-from .servo import FF_ACCELERATION, FF_INVERSE_DYNAMICS, FF_NONE, quantize, samples
+from .servo import (FF_ACCELERATION, FF_INVERSE_DYNAMICS, FF_NONE, quantize,
+                    rows_per_interval, samples)
 from ..common.errors import InputError
 from ..common.jit import jit, jit_inline
 from ..model import rigid4
@@ -200,7 +201,7 @@ def law(t, x, P, cfg, breaks, coefs, y_old, z, u_out, rv):
     scratch for the references."""
     kp, tau, hold = pk.ref_piece(t, breaks)
     for j in range(4):
-        rv[0, j], rv[1, j], _ = pk.ref_joint3(coefs, kp, tau, hold, j)
+        rv[0, j], rv[1, j] = pk.ref_joint(coefs, kp, tau, hold, j)
     f_thrust = pk.thrust_at(x, P)
     for j in range(4):
         o = pk.P_DRIVE + j * pk.P_STRIDE
@@ -245,19 +246,19 @@ def hold_voltages(u, held, Pp, delay, first):
 
 
 @jit
-def interval(x, u, held, k, tk, tk1, delay, t_out, j_out, Pp, breaks, coefs, tol, steps, tl,
-             outs, scratch):
+def interval(x, u, held, k, tk, tk1, delay, t_out, j_out, Pp, breaks, coefs, tol, steps, outs,
+             scratch):
     """Hold the voltages u of instant k (:func:`hold_voltages`) and integrate the plant from
     tk to tk1, x advanced in place: its rows of t_out (from j_out) into outs = (Y, V, TAU,
     LIM, W), the outputs of pk.outputs (row 0's in the first interval).  tol: (rtol, atol,
     h_max, max_steps, state_bound); steps (2,): the accepted and rejected steps so far,
-    counted on; scratch: (rows of the interval, pk.workspace()), made once by
+    counted on; scratch: (the interval's times and rows, pk.workspace()), made once by
     :func:`loop_scratch`.  Returns (status, t_stop: tk1 unless it failed, the next j_out);
     NaN rows after a failure."""
     hold_voltages(u, held, Pp, delay, k == 0)
     rtol, atol, h_max, max_steps, state_bound = tol
     Y, V, TAU, LIM, W = outs
-    Yl, work = scratch
+    tl, Yl, work = scratch
     n_out = t_out.shape[0]
     first = 0 if k == 0 else j_out
     n = 1
@@ -273,14 +274,11 @@ def interval(x, u, held, k, tk, tk1, delay, t_out, j_out, Pp, breaks, coefs, tol
         state_bound, min(tk1 - tk, h_max), Yl, work)
     steps[0] += na
     steps[1] += nr
-    v, sw, dx = work[2], work[5], work[8]
+    _, _, v, _, _, sw, _, _, dx, _, _ = work
     for s in range(first, j_out):  # with row 0 in the first interval
         r = n - (j_out - first) + s - first
         Y[s] = Yl[r]
-        pk.drive_side(tl[r], Yl[r], Pp, breaks, coefs, dx, v, sw, 0, 4)
-        for j in range(4):
-            V[s, j], TAU[s, j] = v[pk.V_V + j], v[pk.V_TAU + j]
-            LIM[s, j], W[s, j] = v[pk.V_LIM + j], v[pk.V_W + j]
+        pk.output_row(tl[r], Yl[r], Pp, breaks, coefs, dx, v, sw, V, TAU, LIM, W, s)
     if status != pk.OK:
         for s in range(first, n_out):
             Y[s] = np.nan
@@ -289,14 +287,12 @@ def interval(x, u, held, k, tk, tk1, delay, t_out, j_out, Pp, breaks, coefs, tol
 
 
 @jit
-def loop_scratch(t_out, T):
-    """:func:`interval`'s scratch for a loop of period T over t_out: room for the most
-    output rows an interval can hold, and the integrator's workspace."""
-    dt = np.inf
-    for s in range(1, t_out.shape[0]):
-        dt = min(dt, t_out[s] - t_out[s - 1])
-    rows = t_out.shape[0] + 2 if dt <= 0.0 else min(t_out.shape[0], int(T / dt) + 2) + 2
-    return np.empty((rows, pk.NX)), pk.workspace()
+def loop_scratch(t_out, T, n_samples):
+    """:func:`interval`'s scratch for a loop of n_samples periods T over t_out: its times and
+    rows, room for the most an interval holds (servo.rows_per_interval), and the integrator's
+    workspace."""
+    rows = rows_per_interval(t_out, t_out[0], T, n_samples)
+    return np.empty(rows), np.empty((rows, pk.NX)), pk.workspace()
 
 
 @jit
@@ -307,15 +303,15 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     interval that ends at or contains it.  Returns (status, t_stop, x_stop, n_acc, n_rej)."""
     T = cfg[C_T]
     t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
-    n_samples = samples(t_out[0], t_out[t_out.shape[0] - 1], T)
-    tl, steps = np.empty(t_out.shape[0] + 2), np.zeros(2, dtype=np.int64)
+    n_samples = samples(t0, t_end, T)
+    steps = np.zeros(2, dtype=np.int64)
     tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     z, y_old, u, held = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
     Pc, rv, M, i_ff = P.copy(), np.zeros((3, 4)), np.zeros((4, 4)), np.zeros(4)
     rv_law = np.zeros((2, 4))
     ff = cfg[C_FF:C_FF + NFF]
     x = x0.copy()
-    scratch = loop_scratch(t_out, T)
+    scratch = loop_scratch(t_out, T, n_samples)
     first_readings(t0, x, P, cfg, breaks, coefs, y_old)
     Y[0] = x
     j_out, status, t_stop = 1, pk.OK, t_end
@@ -328,7 +324,7 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
             feedforward_voltages(tk, P, Pc, ff, breaks, coefs, rv, M, i_ff)
             law(tk, x, Pc, cfg, breaks, coefs, y_old, z, u, rv_law)
         status, t_stop, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
-                                         Pp, breaks, coefs, tol, steps, tl, outs, scratch)
+                                         Pp, breaks, coefs, tol, steps, outs, scratch)
         if status != pk.OK:
             break
     return status, t_stop, x, steps[0], steps[1]
