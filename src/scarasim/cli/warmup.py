@@ -108,8 +108,6 @@ def kernel_cache_files(package: Path) -> list[Path]:
     numba version and its source's content stamp, and the kernels (``*.nbc``) it names.  Stale
     files (an older source, another numba) and the kernels of other uses are left out: the
     build backend ships these in the wheel after :func:`warm_up`."""
-    import pickle
-
     import numba
 
     from ..common import jit
@@ -117,10 +115,10 @@ def kernel_cache_files(package: Path) -> list[Path]:
     files = []
     for index in _used_indexes(package):
         source = index.parent.parent / (index.name.split(".", 1)[0] + ".py")
-        with open(index, "rb") as f:
-            if pickle.load(f) != numba.__version__:
-                continue
-            stamp, overloads = pickle.loads(f.read())
+        read = jit.read_index(index)
+        if read is None or read[0] != numba.__version__:
+            continue
+        _, stamp, overloads = read
         if source.is_file() and stamp == jit.source_stamp(str(source)):
             kernels = [index.parent / name for name in sorted(set(overloads.values()))]
             files += [index, *[k for k in kernels if k.is_file()]]

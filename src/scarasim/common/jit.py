@@ -178,28 +178,33 @@ def _lend_installed_kernels(py_file: str, cache_path: str) -> None:
             _copy_atomically(os.path.join(installed, name), os.path.join(cache_path, name))
 
 
-def _index_stamp(path: str):
-    """The source stamp a numba cache index carries (None if unreadable)."""
+def read_index(path) -> tuple | None:
+    """A numba cache index's (numba version, source stamp, {signature key: kernel file}),
+    or None where it is missing, partial or foreign."""
     import pickle
 
     try:
         with open(path, "rb") as f:
-            pickle.load(f)  # numba's version
-            return pickle.loads(f.read())[0]
-    except Exception:  # noqa: BLE001 - missing, partial or foreign: not fresh
+            version = pickle.load(f)
+            stamp, overloads = pickle.loads(f.read())
+        return version, stamp, overloads
+    except Exception:  # noqa: BLE001 - not an index numba would read either
         return None
+
+
+def _index_stamp(path: str):
+    """The source stamp a numba cache index carries (None if unreadable)."""
+    index = read_index(path)
+    return None if index is None else index[1]
 
 
 def _copy_atomically(source: str, target: str) -> None:
     import shutil
 
-    part = f"{target}.{os.getpid()}.part"
-    try:
+    from .fileio import atomic_path
+
+    with contextlib.suppress(OSError), atomic_path(target) as part:  # (else it compiles)
         shutil.copyfile(source, part)
-        os.replace(part, target)
-    except OSError:  # the kernel compiles instead
-        with contextlib.suppress(OSError):
-            os.unlink(part)
 # --------------------------------------------------------------------------- (end)
 
 

@@ -23,6 +23,8 @@ import os
 import sys
 import threading
 
+from ..common.machine import usable_cores
+
 #: Workers started by default: the figures of one run split over two cores.
 DEFAULT_WORKERS = 2
 #: The environment variable that sets the number of workers (0: draw in the command itself).
@@ -31,14 +33,6 @@ WORKERS_ENV = "SCARASIM_FIGURE_WORKERS"
 CLOSE_WAIT_S = 120.0
 #: The module the fork server imports before it forks the workers.
 PRELOAD = "scarasim.views.figure_preload"
-
-
-def usable_cores() -> int:
-    """The cores this process may run on (its affinity: taskset, a container's cpuset)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
 
 
 def busy_cores(loadavg: str = "/proc/loadavg") -> float:

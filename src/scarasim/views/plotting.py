@@ -375,12 +375,14 @@ def submit_case(pool, closed, kinematic, robot, reference, out_dir, title: str,
     """Hand the figures of one run to ``pool`` (a
     :class:`~scarasim.views.figure_workers.FigureWorkers`) to be written into out_dir: the
     Futures of their file names, in the order of CASE_FIGURES."""
+    def submit(names, data):
+        return {name: pool.submit(render_case, data, out_dir, title, fmt, dpi, (name,))
+                for name in names}
+
     data = case_columns(closed, kinematic, robot)
-    futures = {}
-    for name in SUBMIT_ORDER:
-        if name not in _COLUMNS_ONLY and "path" not in data:
-            data = {**data, **case_path(closed, kinematic, robot, reference, data["closed"])}
-        futures[name] = pool.submit(render_case, data, out_dir, title, fmt, dpi, (name,))
+    futures = submit(_COLUMNS_ONLY, data)
+    data = {**data, **case_path(closed, kinematic, robot, reference, data["closed"])}
+    futures.update(submit([n for n in SUBMIT_ORDER if n not in _COLUMNS_ONLY], data))
     return [futures[name] for name in CASE_FIGURES]
 
 

@@ -62,10 +62,9 @@ def auto_workers(n_runs: int, seconds_per_run: float, cores: int) -> int:
 
 def local_workers() -> int:
     """Cores this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
+    from ...common.machine import usable_cores
+
+    return usable_cores()
 
 
 def _execute_local(chunks, setup: RunSetup, workers: int,
