@@ -46,9 +46,11 @@ ACC_SIZE = ACC_RUN + 12
 
 
 def new_accumulator() -> np.ndarray:
-    """The state of :func:`accumulate` before the first row."""
+    """The state of :func:`accumulate` before the first row (:func:`_start`'s, in numpy: no
+    compiled call from Python for it)."""
     acc = np.zeros(ACC_SIZE)
-    _start(acc)
+    acc[LAST_FAR] = -1.0
+    acc[[X_MIN, Y_MIN]], acc[[X_MAX, Y_MAX]] = np.inf, -np.inf
     return acc
 
 
@@ -104,20 +106,24 @@ def accumulate(t, Y, qr, V, L1, L2, vs, xf, yf, settle_tol, acc):
             prev_on
     # tool point (eq. 5) against the reference's, energy into the armatures, settling
     mx_tool, tool, energy, prev_p = acc[MX_TOOL], acc[TOOL], acc[ENERGY], acc[PREV_P]
+    last_far = acc[LAST_FAR]
+    x_min, x_max, y_min, y_max = acc[X_MIN], acc[X_MAX], acc[Y_MIN], acc[Y_MAX]
     for k in range(n):
         x, y = tool_xy(Y[k, 0], Y[k, 1], L1, L2)
         xr, yr = tool_xy(qr[k, 0], qr[k, 1], L1, L2)
         tool = math.hypot(x - xr, y - yr)
         mx_tool = _max_nan(mx_tool, tool)
         if math.hypot(x - xf, y - yf) > settle_tol:
-            acc[LAST_FAR] = seen + k
-        acc[X_MIN], acc[X_MAX] = min(acc[X_MIN], x), max(acc[X_MAX], x)
-        acc[Y_MIN], acc[Y_MAX] = min(acc[Y_MIN], y), max(acc[Y_MAX], y)
+            last_far = seen + k
+        x_min, x_max = min(x_min, x), max(x_max, x)
+        y_min, y_max = min(y_min, y), max(y_max, y)
         p = V[k, 0] * Y[k, 6] + V[k, 1] * Y[k, 7] + V[k, 2] * Y[k, 8]
         if seen + k > 0:
             energy += 0.5 * (p + prev_p) * (t[k] - (t[k - 1] if k > 0 else acc[T_PREV]))
         prev_p = p
     acc[MX_TOOL], acc[TOOL], acc[ENERGY], acc[PREV_P] = mx_tool, tool, energy, prev_p
+    acc[LAST_FAR] = last_far
+    acc[X_MIN], acc[X_MAX], acc[Y_MIN], acc[Y_MAX] = x_min, x_max, y_min, y_max
     if n > 0:
         if seen == 0:
             acc[T_FIRST] = t[0]

@@ -312,9 +312,8 @@ def _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure) -> Res
                                                    pr.max_steps)
     if not success and raise_on_failure:
         raise SimulationError(message)
-    extra = dict(wall_time_s=pr.wall, n_steps=pr.n_acc, n_rejected=pr.n_rej,
-                 success=success, message=message, rotor_coupling=rotor_coupling,
-                 reference=reference.kind, t_end_s=float(pr.cols["t"][-1]), plant=True)
+    extra = {**run_keys(pr.wall, pr.n_acc, pr.n_rej, message, rotor_coupling, reference,
+                        pr.cols["t"]), "plant": True}
 
     def whole() -> dict:  # when the summary is first read, as the paper loop's
         from .plant_run import plant_summary

@@ -97,7 +97,7 @@ class _Stream:
 
     def __init__(self, robot, reference, rows: int, options: Mapping[str, Any]):
         """options: every keyword of simulate(), its defaults filled in."""
-        from .simulation import COLUMNS, STATE_BOUND, prepared_run, start_arrays
+        from .simulation import COLUMNS, STATE_BOUND, prepared_run, start_arrays, supply_voltages
 
         self.robot, self.reference, self.rows = robot, reference, rows
         self.rotor_coupling = options["rotor_coupling"]
@@ -115,6 +115,7 @@ class _Stream:
                            self.run.h_max, self.work)
         self.x0 = self.work[kernel.ROW_X].copy()
         self.acc = metrics.new_accumulator()
+        self.vs = np.array(supply_voltages(self.P), dtype=float)
         self.arrays = {"q_min": np.full(4, np.inf), "q_max": np.full(4, -np.inf),
                        "path_deviation": 0.0}
         self.chunks: list[tuple[int, int, np.ndarray, np.ndarray]] = []  # rows, state, box
@@ -190,20 +191,14 @@ class _Stream:
         if n == 0:
             return
         a = cols.summary_arrays(path)
-        metrics.reset_box(self.acc)
         _accumulate(cols.t, cols.states, a["qr"], a["V"], self.robot.geometry.L1,
-                    self.robot.geometry.L2, self._vs(), self.acc)
+                    self.robot.geometry.L2, self.vs, self.acc)
         got = self.arrays
         got["path_deviation"] = _max_keeping_nan(got["path_deviation"], a["path_deviation"])
         np.minimum(got["q_min"], a["q_min"], out=got["q_min"])
         np.maximum(got["q_max"], a["q_max"], out=got["q_max"])
         self.y_last, self.qr_last, self.z_last = cols.states[-1].copy(), a["qr_last"], a["z_last"]
         self.kept += n
-
-    def _vs(self) -> np.ndarray:
-        from .simulation import supply_voltages
-
-        return np.array(supply_voltages(self.P), dtype=float)
 
     def result(self) -> StreamedRun:
         """The summary of the rows written (:func:`simulate`'s keys and numbers)."""
@@ -261,7 +256,8 @@ def _surely_near(box, xf, yf, tol) -> bool:
 
 @jit
 def _accumulate(t, Y, qr, V, L1, L2, vs, acc):
-    """metrics.accumulate of a chunk, the final point not known yet."""
+    """metrics.accumulate of a chunk (its own tool box), the final point not known yet."""
+    metrics.reset_box(acc)
     metrics.accumulate(t, Y, qr, V, L1, L2, vs, np.nan, np.nan, 0.0, acc)
 
 
