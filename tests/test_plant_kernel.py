@@ -19,6 +19,7 @@ from scarasim.sim.plant_run import PLANT_RTOL, default_atol, initial_state
 from scarasim.sim.simulation import STATE_BOUND, simulate
 
 from test_plant_rigid import plant_robot
+from _nrt import left_by
 
 
 @pytest.mark.parametrize("case", ["paper-1", "paper-2", "paper-3"])
@@ -327,22 +328,11 @@ def test_the_rattle_after_a_move_stays_within_the_target_over_nearby_starts():
     assert max(errors) < 7e-7, errors
 
 
-def _nrt_balance():
-    """(allocations - frees, meminfos made - freed) of numba's runtime so far."""
-    from numba.core.runtime import _nrt_python, rtsys
-
-    _nrt_python.memsys_enable_stats()
-    s = rtsys.get_allocation_stats()
-    return s.alloc - s.free, s.mi_alloc - s.mi_free
-
-
 def test_the_right_hand_side_without_reference_counting_equals_its_python_run():
     """rhs(), drives() and drive_side() are compiled without numba's reference counting
     (common.jit.jit_borrowing: 1.8x the kernel's speed); their compiled results equal the same
     functions run as Python (py_func, math's libm) bit for bit, and a whole run frees all
     that it allocates."""
-    import gc
-
     from scarasim import load_robot
     from scarasim.motion.trajectory import quintic
 
@@ -355,10 +345,7 @@ def test_the_right_hand_side_without_reference_counting_equals_its_python_run():
     args = (t, P, breaks, coefs, PLANT_RTOL, default_atol(P), 0.125, 5_000_000, STATE_BOUND)
     Y, status, *_ = pk.integrate(initial_state(ref, P), *args)
     assert status == pk.OK
-    before = _nrt_balance()
-    pk.integrate(initial_state(ref, P), *args)  # (its arrays dropped at once)
-    gc.collect()
-    assert _nrt_balance() == before
+    assert left_by(lambda: pk.integrate(initial_state(ref, P), *args))[0] == (0, 0)
     rng = np.random.default_rng(5)
     for s in range(0, len(t), 5):  # the run's states, and some near rest (friction's tanh)
         x = Y[s] if s % 2 else Y[s] * np.r_[np.ones(4), rng.uniform(0, 1e-3, 20)]

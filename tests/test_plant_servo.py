@@ -229,11 +229,10 @@ def test_the_sampled_loop_allocates_per_run_not_per_interval(controller):
     """The PD's and the cascade's loops make their integrator workspace and interval rows
     once (pk.workspace, plant_servo.loop_scratch): numba's allocation count of a run does not
     grow with its number of intervals, and a run frees all it allocates."""
-    import gc
 
     import scarasim
     from scarasim.sim import checks, plant_cascade
-    from test_plant_kernel import _nrt_balance
+    from _nrt import left_by
 
     data = scarasim.load_robot("scara600").to_dict()
     data["controller"] = controller
@@ -250,14 +249,10 @@ def test_the_sampled_loop_allocates_per_run_not_per_interval(controller):
         breaks, coefs = (np.ascontiguousarray(a, dtype=float) for a in (ref.breaks, ref.coefs))
         args = (robot, initial_state(ref, P), P, run, breaks, coefs, 1e6)
         integrate(*args)  # (compiled first)
-        from numba.core.runtime import rtsys
+        def check(out):
+            assert out[2] == pk.OK
 
-        gc.collect()
-        before, made = _nrt_balance(), rtsys.get_allocation_stats().alloc
-        out = integrate(*args)
-        counts.append(rtsys.get_allocation_stats().alloc - made)
-        assert out[2] == pk.OK
-        del out
-        gc.collect()
-        assert _nrt_balance() == before
+        left, made = left_by(lambda: integrate(*args), check)
+        assert left == (0, 0)
+        counts.append(made)
     assert counts[0] == counts[1], counts  # (the 450 more intervals: none more)

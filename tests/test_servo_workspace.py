@@ -23,6 +23,8 @@ from scarasim.motion import scenarios
 from scarasim.sim import kernel, servo, servo_run
 from scarasim.sim.simulation import DEFAULT_RTOL
 
+from _nrt import left_by
+
 pytestmark = pytest.mark.skipif(not COMPILED, reason="numba's allocation counters need numba")
 
 T_END = 0.05
@@ -55,15 +57,6 @@ def _loop_arguments(robot, ref, rate, law=None, S=None, mem=None):
             0.01, 10**6, 1e6, Y, V, servo.workspace(x0, t, cfg))
 
 
-def _nrt_balance():
-    """(allocations - frees, meminfos made - freed) of numba's runtime so far."""
-    from numba.core.runtime import _nrt_python, rtsys
-
-    _nrt_python.memsys_enable_stats()
-    s = rtsys.get_allocation_stats()
-    return s.alloc - s.free, s.mi_alloc - s.mi_free
-
-
 @pytest.fixture(scope="module")
 def paper3(paper):
     return scenarios.paper_reference(paper, "paper-3")
@@ -94,10 +87,11 @@ def test_a_run_frees_all_it_allocates(paper, paper3, allocating_pd, rate):
         loop(*_loop_arguments(robot, paper3, rate, law, S, np.zeros(1)))  # (compiled first)
         mem = np.zeros(1)
         args = _loop_arguments(robot, paper3, rate, law, S, mem)
-        before = _nrt_balance()
-        status, t_stop, n_acc, _ = loop(*args)
-        assert _nrt_balance() == before
-        assert status == kernel.OK and t_stop == T_END and n_acc > 0
+        def check(out):
+            status, t_stop, n_acc, _ = out
+            assert status == kernel.OK and t_stop == T_END and n_acc > 0
+
+        assert left_by(lambda: loop(*args), check)[0] == (0, 0)
         if law is not None:  # the law ran at every sample: 400 at 8 kHz, 3 at 50 Hz
             assert mem[0] == int(np.ceil(T_END * rate - 1e-9))
 

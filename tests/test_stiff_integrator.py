@@ -249,10 +249,8 @@ def test_the_rodas4_loop_runs_without_reference_counting_and_frees_what_it_alloc
     paper-3's integration, the same bits: tests/test_batch_and_compiled.py compares it with
     plain Python); a run frees all that it allocates, and a run in chunks allocates per chunk,
     not per step."""
-    import gc
 
-    from numba.core.runtime import rtsys
-    from test_plant_kernel import _nrt_balance
+    from _nrt import left_by
 
     assert not kernel.rodas_loop.targetoptions["_nrt"]
     ref = scenarios.paper_reference(robot, "paper-3")
@@ -265,14 +263,12 @@ def test_the_rodas4_loop_runs_without_reference_counting_and_frees_what_it_alloc
         t = np.linspace(0.0, t_end, int(round(t_end * 1000)) + 1)
         args = (x0, t, P, breaks, coefs, 1e-7, np.full(kernel.NX, 1e-9), 0.02, 10**6, 1e6)
         kernel.integrate(*args)  # (compiled first)
-        gc.collect()
-        before, count = _nrt_balance(), rtsys.get_allocation_stats().alloc
-        out = kernel.integrate(*args)
-        made.append(rtsys.get_allocation_stats().alloc - count)
-        assert out[1] == kernel.OK and out[-2] > 50
-        del out
-        gc.collect()
-        assert _nrt_balance() == before
+        def check(out):
+            assert out[1] == kernel.OK and out[-2] > 50
+
+        left, count = left_by(lambda: kernel.integrate(*args), check)
+        assert left == (0, 0)
+        made.append(count)
     assert made[0] == made[1], made
     # the drilling thrust's loop (sim/thrust_kernel.py) likewise, with the contact engaged
     from scarasim.sim import thrust_kernel
@@ -281,9 +277,5 @@ def test_the_rodas4_loop_runs_without_reference_counting_and_frees_what_it_alloc
     P = kernel.pack(robot, thrust=(0.0005, 20.0, 200.0))
     args = (x0, t, P, breaks, coefs, 1e-7, np.full(kernel.NX, 1e-9), 0.02, 10**6, 1e6)
     Y = thrust_kernel.integrate_thrust(*args)[0]
-    gc.collect()
-    before = _nrt_balance()
-    thrust_kernel.integrate_thrust(*args)
-    gc.collect()
-    assert _nrt_balance() == before
+    assert left_by(lambda: thrust_kernel.integrate_thrust(*args))[0] == (0, 0)
     assert np.nanmax(Y[:, 2]) == 0.0005  # it rested on the plate
