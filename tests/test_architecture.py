@@ -134,6 +134,27 @@ def test_no_import_cycles():
     assert cycles == [], "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
 
 
+def test_compiled_code_lives_only_in_the_layers_its_cache_stamp_covers():
+    """common.jit stamps a cached kernel by the sources of its layer and the lower ones
+    (KERNEL_LAYERS); a kernel, or numba itself, in another layer would escape that stamp."""
+    from scarasim.common.jit import KERNEL_LAYERS
+
+    assert all(LAYERS[a] <= LAYERS[b] for a, b in zip(KERNEL_LAYERS, KERNEL_LAYERS[1:]))
+    decorators = {"jit", "jit_inline", "jit_parallel", "jit_exact", "jit_exact_inline",
+                  "jit_borrowing", "jit_counting", "prange"}
+    bad = []
+    for path in SRC.rglob("*.py"):
+        mod = _module_name(path)
+        if _layer(mod) in KERNEL_LAYERS or mod == "scarasim.cli.warmup":  # (warmup loads them)
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").endswith("jit"):
+                bad += [f"{mod}: {a.name}" for a in node.names if a.name in decorators]
+        bad += [f"{mod} -> numba" for m in _imports(path) if m.split(".")[0] == "numba"]
+    assert bad == [], "compiled code outside KERNEL_LAYERS:\n" + "\n".join(sorted(bad))
+
+
 def test_files_small_enough_to_read():
     big = [(str(p.relative_to(SRC)), n) for p in SRC.rglob("*.py")
            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES]

@@ -6,6 +6,7 @@ new process would, and counts numba's compile events (a cache load raises none).
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import os
 from pathlib import Path
@@ -20,11 +21,12 @@ MODULE = "def twice(x):\n    return 2.0 * x\n"
 _names = itertools.count()
 
 
-def _fresh_kernel(path: Path):
+def _fresh_kernel(path: Path, callees=None):
     """The module's function compiled through scarasim's jit, from its source as a new process
     reads it (compiled from the text: no .pyc, whose check is the file's time and size)."""
     jit._content_hash.cache_clear()  # (a new process hashes afresh)
-    namespace = {"__name__": f"_cache_probe_{next(_names)}"}
+    jit._layers_digest.cache_clear()
+    namespace = {"__name__": f"_cache_probe_{next(_names)}", **(callees or {})}
     exec(compile(path.read_text(), str(path), "exec"), namespace)
     return jit.jit(namespace["twice"])
 
@@ -76,14 +78,40 @@ def test_a_new_file_time_keeps_the_cache_and_new_content_compiles(own_folder):
 
 
 def test_the_index_carries_the_sources_sha256(own_folder):
-    import hashlib
-
     source = own_folder / "kernels.py"
     source.write_text(MODULE)
     kernel = _fresh_kernel(source)
     kernel(1.0)
     assert jit.source_stamp(str(source)) == hashlib.sha256(MODULE.encode()).digest()
     assert kernel._cache._cache_file._source_stamp == jit.source_stamp(str(source))
+
+
+def test_an_edited_callee_in_a_lower_layer_recompiles_its_caller(own_folder):
+    """numba stamps a kernel by its own file; a callee in another file is compiled into it.
+    A kernel in sim/ calling one in model/: editing model/ recompiles it (numba's own stamp
+    would load the old result, 3.0), editing a front-end layer (views/) does not."""
+    for folder in ("sim", "model", "views"):
+        (own_folder / folder).mkdir()
+    caller, callee, front = (own_folder / "sim" / "kernels.py", own_folder / "model" / "inner.py",
+                             own_folder / "views" / "plot.py")
+    caller.write_text("def twice(x):\n    return inner(x)\n")
+    front.write_text("X = 1\n")
+
+    def fresh(factor: str):
+        callee.write_text(f"def inner(x):\n    return {factor} * x\n")
+        jit._content_hash.cache_clear()
+        jit._layers_digest.cache_clear()
+        namespace = {"__name__": f"_callee_probe_{next(_names)}"}
+        exec(compile(callee.read_text(), str(callee), "exec"), namespace)
+        return _fresh_kernel(caller, {"inner": jit.jit(namespace["inner"])})
+
+    assert _call_counting_compiles(fresh("2.0"), 1.5) == (3.0, 2)  # caller and callee
+    assert _call_counting_compiles(fresh("2.0"), 1.5) == (3.0, 0)  # both loaded
+    assert _call_counting_compiles(fresh("3.0"), 1.5) == (4.5, 2)  # not the stale 3.0
+    front.write_text("X = 2\n")
+    assert _call_counting_compiles(fresh("3.0"), 1.5) == (4.5, 0)
+    assert jit.source_stamp(str(caller)) != jit.source_stamp(str(front))
+    assert jit.source_stamp(str(front)) == hashlib.sha256(b"X = 2\n").digest()
 
 
 def test_other_files_and_a_chosen_cache_folder_keep_numbas_locators(tmp_path, monkeypatch):

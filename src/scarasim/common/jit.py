@@ -100,10 +100,41 @@ def _content_hash(path: str, mtime_ns: int, size: int) -> bytes:
         return hashlib.sha256(f.read()).digest()
 
 
-def source_stamp(path: str) -> bytes:
-    """The stamp an index of scarasim's kernel cache carries: the sha256 of the source file."""
+def _file_hash(path: str) -> bytes:
     st = os.stat(path)
     return _content_hash(path, st.st_mtime_ns, st.st_size)
+
+
+# A kernel is compiled with the code of the jitted functions it calls and the values of the
+# globals it reads, from whichever file; numba stamps it by its own file alone, so an edited
+# callee elsewhere would leave a stale kernel loading (after a `git pull` into an editable
+# install, say).  The layers (tests/test_architecture.py) bound what a file may import: a
+# kernel's stamp covers its folder and every lower layer, the folders that may hold compiled
+# code.  engines, views and cli hold none and no kernel imports them.
+KERNEL_LAYERS = ("common", "model", "motion", "sim", "jobs")
+
+
+@functools.lru_cache(maxsize=None)
+def _layers_digest(root: str, upto: str) -> bytes:
+    """sha256 over the .py files of KERNEL_LAYERS up to ``upto`` under root (once a process)."""
+    digest = hashlib.sha256()
+    for layer in KERNEL_LAYERS[: KERNEL_LAYERS.index(upto) + 1]:
+        for folder, dirs, files in sorted(os.walk(os.path.join(root, layer))):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+            for name in sorted(f for f in files if f.endswith(".py")):
+                path = os.path.join(folder, name)
+                digest.update(os.path.relpath(path, root).encode() + b"\0" + _file_hash(path))
+    return digest.digest()
+
+
+def source_stamp(path: str) -> bytes:
+    """The stamp an index of scarasim's kernel cache carries: for a file in KERNEL_LAYERS the
+    sha256 of its layer's and the lower layers' sources, else the sha256 of the file."""
+    root = os.path.abspath(_PACKAGE_ROOT)
+    parts = os.path.relpath(os.path.abspath(path), root).split(os.sep)
+    if len(parts) > 1 and parts[0] in KERNEL_LAYERS:
+        return _layers_digest(root, parts[0])
+    return _file_hash(path)
 
 
 def _is_own_source(path: str) -> bool:
