@@ -11,10 +11,12 @@ itself decides whether a kernel fits: the same numba, Python and CPU as at the b
 built elsewhere compiles at its first run, with the one line saying so).
 
 An editable install (``pip install -e .``) warms the source tree up in place.
+A wheel with kernels is tagged for this Python and platform (``cp311-none-linux_x86_64``, not
+``py3-none-any``): numba's machine code fits no other.
 ``SCARASIM_KERNEL_SEED=FOLDER`` names a package folder whose valid kernels the build borrows
-(then it only loads them: seconds; the tests do); by default a build compiles afresh, since a
-tree's cache can hold a kernel whose callee in another file changed since (numba stamps each
-kernel by its own file).  ``SCARASIM_PRECOMPILE=0`` builds the plain wheel (and asks for no numba
+(then it only loads them: seconds; the tests do); by default a build compiles afresh: a tree's
+cache can hold kernels compiled with a developer switch (``SCARASIM_FASTMATH``), which numba's
+cache key does not tell apart.  ``SCARASIM_PRECOMPILE=0`` builds the plain wheel (and asks for no numba
 at build time): for a wheel meant for other machines.  Where numba cannot be imported at build
 time (``--no-build-isolation`` without it) or the warm-up fails, the plain wheel is built, with
 a line on stderr; its first run compiles.
@@ -36,8 +38,21 @@ from pathlib import Path
 from setuptools import build_meta as _setuptools
 from setuptools.build_meta import *  # noqa: F401,F403 - the hooks not wrapped below
 
-# what the warm-up imports (the runtime dependencies but matplotlib), for the build environment
-KERNEL_REQUIRES = ["numba", "numpy", "scipy", "tqdm", "tomli>=2.0; python_version < '3.11'"]
+# what the warm-up imports, for the build environment: pyproject's dependencies but matplotlib,
+# with their bounds (tests/test_packaging_backend.py holds the two lists equal)
+KERNEL_REQUIRES = [
+    "numpy>=1.24; python_version < '3.12'",
+    "numpy>=1.26; python_version == '3.12'",
+    "numpy>=2.1; python_version >= '3.13'",
+    "scipy>=1.10; python_version < '3.12'",
+    "scipy>=1.11.2; python_version == '3.12'",
+    "scipy>=1.14.1; python_version >= '3.13'",
+    "numba>=0.58; python_version < '3.12'",
+    "numba>=0.59; python_version == '3.12'",
+    "numba>=0.61; python_version >= '3.13'",
+    "tqdm>=4.62",
+    "tomli>=2.0; python_version < '3.11'",
+]
 PACKAGE = "scarasim"
 _WARM_UP = ("import json, sys\n"
             "from pathlib import Path\n"
@@ -69,7 +84,8 @@ def build_wheel(wheel_directory, config_settings=None, metadata_directory=None):
     name = _setuptools.build_wheel(wheel_directory, config_settings, metadata_directory)
     if _precompile() and _numba_importable():
         try:
-            _add_kernels(Path(wheel_directory) / name)
+            if _add_kernels(Path(wheel_directory) / name):
+                name = _retag(Path(wheel_directory) / name, _interpreter_tag()).name
         except Exception as exc:  # noqa: BLE001 - a full disk, a bad zip: the plain wheel
             _say(f"the kernels could not be added ({type(exc).__name__}: {exc}): none in the "
                  "wheel (its first run compiles them)")
@@ -96,8 +112,9 @@ def _numba_importable() -> bool:
     return True
 
 
-def _add_kernels(wheel: Path) -> None:
-    """Compile the kernels against the wheel's own files and add their cache files to it."""
+def _add_kernels(wheel: Path) -> bool:
+    """Compile the kernels against the wheel's own files and add their cache files to it;
+    whether any were added."""
     with tempfile.TemporaryDirectory(prefix="scarasim-kernels-") as tmp:
         root = Path(tmp, "tree")
         with zipfile.ZipFile(wheel) as whl:
@@ -111,13 +128,14 @@ def _add_kernels(wheel: Path) -> None:
         if files:
             _append_to_wheel(wheel, root, files)
             _say(f"added {len(files)} kernel cache files to {wheel.name}")
+        return bool(files)
 
 
 def _borrow_kernels(package: Path) -> int:
     """Copy SCARASIM_KERNEL_SEED's kernel cache (a package folder) into the built package, if
-    that is set: valid kernels then load instead of compiling.  Not the tree's own by default:
-    numba stamps a kernel by its own file only, so a kernel whose callee in another file was
-    edited since would be lent stale; a build compiles afresh unless told otherwise."""
+    that is set: valid kernels then load instead of compiling (common.jit's stamp covers each
+    kernel's callees).  Not the tree's own by default: a kernel compiled with
+    SCARASIM_FASTMATH=1 would be lent as if exact; a build compiles afresh unless told."""
     if not os.environ.get("SCARASIM_KERNEL_SEED"):
         return 0
     seed = Path(os.environ["SCARASIM_KERNEL_SEED"])
@@ -145,6 +163,40 @@ def _warm_up(root: Path, package: Path, listing: Path) -> list[Path]:
         _say(f"the kernels did not compile ({tail}): none in the wheel (its first run compiles)")
         return []
     return [Path(f) for f in json.loads(listing.read_text())]
+
+
+def _interpreter_tag() -> str:
+    """The wheel tag of kernels compiled here: numba's cache holds machine code for this
+    Python's version and this platform (cp311-none-linux_x86_64), whatever the ABI."""
+    import sysconfig
+
+    platform = sysconfig.get_platform().replace("-", "_").replace(".", "_")
+    return f"cp{sys.version_info[0]}{sys.version_info[1]}-none-{platform}"
+
+
+def _retag(wheel: Path, tag: str) -> Path:
+    """The wheel renamed and its WHEEL file's Tag set to ``tag`` (from py3-none-any: with the
+    kernels it fits one Python and platform, so pip neither picks it for another Python from
+    its cache nor installs it where its kernels cannot load), atomically."""
+    name, version, *_ = wheel.name[:-len(".whl")].split("-")
+    target = wheel.with_name(f"{name}-{version}-{tag}.whl")
+    part = target.with_name(target.name + ".part")
+    with zipfile.ZipFile(wheel) as old, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as new:
+        items = old.infolist()
+        info = next(i for i in items if i.filename.endswith(".dist-info/WHEEL"))
+        record = next(i for i in items if i.filename.endswith(".dist-info/RECORD"))
+        lines = [ln for ln in old.read(info).decode().splitlines() if not ln.startswith("Tag:")]
+        wheel_file = ("\n".join([*lines, f"Tag: {tag}"]) + "\n").encode()
+        rows = [_record_line(info.filename, wheel_file) if ln.startswith(info.filename + ",")
+                else ln for ln in old.read(record).decode().splitlines() if ln]
+        for item in items:
+            data = {info.filename: wheel_file,
+                    record.filename: ("\n".join(rows) + "\n").encode()}.get(item.filename)
+            new.writestr(item, old.read(item) if data is None else data)
+    os.replace(part, target)
+    if target != wheel:
+        wheel.unlink()
+    return target
 
 
 def _record_line(arcname: str, data: bytes) -> str:

@@ -192,6 +192,8 @@ def test_wheel_carries_the_compiled_kernels(dist):
         assert any(n.endswith(f".{py}.nbi") for n in found), stem
         assert any(n.endswith(".nbc") for n in found), stem
     assert not [n for n in names if n.endswith(".pyc")]
+    tag = f"cp{sys.version_info[0]}{sys.version_info[1]}-none-"
+    assert _only(dist, "scarasim-*.whl").name.split("-", 2)[2].startswith(tag)  # not py3-none-any
 
 
 @pytest.fixture(scope="module")

@@ -27,7 +27,9 @@ backend = pytest.importorskip("scarasim_build")
 def _wheel(path: Path) -> Path:
     """A small wheel as setuptools lays it out: the package, then .dist-info with RECORD last."""
     files = {"scarasim/__init__.py": b"", "scarasim/sim/kernel.py": b"x = 1\n",
-             "scarasim-1.0.dist-info/METADATA": b"Name: scarasim\n"}
+             "scarasim-1.0.dist-info/METADATA": b"Name: scarasim\n",
+             "scarasim-1.0.dist-info/WHEEL": b"Wheel-Version: 1.0\nGenerator: setuptools\n"
+                                             b"Root-Is-Purelib: true\nTag: py3-none-any\n"}
     record = "".join(backend._record_line(n, d) + "\n" for n, d in files.items())
     with zipfile.ZipFile(path, "w") as whl:
         for name, data in files.items():
@@ -54,11 +56,47 @@ def test_kernel_files_join_the_wheel_and_its_record(tmp_path):
         "scarasim-1.0.dist-info/METADATA")  # the package's files before its .dist-info
     assert rows[-1] == ["scarasim-1.0.dist-info/RECORD", "", ""]
     listed = {row[0]: row for row in rows}
-    assert len(listed) == len(rows) == 6
+    assert len(listed) == len(rows) == 7
     digest = base64.urlsafe_b64encode(hashlib.sha256(kernel.read_bytes()).digest()).rstrip(b"=")
     assert listed["scarasim/sim/__pycache__/kernel.f-3.py311.1.nbc"][1:] == [
         "sha256=" + digest.decode(), "1300"]
     assert not list(tmp_path.glob("*.part"))  # written aside, then renamed
+
+
+def test_the_builds_requirements_are_the_projects_but_matplotlib():
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert backend.KERNEL_REQUIRES == [d for d in project["dependencies"]
+                                       if not d.startswith("matplotlib")]
+
+
+def test_a_wheel_with_kernels_is_tagged_for_this_python_and_platform(tmp_path):
+    from packaging.tags import sys_tags
+    from packaging.utils import parse_wheel_filename
+
+    wheel = _wheel(tmp_path / "scarasim-1.0-py3-none-any.whl")
+    with zipfile.ZipFile(wheel) as whl:
+        before = {i.filename: whl.read(i) for i in whl.infolist()}
+    tag = backend._interpreter_tag()
+    tagged = backend._retag(wheel, tag)
+    assert tagged.name == f"scarasim-1.0-{tag}.whl" and not wheel.exists()
+    assert not list(tmp_path.glob("*.part"))
+    assert set(parse_wheel_filename(tagged.name)[3]) <= set(sys_tags())  # pip installs it here
+    assert tag.startswith(f"cp{sys.version_info[0]}{sys.version_info[1]}-none-")
+    with zipfile.ZipFile(tagged) as whl:
+        after = {i.filename: whl.read(i) for i in whl.infolist()}
+    assert list(after) == list(before)
+    info = after["scarasim-1.0.dist-info/WHEEL"].decode()
+    assert info.splitlines() == ["Wheel-Version: 1.0", "Generator: setuptools",
+                                 "Root-Is-Purelib: true", f"Tag: {tag}"]
+    rows = {r[0]: r for r in csv.reader(io.StringIO(after["scarasim-1.0.dist-info/RECORD"]
+                                                      .decode()))}
+    digest = base64.urlsafe_b64encode(hashlib.sha256(info.encode()).digest()).rstrip(b"=")
+    assert rows["scarasim-1.0.dist-info/WHEEL"][1:] == ["sha256=" + digest.decode(),
+                                                         str(len(info))]
+    unchanged = [n for n in before if not n.endswith(("/WHEEL", "/RECORD"))]
+    assert all(after[n] == before[n] for n in unchanged)
 
 
 def test_without_numba_or_with_precompiling_off_the_wheel_is_plain(monkeypatch, capsys, tmp_path):
@@ -72,8 +110,8 @@ def test_without_numba_or_with_precompiling_off_the_wheel_is_plain(monkeypatch, 
     monkeypatch.setenv("SCARASIM_PRECOMPILE", "0")
     assert backend.get_requires_for_build_wheel() == ["wheel"]
     monkeypatch.delenv("SCARASIM_PRECOMPILE")
-    assert "numba" in backend.get_requires_for_build_wheel()
-    assert "numba" in backend.get_requires_for_build_editable()
+    assert backend.get_requires_for_build_wheel() == ["wheel", *backend.KERNEL_REQUIRES]
+    assert backend.get_requires_for_build_editable() == ["wheel", *backend.KERNEL_REQUIRES]
     monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)
     assert backend._numba_importable() is False
     assert capsys.readouterr().err == ("scarasim build: numba is not importable here: no compiled "

@@ -190,6 +190,13 @@ class DriveDemand:
         return not self.exceeds
 
 
+def evenly_spaced(t: np.ndarray) -> bool:
+    """Whether the times t are exactly evenly spaced, as np.gradient tests it (False for fewer
+    than two)."""
+    dx = np.diff(t)
+    return bool(dx.size and (dx == dx[0]).all())
+
+
 def time_derivative(f: np.ndarray, t: np.ndarray, *, uniform: bool | None = None) -> np.ndarray:
     """df/dt along axis 0 by second-order differences (one-sided at the ends), bit for bit
     np.gradient(f, t, axis=0, edge_order=2).  ``uniform``: whether to take its formula for
@@ -198,7 +205,7 @@ def time_derivative(f: np.ndarray, t: np.ndarray, *, uniform: bool | None = None
     exactly even where the whole run's is not."""
     dx = np.diff(t)
     if uniform is None:
-        uniform = bool((dx == dx[0]).all())
+        uniform = evenly_spaced(t)
     if uniform:
         return np.gradient(f, dx[0], axis=0, edge_order=2)
     shape = (-1,) + (1,) * (f.ndim - 1)

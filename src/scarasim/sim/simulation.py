@@ -21,6 +21,7 @@ from . import checks, kernel, thrust_kernel
 from .run_columns import (KinematicColumns, LazySummary, RunColumns, column_extremes,
                           reference_samples, whole_columns)
 from ..common.errors import SimulationError
+from ..model.drives import evenly_spaced
 from ..motion.trajectory import Reference
 
 #: Columns of every Result's time series, in this order (timeseries.csv header).
@@ -478,8 +479,7 @@ def kinematic_run(robot, reference: Reference, *, t_end: float | None = None,
         summary["motor_turns_rad"] = kinematic4.motor_turns(robot, q[0], q[-1])
         columns = _frozen(cols)
     else:  # computed when first read, or a block of rows at a time for writing
-        dt = np.diff(t)  # di/dt's formula for the whole run, which its blocks then share
-        even = bool(dt.size and (dt == dt[0]).all())
+        even = evenly_spaced(t)  # di/dt's formula for the whole run, which its blocks share
         columns = KinematicColumns(COLUMNS, partial(_kinematic_columns, robot, reference,
                                                     uniform_spacing=even), t)
     return Result(columns=columns, summary=MappingProxyType(summary), kind="kinematic")
