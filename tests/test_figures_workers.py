@@ -266,3 +266,14 @@ def test_simulate_in_a_fresh_process_writes_pngs_of_the_stated_size(tmp_path):
         with Image.open(out / f"{name}.png") as im:
             im.load()  # decodes the whole file
             assert (im.format, im.size) == ("PNG", (round(40 * w), round(40 * h))), name
+
+
+def test_the_submit_order_holds_each_case_figure_once():
+    """submit_case hands the figures over in SUBMIT_ORDER and returns them in CASE_FIGURES'
+    order: the two must name the same figures, the column-only ones first."""
+    from scarasim.views import plotting
+
+    assert sorted(plotting.SUBMIT_ORDER) == sorted(plotting.CASE_FIGURES)
+    assert len(set(plotting.SUBMIT_ORDER)) == len(plotting.SUBMIT_ORDER)
+    columns_only = plotting._COLUMNS_ONLY
+    assert plotting.SUBMIT_ORDER[:len(columns_only)] == columns_only
