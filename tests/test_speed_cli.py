@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -134,6 +135,30 @@ print(json.dumps([scipy.linalg.solve(a, [1.0, 2.0]).tolist(), dot(a).tolist()]))
     x, aa = json.loads(p.stdout)
     assert x == pytest.approx([0.1, 0.6], abs=1e-15)
     assert aa == [[18.0, 7.0], [14.0, 11.0]]
+
+
+@pytest.mark.parametrize("config_file", [False, True])
+def test_numba_loads_without_yaml_unless_its_config_file_is_there(tmp_path, config_file):
+    """common.jit holds PyYAML out of numba's import (numba's config imports it only to read
+    .numba_config.yaml): yaml stays unloaded and imports afterwards; with that file in the
+    working folder numba reads it as before (opt: 1 sets numba.config.OPT)."""
+    pytest.importorskip("yaml")
+    if config_file:
+        (tmp_path / ".numba_config.yaml").write_text("opt: '1'\n")
+    probe = """
+import json, sys
+import scarasim.common.jit
+import numba
+loaded = "yaml" in sys.modules
+import yaml
+print(json.dumps([loaded, int(numba.config.OPT), yaml.safe_load("a: 1")]))
+"""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_OPT"}
+    p = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                       timeout=300, cwd=tmp_path, env=env)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout) == ([True, 1, {"a": 1}] if config_file else
+                                    [False, 3, {"a": 1}])
 
 
 def test_the_program_ends_with_its_status_and_all_its_output(tmp_path):

@@ -239,10 +239,28 @@ def _copy_atomically(source: str, target: str) -> None:
 # --------------------------------------------------------------------------- (end)
 
 
+def _import_numba():
+    """numba, imported without PyYAML where no ``.numba_config.yaml`` is in the working folder.
+
+    numba's config imports yaml, if installed (dask and mkdocs bring it), only to read that
+    file: about 30 ms of a command's start.  yaml is held out of that import alone (a None in
+    sys.modules) and put back; a yaml imported before, or the file present, is left as it is.
+    """
+    held = "yaml" not in sys.modules and not os.path.isfile(".numba_config.yaml")
+    if held:
+        sys.modules["yaml"] = None  # type: ignore[assignment]
+    try:
+        import numba
+    finally:
+        if held and sys.modules.get("yaml", 0) is None:
+            del sys.modules["yaml"]
+    return numba
+
+
 try:
     if os.environ.get("NUMBA_DISABLE_JIT") == "1":
         raise ImportError
-    import numba
+    numba = _import_numba()
     from numba.core import caching
 
     _preload_cython_blas()
