@@ -182,3 +182,31 @@ def test_the_program_ends_with_its_status_and_all_its_output(tmp_path):
 def test_main_with_arguments_returns_to_its_caller(capsys):
     assert cli_main.main(["fk", "0", "0", "0", "0"]) == 0
     assert "x = 0.4 m" in capsys.readouterr().out
+
+
+def test_warmup_byte_compiles_the_package_even_where_python_would_not(tmp_path, monkeypatch):
+    """With PYTHONDONTWRITEBYTECODE set an editable install never gets .pyc files: warmup
+    writes them (each command then skips compiling scarasim's modules); a read-only folder
+    is no error."""
+    import importlib.util
+    import stat
+
+    from scarasim.cli.warmup import byte_compile
+
+    monkeypatch.setenv("PYTHONDONTWRITEBYTECODE", "1")
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    for name in ("__init__.py", "sub/__init__.py", "sub/mod.py"):
+        (package / name).write_text("X = 1\n")
+    assert byte_compile(package)
+    for name in ("__init__.py", "sub/__init__.py", "sub/mod.py"):
+        assert Path(importlib.util.cache_from_source(str(package / name))).is_file(), name
+    frozen = tmp_path / "frozen"
+    frozen.mkdir()
+    (frozen / "m.py").write_text("X = 1\n")
+    frozen.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    try:
+        if os.geteuid() != 0:  # (root writes anyway)
+            assert byte_compile(frozen) is False
+    finally:
+        frozen.chmod(stat.S_IRWXU)

@@ -10,7 +10,8 @@ from pathlib import Path
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "warmup", help="compile and cache the simulation kernels now (run once after install)",
-        description="Compile the compiled kernels (simulate, simulate_batch, drilling, batch "
+        description="Byte-compile scarasim's modules and compile the kernels (simulate, "
+                    "simulate_batch, drilling, batch "
                     "kinematics, sampled controllers, real plants) and cache them on disk, so "
                     "the first real command does not wait for the compiler.  `pip install .` "
                     "does this while it builds the wheel, whose kernels then load; run it once "
@@ -142,9 +143,21 @@ def _used_indexes(package: Path) -> list[Path]:
     return sorted(found)
 
 
+def byte_compile(package: Path | None = None) -> bool:
+    """Write the .pyc files of the package's modules (``package``: scarasim's folder), whether
+    they were written; nothing is said where the folder is read-only.  Python writes them as it
+    imports, except with PYTHONDONTWRITEBYTECODE set (as on some CI machines) into an editable
+    install, where every command then compiled scarasim's modules again: about 0.1 s."""
+    import compileall
+
+    package = Path(__file__).resolve().parents[1] if package is None else package
+    return bool(compileall.compile_dir(str(package), quiet=2))
+
+
 def cmd_warmup(args) -> int:
     from ..common import jit
 
+    byte_compile()
     if not jit.COMPILED:
         print("numba is not in use (not installed, or NUMBA_DISABLE_JIT=1): nothing to compile")
         return 0
