@@ -25,6 +25,7 @@ a line on stderr; its first run compiles.
 from __future__ import annotations
 
 import base64
+import contextlib
 import hashlib
 import json
 import os
@@ -84,8 +85,7 @@ def build_wheel(wheel_directory, config_settings=None, metadata_directory=None):
     name = _setuptools.build_wheel(wheel_directory, config_settings, metadata_directory)
     if _precompile() and _numba_importable():
         try:
-            if _add_kernels(Path(wheel_directory) / name):
-                name = _retag(Path(wheel_directory) / name, _interpreter_tag()).name
+            name = _add_kernels(Path(wheel_directory) / name).name
         except Exception as exc:  # noqa: BLE001 - a full disk, a bad zip: the plain wheel
             _say(f"the kernels could not be added ({type(exc).__name__}: {exc}): none in the "
                  "wheel (its first run compiles them)")
@@ -112,9 +112,10 @@ def _numba_importable() -> bool:
     return True
 
 
-def _add_kernels(wheel: Path) -> bool:
-    """Compile the kernels against the wheel's own files and add their cache files to it;
-    whether any were added."""
+def _add_kernels(wheel: Path) -> Path:
+    """Compile the kernels against the wheel's own files and add their cache files to it,
+    tagged for this Python and platform: the wheel's path then (unchanged if none were
+    added, or where adding them failed)."""
     with tempfile.TemporaryDirectory(prefix="scarasim-kernels-") as tmp:
         root = Path(tmp, "tree")
         with zipfile.ZipFile(wheel) as whl:
@@ -125,10 +126,11 @@ def _add_kernels(wheel: Path) -> bool:
              "SCARASIM_PRECOMPILE=0 skips)" if not lent else
              f"the source tree lent {lent} kernel cache files: compiling only what they lack")
         files = _warm_up(root, package, Path(tmp, "files.json"))
-        if files:
-            _append_to_wheel(wheel, root, files)
-            _say(f"added {len(files)} kernel cache files to {wheel.name}")
-        return bool(files)
+        if not files:
+            return wheel
+        tagged = _append_to_wheel(wheel, root, files, _interpreter_tag())
+        _say(f"added {len(files)} kernel cache files: {tagged.name}")
+        return tagged
 
 
 def _borrow_kernels(package: Path) -> int:
@@ -174,55 +176,53 @@ def _interpreter_tag() -> str:
     return f"cp{sys.version_info[0]}{sys.version_info[1]}-none-{platform}"
 
 
-def _retag(wheel: Path, tag: str) -> Path:
-    """The wheel renamed and its WHEEL file's Tag set to ``tag`` (from py3-none-any: with the
-    kernels it fits one Python and platform, so pip neither picks it for another Python from
-    its cache nor installs it where its kernels cannot load), atomically."""
-    name, version, *_ = wheel.name[:-len(".whl")].split("-")
-    target = wheel.with_name(f"{name}-{version}-{tag}.whl")
-    part = target.with_name(target.name + ".part")
-    with zipfile.ZipFile(wheel) as old, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as new:
-        items = old.infolist()
-        info = next(i for i in items if i.filename.endswith(".dist-info/WHEEL"))
-        record = next(i for i in items if i.filename.endswith(".dist-info/RECORD"))
-        lines = [ln for ln in old.read(info).decode().splitlines() if not ln.startswith("Tag:")]
-        wheel_file = ("\n".join([*lines, f"Tag: {tag}"]) + "\n").encode()
-        rows = [_record_line(info.filename, wheel_file) if ln.startswith(info.filename + ",")
-                else ln for ln in old.read(record).decode().splitlines() if ln]
-        for item in items:
-            data = {info.filename: wheel_file,
-                    record.filename: ("\n".join(rows) + "\n").encode()}.get(item.filename)
-            new.writestr(item, old.read(item) if data is None else data)
-    os.replace(part, target)
-    if target != wheel:
-        wheel.unlink()
-    return target
-
-
 def _record_line(arcname: str, data: bytes) -> str:
     digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
     return f"{arcname},sha256={digest},{len(data)}"
 
 
-def _append_to_wheel(wheel: Path, root: Path, files: list[Path]) -> None:
-    """Rewrite the wheel with the files added (before its .dist-info, RECORD last), atomically."""
-    part = wheel.with_name(wheel.name + ".part")
-    with zipfile.ZipFile(wheel) as old, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as new:
-        items = old.infolist()
-        record = next(i for i in items if i.filename.endswith(".dist-info/RECORD"))
-        own = record.filename + ","
-        lines = [ln for ln in old.read(record).decode().splitlines()
-                 if ln and not ln.startswith(own)]
-        meta = [i for i in items if ".dist-info/" in i.filename and i is not record]
-        for item in [i for i in items if ".dist-info/" not in i.filename]:
-            new.writestr(item, old.read(item))
-        for path in files:
-            arcname, data = path.relative_to(root).as_posix(), path.read_bytes()
-            info = zipfile.ZipInfo(arcname, date_time=record.date_time)
-            info.external_attr, info.compress_type = 0o644 << 16, zipfile.ZIP_DEFLATED
-            new.writestr(info, data)
-            lines.append(_record_line(arcname, data))
-        for item in meta:
-            new.writestr(item, old.read(item))
-        new.writestr(record, "\n".join([*lines, own + ","]) + "\n")
-    os.replace(part, wheel)
+def _append_to_wheel(wheel: Path, root: Path, files: list[Path], tag: str | None = None) -> Path:
+    """The wheel rewritten with the files added (before its .dist-info, RECORD last) and, if
+    ``tag`` is given, renamed and its WHEEL file's Tag set to it (from py3-none-any: with the
+    kernels it fits one Python and platform, so pip neither takes it from its cache for
+    another Python nor installs it where its kernels cannot load).  Written aside and renamed:
+    a failure leaves the wheel as it was and no part file; returns the new wheel's path."""
+    target = wheel if tag is None else wheel.with_name(
+        "-".join(wheel.name[:-len(".whl")].split("-")[:2] + [tag]) + ".whl")
+    part = target.with_name(target.name + ".part")
+    try:
+        with zipfile.ZipFile(wheel) as old, \
+                zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as new:
+            items = old.infolist()
+            record = next(i for i in items if i.filename.endswith(".dist-info/RECORD"))
+            own = record.filename + ","
+            lines = [ln for ln in old.read(record).decode().splitlines()
+                     if ln and not ln.startswith(own)]
+            contents = {i.filename: old.read(i) for i in items if i is not record}
+            if tag is not None:
+                info = next(n for n in contents if n.endswith(".dist-info/WHEEL"))
+                kept = [ln for ln in contents[info].decode().splitlines()
+                        if not ln.startswith("Tag:")]
+                contents[info] = ("\n".join([*kept, f"Tag: {tag}"]) + "\n").encode()
+                lines = [_record_line(info, contents[info]) if ln.startswith(info + ",") else ln
+                         for ln in lines]
+            meta = [i for i in items if ".dist-info/" in i.filename and i is not record]
+            for item in [i for i in items if ".dist-info/" not in i.filename]:
+                new.writestr(item, contents[item.filename])
+            for path in files:
+                arcname, data = path.relative_to(root).as_posix(), path.read_bytes()
+                added = zipfile.ZipInfo(arcname, date_time=record.date_time)
+                added.external_attr, added.compress_type = 0o644 << 16, zipfile.ZIP_DEFLATED
+                new.writestr(added, data)
+                lines.append(_record_line(arcname, data))
+            for item in meta:
+                new.writestr(item, contents[item.filename])
+            new.writestr(record, "\n".join([*lines, own + ","]) + "\n")
+        os.replace(part, target)
+    except BaseException:
+        part.unlink(missing_ok=True)
+        raise
+    if target != wheel:
+        with contextlib.suppress(OSError):  # (the plain wheel beside it is only clutter)
+            wheel.unlink()
+    return target

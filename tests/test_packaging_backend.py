@@ -63,6 +63,18 @@ def test_kernel_files_join_the_wheel_and_its_record(tmp_path):
     assert not list(tmp_path.glob("*.part"))  # written aside, then renamed
 
 
+def test_a_failed_rewrite_leaves_the_plain_wheel_and_no_part_file(tmp_path):
+    """A kernel file that cannot be read (a full disk, a file gone) while the wheel is
+    rewritten: the plain wheel stays, under its own name, with nothing beside it."""
+    wheel = _wheel(tmp_path / "scarasim-1.0-py3-none-any.whl")
+    plain = wheel.read_bytes()
+    with pytest.raises(FileNotFoundError):
+        backend._append_to_wheel(wheel, tmp_path, [tmp_path / "gone.nbc"],
+                                 backend._interpreter_tag())
+    assert sorted(p.name for p in tmp_path.iterdir()) == [wheel.name]
+    assert wheel.read_bytes() == plain
+
+
 def test_the_builds_requirements_are_the_projects_but_matplotlib():
     import tomllib
 
@@ -79,7 +91,7 @@ def test_a_wheel_with_kernels_is_tagged_for_this_python_and_platform(tmp_path):
     with zipfile.ZipFile(wheel) as whl:
         before = {i.filename: whl.read(i) for i in whl.infolist()}
     tag = backend._interpreter_tag()
-    tagged = backend._retag(wheel, tag)
+    tagged = backend._append_to_wheel(wheel, tmp_path, [], tag)
     assert tagged.name == f"scarasim-1.0-{tag}.whl" and not wheel.exists()
     assert not list(tmp_path.glob("*.part"))
     assert set(parse_wheel_filename(tagged.name)[3]) <= set(sys_tags())  # pip installs it here
