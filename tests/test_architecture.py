@@ -151,6 +151,8 @@ def test_compiled_code_lives_only_in_the_layers_its_cache_stamp_covers():
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and (node.module or "").endswith("jit"):
                 bad += [f"{mod}: {a.name}" for a in node.names if a.name in decorators]
+            if isinstance(node, ast.ImportFrom) and (node.module or "").endswith("common"):
+                bad += [f"{mod}: the jit module" for a in node.names if a.name == "jit"]
         bad += [f"{mod} -> numba" for m in _imports(path) if m.split(".")[0] == "numba"]
     assert bad == [], "compiled code outside KERNEL_LAYERS:\n" + "\n".join(sorted(bad))
 

@@ -114,6 +114,21 @@ def test_an_edited_callee_in_a_lower_layer_recompiles_its_caller(own_folder):
     assert jit.source_stamp(str(front)) == hashlib.sha256(b"X = 2\n").digest()
 
 
+def test_the_stamp_is_the_same_through_a_link_to_the_package(tmp_path, monkeypatch):
+    """numba names a kernel's file as imported, the warm-up (build_backend) as resolved on
+    disk; through a linked folder (macOS's /var, a linked TMPDIR) the two must agree, or a
+    build ships no kernels."""
+    real = tmp_path / "real"
+    (real / "sim").mkdir(parents=True)
+    (real / "sim" / "kernels.py").write_text(MODULE)
+    (tmp_path / "link").symlink_to(real, target_is_directory=True)
+    for root in (real, tmp_path / "link"):
+        monkeypatch.setattr(jit, "_PACKAGE_ROOT", str(root))
+        stamps = {jit.source_stamp(str(base / "sim" / "kernels.py"))
+                  for base in (real, tmp_path / "link")}
+        assert len(stamps) == 1 and stamps != {hashlib.sha256(MODULE.encode()).digest()}
+
+
 def test_other_files_and_a_chosen_cache_folder_keep_numbas_locators(tmp_path, monkeypatch):
     import numba
     from numba.core import caching

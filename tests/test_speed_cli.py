@@ -141,24 +141,30 @@ print(json.dumps([scipy.linalg.solve(a, [1.0, 2.0]).tolist(), dot(a).tolist()]))
 def test_numba_loads_without_yaml_unless_its_config_file_is_there(tmp_path, config_file):
     """common.jit holds PyYAML out of numba's import (numba's config imports it only to read
     .numba_config.yaml): yaml stays unloaded and imports afterwards; with that file in the
-    working folder numba reads it as before (opt: 1 sets numba.config.OPT)."""
+    working folder numba reads it as before (opt: 1 sets numba.config.OPT), and one written
+    later is read at numba's next reload of its config, without a warning."""
     pytest.importorskip("yaml")
     if config_file:
         (tmp_path / ".numba_config.yaml").write_text("opt: '1'\n")
     probe = """
-import json, sys
+import json, sys, warnings
 import scarasim.common.jit
 import numba
 loaded = "yaml" in sys.modules
+opt = int(numba.config.OPT)
+with open(".numba_config.yaml", "w") as f:  # written later: read at numba's next reload
+    f.write("opt: '2'\\n")
+with warnings.catch_warnings():
+    warnings.simplefilter("error")
+    numba.core.config.reload_config()
 import yaml
-print(json.dumps([loaded, int(numba.config.OPT), yaml.safe_load("a: 1")]))
+print(json.dumps([loaded, opt, int(numba.config.OPT), yaml.safe_load("a: 1")]))
 """
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_OPT"}
     p = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                        timeout=300, cwd=tmp_path, env=env)
     assert p.returncode == 0, p.stderr
-    assert json.loads(p.stdout) == ([True, 1, {"a": 1}] if config_file else
-                                    [False, 3, {"a": 1}])
+    assert json.loads(p.stdout) == [config_file, 1 if config_file else 3, 2, {"a": 1}]
 
 
 def test_the_program_ends_with_its_status_and_all_its_output(tmp_path):

@@ -127,14 +127,20 @@ def _layers_digest(root: str, upto: str) -> bytes:
     return digest.digest()
 
 
+@functools.lru_cache(maxsize=None)
+def _layer_of(path: str, root: str) -> tuple[str, str | None]:
+    """(the package root, the KERNEL_LAYERS folder of path or None), both paths with their
+    links resolved: numba names a kernel's file as imported, the warm-up as found on disk."""
+    root = os.path.realpath(root)
+    parts = os.path.relpath(os.path.realpath(path), root).split(os.sep)
+    return root, parts[0] if len(parts) > 1 and parts[0] in KERNEL_LAYERS else None
+
+
 def source_stamp(path: str) -> bytes:
     """The stamp an index of scarasim's kernel cache carries: for a file in KERNEL_LAYERS the
     sha256 of its layer's and the lower layers' sources, else the sha256 of the file."""
-    root = os.path.abspath(_PACKAGE_ROOT)
-    parts = os.path.relpath(os.path.abspath(path), root).split(os.sep)
-    if len(parts) > 1 and parts[0] in KERNEL_LAYERS:
-        return _layers_digest(root, parts[0])
-    return _file_hash(path)
+    root, layer = _layer_of(path, _PACKAGE_ROOT)
+    return _file_hash(path) if layer is None else _layers_digest(root, layer)
 
 
 def _is_own_source(path: str) -> bool:
@@ -254,7 +260,22 @@ def _import_numba():
     finally:
         if held and sys.modules.get("yaml", 0) is None:
             del sys.modules["yaml"]
+    if held:  # numba reads the file again at each compile: yaml then imports when it is there
+        import importlib.util
+
+        if importlib.util.find_spec("yaml") is not None:
+            config = sys.modules["numba.core.config"]
+            config.yaml, config._HAVE_YAML = _YamlOnUse(), True
     return numba
+
+
+class _YamlOnUse:
+    """PyYAML, imported when numba's config first reads a .numba_config.yaml with it."""
+
+    def __getattr__(self, name):
+        import yaml
+
+        return getattr(yaml, name)
 
 
 try:
