@@ -13,9 +13,10 @@ def balance():
 
 def left_by(run, check=None, tries=3):
     """(what one call of run() left allocated, as balance(); allocations it made), its result
-    handed to check() and then dropped. The collector is off in the window and run first before it, but an array freed by
-    another thread (a test's leftover worker) still lands in a window: a window that balances
-    out of `tries` is taken, a leak shows in every one."""
+    handed to check() and then dropped.  Garbage is collected before the window and the
+    collector is off in it, but an array another thread frees (a test's leftover worker)
+    still lands in a window as a negative count: such a window is measured again, up to
+    `tries` times.  A positive count (a leak) is returned at once."""
     from numba.core.runtime import rtsys
 
     for _ in range(tries):
@@ -33,6 +34,6 @@ def left_by(run, check=None, tries=3):
         finally:
             gc.enable()
         left = (after[0] - before[0], after[1] - before[1])
-        if left == (0, 0):
+        if min(left) >= 0:
             break
     return left, made
