@@ -168,7 +168,7 @@ def test_steady_state_under_an_external_torque_is_the_hand_value():
     ({"type": "computed-torque", "feedback": "pd", "kp": [1.0] * 3, "kd": [0.1] * 3,
       "model_error": {"scale": 1.1}}, None, "model_error runs on the paper's plant only"),
     ({"kp": [1.0] * 3, "kd": [0.1] * 3, "sample_rate": 1000.0}, lambda *a: (0.0, 0.0, 0.0),
-     "a control law of your own"),
+     "it must return four finite voltages, one per drive slot"),
 ])
 def test_what_stays_refused_on_a_plant_says_so(keys, controller, message):
     import scarasim

@@ -78,6 +78,8 @@ def _sampled_and_plant_paths() -> None:
                        {"type": "cascade"}):
         _read_and_write(simulate(plant if controller is None else
                                  _with_controller(plant, controller), move))
+    # a user's law on a plant: its inputs' block and the interval called from Python
+    _read_and_write(simulate(plant, move, t_end=0.002, controller=lambda *a: [0.0] * 4))
 
 
 def _paper():

@@ -10,7 +10,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import checks, plant_cascade, plant_kernel as pk, plant_servo, servo_run
+from . import checks, plant_cascade, plant_kernel as pk, plant_servo, plant_user_law, servo_run
 from .run_columns import reference_samples
 from ..common.errors import InputError
 
@@ -48,12 +48,14 @@ class PlantRun(NamedTuple):
 def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_coupling=True,
               external_force=None, thrust=None, kp=None, kd=None, ki=None,
               gravity_feedforward=None, force_feedforward=None, rtol=None, atol=None,
-              h_max=None, max_steps=5_000_000, controller=None) -> PlantRun:
+              h_max=None, max_steps=5_000_000, controller=None, controller_params=None,
+              controller_memory=0) -> PlantRun:
     """Integrate a robot with plant options (the arguments of simulation.simulate; ``atol``
     a scalar or None, scaling :data:`BASE_ATOL`), its controller continuous or sampled
-    (sim/plant_servo.py).  Columns: those of every Result plus i4, v4, tau4, p1..p4
-    (motor-side angles of flexible drives), w1..w4 (motor speeds), limited1..4."""
-    plant_servo.refuse_unsupported(robot, controller)
+    (sim/plant_servo.py), or a user's law (sim/plant_user_law.py).  Columns: those of every
+    Result plus i4, v4, tau4, p1..p4 (motor-side angles of flexible drives), w1..w4 (motor
+    speeds), limited1..4."""
+    plant_servo.refuse_unsupported(robot)
     checks.finite_inputs(kp=kp, kd=kd, ki=ki, external_force=external_force, thrust=thrust)
     P = pk.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
                 external_force=external_force, thrust=thrust,
@@ -70,9 +72,16 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
     breaks = np.ascontiguousarray(reference.breaks, dtype=float)
     coefs = np.ascontiguousarray(reference.coefs, dtype=float)
     x0 = initial_state(reference, P)
-    sampled = robot.controller.servo is not None
+    sampled = controller is not None or robot.controller.servo is not None
     start = time.perf_counter()
-    if sampled:
+    if controller is not None:
+        law = plant_user_law.plant_law(controller)
+        S = np.ascontiguousarray(np.zeros(1) if controller_params is None else
+                                 controller_params, dtype=float)
+        mem = np.zeros(max(1, int(controller_memory)))
+        Y, outs, status, t_stop, x_stop, n_acc, n_rej = plant_user_law.integrate_user_law(
+            robot, x0, P, run, breaks, coefs, state_bound, law, S, mem)
+    elif sampled:
         integrate = (plant_cascade.integrate_cascade if robot.controller.servo.cascade
                      is not None else plant_servo.integrate_sampled)
         Y, outs, status, t_stop, x_stop, n_acc, n_rej = integrate(
@@ -90,7 +99,7 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
         outs = None if outs is None else tuple(a[keep] for a in outs)
     cols = plant_columns(robot, reference, t, Y, P, breaks, coefs, outs)
     named = x_stop[[0, 1, 2, 4, 5, 6, 16, 17, 18, 20, 21, 22]]  # the paper loop's order
-    summary = servo_run.summary_keys(robot, None) if sampled else {}
+    summary = servo_run.summary_keys(robot, controller) if sampled else {}
     return PlantRun(cols, P, int(status), float(t_stop), named, int(n_acc), int(n_rej),
                     wall, run.max_steps, summary)
 

@@ -37,13 +37,9 @@ F_MODE, F_IHOLD, F_MR, F_GINVT, NFF = 0, 1, 5, 21, 37
 NCFG = C_FF + NFF
 
 
-def refuse_unsupported(robot, controller) -> None:
-    """One line for what does not run on a plant yet: a law of one's own (its signature is the
-    paper's three drives') and computed torque with a model error."""
+def refuse_unsupported(robot) -> None:
+    """One line for what does not run on a plant yet: computed torque with a model error."""
     plant = "a robot with plant options ([drives.4], [spline], [payload], per-drive plant keys)"
-    if controller is not None:
-        raise InputError(f"{robot.name}: a control law of your own (controller=) runs on the "
-                         f"paper's plant only; {plant} takes its file's [controller]")
     s = robot.controller.servo
     if s is not None and s.model_error != ModelError():
         raise InputError(f"{robot.name}: [controller] model_error runs on the paper's plant "

@@ -211,8 +211,9 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
         ``f(t, q, qd, i, (r, rd, rdd)) -> 3 voltages`` or a numba ``@njit`` law of the
         signature of ``sim.servo.LAW_DOC`` (which keeps the loop compiled), with its
         parameters ``controller_params`` (float array) and ``controller_memory`` floats of
-        memory.  A robot file's sampled controller (``sample_rate``, cascade, computed-torque)
-        runs sampled without it.
+        memory; on a robot with plant options the arrays hold four drive slots and a
+        Python law returns 4 voltages (sim/plant_user_law.py).  A robot file's sampled
+        controller (``sample_rate``, cascade, computed-torque) runs sampled without it.
 
     Returns
     -------
@@ -229,7 +230,8 @@ def simulate(robot, reference: Reference, *, t_end: float | None = None, dt_out:
                        rotor_coupling=rotor_coupling, external_force=external_force,
                        thrust=thrust, kp=kp, kd=kd, ki=ki, gravity_feedforward=gravity_feedforward,
                        force_feedforward=force_feedforward, rtol=rtol, atol=atol, h_max=h_max,
-                       max_steps=max_steps, controller=controller)
+                       max_steps=max_steps, controller=controller,
+                       controller_params=controller_params, controller_memory=controller_memory)
         return _plant_result(robot, reference, pr, rotor_coupling, raise_on_failure)
     run, P = prepared_run(robot, reference, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol,
                           h_max=h_max, max_steps=max_steps, rotor_coupling=rotor_coupling,

@@ -1,0 +1,134 @@
+"""A control law of one's own on a real plant (docs/control.md "On a real plant"): the law
+runs sampled, as the robot file's PD does there (sim/plant_servo.py), its voltages clamped at
++-Vs and held over each interval, capped continuously at the amplifier's current limit.
+
+At each instant t_k = k T (T from the file's ``sample_rate``, its ``current_sample_rate`` with
+a cascade, ``slow`` then true every ``current_sample_rate / sample_rate`` calls; else 8 kHz;
+with its ``delay`` and ``encoder_counts``) the law reads, per drive slot j = 1..4: the motor encoder referred to
+its joint and its speed (quantized, the speed then by backward difference: what the built-in PD
+reads), the motor current, and the drive's reference with its speed and acceleration, mapped
+to the motor as the PD's are (the spline's coupling compensation).  A slot without a drive
+(theta4 kinematic) reads its reference as its position and 0 A; its voltage is not applied.
+
+The loop over the instants runs in Python; the plant between them is the compiled interval of
+sim/plant_servo.py.  A numba law is called compiled, a Python callable as Python.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import plant_kernel as pk
+from .plant_servo import (C_DELAY, C_ENC, C_T, NCFG, encoder, encoder_steps, first_readings,
+                          interval, loop_scratch, plant_parameters)
+from .servo import is_compiled, quantize, samples
+from ..common.errors import InputError
+from ..common.jit import jit
+
+
+def plant_law(controller):
+    """A user's controller as ``law(t, slow, q, qd, i, r, rd, rdd, S, mem, v)`` over 4 drive
+    slots: a numba law as given; a Python callable ``f(t, q, qd, i, (r, rd, rdd)) -> 4
+    voltages`` wrapped, its answer checked."""
+    if not callable(controller):
+        raise InputError(f"controller must be a callable or a numba @njit law; got "
+                         f"{type(controller).__name__}")
+    if is_compiled(controller):
+        return controller
+
+    def law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
+        out = np.asarray(controller(t, q.copy(), qd.copy(), i.copy(),
+                                    (r.copy(), rd.copy(), rdd.copy())), dtype=float)
+        if out.shape != (4,) or not np.all(np.isfinite(out)):
+            raise InputError(f"controller returned {out!r} at t = {t:.6g} s; on a robot with "
+                             "plant options it must return four finite voltages, one per "
+                             "drive slot (the fourth ignored without [drives.4])")
+        v[:] = out
+    return law
+
+
+def loop_config(settings, P) -> np.ndarray:
+    """plant_servo's cfg for a user's law: its call period, delay and encoder steps (no
+    feed-forward: the law makes its own)."""
+    cfg = np.zeros(NCFG)
+    cfg[C_T] = 1.0 / (settings.sample_rate if settings.cascade is None else
+                      settings.current_sample_rate)
+    cfg[C_DELAY] = 1.0 if settings.delay else 0.0
+    cfg[C_ENC:C_ENC + 4] = encoder_steps(settings, P)
+    return cfg
+
+
+@jit
+def read_inputs(t, x, P, cfg, breaks, coefs, y_old, q, qd, i, r, rd, rdd, rv):
+    """The law's inputs at instant t (the module's docstring) into q, qd, i, r, rd, rdd (4,);
+    y_old: the previous encoder readings, updated; rv (3, 4): scratch."""
+    kp, tau, hold = pk.ref_piece(t, breaks)
+    for j in range(4):
+        rv[0, j], rv[1, j], rv[2, j] = pk.ref_joint3(coefs, kp, tau, hold, j)
+    for j in range(4):
+        o = pk.P_DRIVE + j * pk.P_STRIDE
+        if P[o + pk.D_ON] == 0.0:
+            q[j], qd[j], i[j] = rv[0, j], rv[1, j], 0.0
+            r[j], rd[j], rdd[j] = rv[0, j], rv[1, j], rv[2, j]
+            continue
+        y, yd = encoder(P, x, rv[:2, 3], j)
+        step = cfg[C_ENC + j]
+        if step != 0.0:
+            y = quantize(y, step)
+            yd = (y - y_old[j]) / cfg[C_T]
+            y_old[j] = y
+        q[j], qd[j], i[j] = y, yd, x[pk.X_I + j]
+        if P[pk.P_COMP] == 0.0 or P[o + pk.D_CPL] == 0.0:
+            r[j], rd[j], rdd[j] = rv[0, j], rv[1, j], rv[2, j]
+        else:  # the motor's reference referred to its joint, as plant_servo.drive_reference
+            g = pk.P_G + 4 * j
+            a, b, c = 0.0, 0.0, 0.0
+            for m in range(4):
+                a += P[g + m] * rv[0, m]
+                b += P[g + m] * rv[1, m]
+                c += P[g + m] * rv[2, m]
+            r[j], rd[j], rdd[j] = a / P[g + j], b / P[g + j], c / P[g + j]
+
+
+def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, mem):
+    """Run the sampled loop with ``law`` (:func:`plant_law`'s) for plant_run:
+    plant_servo.integrate_sampled's tuple; mem, the law's memory, left as at the end."""
+    from .servo_run import settings_of
+
+    t_out = run.t
+    settings = settings_of(robot)
+    n_fast = 1 if settings.cascade is None else settings.current_per_sample
+    cfg = loop_config(settings, P)
+    Pp = plant_parameters(P)
+    T = cfg[C_T]
+    t0, t_end = float(t_out[0]), float(t_out[-1])
+    n_samples = samples(t0, t_end, T)
+    n = len(t_out)
+    Y = np.empty((n, pk.NX))
+    outs = tuple(np.zeros((n, 4)) for _ in range(4))
+    steps = np.zeros(2, dtype=np.int64)
+    tol = (run.rtol, run.atol, run.h_max, run.max_steps, state_bound)
+    scratch = loop_scratch(t_out, T, n_samples)
+    vs = np.array([P[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_VS] for j in range(4)])
+    on = np.array([P[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_ON] != 0.0 for j in range(4)])
+    q, qd, i, r, rd, rdd, v, u, held, y_old = (np.zeros(4) for _ in range(10))
+    rv = np.zeros((3, 4))
+    x = x0.copy()
+    first_readings(t0, x, P, cfg, breaks, coefs, y_old)
+    Y[0] = x
+    j_out, status, t_stop = 1, pk.OK, t_end
+    for k in range(n_samples):
+        tk = t0 + k * T
+        tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
+        read_inputs(tk, x, P, cfg, breaks, coefs, y_old, q, qd, i, r, rd, rdd, rv)
+        v[:] = 0.0
+        law(tk, k % n_fast == 0, q, qd, i, r, rd, rdd, S, mem, v)
+        if not np.all(np.isfinite(v)):
+            raise InputError(f"controller wrote voltages {v!r} at t = {tk:.6g} s; they must "
+                             "be finite")
+        u[:] = np.where(on, np.minimum(np.maximum(v, -vs), vs), 0.0)
+        status, t_stop, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
+                                         Pp, breaks, coefs, tol, steps, (Y, *outs), scratch)
+        if status != pk.OK:
+            break
+    return Y, outs, int(status), float(t_stop), x, int(steps[0]), int(steps[1])

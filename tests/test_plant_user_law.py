@@ -1,0 +1,140 @@
+"""A control law of one's own on a real plant (sim/plant_user_law.py): the robot file's sampled
+PD written as a user's law, compiled or in Python, gives the file's own sampled run bit for bit
+(encoder, delay, current limit, flexible drives, the spline and a driven theta4 all on, as
+scara600 has them); the law's memory and its slow flag; bad answers refused in one line."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+import scarasim
+from scarasim.common.errors import InputError
+from scarasim.model.robot import robot_from_dict
+from scarasim.motion.trajectory import quintic
+from scarasim.sim import plant_kernel as pk
+from scarasim.sim.simulation import simulate
+
+CHANNELS = [f"{c}{j}" for c in ("q", "qd", "i", "v", "p", "w", "limited") for j in (1, 2, 3, 4)]
+
+
+def _robot(controller: dict):
+    data = scarasim.load_robot("scara600").to_dict()
+    data["controller"] = controller
+    return robot_from_dict(data, source="<test>")
+
+
+def _move(robot):
+    return quintic(robot, [0.0, 0.5, 0.0, 0.0], [0.6, -0.3, 0.05, 1.0], 0.15, t_final=0.25)
+
+
+@numba.njit
+def pd_law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
+    """The file's PD (kp, kd, its feed-forward voltage in S), as plant_servo.law computes it."""
+    for j in range(4):
+        v[j] = S[j] * (r[j] - q[j]) + S[4 + j] * (rd[j] - qd[j]) + S[8 + j]
+    mem[0] += 1.0
+    if slow:
+        mem[1] += 1.0
+
+
+def _gains(robot) -> np.ndarray:
+    P = pk.pack(robot)
+    o = [pk.P_DRIVE + j * pk.P_STRIDE for j in range(4)]
+    return np.array([P[k + pk.D_KP] for k in o] + [P[k + pk.D_KD] for k in o]
+                    + [P[k + pk.D_VFF] for k in o])
+
+
+def _python_pd(S):
+    def law(t, q, qd, i, refs):
+        r, rd, _ = refs
+        return [S[j] * (r[j] - q[j]) + S[4 + j] * (rd[j] - qd[j]) + S[8 + j] for j in range(4)]
+    return law
+
+
+@pytest.fixture(scope="module")
+def sampled_pd():
+    """scara600 under its file's PD sampled at 2 kHz with an encoder and a delay, and the move."""
+    robot = _robot({"kp": [3000.0, 1500.0, 8000.0], "kd": [60.0, 20.0, 120.0],
+                    "gravity_feedforward": True, "sample_rate": 2000.0, "delay": True,
+                    "encoder_counts": 4096})
+    assert robot.plant.drive4 is not None and robot.plant.spline is not None
+    return robot, _move(robot), simulate(robot, _move(robot))
+
+
+def test_the_files_pd_as_a_users_law_gives_the_same_run_bit_for_bit(sampled_pd):
+    robot, ref, file_run = sampled_pd
+    assert file_run.success, file_run.message
+    S = _gains(robot)
+    assert np.all(S[:4] > 0)  # drive 4 driven, its gains the file's rule
+    for law in (pd_law, _python_pd(S)):
+        own = simulate(robot, ref, controller=law, controller_params=S, controller_memory=2)
+        assert own.success, own.message
+        for name in CHANNELS:
+            assert np.array_equal(own[name], file_run[name]), name
+    assert own.summary["controller"] == "user" and own.summary["sample_rate_hz"] == 2000.0
+    assert file_run.summary["controller"] != "user"
+
+
+def test_the_law_is_called_at_each_instant():
+    """With a cascade file the law is called at the current loop's rate; a continuous file's
+    robot runs it at 8 kHz (a Python law's calls counted)."""
+    calls = []
+
+    def counting(t, q, qd, i, refs):
+        calls.append(t)
+        return [0.0] * 4
+
+    robot = _robot({"type": "cascade", "sample_rate": 1000.0, "current_sample_rate": 4000.0})
+    res = scarasim.simulate(robot, _move(robot), t_end=0.05, controller=counting)
+    assert res.success
+    assert len(calls) == 200 and calls[0] == 0.0 and abs(calls[-1] - 0.04975) < 1e-12
+    assert res.summary["sample_rate_hz"] == 1000.0
+    continuous = _robot({"kp": [3000.0, 1500.0, 8000.0], "kd": [60.0, 20.0, 120.0]})
+    calls.clear()
+    scarasim.simulate(continuous, _move(continuous), t_end=0.01, controller=counting)
+    assert len(calls) == 80  # 8 kHz
+
+
+def test_a_laws_memory_and_slow_flag(monkeypatch):
+    from scarasim.sim import plant_user_law
+
+    kept = {}
+    real = plant_user_law.integrate_user_law
+
+    def spy(robot, x0, P, run, breaks, coefs, state_bound, law, S, mem):
+        out = real(robot, x0, P, run, breaks, coefs, state_bound, law, S, mem)
+        kept["mem"] = mem.copy()
+        return out
+
+    monkeypatch.setattr(plant_user_law, "integrate_user_law", spy)
+    robot = _robot({"type": "cascade", "sample_rate": 1000.0, "current_sample_rate": 4000.0})
+    S = np.zeros(12)
+    res = simulate(robot, _move(robot), t_end=0.05, controller=pd_law, controller_params=S,
+                   controller_memory=2)
+    assert res.success
+    assert kept["mem"].tolist() == [200.0, 50.0]  # every 0.25 ms; slow every 1 ms
+
+
+@pytest.mark.parametrize("answer, says", [
+    ((0.0, 0.0, 0.0), "it must return four finite voltages, one per drive slot"),
+    ((0.0, np.nan, 0.0, 0.0), "it must return four finite voltages"),
+])
+def test_a_python_law_with_a_bad_answer_is_one_line(answer, says):
+    robot = _robot({"kp": [3000.0, 1500.0, 8000.0], "kd": [60.0, 20.0, 120.0]})
+    with pytest.raises(InputError, match=says) as err:
+        simulate(robot, _move(robot), t_end=0.01, controller=lambda *a: answer)
+    assert "\n" not in str(err.value) and "t = 0 s" in str(err.value)
+
+
+def test_a_compiled_law_writing_nan_is_one_line():
+    @numba.njit
+    def bad(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
+        v[1] = np.nan if t > 0.001 else 0.0
+
+    robot = _robot({"kp": [3000.0, 1500.0, 8000.0], "kd": [60.0, 20.0, 120.0]})
+    with pytest.raises(InputError, match="controller wrote voltages .* they must be finite"):
+        simulate(robot, _move(robot), t_end=0.01, controller=bad)
+    with pytest.raises(InputError, match="controller must be a callable"):
+        simulate(robot, _move(robot), t_end=0.01, controller=3.0)
