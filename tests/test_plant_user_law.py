@@ -138,3 +138,30 @@ def test_a_compiled_law_writing_nan_is_one_line():
         simulate(robot, _move(robot), t_end=0.01, controller=bad)
     with pytest.raises(InputError, match="controller must be a callable"):
         simulate(robot, _move(robot), t_end=0.01, controller=3.0)
+
+
+def test_without_a_fourth_drive_its_slot_reads_the_reference_and_is_not_applied():
+    """The paper robot with a payload (a plant whose theta4 stays kinematic): the file's PD
+    as a law gives the file's sampled run bit for bit, whatever the law writes in slot 4;
+    the slot reads theta4's reference and no current."""
+    data = scarasim.load_robot("paper").to_dict()
+    data["payload"] = {"mass": 1.5, "offset": [0.02, 0.0]}
+    data["controller"] = {**data["controller"], "sample_rate": 4000.0}
+    robot = robot_from_dict(data, source="<test>")
+    assert robot.plant is not None and robot.plant.drive4 is None
+    ref = quintic(robot, [0.0, 0.5, 0.0, 0.0], [0.6, -0.3, 0.05, 1.0], 0.15, t_final=0.25)
+    file_run = simulate(robot, ref)
+    S = _gains(robot)
+    assert S[3] == 0.0 and S[7] == 0.0
+    seen = []
+
+    def law(t, q, qd, i, refs):
+        seen.append((q[3], qd[3], i[3], refs[0][3]))
+        v = _python_pd(S)(t, q, qd, i, refs)
+        return v[:3] + [1e6]  # (slot 4: not applied)
+
+    own = simulate(robot, ref, controller=law)
+    for name in CHANNELS[:12] + [f"v{j}" for j in (1, 2, 3)]:
+        assert np.array_equal(own[name], file_run[name]), name
+    assert all(q4 == r4 and c4 == 0.0 for q4, _, c4, r4 in seen)
+    assert abs(seen[-1][0] - 1.0) < 1e-12 and seen[-1][1] == 0.0  # held at the end
