@@ -165,3 +165,43 @@ def test_without_a_fourth_drive_its_slot_reads_the_reference_and_is_not_applied(
         assert np.array_equal(own[name], file_run[name]), name
     assert all(q4 == r4 and c4 == 0.0 for q4, _, c4, r4 in seen)
     assert abs(seen[-1][0] - 1.0) < 1e-12 and seen[-1][1] == 0.0  # held at the end
+
+
+def test_under_a_cascade_file_the_speed_is_read_at_the_position_loops_instants():
+    """As on the paper's plant (servo.measure): an encoder's speed is its backward difference
+    over the slow period, read at the slow instants and held between them; the position is
+    read at every call."""
+    from scarasim.sim.plant_servo import encoder_steps
+
+    robot = _robot({"type": "cascade", "sample_rate": 1000.0, "current_sample_rate": 4000.0,
+                    "encoder_counts": 4096})
+    step = encoder_steps(robot.controller.servo, pk.pack(robot))[0]
+    seen = []
+
+    def law(t, q, qd, i, refs):
+        seen.append((q[0], qd[0]))
+        return [4.0, 0.0, 0.0, 0.0]  # (joint 1 turns)
+
+    res = simulate(robot, _move(robot), t_end=0.05, controller=law)
+    assert res.success and len(seen) == 200
+    q, qd = np.array(seen).T
+    for k in range(1, 200):
+        if k % 4:
+            assert qd[k] == qd[k - 1], k  # held between the slow instants
+        else:
+            assert qd[k] == (q[k] - q[k - 4]) / 1e-3, k  # over the slow period
+    counts = q / step
+    assert np.all(np.abs(counts - np.round(counts)) < 1e-9) and np.ptp(q) > 10 * step
+    assert len(set(q[1::4]) | set(q[::4])) > len(set(q[::4]))  # positions read between them
+
+
+def test_a_law_of_ones_own_replaces_a_computed_torque_file_with_a_model_error():
+    """model_error concerns the file's computed torque, which a law of one's own replaces:
+    not refused then (the file's own controller is, in one line)."""
+    robot = _robot({"type": "computed-torque", "feedback": "pd", "kp": [3000.0, 1500.0, 8000.0],
+                    "kd": [60.0, 20.0, 120.0], "sample_rate": 1000.0,
+                    "model_error": {"scale": 1.1}})
+    res = simulate(robot, _move(robot), t_end=0.01, controller=lambda *a: [0.0] * 4)
+    assert res.success and res.summary["controller"] == "user"
+    with pytest.raises(InputError, match="model_error runs on the paper's plant only"):
+        simulate(robot, _move(robot), t_end=0.01)

@@ -55,7 +55,8 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
     (sim/plant_servo.py), or a user's law (sim/plant_user_law.py).  Columns: those of every
     Result plus i4, v4, tau4, p1..p4 (motor-side angles of flexible drives), w1..w4 (motor
     speeds), limited1..4."""
-    plant_servo.refuse_unsupported(robot)
+    if controller is None:  # (a law of one's own replaces the file's controller)
+        plant_servo.refuse_unsupported(robot)
     checks.finite_inputs(kp=kp, kd=kd, ki=ki, external_force=external_force, thrust=thrust)
     P = pk.pack(robot, rotor_coupling=rotor_coupling, kp=kp, kd=kd, ki=ki,
                 external_force=external_force, thrust=thrust,

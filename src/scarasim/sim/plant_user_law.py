@@ -6,8 +6,11 @@ At each instant t_k = k T (T from the file's ``sample_rate``, its ``current_samp
 a cascade, ``slow`` then true every ``current_sample_rate / sample_rate`` calls; else 8 kHz;
 with its ``delay`` and ``encoder_counts``) the law reads, per drive slot j = 1..4: the motor encoder referred to
 its joint and its speed (quantized, the speed then by backward difference: what the built-in PD
-reads), the motor current, and the drive's reference with its speed and acceleration, mapped
-to the motor as the PD's are (the spline's coupling compensation).  A slot without a drive
+reads; the speed at the position loop's instants, held between them), the motor current, and
+the drive's reference with its speed and acceleration, mapped to the motor as the PD's are
+(the spline's coupling compensation).  The law replaces the file's controller: its
+feed-forward (gravity, the drilling thrust's, computed torque's) and integral are the law's to
+make.  A slot without a drive
 (theta4 kinematic) reads its reference as its position and 0 A; its voltage is not applied.
 
 The loop over the instants runs in Python; the plant between them is the compiled interval of
@@ -59,9 +62,12 @@ def loop_config(settings, P) -> np.ndarray:
 
 
 @jit
-def read_inputs(t, x, P, cfg, breaks, coefs, y_old, q, qd, i, r, rd, rdd, rv):
-    """The law's inputs at instant t (the module's docstring) into q, qd, i, r, rd, rdd (4,);
-    y_old: the previous encoder readings, updated; rv (3, 4): scratch."""
+def read_inputs(t, x, P, cfg, breaks, coefs, slow, t_slow, y_old, qd_held, q, qd, i, r, rd,
+                rdd, rv):
+    """The law's inputs at instant t (the module's docstring) into q, qd, i, r, rd, rdd (4,):
+    the positions at every call, the speeds at a slow instant (an encoder's by backward
+    difference over t_slow, from y_old, its reading at the last one), held in qd_held between
+    them, as the paper loop's servo.measure does; rv (3, 4): scratch."""
     kp, tau, hold = pk.ref_piece(t, breaks)
     for j in range(4):
         rv[0, j], rv[1, j], rv[2, j] = pk.ref_joint3(coefs, kp, tau, hold, j)
@@ -75,9 +81,12 @@ def read_inputs(t, x, P, cfg, breaks, coefs, y_old, q, qd, i, r, rd, rdd, rv):
         step = cfg[C_ENC + j]
         if step != 0.0:
             y = quantize(y, step)
-            yd = (y - y_old[j]) / cfg[C_T]
-            y_old[j] = y
-        q[j], qd[j], i[j] = y, yd, x[pk.X_I + j]
+        if slow:
+            if step != 0.0:
+                yd = (y - y_old[j]) / t_slow
+                y_old[j] = y
+            qd_held[j] = yd
+        q[j], qd[j], i[j] = y, qd_held[j], x[pk.X_I + j]
         if P[pk.P_COMP] == 0.0 or P[o + pk.D_CPL] == 0.0:
             r[j], rd[j], rdd[j] = rv[0, j], rv[1, j], rv[2, j]
         else:  # the motor's reference referred to its joint, as plant_servo.drive_reference
@@ -91,8 +100,8 @@ def read_inputs(t, x, P, cfg, breaks, coefs, y_old, q, qd, i, r, rd, rdd, rv):
 
 
 def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, mem):
-    """Run the sampled loop with ``law`` (:func:`plant_law`'s) for plant_run:
-    plant_servo.integrate_sampled's tuple; mem, the law's memory, left as at the end."""
+    """Run the sampled loop with ``law`` (:func:`plant_law`'s, its parameters S and memory
+    mem) for plant_run: plant_servo.integrate_sampled's tuple."""
     from .servo_run import settings_of
 
     t_out = run.t
@@ -111,7 +120,7 @@ def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, me
     scratch = loop_scratch(t_out, T, n_samples)
     vs = np.array([P[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_VS] for j in range(4)])
     on = np.array([P[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_ON] != 0.0 for j in range(4)])
-    q, qd, i, r, rd, rdd, v, u, held, y_old = (np.zeros(4) for _ in range(10))
+    q, qd, i, r, rd, rdd, v, u, held, y_old, qd_held = (np.zeros(4) for _ in range(11))
     rv = np.zeros((3, 4))
     x = x0.copy()
     first_readings(t0, x, P, cfg, breaks, coefs, y_old)
@@ -120,10 +129,12 @@ def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, me
     for k in range(n_samples):
         tk = t0 + k * T
         tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
-        read_inputs(tk, x, P, cfg, breaks, coefs, y_old, q, qd, i, r, rd, rdd, rv)
+        slow = k % n_fast == 0
+        read_inputs(tk, x, P, cfg, breaks, coefs, slow, n_fast * T, y_old, qd_held, q, qd, i,
+                    r, rd, rdd, rv)
         v[:] = 0.0
-        law(tk, k % n_fast == 0, q, qd, i, r, rd, rdd, S, mem, v)
-        if not np.all(np.isfinite(v)):
+        law(tk, slow, q, qd, i, r, rd, rdd, S, mem, v)
+        if not np.all(np.isfinite(v[on])):
             raise InputError(f"controller wrote voltages {v!r} at t = {tk:.6g} s; they must "
                              "be finite")
         u[:] = np.where(on, np.minimum(np.maximum(v, -vs), vs), 0.0)
