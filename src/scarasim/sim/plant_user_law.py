@@ -99,6 +99,21 @@ def read_inputs(t, x, P, cfg, breaks, coefs, slow, t_slow, y_old, qd_held, q, qd
             r[j], rd[j], rdd[j] = a / P[g + j], b / P[g + j], c / P[g + j]
 
 
+@jit
+def apply_voltages(P, v, u) -> bool:
+    """The law's voltages v clamped at +-Vs into u (0 for a slot without a drive), v zeroed
+    for the next call; False (u as it was) if a driven slot's voltage is not finite."""
+    for j in range(4):
+        o = pk.P_DRIVE + j * pk.P_STRIDE
+        if P[o + pk.D_ON] != 0.0 and not np.isfinite(v[j]):
+            return False
+    for j in range(4):
+        o = pk.P_DRIVE + j * pk.P_STRIDE
+        u[j] = min(max(v[j], -P[o + pk.D_VS]), P[o + pk.D_VS]) if P[o + pk.D_ON] != 0.0 else 0.0
+        v[j] = 0.0
+    return True
+
+
 def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, mem):
     """Run the sampled loop with ``law`` (:func:`plant_law`'s, its parameters S and memory
     mem) for plant_run: plant_servo.integrate_sampled's tuple."""
@@ -118,8 +133,6 @@ def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, me
     steps = np.zeros(2, dtype=np.int64)
     tol = (run.rtol, run.atol, run.h_max, run.max_steps, state_bound)
     scratch = loop_scratch(t_out, T, n_samples)
-    vs = np.array([P[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_VS] for j in range(4)])
-    on = np.array([P[pk.P_DRIVE + j * pk.P_STRIDE + pk.D_ON] != 0.0 for j in range(4)])
     q, qd, i, r, rd, rdd, v, u, held, y_old, qd_held = (np.zeros(4) for _ in range(11))
     rv = np.zeros((3, 4))
     x = x0.copy()
@@ -132,12 +145,10 @@ def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, me
         slow = k % n_fast == 0
         read_inputs(tk, x, P, cfg, breaks, coefs, slow, n_fast * T, y_old, qd_held, q, qd, i,
                     r, rd, rdd, rv)
-        v[:] = 0.0
         law(tk, slow, q, qd, i, r, rd, rdd, S, mem, v)
-        if not np.all(np.isfinite(v[on])):
+        if not apply_voltages(P, v, u):
             raise InputError(f"controller wrote voltages {v!r} at t = {tk:.6g} s; they must "
                              "be finite")
-        u[:] = np.where(on, np.minimum(np.maximum(v, -vs), vs), 0.0)
         status, t_stop, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
                                          Pp, breaks, coefs, tol, steps, (Y, *outs), scratch)
         if status != pk.OK:
