@@ -55,7 +55,7 @@ def fresh_cache_env() -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="repeats of each warm figure")
-    ap.add_argument("--cold-repeats", type=int, default=2, help="repeats of each cold figure")
+    ap.add_argument("--cold-repeats", type=int, default=2, help="repeats of each cold figure (0: skip them)")
     ap.add_argument("--before", metavar="SRC",
                     help="an older scarasim's src folder: part 3 runs from it too")
     args = ap.parse_args(argv)
@@ -74,12 +74,14 @@ def main(argv=None) -> int:
         base = t if base is None else base
         print(f"  {name:<40}{t:8.3f} s  ({t / base:5.1f}x the bare interpreter)")
     sim = [EXE, "simulate", "paper-3", "--out", out, "--no-figures"]
-    cold = best(lambda: wall(sim, fresh_cache_env()), args.cold_repeats)
-    warm = best(lambda: wall(sim), args.cold_repeats)
-    warmup = best(lambda: wall([EXE, "warmup"], fresh_cache_env()), args.cold_repeats)
-    print(f"2. first run, min of {args.cold_repeats}: simulate paper-3 --no-figures with an empty "
-          f"cache {cold:.2f} s, with the cache filled {warm:.2f} s: compilation {cold - warm:.2f} s "
-          f"({cold / warm:.1f}x); `scarasim warmup` from empty {warmup:.2f} s")
+    if args.cold_repeats > 0:  # (0: skipped)
+        cold = best(lambda: wall(sim, fresh_cache_env()), args.cold_repeats)
+        warm = best(lambda: wall(sim), args.cold_repeats)
+        warmup = best(lambda: wall([EXE, "warmup"], fresh_cache_env()), args.cold_repeats)
+        print(f"2. first run, min of {args.cold_repeats}: simulate paper-3 --no-figures with an "
+              f"empty cache {cold:.2f} s, with the cache filled {warm:.2f} s: compilation "
+              f"{cold - warm:.2f} s ({cold / warm:.1f}x); `scarasim warmup` from empty "
+              f"{warmup:.2f} s")
     trees = {"": None}
     if args.before:
         trees["before (--before) "] = {**os.environ,
