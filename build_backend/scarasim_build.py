@@ -67,8 +67,23 @@ def _precompile() -> bool:
     return os.environ.get("SCARASIM_PRECOMPILE", "1") != "0"
 
 
+#: The terminal the build's lines also go to: pip captures a backend's output and shows it only
+#: with -v or on failure, and the kernels take minutes to compile.
+TERMINAL = "/dev/tty"
+
+
 def _say(message: str) -> None:
-    print(f"scarasim build: {message}", file=sys.stderr, flush=True)
+    """A line on stderr and, when pip has taken stderr away from a terminal, on the terminal
+    itself (where there is one: not on CI)."""
+    line = f"scarasim build: {message}"
+    print(line, file=sys.stderr, flush=True)
+    if sys.stderr.isatty():
+        return
+    try:
+        with open(TERMINAL, "w") as tty:
+            tty.write(line + "\n")
+    except OSError:  # no controlling terminal
+        pass
 
 
 def get_requires_for_build_wheel(config_settings=None):

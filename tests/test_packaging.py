@@ -134,8 +134,9 @@ def dist(tmp_path_factory) -> Path:
     # wheel's kernels are this checkout's (filled by `scarasim warmup`), lent to the build,
     # which loads them: a cold compile took 100-250 s on two busy cores
     # (benchmarks/bench_first_install.py measures that path)
+    # (a session of its own: no controlling terminal for the backend's lines to go to)
     p = subprocess.run([sys.executable, "-m", "build", "--outdir", str(out), str(ROOT)],
-                       capture_output=True, text=True,
+                       capture_output=True, text=True, start_new_session=True,
                        env=_clean_env(SCARASIM_PRECOMPILE="1",
                                       SCARASIM_KERNEL_SEED=str(ROOT / "src" / "scarasim")))
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]

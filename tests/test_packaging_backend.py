@@ -24,6 +24,12 @@ sys.path.insert(0, str(ROOT / "build_backend"))
 backend = pytest.importorskip("scarasim_build")
 
 
+@pytest.fixture(autouse=True)
+def no_terminal(tmp_path, monkeypatch):
+    """The backend's lines go to no terminal of the one running the tests."""
+    monkeypatch.setattr(backend, "TERMINAL", str(tmp_path / "no-terminal" / "tty"))
+
+
 def _wheel(path: Path) -> Path:
     """A small wheel as setuptools lays it out: the package, then .dist-info with RECORD last."""
     files = {"scarasim/__init__.py": b"", "scarasim/sim/kernel.py": b"x = 1\n",
@@ -73,6 +79,18 @@ def test_a_failed_rewrite_leaves_the_plain_wheel_and_no_part_file(tmp_path):
                                  backend._interpreter_tag())
     assert sorted(p.name for p in tmp_path.iterdir()) == [wheel.name]
     assert wheel.read_bytes() == plain
+
+
+def test_the_builds_lines_reach_the_terminal_pip_hides_them_from(tmp_path, monkeypatch, capsys):
+    terminal = tmp_path / "tty"
+    terminal.write_text("")
+    monkeypatch.setattr(backend, "TERMINAL", str(terminal))
+    backend._say("compiling")  # (stderr captured, as pip does)
+    assert capsys.readouterr().err == "scarasim build: compiling\n"
+    assert terminal.read_text() == "scarasim build: compiling\n"
+    monkeypatch.setattr(backend, "TERMINAL", str(tmp_path / "none" / "tty"))
+    backend._say("no terminal")  # (CI: none to write to)
+    assert capsys.readouterr().err == "scarasim build: no terminal\n"
 
 
 def test_the_builds_requirements_are_the_projects_but_matplotlib():
