@@ -187,8 +187,13 @@ def test_wheel_carries_the_compiled_kernels(dist):
     listed = {line.split(",", 1)[0] for line in record.splitlines()}
     assert kernels <= listed
     py = f"py{sys.version_info[0]}{sys.version_info[1]}"
+    # the paper's paths, and those the warm-up's second process runs (sampled loops, plants)
     for stem in ("sim/__pycache__/kernel.integrate-", "sim/__pycache__/csv_format._format_rows-",
-                 "model/__pycache__/fastkin."):
+                 "model/__pycache__/fastkin.", "sim/__pycache__/servo.builtin_loop-",
+                 "sim/__pycache__/plant_kernel.integrate-",
+                 "sim/__pycache__/plant_servo.sampled_loop-",
+                 "sim/__pycache__/plant_cascade.cascade_loop-",
+                 "sim/__pycache__/plant_user_law.read_inputs-"):
         found = {n for n in kernels if n.startswith(f"scarasim/{stem}")}
         assert any(n.endswith(f".{py}.nbi") for n in found), stem
         assert any(n.endswith(".nbc") for n in found), stem
@@ -238,6 +243,13 @@ def test_the_first_simulate_after_installing_the_wheel_compiles_nothing(venv, tm
     assert p.returncode == 0, p.stderr[-3000:]
     assert p.stderr.splitlines()[-1] == "compiled: []", p.stderr[-3000:]
     assert (tmp_path / "run" / "timeseries.csv").is_file()
+    # a real plant's first run (its kernels compiled in the warm-up's second process)
+    p = subprocess.run([str(venv / "bin" / "python"), "-c", COUNTING, "simulate", "--robot",
+                        "scara600", "--from", "0", "30", "0", "0", "--to", "10", "20", "0.02",
+                        "30", "--deg", "--t-move", "0.1", "--no-figures", "--out", "plant"],
+                       cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.stderr.splitlines()[-1] == "compiled: []", p.stderr[-3000:]
 
 
 @pytest.mark.packaging

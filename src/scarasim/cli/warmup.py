@@ -21,25 +21,46 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_warmup)
 
 
+#: The cache index files the warm-up's second process used (:func:`_used_indexes` adds them)
+_SECOND_PROCESS_USED: list[Path] = []
+
+
 def warm_up() -> None:
     """Run each compiled path once on a tiny problem (the signatures the commands use): the
     paper robot's paths here, the sampled loop's and a real plant's in a second process
-    when there is a second core (each half compiles for about a minute)."""
+    when there is a second core (each half compiles for about a minute), which hands back
+    the cache indexes it used."""
+    import json
     import multiprocessing
     import os
+    import tempfile
 
     if (os.cpu_count() or 1) < 2:
         _paper_paths()
         _sampled_and_plant_paths()
         return
-    child = multiprocessing.get_context("spawn").Process(target=_sampled_and_plant_paths)
-    child.start()
-    try:
-        _paper_paths()
-    finally:
-        child.join()
-    if child.exitcode != 0:
-        raise RuntimeError(f"the warm-up's second process failed (exit code {child.exitcode})")
+    with tempfile.TemporaryDirectory(prefix="scarasim-warmup-") as tmp:
+        used = Path(tmp, "used.json")
+        child = multiprocessing.get_context("spawn").Process(target=_second_process,
+                                                             args=(str(used),))
+        child.start()
+        try:
+            _paper_paths()
+        finally:
+            child.join()
+        if child.exitcode != 0:
+            raise RuntimeError(f"the warm-up's second process failed (exit code "
+                               f"{child.exitcode})")
+        _SECOND_PROCESS_USED[:] = [Path(p) for p in json.loads(used.read_text())]
+
+
+def _second_process(used: str) -> None:
+    """:func:`_sampled_and_plant_paths`, then the cache indexes they used written to ``used``."""
+    import json
+
+    _sampled_and_plant_paths()
+    package = Path(__file__).resolve().parents[1]
+    Path(used).write_text(json.dumps([str(p) for p in _used_indexes(package)]))
 
 
 def _paper_paths() -> None:
@@ -129,13 +150,15 @@ def kernel_cache_files(package: Path) -> list[Path]:
 
 
 def _used_indexes(package: Path) -> list[Path]:
-    """The cache index files under package of the dispatchers holding a compiled kernel."""
+    """The cache index files under package of the dispatchers holding a compiled kernel, in
+    this process and in the warm-up's second process."""
     import gc
 
     from numba.core.dispatcher import Dispatcher
 
     root = package.resolve()
-    found = set()
+    found = {p.resolve() for p in _SECOND_PROCESS_USED
+             if p.is_file() and root in p.resolve().parents}
     for obj in gc.get_objects():
         if issubclass(type(obj), Dispatcher) and obj.overloads:  # (type: no weak proxies)
             cache_file = getattr(getattr(obj, "_cache", None), "_cache_file", None)
