@@ -2,16 +2,16 @@
 runs sampled, as the robot file's PD does there (sim/plant_servo.py), its voltages clamped at
 +-Vs and held over each interval, capped continuously at the amplifier's current limit.
 
-At each instant t_k = k T (T from the file's ``sample_rate``, its ``current_sample_rate`` with
-a cascade, ``slow`` then true every ``current_sample_rate / sample_rate`` calls; else 8 kHz;
-with its ``delay`` and ``encoder_counts``) the law reads, per drive slot j = 1..4: the motor encoder referred to
-its joint and its speed (quantized, the speed then by backward difference: what the built-in PD
-reads; the speed at the position loop's instants, held between them), the motor current, and
-the drive's reference with its speed and acceleration, mapped to the motor as the PD's are
-(the spline's coupling compensation).  The law replaces the file's controller: its
-feed-forward (gravity, the drilling thrust's, computed torque's) and integral are the law's to
-make.  A slot without a drive
-(theta4 kinematic) reads its reference as its position and 0 A; its voltage is not applied.
+The instants t_k = k T: T from the file's ``sample_rate`` (its ``current_sample_rate`` under a
+cascade, ``slow`` then true at every ``current_sample_rate / sample_rate``-th call), else
+8 kHz, with the file's ``delay`` and ``encoder_counts``.  At each the law reads, per drive slot
+j = 1..4, what the built-in PD reads: the motor encoder referred to its joint (quantized) and
+its speed (by backward difference with an encoder; read at the position loop's instants and
+held between them), the motor current, and the drive's reference with its speed and
+acceleration, mapped to the motor as the PD's are (the spline's coupling compensation).  A
+slot without a drive (theta4 kinematic) reads its reference as its position and 0 A; its
+voltage is not applied.  The law replaces the file's controller: the feed-forward (gravity,
+the drilling thrust's, computed torque's) and any integral are its own to make.
 
 The loop over the instants runs in Python; the plant between them is the compiled interval of
 sim/plant_servo.py.  A numba law is called compiled, a Python callable as Python.
