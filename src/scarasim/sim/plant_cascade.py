@@ -27,11 +27,10 @@ import numpy as np
 
 from . import plant_kernel as pk
 from .plant_servo import (C_DELAY, C_ENC, C_FF, F_IHOLD, NFF, drive_reference, encoder,
-                          encoder_steps, feedforward_block, feedforward_currents, first_readings,
-                          interval, loop_scratch, rigid_rotor_inertia)
+                          encoder_steps, feedforward_block, feedforward_currents, instant,
+                          interval, loop_start, rigid_rotor_inertia)
 from .servo import (G_CURI, G_CUR, G_ILIM, G_POS, G_STRIDE, G_VEL, G_VELI,
-                    cascade_current_command, cascade_voltage, delayed, quantize,
-                    samples)
+                    cascade_current_command, cascade_voltage, delayed, quantize)
 from ..common.jit import jit
 from ..model import rigid4
 from ..model.controller_file import (POSITION_PER_VELOCITY, CascadeGains,
@@ -195,20 +194,14 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
     mem (NMEM,): the loops' memory, left as at the end.  Returns plant_servo's tuple."""
     T = cfg[C_T]
     n_fast = int(cfg[C_NFAST])
-    t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
-    n_samples = samples(t0, t_end, T)
-    steps = np.zeros(2, dtype=np.int64)
     tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     u, held, i_ff, rv, M = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros((3, 4)), \
         np.zeros((4, 4))
-    x = x0.copy()
-    scratch = loop_scratch(t_out, T, n_samples)
-    first_readings(t0, x, P, cfg, breaks, coefs, mem[M_Y:M_Y + 4])
-    Y[0] = x
-    j_out, status, t_stop = 1, pk.OK, t_end
+    x, n_samples, steps, scratch = loop_start(x0, t_out, P, cfg, breaks, coefs,
+                                              mem[M_Y:M_Y + 4], Y)
+    j_out, status, t_stop = 1, pk.OK, t_out[t_out.shape[0] - 1]
     for k in range(n_samples):
-        tk = t0 + k * T
-        tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
+        tk, tk1 = instant(t_out, T, k, n_samples)
         if k % n_fast == 0:
             current_commands(tk, x, P, cfg, breaks, coefs, mem, M, rv, i_ff)
         voltages(x, P, cfg, mem, u)
@@ -223,11 +216,9 @@ def cascade_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
 def integrate_cascade(robot, x0, P, run, breaks, coefs, state_bound, mem=None):
     """Run :func:`cascade_loop` for plant_run (plant_servo.integrate_sampled's tuple); mem
     (NMEM,), when given, receives the loops' memory at the end."""
-    from .plant_servo import plant_parameters
+    from .plant_servo import output_arrays, plant_parameters
 
-    n = len(run.t)
-    Y = np.empty((n, pk.NX))
-    outs = tuple(np.zeros((n, 4)) for _ in range(4))
+    Y, outs = output_arrays(len(run.t))
     mem = np.zeros(NMEM) if mem is None else mem
     status, t_stop, x_stop, n_acc, n_rej = cascade_loop(
         x0, run.t, P, plant_parameters(P), breaks, coefs, loop_config(robot, P), run.rtol,

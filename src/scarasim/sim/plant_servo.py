@@ -292,28 +292,46 @@ def loop_scratch(t_out, T, n_samples):
 
 
 @jit
+def loop_start(x0, t_out, P, cfg, breaks, coefs, y_old, Y):
+    """What a sampled loop on a plant sets up before its first instant: (x, a copy of x0; the
+    number of instants; the accepted and rejected steps, 0; :func:`interval`'s scratch), with
+    y_old the encoders' first readings and Y[0] = x0."""
+    T = cfg[C_T]
+    n_samples = samples(t_out[0], t_out[t_out.shape[0] - 1], T)
+    x = x0.copy()
+    first_readings(t_out[0], x, P, cfg, breaks, coefs, y_old)
+    Y[0] = x
+    return x, n_samples, np.zeros(2, dtype=np.int64), loop_scratch(t_out, T, n_samples)
+
+
+@jit_inline
+def instant(t_out, T, k, n_samples):
+    """Instant k's interval (t_k, t_k+1) over t_out, the last one ending at t_out's end."""
+    t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
+    return t0 + k * T, t_end if k == n_samples - 1 else t0 + (k + 1) * T
+
+
+def output_arrays(n: int):
+    """(Y, (V, TAU, LIM, W)) of a sampled loop's n output rows."""
+    return np.empty((n, pk.NX)), tuple(np.zeros((n, 4)) for _ in range(4))
+
+
+@jit
 def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_steps,
                  state_bound, Y, V, TAU, LIM, W):
     """Integrate the sampled loop over t_out (t_out[0]: the first instant): states into Y,
     per row the outputs of pk.outputs (held voltage, forces, limit flag, motor speeds) of the
     interval that ends at or contains it.  Returns (status, t_stop, x_stop, n_acc, n_rej)."""
     T = cfg[C_T]
-    t0, t_end = t_out[0], t_out[t_out.shape[0] - 1]
-    n_samples = samples(t0, t_end, T)
-    steps = np.zeros(2, dtype=np.int64)
     tol, outs = (rtol, atol, h_max, max_steps, state_bound), (Y, V, TAU, LIM, W)
     z, y_old, u, held = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
     Pc, rv, M, i_ff = P.copy(), np.zeros((3, 4)), np.zeros((4, 4)), np.zeros(4)
     rv_law = np.zeros((2, 4))
     ff = cfg[C_FF:C_FF + NFF]
-    x = x0.copy()
-    scratch = loop_scratch(t_out, T, n_samples)
-    first_readings(t0, x, P, cfg, breaks, coefs, y_old)
-    Y[0] = x
-    j_out, status, t_stop = 1, pk.OK, t_end
+    x, n_samples, steps, scratch = loop_start(x0, t_out, P, cfg, breaks, coefs, y_old, Y)
+    j_out, status, t_stop = 1, pk.OK, t_out[t_out.shape[0] - 1]
     for k in range(n_samples):
-        tk = t0 + k * T
-        tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
+        tk, tk1 = instant(t_out, T, k, n_samples)
         if ff[F_MODE] == FF_NONE:
             law(tk, x, P, cfg, breaks, coefs, y_old, z, u, rv_law)
         else:  # computed torque: the PD's feed-forward voltage of this instant
@@ -329,9 +347,7 @@ def sampled_loop(x0, t_out, P, Pp, breaks, coefs, cfg, rtol, atol, h_max, max_st
 def integrate_sampled(robot, x0, P, run, breaks, coefs, state_bound):
     """Run :func:`sampled_loop` for plant_run: (Y, (V, TAU, LIM, W), status, t_stop, x_stop,
     n_acc, n_rej)."""
-    n = len(run.t)
-    Y = np.empty((n, pk.NX))
-    outs = tuple(np.zeros((n, 4)) for _ in range(4))
+    Y, outs = output_arrays(len(run.t))
     status, t_stop, x_stop, n_acc, n_rej = sampled_loop(
         x0, run.t, P, plant_parameters(P), breaks, coefs, loop_config(robot, P), run.rtol,
         run.atol, run.h_max, run.max_steps, state_bound, Y, *outs)

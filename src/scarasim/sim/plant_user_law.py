@@ -22,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import plant_kernel as pk
-from .plant_servo import (C_DELAY, C_ENC, C_T, NCFG, encoder, encoder_steps, first_readings,
-                          interval, loop_scratch, plant_parameters)
-from .servo import is_compiled, quantize, samples
+from .plant_servo import (C_DELAY, C_ENC, C_T, NCFG, encoder, encoder_steps, instant,
+                          interval, loop_start, output_arrays, plant_parameters)
+from .servo import is_compiled, quantize
 from ..common.errors import InputError
 from ..common.jit import jit
 
@@ -125,23 +125,14 @@ def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, me
     cfg = loop_config(settings, P)
     Pp = plant_parameters(P)
     T = cfg[C_T]
-    t0, t_end = float(t_out[0]), float(t_out[-1])
-    n_samples = samples(t0, t_end, T)
-    n = len(t_out)
-    Y = np.empty((n, pk.NX))
-    outs = tuple(np.zeros((n, 4)) for _ in range(4))
-    steps = np.zeros(2, dtype=np.int64)
+    Y, outs = output_arrays(len(t_out))
     tol = (run.rtol, run.atol, run.h_max, run.max_steps, state_bound)
-    scratch = loop_scratch(t_out, T, n_samples)
     q, qd, i, r, rd, rdd, v, u, held, y_old, qd_held = (np.zeros(4) for _ in range(11))
     rv = np.zeros((3, 4))
-    x = x0.copy()
-    first_readings(t0, x, P, cfg, breaks, coefs, y_old)
-    Y[0] = x
-    j_out, status, t_stop = 1, pk.OK, t_end
+    x, n_samples, steps, scratch = loop_start(x0, t_out, P, cfg, breaks, coefs, y_old, Y)
+    j_out, status, t_stop = 1, pk.OK, float(t_out[-1])
     for k in range(n_samples):
-        tk = t0 + k * T
-        tk1 = t_end if k == n_samples - 1 else t0 + (k + 1) * T
+        tk, tk1 = instant(t_out, T, k, n_samples)
         slow = k % n_fast == 0
         read_inputs(tk, x, P, cfg, breaks, coefs, slow, n_fast * T, y_old, qd_held, q, qd, i,
                     r, rd, rdd, rv)
