@@ -76,10 +76,8 @@ def run_plant(robot, reference, state_bound, *, t_end=None, dt_out=1e-3, rotor_c
     sampled = controller is not None or robot.controller.servo is not None
     start = time.perf_counter()
     if controller is not None:
-        law = plant_user_law.plant_law(controller)
-        S = np.ascontiguousarray(np.zeros(1) if controller_params is None else
-                                 controller_params, dtype=float)
-        mem = np.zeros(max(1, int(controller_memory)))
+        law, S, mem = plant_user_law.plant_law(controller, controller_params,
+                                               controller_memory)
         Y, outs, status, t_stop, x_stop, n_acc, n_rej = plant_user_law.integrate_user_law(
             robot, x0, P, run, breaks, coefs, state_bound, law, S, mem)
     elif sampled:

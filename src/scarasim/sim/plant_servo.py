@@ -178,16 +178,23 @@ def encoder(P, x, r4, j):
 @jit_inline
 def drive_reference(P, rv, j):
     """Joint j's reference and its speed, mapped to the motor's (compensate) as pk.drives does;
-    rv (2, 4): the joints' references and speeds."""
+    rv (>= 2, 4): the joints' references and speeds."""
+    return mapped_to_motor(P, rv, 0, j), mapped_to_motor(P, rv, 1, j)
+
+
+@jit_inline
+def mapped_to_motor(P, rv, row, j):
+    """Row ``row`` of the joints' references rv (position, speed, acceleration) as drive j's
+    motor sees it, referred to joint j: (G rv)_j / G_jj under ``compensate`` for a coupled
+    drive (the spline's), else rv[row, j]."""
     o = pk.P_DRIVE + j * pk.P_STRIDE
     if P[pk.P_COMP] == 0.0 or P[o + pk.D_CPL] == 0.0:
-        return rv[0, j], rv[1, j]
+        return rv[row, j]
     g = pk.P_G + 4 * j
-    r, rd = 0.0, 0.0
+    a = 0.0
     for m in range(4):
-        r += P[g + m] * rv[0, m]
-        rd += P[g + m] * rv[1, m]
-    return r / P[g + j], rd / P[g + j]
+        a += P[g + m] * rv[row, m]
+    return a / P[g + j]
 
 
 @jit

@@ -23,31 +23,20 @@ import numpy as np
 
 from . import plant_kernel as pk
 from .plant_servo import (C_DELAY, C_ENC, C_T, NCFG, encoder, encoder_steps, instant,
-                          interval, loop_start, output_arrays, plant_parameters)
-from .servo import is_compiled, quantize
+                          interval, loop_start, mapped_to_motor, output_arrays,
+                          plant_parameters)
+from .servo import quantize
+from .servo_run import settings_of, user_law
 from ..common.errors import InputError
 from ..common.jit import jit
 
 
-def plant_law(controller):
-    """A user's controller as ``law(t, slow, q, qd, i, r, rd, rdd, S, mem, v)`` over 4 drive
-    slots: a numba law as given; a Python callable ``f(t, q, qd, i, (r, rd, rdd)) -> 4
-    voltages`` wrapped, its answer checked."""
-    if not callable(controller):
-        raise InputError(f"controller must be a callable or a numba @njit law; got "
-                         f"{type(controller).__name__}")
-    if is_compiled(controller):
-        return controller
-
-    def law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
-        out = np.asarray(controller(t, q.copy(), qd.copy(), i.copy(),
-                                    (r.copy(), rd.copy(), rdd.copy())), dtype=float)
-        if out.shape != (4,) or not np.all(np.isfinite(out)):
-            raise InputError(f"controller returned {out!r} at t = {t:.6g} s; on a robot with "
-                             "plant options it must return four finite voltages, one per "
-                             "drive slot (the fourth ignored without [drives.4])")
-        v[:] = out
-    return law
+def plant_law(controller, params, memory):
+    """(law, S, mem) of a user's controller over 4 drive slots (servo_run.user_law): a Python
+    callable ``f(t, q, qd, i, (r, rd, rdd))`` returns 4 voltages."""
+    return user_law(controller, params, memory, n=4,
+                    must="on a robot with plant options it must return four finite voltages, "
+                         "one per drive slot (the fourth ignored without [drives.4])")
 
 
 def loop_config(settings, P) -> np.ndarray:
@@ -87,16 +76,8 @@ def read_inputs(t, x, P, cfg, breaks, coefs, slow, t_slow, y_old, qd_held, q, qd
                 y_old[j] = y
             qd_held[j] = yd
         q[j], qd[j], i[j] = y, qd_held[j], x[pk.X_I + j]
-        if P[pk.P_COMP] == 0.0 or P[o + pk.D_CPL] == 0.0:
-            r[j], rd[j], rdd[j] = rv[0, j], rv[1, j], rv[2, j]
-        else:  # the motor's reference referred to its joint, as plant_servo.drive_reference
-            g = pk.P_G + 4 * j
-            a, b, c = 0.0, 0.0, 0.0
-            for m in range(4):
-                a += P[g + m] * rv[0, m]
-                b += P[g + m] * rv[1, m]
-                c += P[g + m] * rv[2, m]
-            r[j], rd[j], rdd[j] = a / P[g + j], b / P[g + j], c / P[g + j]
+        r[j], rd[j], rdd[j] = (mapped_to_motor(P, rv, 0, j), mapped_to_motor(P, rv, 1, j),
+                               mapped_to_motor(P, rv, 2, j))
 
 
 @jit
@@ -117,8 +98,6 @@ def apply_voltages(P, v, u) -> bool:
 def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, mem):
     """Run the sampled loop with ``law`` (:func:`plant_law`'s, its parameters S and memory
     mem) for plant_run: plant_servo.integrate_sampled's tuple."""
-    from .servo_run import settings_of
-
     t_out = run.t
     settings = settings_of(robot)
     n_fast = 1 if settings.cascade is None else settings.current_per_sample
@@ -130,18 +109,19 @@ def integrate_user_law(robot, x0, P, run, breaks, coefs, state_bound, law, S, me
     q, qd, i, r, rd, rdd, v, u, held, y_old, qd_held = (np.zeros(4) for _ in range(11))
     rv = np.zeros((3, 4))
     x, n_samples, steps, scratch = loop_start(x0, t_out, P, cfg, breaks, coefs, y_old, Y)
+    rows, delay, t_slow = (Y, *outs), float(cfg[C_DELAY]), n_fast * T
     j_out, status, t_stop = 1, pk.OK, float(t_out[-1])
     for k in range(n_samples):
         tk, tk1 = instant(t_out, T, k, n_samples)
         slow = k % n_fast == 0
-        read_inputs(tk, x, P, cfg, breaks, coefs, slow, n_fast * T, y_old, qd_held, q, qd, i,
-                    r, rd, rdd, rv)
+        read_inputs(tk, x, P, cfg, breaks, coefs, slow, t_slow, y_old, qd_held, q, qd, i, r,
+                    rd, rdd, rv)
         law(tk, slow, q, qd, i, r, rd, rdd, S, mem, v)
         if not apply_voltages(P, v, u):
             raise InputError(f"controller wrote voltages {v!r} at t = {tk:.6g} s; they must "
                              "be finite")
-        status, t_stop, j_out = interval(x, u, held, k, tk, tk1, cfg[C_DELAY], t_out, j_out,
-                                         Pp, breaks, coefs, tol, steps, (Y, *outs), scratch)
+        status, t_stop, j_out = interval(x, u, held, k, tk, tk1, delay, t_out, j_out, Pp,
+                                         breaks, coefs, tol, steps, rows, scratch)
         if status != pk.OK:
             break
     return Y, outs, int(status), float(t_stop), x, int(steps[0]), int(steps[1])

@@ -73,17 +73,28 @@ def builtin_parameters(robot, P: np.ndarray, settings: ServoSettings, fast_rate:
     return S
 
 
-def python_law(controller):
-    """A user's callable ``f(t, q, qd, i, (r, rd, rdd)) -> 3 voltages`` as a law of
-    :data:`servo.LAW_DOC` (for the loop run as Python)."""
+def python_law(controller, n: int = 3, must: str = "it must return three finite voltages"):
+    """A user's callable ``f(t, q, qd, i, (r, rd, rdd)) -> n voltages`` as a law of
+    :data:`servo.LAW_DOC` (for the loop run as Python); ``must`` says what it must return."""
     def law(t, slow, q, qd, i, r, rd, rdd, S, mem, v):
         out = np.asarray(controller(t, q.copy(), qd.copy(), i.copy(),
                                     (r.copy(), rd.copy(), rdd.copy())), dtype=float)
-        if out.shape != (3,) or not np.all(np.isfinite(out)):
-            raise InputError(f"controller returned {out!r} at t = {t:.6g} s; it must return "
-                             "three finite voltages")
+        if out.shape != (n,) or not np.all(np.isfinite(out)):
+            raise InputError(f"controller returned {out!r} at t = {t:.6g} s; {must}")
         v[:] = out
     return law
+
+
+def user_law(controller, params, memory, **python_law_options):
+    """(law, S, mem) of a user's controller: a numba law as given, a Python callable through
+    :func:`python_law`; its parameters as a float array and ``memory`` floats of memory."""
+    if not callable(controller):
+        raise InputError(f"controller must be a callable or a numba @njit law; got "
+                         f"{type(controller).__name__}")
+    law = (controller if servo.is_compiled(controller) else
+           python_law(controller, **python_law_options))
+    S = np.ascontiguousarray(np.zeros(1) if params is None else params, dtype=float)
+    return law, S, np.zeros(max(1, int(memory)))
 
 
 def run(robot, reference, run_settings, P, *, rotor_coupling=True, controller=None,
@@ -97,13 +108,7 @@ def run(robot, reference, run_settings, P, *, rotor_coupling=True, controller=No
         S = builtin_parameters(robot, P, settings, fast, rotor_coupling)
         mem = np.zeros(servo.NMEM)
     else:
-        if not callable(controller):
-            raise InputError(f"controller must be a callable or a numba @njit law; got "
-                             f"{type(controller).__name__}")
-        law = controller if servo.is_compiled(controller) else python_law(controller)
-        S = np.ascontiguousarray(np.zeros(1) if controller_params is None else
-                                 controller_params, dtype=float)
-        mem = np.zeros(max(1, int(controller_memory)))
+        law, S, mem = user_law(controller, controller_params, controller_memory)
     loop = servo.loop_for(law)
     t = run_settings.t
     x0 = np.zeros(kernel.NX)
