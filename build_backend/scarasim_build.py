@@ -58,8 +58,8 @@ PACKAGE = "scarasim"
 _WARM_UP = ("import json, sys\n"
             "from pathlib import Path\n"
             "from scarasim.cli import warmup\n"
-            "warmup.warm_up()\n"
-            "files = warmup.kernel_cache_files(Path(sys.argv[1]))\n"
+            "used = warmup.warm_up()\n"
+            "files = warmup.kernel_cache_files(Path(sys.argv[1]), used)\n"
             "Path(sys.argv[2]).write_text(json.dumps([str(f) for f in files]))\n")
 
 

@@ -26,6 +26,7 @@ def _fresh_kernel(path: Path, callees=None):
     reads it (compiled from the text: no .pyc, whose check is the file's time and size)."""
     jit._content_hash.cache_clear()  # (a new process hashes afresh)
     jit._layers_digest.cache_clear()
+    jit._layer_entries.cache_clear()
     namespace = {"__name__": f"_cache_probe_{next(_names)}", **(callees or {})}
     exec(compile(path.read_text(), str(path), "exec"), namespace)
     return jit.jit(namespace["twice"])
@@ -101,6 +102,7 @@ def test_an_edited_callee_in_a_lower_layer_recompiles_its_caller(own_folder):
         callee.write_text(f"def inner(x):\n    return {factor} * x\n")
         jit._content_hash.cache_clear()
         jit._layers_digest.cache_clear()
+        jit._layer_entries.cache_clear()
         namespace = {"__name__": f"_callee_probe_{next(_names)}"}
         exec(compile(callee.read_text(), str(callee), "exec"), namespace)
         return _fresh_kernel(caller, {"inner": jit.jit(namespace["inner"])})

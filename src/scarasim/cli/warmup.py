@@ -21,15 +21,11 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_warmup)
 
 
-#: The cache index files the warm-up's second process used (:func:`_used_indexes` adds them)
-_SECOND_PROCESS_USED: list[Path] = []
-
-
-def warm_up() -> None:
+def warm_up() -> list[Path]:
     """Run each compiled path once on a tiny problem (the signatures the commands use): the
     paper robot's paths here, the sampled loop's and a real plant's in a second process
-    when there is a second core (each half compiles for about a minute), which hands back
-    the cache indexes it used."""
+    when there is a second core (each half compiles for about a minute).  Returns the cache
+    indexes the second process used (for :func:`kernel_cache_files`)."""
     import json
     import multiprocessing
     import os
@@ -38,7 +34,7 @@ def warm_up() -> None:
     if (os.cpu_count() or 1) < 2:
         _paper_paths()
         _sampled_and_plant_paths()
-        return
+        return []
     with tempfile.TemporaryDirectory(prefix="scarasim-warmup-") as tmp:
         used = Path(tmp, "used.json")
         child = multiprocessing.get_context("spawn").Process(target=_second_process,
@@ -51,7 +47,7 @@ def warm_up() -> None:
         if child.exitcode != 0:
             raise RuntimeError(f"the warm-up's second process failed (exit code "
                                f"{child.exitcode})")
-        _SECOND_PROCESS_USED[:] = [Path(p) for p in json.loads(used.read_text())]
+        return [Path(p) for p in json.loads(used.read_text())]
 
 
 def _second_process(used: str) -> None:
@@ -126,9 +122,10 @@ def _with_controller(robot, controller: dict):
     return robot_from_dict(data, source=f"{robot.name} (warm-up)")
 
 
-def kernel_cache_files(package: Path) -> list[Path]:
-    """The cache files under ``package`` of the kernels this process used (compiled or loaded)
-    that this numba would load: each one's index (``__pycache__/*.nbi``) where it carries this
+def kernel_cache_files(package: Path, also_used=()) -> list[Path]:
+    """The cache files under ``package`` of the kernels this process used (compiled or loaded),
+    or whose indexes ``also_used`` names (:func:`warm_up`'s second process), that this numba
+    would load: each one's index (``__pycache__/*.nbi``) where it carries this
     numba version and its source's content stamp, and the kernels (``*.nbc``) it names.  Stale
     files (an older source, another numba) and the kernels of other uses are left out: the
     build backend ships these in the wheel after :func:`warm_up`."""
@@ -137,7 +134,7 @@ def kernel_cache_files(package: Path) -> list[Path]:
     from ..common import jit
 
     files = []
-    for index in _used_indexes(package):
+    for index in _used_indexes(package, also_used):
         source = index.parent.parent / (index.name.split(".", 1)[0] + ".py")
         read = jit.read_index(index)
         if read is None or read[0] != numba.__version__:
@@ -149,16 +146,16 @@ def kernel_cache_files(package: Path) -> list[Path]:
     return files
 
 
-def _used_indexes(package: Path) -> list[Path]:
-    """The cache index files under package of the dispatchers holding a compiled kernel, in
-    this process and in the warm-up's second process."""
+def _used_indexes(package: Path, also_used=()) -> list[Path]:
+    """The cache index files under package of the dispatchers holding a compiled kernel, and
+    those of ``also_used``."""
     import gc
 
     from numba.core.dispatcher import Dispatcher
 
     root = package.resolve()
-    found = {p.resolve() for p in _SECOND_PROCESS_USED
-             if p.is_file() and root in p.resolve().parents}
+    found = {p for p in map(Path.resolve, map(Path, also_used))
+             if p.is_file() and root in p.parents}
     for obj in gc.get_objects():
         if issubclass(type(obj), Dispatcher) and obj.overloads:  # (type: no weak proxies)
             cache_file = getattr(getattr(obj, "_cache", None), "_cache_file", None)

@@ -115,15 +115,24 @@ KERNEL_LAYERS = ("common", "model", "motion", "sim", "jobs")
 
 
 @functools.lru_cache(maxsize=None)
+def _layer_entries(root: str, layer: str) -> bytes:
+    """Each .py file of one layer under root as its path and sha256 (once a process)."""
+    entries = []
+    for folder, dirs, files in sorted(os.walk(os.path.join(root, layer))):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+        for name in sorted(f for f in files if f.endswith(".py")):
+            path = os.path.join(folder, name)
+            entries.append(os.path.relpath(path, root).encode() + b"\0" + _file_hash(path))
+    return b"".join(entries)
+
+
+@functools.lru_cache(maxsize=None)
 def _layers_digest(root: str, upto: str) -> bytes:
-    """sha256 over the .py files of KERNEL_LAYERS up to ``upto`` under root (once a process)."""
+    """sha256 over the .py files of KERNEL_LAYERS up to ``upto`` under root (each layer read
+    once a process)."""
     digest = hashlib.sha256()
     for layer in KERNEL_LAYERS[: KERNEL_LAYERS.index(upto) + 1]:
-        for folder, dirs, files in sorted(os.walk(os.path.join(root, layer))):
-            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
-            for name in sorted(f for f in files if f.endswith(".py")):
-                path = os.path.join(folder, name)
-                digest.update(os.path.relpath(path, root).encode() + b"\0" + _file_hash(path))
+        digest.update(_layer_entries(root, layer))
     return digest.digest()
 
 
